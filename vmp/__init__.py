@@ -1,0 +1,1 @@
+"""Via-points Movement Primitives (VMP): the engine."""

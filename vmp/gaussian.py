@@ -1,0 +1,87 @@
+"""Linear-Gaussian algebra shared by the primitives: conditioning and sampling.
+
+A movement primitive here is an affine function of a Gaussian parameter vector z ~ N(mu, S),
+so a via-point observed through a linear map O with noise covariance R updates (mu, S) by the
+standard Gaussian conditioning of thesis eq. 2.32 / 3.19.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+
+from vmp.exceptions import ViaPointError
+
+# Relative size below which an innovation direction counts as having no variance.
+_RANK_TOLERANCE = 1e-12
+
+
+def condition(
+    mean: np.ndarray,
+    cov: np.ndarray,
+    observation: np.ndarray,
+    value: np.ndarray,
+    noise: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Condition z ~ N(mean, cov) on observing ``observation @ z + eps = value``.
+
+    Args:
+        mean: (n,) prior mean.
+        cov: (n, n) prior covariance.
+        observation: (m, n) observation matrix O.
+        value: (m,) observed values.
+        noise: (m, m) covariance R of eps (zeros for hard constraints).
+
+    Returns:
+        Posterior mean (n,) and covariance (n, n).
+
+    Raises:
+        ViaPointError: If a hard observation (zero noise) falls in a direction where the prior
+            has no variance, so that no parameter vector can meet it.
+    """
+    cross = cov @ observation.T  # (n, m)
+    innovation = observation @ cross + noise  # (m, m)
+    innovation = 0.5 * (innovation + innovation.T)
+    residual = value - observation @ mean
+    scale = max(float(np.max(np.abs(np.diag(innovation)), initial=0.0)), 1e-300)
+    eigval, eigvec = np.linalg.eigh(innovation)
+    keep = eigval > _RANK_TOLERANCE * scale
+    # Components of the residual that no variance can explain make the request infeasible.
+    lost = eigvec[:, ~keep].T @ residual
+    if lost.size and np.max(np.abs(lost)) > 1e-9 * (1.0 + np.max(np.abs(value), initial=0.0)):
+        raise ViaPointError(
+            "cannot condition on this via-point: the learned distribution has no variance "
+            f"there (residual {np.max(np.abs(lost)):.3g}); insert it through the elementary "
+            "trajectory (mode='elementary') or learn from more than one demonstration"
+        )
+    inv = (eigvec[:, keep] / eigval[keep]) @ eigvec[:, keep].T  # pseudo-inverse (m, m)
+    gain = cross @ inv  # (n, m)
+    post_mean = mean + gain @ residual
+    post_cov = cov - gain @ cross.T
+    post_cov = 0.5 * (post_cov + post_cov.T)
+    return post_mean, post_cov
+
+
+def sqrt_psd(cov: np.ndarray) -> np.ndarray:
+    """Return a factor L with L @ L.T == cov for a symmetric positive semi-definite ``cov``.
+
+    Uses Cholesky where it succeeds and falls back to an eigendecomposition with negative
+    round-off eigenvalues clipped to zero (a single demonstration gives cov = 0).
+    """
+    if not np.any(cov):
+        return np.zeros_like(cov)
+    try:
+        return scipy.linalg.cholesky(cov, lower=True, check_finite=False)
+    except np.linalg.LinAlgError:
+        eigval, eigvec = np.linalg.eigh(0.5 * (cov + cov.T))
+        return eigvec * np.sqrt(np.clip(eigval, 0.0, None))
+
+
+def sample(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """Draw ``n`` samples of N(mean, cov) with the generator ``rng``.
+
+    Returns:
+        (n, len(mean)) samples.
+    """
+    factor = sqrt_psd(cov)
+    return mean[None, :] + rng.standard_normal((n, mean.size)) @ factor.T
