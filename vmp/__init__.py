@@ -1,1 +1,42 @@
-"""Via-points Movement Primitives (VMP): the engine."""
+"""Via-points Movement Primitives (VMP): the engine.
+
+Position, orientation, task-space and periodic VMPs, their via-points, and the baselines the
+thesis compares against. numpy and scipy only; learned generalizers live in submodules that
+import torch where they need it.
+"""
+
+from vmp.basis import CosineExponentialBasis, SquaredExponentialBasis
+from vmp.config import VMPConfig
+from vmp.exceptions import (
+    ConfigError,
+    DemonstrationError,
+    NonFiniteError,
+    NotFittedError,
+    PhaseRangeError,
+    QuaternionError,
+    SerializationError,
+    ShapeError,
+    ViaPointError,
+    VmpError,
+)
+from vmp.phase import LinearPhase
+from vmp.viapoint import ViaPoint
+from vmp.vmp import VMP
+
+__all__ = [
+    "VMP",
+    "ConfigError",
+    "CosineExponentialBasis",
+    "DemonstrationError",
+    "LinearPhase",
+    "NonFiniteError",
+    "NotFittedError",
+    "PhaseRangeError",
+    "QuaternionError",
+    "SerializationError",
+    "ShapeError",
+    "SquaredExponentialBasis",
+    "VMPConfig",
+    "ViaPoint",
+    "VmpError",
+]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
 
 from vmp.exceptions import ViaPointError
 
@@ -57,6 +58,11 @@ def condition(
     inv = (eigvec[:, keep] / eigval[keep]) @ eigvec[:, keep].T  # pseudo-inverse (m, m)
     gain = cross @ inv  # (n, m)
     post_mean = mean + gain @ residual
+    # Iterative refinement: when the innovation is ill-conditioned (strongly correlated
+    # dimensions, little variance left), one pass leaves a round-off residual of order
+    # cond(innovation) * eps; each further pass multiplies it by that factor again.
+    for _ in range(2):
+        post_mean = post_mean + gain @ (value - observation @ post_mean - noise @ (inv @ residual))
     post_cov = cov - gain @ cross.T
     post_cov = 0.5 * (post_cov + post_cov.T)
     return post_mean, post_cov
@@ -65,16 +71,20 @@ def condition(
 def sqrt_psd(cov: np.ndarray) -> np.ndarray:
     """Return a factor L with L @ L.T == cov for a symmetric positive semi-definite ``cov``.
 
-    Uses Cholesky where it succeeds and falls back to an eigendecomposition with negative
-    round-off eigenvalues clipped to zero (a single demonstration gives cov = 0).
+    Uses LAPACK's pivoted Cholesky (``dpstrf``), which stops at the numerical rank: a
+    coordinate with exactly zero variance gets an exactly zero row, so samples meet hard
+    constraints exactly (a single demonstration gives cov = 0).
     """
     if not np.any(cov):
         return np.zeros_like(cov)
-    try:
-        return scipy.linalg.cholesky(cov, lower=True, check_finite=False)
-    except np.linalg.LinAlgError:
-        eigval, eigvec = np.linalg.eigh(0.5 * (cov + cov.T))
-        return eigvec * np.sqrt(np.clip(eigval, 0.0, None))
+    factor, pivots, rank, info = scipy.linalg.lapack.dpstrf(0.5 * (cov + cov.T), lower=1, tol=-1.0)
+    if info < 0:
+        raise ValueError(f"dpstrf rejected argument {-info}")
+    lower = np.tril(factor)
+    lower[:, rank:] = 0.0
+    result = np.empty_like(lower)
+    result[pivots - 1] = lower  # undo the symmetric pivoting: cov = P L L^T P^T
+    return result
 
 
 def sample(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""VMP Studio: the product around the engine (command line, benchmarks; studio to come)."""

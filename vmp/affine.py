@@ -1,0 +1,142 @@
+"""The compiled VMP: an affine map of one Gaussian vector, solved once per via-point change.
+
+With the elementary knots fixed, h^(r)(x) = B_r(x) u + c_r(x) and the inputs are
+u = U - Q W + E: the via-point targets U (values and fixed phase derivatives), minus the shape
+modulation's contribution Q W at the knots (virtual via-points h* = y* - f(x*), eq. 3.9), plus
+the knots' own noise E (soft via-points). Hence for every dimension d
+
+    y_d^(r)(x) = a_r(x)_d + R_r(x) z_d,     R_r = [psi^(r)(x) - B_r(x) Q,  B_r(x)[:, :K]]
+
+with z_d = [w_d; e_d] jointly Gaussian. Start, goal and hard elementary via-points are met by
+every sample, since R_0 vanishes there. Conditioning via-points (eq. 3.19) observe this same
+affine model, so they and the elementary knots are satisfied together in one linear solve.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from vmp import gaussian
+from vmp.basis import Basis
+from vmp.elementary import Elementary
+from vmp.viapoint import ViaPoint
+
+
+class AffineTrajectory:
+    """Trajectory distribution y = a(x) + R(x) z, z ~ N(mean, cov), built from via-points.
+
+    Args:
+        basis: Kernel basis (N kernels).
+        elementary: Elementary trajectory with K value knots (and M inputs).
+        knot_points: The via-points defining the knots, in the elementary's knot order.
+        weight_mean: (D N,) prior mean of the weights, dimension-major.
+        weight_cov: (D N, D N) prior covariance of the weights.
+        conditioning: Via-points observed through the shape modulation.
+    """
+
+    def __init__(
+        self,
+        basis: Basis,
+        elementary: Elementary,
+        knot_points: Sequence[ViaPoint],
+        weight_mean: np.ndarray,
+        weight_cov: np.ndarray,
+        conditioning: Sequence[ViaPoint] = (),
+    ) -> None:
+        self.basis = basis
+        self.elementary = elementary
+        n_kernels, n_dims = basis.n_kernels, elementary.n_dims
+        self.n_knots = len(elementary.knots)
+        layout = elementary.input_layout()
+        self._q = np.zeros((len(layout), n_kernels))  # (M, N)
+        self._u = np.zeros((len(layout), n_dims))  # (M, D)
+        orders = {"value": 0, "velocity": 1, "acceleration": 2}
+        for row, (name, k) in enumerate(layout):
+            point = knot_points[k]
+            self._q[row] = basis(np.array([point.x]), orders[name])[0]
+            target = {
+                "value": point.y,
+                "velocity": point.phase_velocity,
+                "acceleration": point.phase_acceleration,
+            }
+            self._u[row] = target[name]
+        width = n_kernels + self.n_knots
+        self.mean_z = np.zeros((width, n_dims))  # column d is the mean of z_d
+        self.mean_z[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
+        self._prior_cov = (weight_cov, np.array([np.asarray(p.sigma) ** 2 for p in knot_points]))
+        self._cov: np.ndarray | None = None
+        if conditioning:
+            self._condition(conditioning)
+
+    @property
+    def n_dims(self) -> int:
+        return self.elementary.n_dims
+
+    def rows(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map."""
+        b, c = self.elementary.design(x, order)
+        phi = self.basis(x, order) - b @ self._q  # (n, N)
+        return b @ self._u + c, np.hstack([phi, b[:, : self.n_knots]])
+
+    def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, D) mean of the r-th phase derivative."""
+        offset, rows = self.rows(x, order)
+        return offset + rows @ self.mean_z
+
+    @property
+    def cov(self) -> np.ndarray:
+        """(D (N + K), D (N + K)) covariance of vec(z), dimension-major; built on first use."""
+        if self._cov is None:
+            self._cov = self._prior_covariance()
+        return self._cov
+
+    def variance(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, D) marginal variance of the r-th phase derivative (without observation noise)."""
+        _, rows = self.rows(x, order)
+        width = rows.shape[1]
+        out = np.empty((x.size, self.n_dims))
+        for d in range(self.n_dims):
+            block = self.cov[d * width : (d + 1) * width, d * width : (d + 1) * width]
+            out[:, d] = np.einsum("nk,kl,nl->n", rows, block, rows)
+        return np.clip(out, 0.0, None)
+
+    def sample(self, x: np.ndarray, n: int, rng: np.random.Generator, order: int = 0) -> np.ndarray:
+        """(n, len(x), D) trajectories of the r-th phase derivative drawn from the distribution."""
+        offset, rows = self.rows(x, order)
+        width = rows.shape[1]
+        draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng).reshape(n, self.n_dims, width)
+        # (n_x, width) @ (width, n * D) -> (n_x, n, D)
+        flat = rows @ draws.transpose(2, 0, 1).reshape(width, n * self.n_dims)
+        return offset[None] + flat.reshape(x.size, n, self.n_dims).transpose(1, 0, 2)
+
+    def _prior_covariance(self) -> np.ndarray:
+        weight_cov, knot_var = self._prior_cov
+        n_kernels, n_dims = self.basis.n_kernels, self.n_dims
+        width = n_kernels + self.n_knots
+        cov = np.zeros((n_dims * width, n_dims * width))
+        w_index = (np.arange(n_dims)[:, None] * width + np.arange(n_kernels)[None, :]).ravel()
+        cov[np.ix_(w_index, w_index)] = weight_cov
+        if self.n_knots:
+            e_index = (
+                np.arange(n_dims)[:, None] * width + n_kernels + np.arange(self.n_knots)[None, :]
+            ).ravel()
+            cov[e_index, e_index] = knot_var.T.ravel()  # (K, D) -> dimension-major
+        return cov
+
+    def _condition(self, points: Sequence[ViaPoint]) -> None:
+        """Condition z on y(x_j) = y_j + noise for every conditioning via-point (eq. 3.19)."""
+        x = np.array([p.x for p in points])
+        offset, rows = self.rows(x)  # (J, D), (J, width)
+        n_points, width = rows.shape
+        n_dims = self.n_dims
+        observation = np.zeros((n_points * n_dims, n_dims * width))
+        for d in range(n_dims):
+            observation[d * n_points : (d + 1) * n_points, d * width : (d + 1) * width] = rows
+        targets = np.stack([p.y for p in points])  # (J, D)
+        value = (targets - offset).T.ravel()
+        noise = np.diag((np.stack([np.asarray(p.sigma) for p in points]) ** 2).T.ravel())
+        mean, cov = gaussian.condition(self.mean_z.T.ravel(), self.cov, observation, value, noise)
+        self.mean_z = mean.reshape(n_dims, width).T
+        self._cov = cov

@@ -1,0 +1,297 @@
+"""Elementary trajectories h(x) through the virtual via-points (thesis sec. 3.2.2).
+
+An elementary trajectory is linear in its inputs: with the knot phases fixed,
+
+    h^(r)(x) = B_r(x) @ u + c_r(x)        r = 0, 1, 2 (value, d/dx, d2/dx2)
+
+where ``u`` (n_inputs, n_dims) holds the virtual via-point values h_k = y_k - f(x_k) (one row
+per knot) and, where a knot fixes them, the phase derivatives h'_k and h''_k; ``c_r`` collects
+what does not depend on the via-points (reference slopes, the demonstrated elementary
+trajectory). The VMP uses this linearity to meet every via-point exactly in one linear solve.
+
+Three kinds, as in the thesis, plus the zero trajectory that turns a VMP into a ProMP:
+
+* :class:`LinearElementary` - constant-velocity line segments (eq. 3.10-3.12).
+* :class:`MinJerkElementary` - quintic segments (eq. 3.16-3.18) with matched boundary
+  velocity and acceleration, solved in a local parameter s in [0, 1] per segment.
+* :class:`OptimizedElementary` - the A-norm trajectory optimisation (eq. 3.13-3.15) solved as
+  one KKT system on a phase grid.
+* :class:`ZeroElementary` - h = 0 (a VMP trained and used with h = 0 is a ProMP).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.interpolate
+import scipy.linalg
+
+from vmp.exceptions import ConfigError, ViaPointError
+
+ELEMENTARY_KINDS: tuple[str, ...] = ("linear", "minjerk", "optimized", "zero")
+_MERGE_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class Knot:
+    """One virtual via-point of the elementary trajectory.
+
+    Attributes:
+        x: Phase of the knot.
+        velocity: (n_dims,) phase velocity h'(x) if the knot fixes it as an input, else None.
+        acceleration: (n_dims,) phase acceleration h''(x) if fixed as an input, else None.
+        reference_velocity: (n_dims,) h'(x) to use when ``velocity`` is not an input.
+        reference_acceleration: (n_dims,) h''(x) to use when ``acceleration`` is not an input.
+    """
+
+    x: float
+    velocity: bool = False
+    acceleration: bool = False
+    reference_velocity: np.ndarray | None = None
+    reference_acceleration: np.ndarray | None = None
+
+
+class Elementary(ABC):
+    """Elementary trajectory through knots at fixed phases (sorted from x = 1 down to x = 0).
+
+    Inputs ``u`` are ordered: one value row per knot (in knot order), then for each knot
+    that fixes them its velocity row and its acceleration row (see :meth:`input_layout`).
+    """
+
+    kind: str = ""
+    supports_derivatives: bool = False
+
+    def __init__(self, knots: list[Knot], n_dims: int) -> None:
+        self.knots = sorted(knots, key=lambda knot: -knot.x)
+        xs = [knot.x for knot in self.knots]
+        if len(set(xs)) != len(xs):
+            raise ViaPointError(f"elementary knots must have distinct phases, got {xs}")
+        if not self.supports_derivatives and any(k.velocity or k.acceleration for k in self.knots):
+            raise ConfigError(
+                f"the {self.kind!r} elementary trajectory cannot fix velocities or accelerations "
+                "at via-points; use 'minjerk' or 'optimized'"
+            )
+        self.n_dims = n_dims
+        self.x_knots = np.array(xs, dtype=float)
+
+    def input_layout(self) -> list[tuple[str, int]]:
+        """(kind, knot index) of every input row: ('value', k), ('velocity', k), ('acceleration', k)."""
+        layout: list[tuple[str, int]] = [("value", k) for k in range(len(self.knots))]
+        for k, knot in enumerate(self.knots):
+            if knot.velocity:
+                layout.append(("velocity", k))
+            if knot.acceleration:
+                layout.append(("acceleration", k))
+        return layout
+
+    @property
+    def n_inputs(self) -> int:
+        """Number of input rows in ``u``."""
+        return len(self.input_layout())
+
+    @abstractmethod
+    def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Return B_r(x) (n, n_inputs) and c_r(x) (n, n_dims) for derivative order r."""
+
+
+class ZeroElementary(Elementary):
+    """h(x) = 0 everywhere; takes no knots."""
+
+    kind = "zero"
+
+    def __init__(self, knots: list[Knot], n_dims: int) -> None:
+        if knots:
+            raise ConfigError("the 'zero' elementary trajectory takes no knots")
+        super().__init__([], n_dims)
+
+    def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros((x.size, 0)), np.zeros((x.size, self.n_dims))
+
+
+class _Segmented(Elementary):
+    """Shared segment lookup for piecewise elementary trajectories."""
+
+    def __init__(self, knots: list[Knot], n_dims: int) -> None:
+        super().__init__(knots, n_dims)
+        if len(self.knots) < 2 or self.x_knots[0] != 1.0 or self.x_knots[-1] != 0.0:
+            raise ConfigError(f"{self.kind!r} needs knots at x = 1 and x = 0, got {self.x_knots.tolist()}")
+
+    def _segments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Segment index k (between knots k and k+1), local parameter s and segment length."""
+        # knots descend; segment k spans [x_{k+1}, x_k]
+        k = np.clip(np.searchsorted(-self.x_knots, -x, side="right") - 1, 0, len(self.knots) - 2)
+        length = self.x_knots[k] - self.x_knots[k + 1]
+        s = (self.x_knots[k] - x) / length
+        return k, s, length
+
+
+class LinearElementary(_Segmented):
+    """Constant-velocity line segments between adjacent knots (eq. 3.10-3.12)."""
+
+    kind = "linear"
+
+    def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        k, s, length = self._segments(x)
+        rows = np.arange(x.size)
+        b = np.zeros((x.size, len(self.knots)))
+        if order == 0:
+            b[rows, k] = 1.0 - s
+            b[rows, k + 1] = s
+        elif order == 1:  # dh/dx = (h_k - h_{k+1}) / length
+            b[rows, k] = 1.0 / length
+            b[rows, k + 1] = -1.0 / length
+        return b, np.zeros((x.size, self.n_dims))
+
+
+def _quintic_hermite(s: np.ndarray, order: int) -> np.ndarray:
+    """Quintic Hermite basis on s in [0, 1]: (n, 6) for p0, p0', p0'', p1, p1', p1''."""
+    powers = np.stack([s**i for i in range(6)], axis=1)  # (n, 6)
+    # Coefficients of each basis function in 1, s, ..., s^5 (rows: basis function).
+    coefficients = np.array(
+        [
+            [1, 0, 0, -10, 15, -6],
+            [0, 1, 0, -6, 8, -3],
+            [0, 0, 0.5, -1.5, 1.5, -0.5],
+            [0, 0, 0, 10, -15, 6],
+            [0, 0, 0, -4, 7, -3],
+            [0, 0, 0, 0.5, -1, 0.5],
+        ]
+    )
+    for _ in range(order):  # differentiate the polynomials in s
+        coefficients = coefficients[:, 1:] * np.arange(1, coefficients.shape[1])
+    return powers[:, : coefficients.shape[1]] @ coefficients.T
+
+
+class MinJerkElementary(_Segmented):
+    """Minimum-jerk quintic segments (eq. 3.16-3.18).
+
+    Each segment [x_{k+1}, x_k] is a quintic in the local parameter s = (x_k - x) / L,
+    L = x_k - x_{k+1}, fixed by value, velocity and acceleration at both ends. Knots that do not
+    fix their derivatives as inputs take the reference ones given with the knot.
+    """
+
+    kind = "minjerk"
+    supports_derivatives = True
+
+    def __init__(self, knots: list[Knot], n_dims: int) -> None:
+        super().__init__(knots, n_dims)
+        for knot in self.knots:
+            for name, given in (("velocity", knot.velocity), ("acceleration", knot.acceleration)):
+                if not given and getattr(knot, f"reference_{name}") is None:
+                    raise ConfigError(f"minjerk knot at x={knot.x} needs a reference {name}")
+        rows = {entry: i for i, entry in enumerate(self.input_layout())}
+        n_knots = len(self.knots)
+        # Per knot and derivative: the input row that fixes it (-1 if none) and the reference.
+        self._input_row: dict[str, np.ndarray] = {}
+        self._reference: dict[str, np.ndarray] = {}
+        for name in ("velocity", "acceleration"):
+            self._input_row[name] = np.array([rows.get((name, k), -1) for k in range(n_knots)])
+            self._reference[name] = np.array(
+                [
+                    np.zeros(n_dims) if getattr(knot, name) else getattr(knot, f"reference_{name}")
+                    for knot in self.knots
+                ]
+            ).reshape(n_knots, n_dims)
+
+    def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        k, s, length = self._segments(x)
+        basis = _quintic_hermite(s, order) * (-1.0 / length[:, None]) ** order  # d/dx = -1/L d/ds
+        b = np.zeros((x.size, self.n_inputs))
+        c = np.zeros((x.size, self.n_dims))
+        rows = np.arange(x.size)
+        for end, offset in ((0, 0), (1, 3)):
+            knot_index = k + end
+            b[rows, knot_index] += basis[:, offset]
+            # In s: dp/ds = -L h'(x) and d2p/ds2 = L^2 h''(x).
+            for derivative, name, scale in ((1, "velocity", -length), (2, "acceleration", length**2)):
+                factor = basis[:, offset + derivative] * scale
+                input_row = self._input_row[name][knot_index]
+                given = input_row >= 0
+                b[rows[given], input_row[given]] += factor[given]
+                c += factor[:, None] * self._reference[name][knot_index]
+        return b, c
+
+
+class OptimizedElementary(_Segmented):
+    """Trajectory optimisation min ||H_D - H||_A^2 under the via-point constraints (eq. 3.13-3.15).
+
+    A = K^T K with K the order-p finite-difference operator on a phase grid (knots inserted in
+    the grid, rows weighted by the local spacing so the sum approximates an integral). Order 1
+    gives exactly the piecewise line; order 2 (default) gives the smooth turns of fig. 3.4.
+    The grid solution is interpolated by a spline of degree 2p - 1, the continuous minimiser's
+    degree, so h and its derivatives are defined at every phase and the knots are met exactly.
+
+    Args:
+        knots: The knots (velocity constraints allowed, acceleration constraints not).
+        n_dims: Number of dimensions.
+        demonstrated: Callable giving H_D at (n,) phases as (n, n_dims).
+        order: Finite-difference order p in {1, 2, 3}.
+        n_grid: Number of grid points before the knots are inserted (>= 2 p + 2).
+    """
+
+    kind = "optimized"
+    supports_derivatives = True
+
+    def __init__(
+        self,
+        knots: list[Knot],
+        n_dims: int,
+        demonstrated: Callable[[np.ndarray], np.ndarray],
+        order: int = 2,
+        n_grid: int = 201,
+    ) -> None:
+        super().__init__(knots, n_dims)
+        if order not in (1, 2, 3):
+            raise ConfigError(f"optimized elementary order must be 1, 2 or 3, got {order!r}")
+        if n_grid < 2 * order + 2:
+            raise ConfigError(f"optimized elementary n_grid must be >= {2 * order + 2}, got {n_grid}")
+        if any(knot.acceleration for knot in self.knots):
+            raise ConfigError("the 'optimized' elementary trajectory cannot fix accelerations")
+        grid = np.linspace(0.0, 1.0, n_grid)
+        near = np.abs(grid[:, None] - self.x_knots[None, :]).min(axis=1) < 1e-6
+        grid = np.unique(np.concatenate([grid[~near], self.x_knots]))  # ascending
+        degree = 2 * order - 1
+        operator = self._difference_operator(grid, order)
+        a = operator.T @ operator
+        layout = self.input_layout()
+        index = {float(x): i for i, x in enumerate(grid)}
+        constraints = np.zeros((len(layout), grid.size))
+        slope = scipy.interpolate.make_interp_spline(grid, np.eye(grid.size), k=degree).derivative(1)
+        for row, (name, k) in enumerate(layout):
+            if name == "value":
+                constraints[row, index[float(self.x_knots[k])]] = 1.0
+            else:
+                constraints[row] = slope(self.x_knots[k])
+        h_demo = np.asarray(demonstrated(grid), dtype=float)
+        n, m = grid.size, len(layout)
+        kkt = np.block([[a, constraints.T], [constraints, np.zeros((m, m))]])
+        rhs = np.zeros((n + m, m + n_dims))
+        rhs[n:, :m] = np.eye(m)
+        rhs[:n, m:] = a @ h_demo
+        solution = scipy.linalg.solve(kkt, rhs)[:n]  # (n_grid, m + n_dims) = [P | q]
+        self._spline = scipy.interpolate.make_interp_spline(grid, solution, k=degree)
+        self._n_inputs = m
+
+    @staticmethod
+    def _difference_operator(grid: np.ndarray, order: int) -> np.ndarray:
+        """Weighted order-p divided differences approximating d^p/dx^p on a nonuniform grid."""
+        operator = np.eye(grid.size)
+        for p in range(1, order + 1):
+            span = grid[p:] - grid[:-p]
+            operator = p * (operator[1:] - operator[:-1]) / span[:, None]
+        midpoints_span = (grid[order:] - grid[:-order]) / order
+        return operator * np.sqrt(midpoints_span)[:, None]
+
+    def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        values = self._spline(x, nu=order) if order else self._spline(x)
+        return values[:, : self._n_inputs], values[:, self._n_inputs :]
+
+
+def check_kind(kind: str) -> str:
+    """Return ``kind`` if it names an elementary trajectory, else raise ConfigError."""
+    if kind not in ELEMENTARY_KINDS:
+        raise ConfigError(f"elementary must be one of {list(ELEMENTARY_KINDS)}, got {kind!r}")
+    return kind

@@ -1,0 +1,518 @@
+"""The Via-points Movement Primitive for positions (thesis ch. 3).
+
+y(x) = h(x) + f(x) (eq. 3.3): an elementary trajectory h through the virtual via-points plus a
+probabilistic shape modulation f(x) = psi(x)^T w, w ~ N(mu, Sigma) (eq. 3.4-3.5). Via-points
+are inserted either through the elementary trajectory (sec. 3.2.2) or by conditioning the
+weights (sec. 3.2.3), chosen per via-point by the rule of sec. 3.2.6 or explicitly. All
+via-points are resolved together (see :mod:`vmp.affine`), so the result does not depend on the
+order of insertion, and start, goal and every hard via-point are met exactly.
+
+Weights of all dimensions are stacked dimension-major with a full covariance across
+dimensions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from vmp._validate import phases, positive, vector
+from vmp.affine import AffineTrajectory
+from vmp.config import VMPConfig
+from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
+from vmp.elementary import (
+    Elementary,
+    Knot,
+    LinearElementary,
+    MinJerkElementary,
+    OptimizedElementary,
+    ZeroElementary,
+)
+from vmp.exceptions import ConfigError, NotFittedError, ShapeError, ViaPointError
+from vmp.phase import LinearPhase
+from vmp.serialization import read_npz, write_npz
+from vmp.viapoint import ViaPoint, check_mode
+
+SeedLike = np.random.Generator | int | None
+
+
+class VMP:
+    """Position VMP over ``n_dims`` dimensions.
+
+    Args:
+        n_dims: Number of dimensions.
+        n_kernels: Kernels per dimension.
+        elementary: "linear" | "minjerk" | "optimized" | "zero".
+        duration: Duration T in [s] used for time derivatives (fit() sets the demos' mean).
+        **options: Further :class:`~vmp.config.VMPConfig` fields.
+
+    Example:
+        >>> vmp = VMP(2, n_kernels=20).fit([(t, y)])
+        >>> vmp.add_via_point(ViaPoint(0.5, [0.3, 0.1]))
+        >>> y = vmp.mean(np.linspace(1, 0, 100))
+    """
+
+    def __init__(
+        self,
+        n_dims: int,
+        n_kernels: int = 20,
+        elementary: str = "minjerk",
+        *,
+        duration: float = 1.0,
+        **options: Any,
+    ) -> None:
+        self.config = VMPConfig(n_dims=n_dims, n_kernels=n_kernels, elementary=elementary, **options)
+        self.basis = self.config.basis()
+        self.phase = LinearPhase(positive("duration", duration))
+        size = self.n_dims * self.config.n_kernels
+        self.weight_mean = np.zeros(size)
+        self.weight_cov = np.zeros((size, size))
+        self.demo_start: np.ndarray | None = None
+        self.demo_goal: np.ndarray | None = None
+        self.n_demos = 0
+        self._points: dict[float, tuple[ViaPoint, str]] = {}
+        self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
+        self._state_x: float | None = None
+        self._model: AffineTrajectory | None = None
+        self._base: AffineTrajectory | None = None
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def n_dims(self) -> int:
+        return int(self.config.n_dims)
+
+    @property
+    def duration(self) -> float:
+        """Duration T in [s]; the temporal factor that scales speed."""
+        return self.phase.duration
+
+    @duration.setter
+    def duration(self, value: float) -> None:
+        self.phase = LinearPhase(positive("duration", value))
+
+    @property
+    def is_fitted(self) -> bool:
+        return self.n_demos > 0
+
+    @property
+    def via_points(self) -> list[tuple[ViaPoint, str]]:
+        """User via-points (start and goal included when set) with the mode used, by phase 1 -> 0."""
+        return [self._points[x] for x in sorted(self._points, reverse=True)]
+
+    @property
+    def start(self) -> np.ndarray:
+        """(n_dims,) start position in use."""
+        return self._end_point(1.0).y.copy()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """(n_dims,) goal position in use."""
+        return self._end_point(0.0).y.copy()
+
+    # ------------------------------------------------------------------ learning
+    def fit(self, demos: Sequence[Demonstration]) -> VMP:
+        """Learn the weight distribution from demonstrations (eq. 3.6-3.8).
+
+        Args:
+            demos: List of ``(t, y)`` pairs, t (n_steps,) in [s], y (n_steps, n_dims); each with
+                its own time stamps and length.
+
+        Returns:
+            self. The duration becomes the demos' mean duration; start and goal default to the
+            demos' mean start and goal. Via-points already added are kept.
+        """
+        phase_demos = to_phase(demos, self.n_dims)
+        weights = []
+        for demo in phase_demos:
+            elementary = (
+                np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
+            )
+            weights.append(
+                regress_weights(self.basis, demo.x, demo.y - elementary, self.config.regularization)
+            )
+        self.weight_mean, self.weight_cov = weight_statistics(weights)
+        self.demo_start = np.mean([d.y[0] for d in phase_demos], axis=0)
+        self.demo_goal = np.mean([d.y[-1] for d in phase_demos], axis=0)
+        self.n_demos = len(phase_demos)
+        self.phase = LinearPhase(float(np.mean([d.duration for d in phase_demos])))
+        self._invalidate()
+        return self
+
+    # ------------------------------------------------------------------ via-points
+    def set_start(self, y: npt.ArrayLike, sigma: npt.ArrayLike = 0.0) -> str:
+        """Set the start (the via-point at x = 1). Returns the insertion mode used."""
+        return self.add_via_point(ViaPoint(1.0, vector("start", y, self.n_dims), np.asarray(sigma, dtype=float)))
+
+    def set_goal(self, y: npt.ArrayLike, sigma: npt.ArrayLike = 0.0) -> str:
+        """Set the goal (the via-point at x = 0). Returns the insertion mode used."""
+        return self.add_via_point(ViaPoint(0.0, vector("goal", y, self.n_dims), np.asarray(sigma, dtype=float)))
+
+    def add_via_point(self, point: ViaPoint, mode: str = "auto") -> str:
+        """Insert a via-point; one at the phase of an existing via-point replaces it.
+
+        Args:
+            point: The via-point, with ``point.y`` of shape (n_dims,).
+            mode: "auto" (rule of sec. 3.2.6, see ``VMPConfig.auto_rule``; see :meth:`_solve`
+                for via-points the joint distribution cannot explain), "elementary" or
+                "conditioning".
+
+        Returns:
+            The mode used, "elementary" or "conditioning".
+
+        Raises:
+            ShapeError: ``point.y`` has the wrong dimension count.
+            NotFittedError: Conditioning before fit().
+            ViaPointError: The via-point cannot be met (e.g. conditioning where the learned
+                distribution has no variance); the VMP is left unchanged.
+        """
+        if not isinstance(point, ViaPoint):
+            raise ViaPointError(f"point must be a ViaPoint, got {type(point).__name__}")
+        if point.n_dims != self.n_dims:
+            raise ShapeError(f"via-point y must have {self.n_dims} dimension(s), got {point.n_dims}")
+        used = self._resolve_mode(point, check_mode(mode))
+        self._insert(point, used, automatic=mode == "auto")
+        return self._points[point.x][1]
+
+    def _insert(self, point: ViaPoint, mode: str, automatic: bool) -> None:
+        """Store a via-point and re-solve; on failure restore the previous state and re-raise."""
+        previous = dict(self._points), dict(self._automatic)
+        self._points[point.x] = (point, mode)
+        self._automatic.pop(point.x, None)
+        if automatic:
+            self._automatic[point.x] = None
+        try:
+            self._solve()
+        except Exception:
+            self._points, self._automatic = previous
+            self._invalidate()
+            raise
+
+    def _solve(self) -> None:
+        """Re-solve all via-points together.
+
+        A via-point that "auto" sent to conditioning may no longer be explained by the learned
+        distribution once another via-point reshapes the elementary trajectory (or when it lies
+        inside every dimension's band but not on the joint distribution of correlated
+        dimensions). Such via-points move to the elementary trajectory, the most recent first.
+        """
+        movable = [x for x in self._automatic if self._points[x][1] == "conditioning"]
+        while True:
+            self._invalidate()
+            if not self._has_end_points():
+                return
+            try:
+                self._compiled()
+                return
+            except ViaPointError:
+                if not movable:
+                    raise
+                x = movable.pop()
+                self._points[x] = (self._points[x][0], "elementary")
+
+    def remove_via_point(self, x: float) -> ViaPoint:
+        """Remove and return the via-point at phase ``x`` (start/goal fall back to the demos')."""
+        key = self._find(x)
+        if key is None:
+            raise ViaPointError(
+                f"no via-point at phase {x}; via-points are at {sorted(self._points, reverse=True)}"
+            )
+        point, _ = self._points.pop(key)
+        self._automatic.pop(key, None)
+        if self._state_x == key:
+            self._state_x = None
+        self._invalidate()
+        return point
+
+    def clear_via_points(self) -> None:
+        """Remove every via-point, start and goal included."""
+        self._points.clear()
+        self._automatic.clear()
+        self._state_x = None
+        self._invalidate()
+
+    def replan(
+        self,
+        x_now: float,
+        y_now: npt.ArrayLike,
+        velocity_now: npt.ArrayLike | None = None,
+        via_points: Sequence[ViaPoint] = (),
+        mode: str = "auto",
+    ) -> None:
+        """Online re-planning (sec. 3.3.4): continue from the current state through new via-points.
+
+        The current position (and, for "minjerk" and "optimized", the current velocity) become
+        a via-point at ``x_now``, so the remaining trajectory starts there without a jump.
+        A previous re-planning state is replaced. Via-points later than ``x_now`` (x > x_now)
+        are kept but no longer influence the remainder.
+
+        Args:
+            x_now: Current phase in (0, 1].
+            y_now: (n_dims,) current position.
+            velocity_now: (n_dims,) current velocity in time [units/s], or None.
+            via_points: New via-points for the remainder (phases < x_now).
+            mode: Insertion mode of the new via-points.
+        """
+        x_now = float(phases("x_now", x_now)[0])
+        if x_now <= 0.0:
+            raise ViaPointError("x_now must be > 0: nothing remains to re-plan at the goal")
+        for point in via_points:
+            if point.x >= x_now:
+                raise ViaPointError(f"new via-points must lie ahead of x_now={x_now}, got x={point.x}")
+        velocity = None
+        if velocity_now is not None and self.config.elementary in ("minjerk", "optimized"):
+            velocity = vector("velocity_now", velocity_now, self.n_dims) / self.phase.rate  # dy/dx
+        state = ViaPoint(x_now, vector("y_now", y_now, self.n_dims), phase_velocity=velocity)
+        previous = dict(self._points), dict(self._automatic), self._state_x
+        try:
+            if self._state_x is not None:
+                self._points.pop(self._state_x, None)
+            self._points[x_now] = (state, "elementary")
+            self._automatic.pop(x_now, None)
+            self._state_x = x_now
+            self._solve()
+            for point in via_points:
+                self.add_via_point(point, mode)
+        except Exception:
+            self._points, self._automatic, self._state_x = previous
+            self._invalidate()
+            raise
+
+    def insertion_mode(self, point: ViaPoint) -> str:
+        """The mode "auto" would choose for ``point`` (rule of sec. 3.2.6)."""
+        return self._resolve_mode(point, "auto")
+
+    # ------------------------------------------------------------------ outputs
+    def mean(self, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
+        """(len(x), n_dims) mean of y (order 0) or of its phase derivatives (1, 2) at phases x."""
+        return self._compiled().mean(phases("x", x), self._order(order))
+
+    def std(self, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
+        """(len(x), n_dims) standard deviation (observation noise sigma_f included for order 0)."""
+        variance = self._compiled().variance(phases("x", x), self._order(order))
+        return np.sqrt(variance + (self.config.sigma_f**2 if order == 0 else 0.0))
+
+    def sample(self, x: npt.ArrayLike, n: int, rng: SeedLike = None, order: int = 0) -> np.ndarray:
+        """(n, len(x), n_dims) sampled trajectories (seeded by ``rng``)."""
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
+        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        return self._compiled().sample(phases("x", x), int(n), generator, self._order(order))
+
+    def velocity(self, x: npt.ArrayLike, time: bool = True) -> np.ndarray:
+        """(len(x), n_dims) mean velocity, in time [units/s] or in phase (dy/dx)."""
+        d1 = self.mean(x, 1)
+        return self.phase.to_time_derivative(d1, 1) if time else d1
+
+    def acceleration(self, x: npt.ArrayLike, time: bool = True) -> np.ndarray:
+        """(len(x), n_dims) mean acceleration, in time [units/s^2] or in phase (d2y/dx2)."""
+        d2 = self.mean(x, 2)
+        return self.phase.to_time_derivative(d2, 2) if time else d2
+
+    def trajectory(self, n_steps: int = 100) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Mean trajectory in time: t (n,), positions, velocities, accelerations (n, n_dims)."""
+        if not isinstance(n_steps, (int, np.integer)) or n_steps < 2:
+            raise ConfigError(f"n_steps must be an integer >= 2, got {n_steps!r}")
+        t = np.linspace(0.0, self.duration, int(n_steps))
+        x = self.phase.phase(t)
+        return t, self.mean(x), self.velocity(x), self.acceleration(x)
+
+    # ------------------------------------------------------------------ serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of lists: config, learned distribution, via-points (exact round trip)."""
+        return {
+            "format": "vmp.VMP",
+            "version": 1,
+            "config": self.config.to_dict(),
+            "duration": self.duration,
+            "n_demos": self.n_demos,
+            "weight_mean": self.weight_mean.tolist(),
+            "weight_cov": self.weight_cov.tolist(),
+            "demo_start": None if self.demo_start is None else self.demo_start.tolist(),
+            "demo_goal": None if self.demo_goal is None else self.demo_goal.tolist(),
+            "via_points": [
+                {"point": p.to_dict(), "mode": m, "automatic": p.x in self._automatic} for p, m in self.via_points
+            ],
+            "state_x": self._state_x,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> VMP:
+        """Rebuild a VMP written by :meth:`to_dict`."""
+        from vmp.serialization import check_format
+
+        check_format(data, "vmp.VMP", 1)
+        config = VMPConfig.from_dict(data["config"])
+        vmp = cls(**config.to_dict(), duration=data["duration"])
+        vmp.n_demos = int(data["n_demos"])
+        vmp.weight_mean = np.asarray(data["weight_mean"], dtype=float).reshape(vmp.weight_mean.shape)
+        vmp.weight_cov = np.asarray(data["weight_cov"], dtype=float).reshape(vmp.weight_cov.shape)
+        for name in ("demo_start", "demo_goal"):
+            setattr(vmp, name, None if data[name] is None else np.asarray(data[name], dtype=float))
+        for entry in data["via_points"]:
+            point = ViaPoint.from_dict(entry["point"])
+            vmp._points[point.x] = (point, check_mode(entry["mode"]))
+            if entry.get("automatic"):
+                vmp._automatic[point.x] = None
+        vmp._state_x = data.get("state_x")
+        vmp._invalidate()
+        return vmp
+
+    def save(self, path: str) -> None:
+        """Write the VMP to an ``.npz`` file (no pickle)."""
+        write_npz(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path: str) -> VMP:
+        """Read a VMP written by :meth:`save`."""
+        return cls.from_dict(read_npz(path))
+
+    # ------------------------------------------------------------------ internals
+    @staticmethod
+    def _order(order: int) -> int:
+        if order not in (0, 1, 2):
+            raise ConfigError(f"derivative order must be 0, 1 or 2, got {order!r}")
+        return order
+
+    def _find(self, x: float) -> float | None:
+        x = float(phases("x", x)[0])
+        for key in self._points:
+            if abs(key - x) <= 1e-12:
+                return key
+        return None
+
+    def _invalidate(self) -> None:
+        self._model = None
+        self._base = None
+
+    def _end_point(self, x: float) -> ViaPoint:
+        if x in self._points:
+            return self._points[x][0]
+        demo = self.demo_start if x == 1.0 else self.demo_goal
+        if demo is None:
+            name = "start" if x == 1.0 else "goal"
+            raise NotFittedError(f"the VMP has no {name}: call fit() or set_{name}() first")
+        return ViaPoint(x, demo)
+
+    def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
+        is_end = point.x in (0.0, 1.0)
+        if self.config.elementary == "zero":
+            if mode == "elementary":
+                raise ViaPointError("the 'zero' elementary trajectory takes via-points by conditioning only")
+            mode = "conditioning"
+        elif is_end:
+            if mode == "conditioning":
+                raise ViaPointError("start (x=1) and goal (x=0) always go through the elementary trajectory")
+            return "elementary"
+        if point.phase_velocity is not None or point.phase_acceleration is not None:
+            if mode == "conditioning":
+                raise ViaPointError("via-points that fix derivatives go through the elementary trajectory")
+            return "elementary"
+        if mode == "conditioning" and not self.is_fitted:
+            raise NotFittedError("conditioning needs a learned distribution: call fit() first")
+        if mode != "auto":
+            return mode
+        if not self.is_fitted:
+            return "elementary"
+        base = self._base_model()
+        x = np.array([point.x])
+        mean = base.mean(x)[0]
+        variance = base.variance(x)[0] + self.config.sigma_f**2
+        if self.config.auto_rule == "band":
+            inside = bool(np.all(np.abs(point.y - mean) <= self.config.n_sigma * np.sqrt(variance)))
+        else:
+            total = variance + np.asarray(point.sigma) ** 2
+            if np.any(total == 0):
+                inside = bool(np.all(point.y == mean))
+            else:
+                log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
+                inside = bool(log_density > np.log(self.config.density_threshold))
+        return "conditioning" if inside else "elementary"
+
+    def _knots(self, points: list[ViaPoint]) -> Elementary:
+        """The elementary trajectory through ``points`` (sorted from x = 1 to x = 0)."""
+        kind = self.config.elementary
+        if kind == "zero":
+            return ZeroElementary([], self.n_dims)
+        if kind == "linear":
+            return LinearElementary([Knot(p.x) for p in points], self.n_dims)
+        if kind == "optimized":
+            return OptimizedElementary(
+                [Knot(p.x, velocity=p.phase_velocity is not None) for p in points],
+                self.n_dims,
+                demonstrated=self._demonstrated_elementary,
+                order=self.config.optimize_order,
+                n_grid=self.config.optimize_grid,
+            )
+        return MinJerkElementary([self._minjerk_knot(p) for p in points], self.n_dims)
+
+    def _minjerk_knot(self, point: ViaPoint) -> Knot:
+        """Knot whose unfixed derivatives follow the trajectory before this via-point was added.
+
+        Start and goal take the demonstrated mean's velocity and acceleration (which gives
+        h' = y_0 - g of the demonstrated line and h'' = 0; zero without demonstrations).
+        Intermediate via-points take those of the start-goal elementary trajectory at their
+        phase, so the result does not depend on the order of insertion and a via-point on the
+        demonstrated mean leaves the trajectory unchanged (return property).
+        """
+        if point.x in (0.0, 1.0):
+            slope = np.zeros(self.n_dims) if self.demo_start is None else self.demo_start - self.demo_goal
+            velocity, acceleration = slope, np.zeros(self.n_dims)
+        else:
+            x = np.array([point.x])
+            base = self._base_model()
+            weights = self.weight_mean.reshape(self.n_dims, -1).T
+            velocity = (base.mean(x, 1) - self.basis(x, 1) @ weights)[0]
+            acceleration = (base.mean(x, 2) - self.basis(x, 2) @ weights)[0]
+        return Knot(
+            point.x,
+            velocity=point.phase_velocity is not None,
+            acceleration=point.phase_acceleration is not None,
+            reference_velocity=velocity,
+            reference_acceleration=acceleration,
+        )
+
+    def _demonstrated_elementary(self, x: np.ndarray) -> np.ndarray:
+        """H_D: the straight line between the demonstrated mean start and goal, (n, n_dims)."""
+        start = self.demo_start if self.demo_start is not None else self._end_point(1.0).y
+        goal = self.demo_goal if self.demo_goal is not None else self._end_point(0.0).y
+        return goal[None, :] + (start - goal)[None, :] * x[:, None]
+
+    def _has_end_points(self) -> bool:
+        return self.config.elementary == "zero" or self.is_fitted or {0.0, 1.0} <= set(self._points)
+
+    def _end_points(self) -> list[ViaPoint]:
+        if self.config.elementary == "zero":
+            return []
+        return [self._end_point(1.0), self._end_point(0.0)]
+
+    def _base_model(self) -> AffineTrajectory:
+        """Start and goal only, prior weights: the reference for "auto" and for minjerk slopes."""
+        if self._base is None:
+            ends = self._end_points()
+            self._base = AffineTrajectory(
+                self.basis, self._knots(ends), ends, self.weight_mean, self.weight_cov
+            )
+        return self._base
+
+    def _compiled(self) -> AffineTrajectory:
+        if self._model is None:
+            knots = {p.x: p for p in self._end_points()}
+            conditioning = []
+            for point, mode in self._points.values():
+                if mode == "elementary":
+                    knots[point.x] = point
+                else:
+                    conditioning.append(point)
+            ordered = [knots[x] for x in sorted(knots, reverse=True)]
+            self._model = AffineTrajectory(
+                self.basis,
+                self._knots(ordered),
+                ordered,
+                self.weight_mean,
+                self.weight_cov,
+                conditioning,
+            )
+        return self._model
