@@ -437,7 +437,10 @@ class VMP:
         if kind == "zero":
             return ZeroElementary([], self.n_dims)
         if kind == "linear":
-            return LinearElementary([Knot(p.x) for p in points], self.n_dims)
+            return LinearElementary(
+                [Knot(p.x, p.phase_velocity is not None, p.phase_acceleration is not None) for p in points],
+                self.n_dims,
+            )
         if kind == "optimized":
             return OptimizedElementary(
                 [Knot(p.x, velocity=p.phase_velocity is not None) for p in points],
