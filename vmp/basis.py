@@ -184,7 +184,13 @@ class CosineExponentialBasis(Basis):
 
 def basis_from_dict(data: dict[str, Any]) -> Basis:
     """Rebuild a basis written by ``Basis.to_dict``."""
-    kinds = {"squared_exponential": SquaredExponentialBasis, "cosine_exponential": CosineExponentialBasis}
+    from vmp.lwr import DmpBasis
+
+    kinds: dict[str, type[Basis]] = {
+        "squared_exponential": SquaredExponentialBasis,
+        "cosine_exponential": CosineExponentialBasis,
+        "dmp": DmpBasis,
+    }
     kind = data.get("kind")
     if kind not in kinds:
         raise ConfigError(f"basis kind must be one of {sorted(kinds)}, got {kind!r}")

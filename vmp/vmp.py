@@ -144,11 +144,13 @@ class VMP:
     # ------------------------------------------------------------------ via-points
     def set_start(self, y: npt.ArrayLike, sigma: npt.ArrayLike = 0.0) -> str:
         """Set the start (the via-point at x = 1). Returns the insertion mode used."""
-        return self.add_via_point(ViaPoint(1.0, vector("start", y, self.n_dims), np.asarray(sigma, dtype=float)))
+        point = ViaPoint(1.0, vector("start", y, self.n_dims), np.asarray(sigma, dtype=float))
+        return self.add_via_point(point)
 
     def set_goal(self, y: npt.ArrayLike, sigma: npt.ArrayLike = 0.0) -> str:
         """Set the goal (the via-point at x = 0). Returns the insertion mode used."""
-        return self.add_via_point(ViaPoint(0.0, vector("goal", y, self.n_dims), np.asarray(sigma, dtype=float)))
+        point = ViaPoint(0.0, vector("goal", y, self.n_dims), np.asarray(sigma, dtype=float))
+        return self.add_via_point(point)
 
     def add_via_point(self, point: ViaPoint, mode: str = "auto") -> str:
         """Insert a via-point; one at the phase of an existing via-point replaces it.
@@ -333,7 +335,8 @@ class VMP:
             "demo_start": None if self.demo_start is None else self.demo_start.tolist(),
             "demo_goal": None if self.demo_goal is None else self.demo_goal.tolist(),
             "via_points": [
-                {"point": p.to_dict(), "mode": m, "automatic": p.x in self._automatic} for p, m in self.via_points
+                {"point": p.to_dict(), "mode": m, "automatic": p.x in self._automatic}
+                for p, m in self.via_points
             ],
             "state_x": self._state_x,
         }

@@ -73,7 +73,7 @@ def test_auto_rule_band_and_density(demos: list) -> None:
 def test_outside_via_point_goes_elementary_and_its_variance_vanishes(demos: list) -> None:
     """Fig. 3.6: outside the band, h moves to the via-point, and the variance there is reduced."""
     vmp = VMP(2, n_kernels=20).fit(demos)
-    goal = vmp.goal + [3.0, 3.0]
+    goal = vmp.goal + np.array([3.0, 3.0])
     assert vmp.set_goal(goal) == "elementary"
     np.testing.assert_allclose(vmp.mean([0.0])[0], goal, atol=1e-12)
     np.testing.assert_allclose(vmp.std([0.0])[0], 0.0, atol=1e-12)

@@ -14,8 +14,7 @@ normalised regression (eq. 2.14) learned by locally weighted regression (eq. 2.1
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
@@ -23,128 +22,11 @@ import numpy.typing as npt
 from vmp._validate import finite_array, phases, positive, vector
 from vmp.basis import Basis
 from vmp.demos import to_phase
-from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ShapeError
+from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError
+from vmp.lwr import DmpBasis, IncrementalLWR
 
 INTEGRATORS: tuple[str, ...] = ("euler", "rk4")
-
-
-@dataclass(frozen=True)
-class DmpBasis(Basis):
-    """Squared-exponential kernels in phase (eq. 2.15) centred at evenly spaced times.
-
-    Centre i sits at the phase of time i / (N - 1) of the motion, c_i = final_phase^(i / (N - 1)),
-    so the kernels are dense where the exponential phase moves slowly. Kernel i has the width
-    sigma_i = width_factor * |c_i - c_{i+1}| (the last one copies its neighbour's).
-
-    Attributes:
-        n_kernels: Number of kernels N >= 2.
-        final_phase: Phase x(tau) of the last centre, in (0, 1).
-        width_factor: Width relative to the centre spacing, > 0. Narrow kernels (0.5) keep the
-            local averages of LWR close to the target; wider ones smooth it.
-    """
-
-    n_kernels: int = 50
-    final_phase: float = 0.01
-    width_factor: float = 0.5
-
-    def __post_init__(self) -> None:
-        if not isinstance(self.n_kernels, (int, np.integer)) or self.n_kernels < 2:
-            raise ConfigError(f"n_kernels must be an integer >= 2, got {self.n_kernels!r}")
-        if not 0.0 < float(self.final_phase) < 1.0:
-            raise ConfigError(f"final_phase must lie in (0, 1), got {self.final_phase!r}")
-        positive("width_factor", self.width_factor)
-
-    @property
-    def centres(self) -> np.ndarray:
-        """(n_kernels,) centres from 1 down to final_phase."""
-        return float(self.final_phase) ** np.linspace(0.0, 1.0, self.n_kernels)
-
-    @property
-    def sigmas(self) -> np.ndarray:
-        """(n_kernels,) kernel standard deviations in phase units."""
-        spacing = -np.diff(self.centres)
-        return self.width_factor * np.append(spacing, spacing[-1])
-
-    def __call__(self, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
-        if order not in (0, 1, 2):
-            raise ConfigError(f"derivative order must be 0, 1 or 2, got {order!r}")
-        inv_var = 1.0 / self.sigmas**2  # (N,)
-        diff = np.atleast_1d(np.asarray(x, dtype=float))[:, None] - self.centres  # (n, N)
-        psi = np.exp(-0.5 * inv_var * diff**2)
-        if order == 0:
-            return psi
-        if order == 1:
-            return -inv_var * diff * psi
-        return (inv_var**2 * diff**2 - inv_var) * psi
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "kind": "dmp",
-            "n_kernels": int(self.n_kernels),
-            "final_phase": float(self.final_phase),
-            "width_factor": float(self.width_factor),
-        }
-
-
-class IncrementalLWR:
-    """Locally weighted regression of f(x) with one constant per kernel (eq. 2.17-2.22).
-
-    Keeps for every kernel k its weight w_k and kernel mass S_k = sum_t psi_k(x_t) = 1 / P_k.
-    A batch of samples updates w_k += sum_j psi_k(x_j) (f_j - w_k) / S_k,new, which for one
-    sample is eq. 2.19 / 2.22 and after any sequence of batches equals the batch solution 2.18.
-
-    Args:
-        basis: Kernels psi_k (unnormalised; any :class:`Basis`, e.g. on an angle for a periodic
-            motion).
-        n_dims: Number of output dimensions.
-        prior: Initial kernel mass 1 / P_0 >= 0. 0 gives exactly eq. 2.18; the thesis starts
-            from P_0 = 1 (prior 1), which shrinks w_k by S_k / (1 + S_k) towards 0.
-    """
-
-    def __init__(self, basis: Basis, n_dims: int = 1, prior: float = 0.0) -> None:
-        if not isinstance(n_dims, (int, np.integer)) or n_dims < 1:
-            raise ConfigError(f"n_dims must be an integer >= 1, got {n_dims!r}")
-        self.basis = basis
-        self.n_dims = int(n_dims)
-        self._mass = np.full(basis.n_kernels, positive("prior", prior, allow_zero=True))
-        self._weights = np.zeros((basis.n_kernels, self.n_dims))
-
-    @property
-    def weights(self) -> np.ndarray:
-        """(n_kernels, n_dims) copy of the weights w."""
-        return self._weights.copy()
-
-    @property
-    def kernel_mass(self) -> np.ndarray:
-        """(n_kernels,) accumulated kernel activations S_k = 1 / P_k."""
-        return self._mass.copy()
-
-    def update(self, x: npt.ArrayLike, f: npt.ArrayLike) -> None:
-        """Add samples (x_j, f_j).
-
-        Args:
-            x: Phase (scalar) or (m,) phases.
-            f: (n_dims,) target for one phase, or (m, n_dims) targets.
-        """
-        x = np.atleast_1d(finite_array("x", x))
-        f = finite_array("f", f)
-        if x.ndim != 1:
-            raise ShapeError(f"x must be a scalar or a 1-D array, got shape {x.shape}")
-        if f.ndim <= 1 and (x.size == 1 or self.n_dims == 1) and f.size == x.size * self.n_dims:
-            f = f.reshape(x.size, self.n_dims)
-        if f.shape != (x.size, self.n_dims):
-            raise ShapeError(f"f must have shape ({x.size}, {self.n_dims}) for {x.size} phases, got {f.shape}")
-        psi = self.basis(x)  # (m, N)
-        self._mass = self._mass + psi.sum(axis=0)
-        step = psi.T @ f - psi.sum(axis=0)[:, None] * self._weights  # (N, n_dims)
-        has_data = self._mass > 0
-        self._weights[has_data] += step[has_data] / self._mass[has_data, None]
-
-    def predict(self, x: npt.ArrayLike) -> np.ndarray:
-        """(m, n_dims) normalised kernel regression f(x) = sum psi_k w_k / sum psi_k (eq. 2.14)."""
-        psi = self.basis(np.atleast_1d(finite_array("x", x)))  # (m, N)
-        total = psi.sum(axis=1, keepdims=True)
-        return np.divide(psi @ self._weights, total, out=np.zeros((psi.shape[0], self.n_dims)), where=total > 0)
+_Primitive = TypeVar("_Primitive", bound="DynamicalPrimitive")
 
 
 class Rollout(NamedTuple):
@@ -167,7 +49,13 @@ class DmpState(NamedTuple):
 
 
 def _advance(
-    y: np.ndarray, yd: np.ndarray, attractor: tuple[np.ndarray, ...], h: float, c: float, d: float, method: str
+    y: np.ndarray,
+    yd: np.ndarray,
+    attractor: tuple[np.ndarray, ...],
+    h: float,
+    c: float,
+    d: float,
+    method: str,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One step of y_dd = c (a - y) - d y_d with a at the step's start, middle and end."""
     a0, a_mid, a1 = attractor
@@ -215,7 +103,7 @@ class DynamicalPrimitive(ABC):
         if not isinstance(n_dims, (int, np.integer)) or n_dims < 1:
             raise ConfigError(f"n_dims must be an integer >= 1, got {n_dims!r}")
         if basis is not None and n_kernels is not None:
-            raise ConfigError(f"give either basis or n_kernels, got both ({basis!r}, {n_kernels!r})")
+            raise ConfigError(f"give either basis or n_kernels, not both; got {basis!r} and {n_kernels!r}")
         if not 0.0 < float(final_phase) < 1.0:
             raise ConfigError(f"final_phase must lie in (0, 1), got {final_phase!r}")
         self.n_dims = int(n_dims)
@@ -237,7 +125,7 @@ class DynamicalPrimitive(ABC):
     def _attractor(self, x: np.ndarray) -> np.ndarray:
         """(n, n_dims) attractor a(x) of the spring at the phases ``x``."""
 
-    def fit(self, t: npt.ArrayLike, y: npt.ArrayLike) -> DynamicalPrimitive:
+    def fit(self: _Primitive, t: npt.ArrayLike, y: npt.ArrayLike) -> _Primitive:
         """Learn from one demonstration; start, goal and duration become the demonstrated ones.
 
         Velocities and accelerations are finite differences (np.gradient) on the time stamps.
@@ -250,7 +138,8 @@ class DynamicalPrimitive(ABC):
             self.
         """
         demo = to_phase([(t, y)], self.n_dims)[0]
-        times = np.asarray(t, dtype=float) - float(np.asarray(t, dtype=float)[0])
+        times = np.asarray(t, dtype=float)
+        times = times - times[0]
         yd = np.gradient(demo.y, times, axis=0)
         ydd = np.gradient(yd, times, axis=0)
         self._tau, self._start, self._goal = demo.duration, demo.y[0].copy(), demo.y[-1].copy()
@@ -287,6 +176,7 @@ class DynamicalPrimitive(ABC):
 
     @duration.setter
     def duration(self, value: float) -> None:
+        self._fitted()
         self._tau = positive("duration", value)
 
     def set_start(self, y0: npt.ArrayLike) -> None:
@@ -301,7 +191,7 @@ class DynamicalPrimitive(ABC):
 
     def phase(self, t: npt.ArrayLike) -> np.ndarray:
         """(n,) phases x = exp(-alpha_x t / tau) of the times ``t`` >= 0 in [s]."""
-        return np.exp(-self.alpha_x * np.atleast_1d(np.asarray(t, dtype=float)) / self._tau)
+        return np.exp(-self.alpha_x * np.atleast_1d(finite_array("t", t)) / self._tau)
 
     def forcing(self, x: npt.ArrayLike) -> np.ndarray:
         """(n, n_dims) learned f(x) (eq. 2.14), held at its x = final_phase value below it."""
@@ -330,18 +220,22 @@ class DynamicalPrimitive(ABC):
             times = np.linspace(0.0, self._tau, int(t))
         else:
             times = finite_array("t", t, ndim=1)
-            if times.size < 2 or np.any(np.diff(times) <= 0):
-                raise ConfigError(f"t must hold >= 2 strictly increasing times, got {times.tolist()[:5]}...")
+            if times.size < 2:
+                raise ConfigError(f"t must hold at least 2 times, got {times.size}")
+            if np.any(np.diff(times) <= 0):
+                i = int(np.argmax(np.diff(times) <= 0))
+                raise ConfigError(f"t must be strictly increasing, got t[{i}]={times[i]} then {times[i + 1]}")
         elapsed = times - times[0]
         h = np.diff(elapsed)
-        a = self._attractor(self.phase(elapsed))  # (n, n_dims)
+        x = self.phase(elapsed)
+        a = self._attractor(x)  # (n, n_dims)
         a_mid = self._attractor(self.phase(elapsed[:-1] + 0.5 * h))  # (n - 1, n_dims)
         c, d = self._gains()
         y, yd = np.empty_like(a), np.zeros_like(a)
         y[0] = self._start
         for i in range(h.size):
             y[i + 1], yd[i + 1] = _advance(y[i], yd[i], (a[i], a_mid[i], a[i + 1]), h[i], c, d, method)
-        return Rollout(times, self.phase(elapsed), y, yd, c * (a - y) - d * yd)
+        return Rollout(times, x, y, yd, c * (a - y) - d * yd)
 
     def initial_state(self) -> DmpState:
         """State at rest at the start, x = 1."""
@@ -401,8 +295,8 @@ class DMP(DynamicalPrimitive):
         if np.any(np.abs(amplitude) <= tiny):
             dim = int(np.argmax(np.abs(amplitude) <= tiny))
             raise DemonstrationError(
-                f"DMP cannot learn dimension {dim}: its goal equals its start (g - y0 = {amplitude[dim]:.3g}) "
-                "and f_target (eq. 2.16) divides by g - y0; use BioDMP"
+                f"DMP cannot learn dimension {dim}: its goal equals its start "
+                f"(g - y0 = {amplitude[dim]:.3g}) and f_target (eq. 2.16) divides by g - y0; use BioDMP"
             )
         tau, k, d = self._tau, self.stiffness, self.damping
         spring = k * (self._goal - y) - d * tau * yd  # (n, n_dims)

@@ -48,9 +48,14 @@ class ProMP:
         if not isinstance(n_dims, (int, np.integer)) or n_dims < 1:
             raise ConfigError(f"n_dims must be an integer >= 1, got {n_dims!r}")
         if basis is not None and (n_kernels is not None or width is not None):
-            raise ConfigError(f"give either basis or n_kernels / width, got basis={basis!r} and both")
+            raise ConfigError(
+                f"give either basis or n_kernels / width, not both; got basis={basis!r}, "
+                f"n_kernels={n_kernels!r}, width={width!r}"
+            )
         self.n_dims = int(n_dims)
-        self.basis = basis or SquaredExponentialBasis(20 if n_kernels is None else n_kernels, width=width, normalized=True)
+        self.basis = basis or SquaredExponentialBasis(
+            20 if n_kernels is None else n_kernels, width=width, normalized=True
+        )
         self.regularization = positive("regularization", regularization, allow_zero=True)
         self._mean: np.ndarray | None = None
         self._cov = np.zeros((0, 0))
@@ -148,17 +153,24 @@ class ProMP:
         Raises:
             ViaPointError: A hard via-point where the distribution has no variance.
         """
+        self._fitted()
         xs = phases("x", x)
         values = finite_array("y", y)
         if values.ndim <= 1 and (xs.size == 1 or self.n_dims == 1) and values.size == xs.size * self.n_dims:
             values = values.reshape(xs.size, self.n_dims)
         if values.shape != (xs.size, self.n_dims):
-            raise ShapeError(f"y must have shape ({xs.size}, {self.n_dims}) for {xs.size} phases, got {values.shape}")
+            raise ShapeError(
+                f"y must have shape ({xs.size}, {self.n_dims}) for {xs.size} phases, got {values.shape}"
+            )
         try:
             sigmas = np.broadcast_to(finite_array("sigma", sigma), values.shape)
         except ValueError as error:
-            raise ShapeError(f"sigma must broadcast to {values.shape}, got shape {np.shape(sigma)}") from error
-        return self.condition_on([ViaPoint(xi, yi, si) for xi, yi, si in zip(xs, values, sigmas, strict=True)])
+            raise ShapeError(
+                f"sigma must broadcast to {values.shape}, got shape {np.shape(sigma)}"
+            ) from error
+        return self.condition_on(
+            [ViaPoint(xi, yi, si) for xi, yi, si in zip(xs, values, sigmas, strict=True)]
+        )
 
     def condition_on(self, via_points: Sequence[ViaPoint]) -> ProMP:
         """Return a new ProMP conditioned on all ``via_points`` at once (eq. 2.32).

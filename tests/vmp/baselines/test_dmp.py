@@ -157,7 +157,7 @@ def test_incremental_lwr_with_prior_one_follows_eq_2_21_and_2_22() -> None:
 def test_goal_at_the_start_cannot_be_learned() -> None:
     t, y = demonstration()
     y[-1, 1] = y[0, 1]
-    with pytest.raises(DemonstrationError, match="dimension 1.*use BioDMP"):
+    with pytest.raises(DemonstrationError, match=r"dimension 1: .* use BioDMP"):
         DMP(2).fit(t, y)
 
 
@@ -167,6 +167,8 @@ def test_bad_input_is_rejected(fitted: DMP) -> None:
         DMP(2).rollout()
     with pytest.raises(NotFittedError, match="call fit"):
         DMP(2).set_goal([0.0, 0.0])
+    with pytest.raises(NotFittedError, match="call fit"):
+        DMP(2).duration = 2.0
     with pytest.raises(DemonstrationError, match="at least 2 samples, got 1"):
         DMP(2).fit(t[:1], y[:1])
     with pytest.raises(DemonstrationError, match="strictly increasing"):
@@ -179,8 +181,10 @@ def test_bad_input_is_rejected(fitted: DMP) -> None:
         fitted.set_goal([1.0, 2.0, 3.0])
     with pytest.raises(ConfigError, match="integrator must be one of"):
         fitted.rollout(10, integrator="leapfrog")
-    with pytest.raises(ConfigError, match="strictly increasing times"):
+    with pytest.raises(ConfigError, match=r"strictly increasing, got t\[1\]=0.2 then 0.1"):
         fitted.rollout([0.0, 0.2, 0.1])
+    with pytest.raises(ConfigError, match="at least 2 times, got 1"):
+        fitted.rollout([0.3])
     with pytest.raises(ConfigError, match="number of samples >= 2"):
         fitted.rollout(1)
     with pytest.raises(ConfigError, match="final_phase must lie in"):
