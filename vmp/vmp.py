@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from vmp._validate import phases, positive, vector
+from vmp._validate import finite_array, phases, positive, vector
 from vmp.affine import AffineTrajectory
 from vmp.config import VMPConfig
 from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
@@ -140,6 +140,62 @@ class VMP:
         self.phase = LinearPhase(float(np.mean([d.duration for d in phase_demos])))
         self._invalidate()
         return self
+
+    def demo_weights(self, demos: Sequence[Demonstration]) -> np.ndarray:
+        """Per-demonstration weights w_i (eq. 3.7 / 4.10), without changing the model.
+
+        The training data of the generalizers of ch. 4: each demo's weights relative to its own
+        straight line from start to goal (or h = 0 for the "zero" elementary).
+
+        Returns:
+            (n_demos, n_dims * n_kernels) weights, dimension-major.
+        """
+        rows = []
+        for demo in to_phase(demos, self.n_dims):
+            elementary = np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
+            weights = regress_weights(self.basis, demo.x, demo.y - elementary, self.config.regularization)
+            rows.append(weights.T.ravel())
+        return np.stack(rows)
+
+    def set_weight_distribution(self, mean: npt.ArrayLike, cov: npt.ArrayLike | None = None) -> None:
+        """Replace the learned weight distribution (e.g. by a generalizer's prediction).
+
+        Args:
+            mean: (n_dims * n_kernels,) weight mean, dimension-major.
+            cov: (n_dims * n_kernels,)^2 covariance, or None for zero (a deterministic f).
+        """
+        size = self.n_dims * self.config.n_kernels
+        mean = vector("weight mean", mean, size)
+        cov = np.zeros((size, size)) if cov is None else finite_array("weight covariance", cov, ndim=2)
+        if cov.shape != (size, size):
+            raise ShapeError(f"weight covariance must have shape ({size}, {size}), got {cov.shape}")
+        self.weight_mean, self.weight_cov = mean, 0.5 * (cov + cov.T)
+        self.n_demos = max(self.n_demos, 1)
+        self._solve()
+
+    def mean_for_weights(self, weights: npt.ArrayLike, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
+        """Trajectories for many weight vectors at once, through the current via-points.
+
+        Elementary via-points (start and goal included) are met exactly for every weight
+        vector; conditioning via-points are ignored (they act on the distribution).
+
+        Args:
+            weights: (m, n_dims * n_kernels) weight vectors, dimension-major.
+            x: (n,) phases.
+            order: Phase derivative order 0, 1 or 2.
+
+        Returns:
+            (m, n, n_dims) trajectories.
+        """
+        w = finite_array("weights", weights)
+        w = w[None, :] if w.ndim == 1 else w
+        n_kernels = self.config.n_kernels
+        if w.ndim != 2 or w.shape[1] != self.n_dims * n_kernels:
+            raise ShapeError(f"weights must have shape (m, {self.n_dims * n_kernels}), got {w.shape}")
+        offset, rows = self._compiled().rows(phases("x", x), self._order(order))
+        phi = rows[:, :n_kernels]  # (n, N)
+        stacked = w.reshape(w.shape[0], self.n_dims, n_kernels)  # (m, D, N)
+        return offset[None] + np.einsum("xk,mdk->mxd", phi, stacked)
 
     # ------------------------------------------------------------------ via-points
     def set_start(self, y: npt.ArrayLike, sigma: npt.ArrayLike = 0.0) -> str:

@@ -224,3 +224,22 @@ def test_untrained_vmp_gives_a_minimum_jerk_line() -> None:
     s = 1 - X
     profile = 10 * s**3 - 15 * s**4 + 6 * s**5
     np.testing.assert_allclose(vmp.mean(X), profile[:, None] * [1.0, 2.0, 3.0], atol=1e-12)
+
+
+def test_weights_for_generalization(demos: list) -> None:
+    """Per-demo weights reproduce each demo; trajectories from many weights meet start and goal."""
+    vmp = VMP(2, n_kernels=20, elementary="linear").fit(demos)
+    weights = vmp.demo_weights(demos)
+    assert weights.shape == (len(demos), 40)
+    np.testing.assert_allclose(weights.mean(axis=0), vmp.weight_mean, atol=1e-12)
+    t, y = demos[2]
+    vmp.set_start(y[0])
+    vmp.set_goal(y[-1])
+    x = 1.0 - t / t[-1]
+    batch = vmp.mean_for_weights(weights, x)
+    assert batch.shape == (len(demos), x.size, 2)
+    assert np.abs(batch[2] - y).max() < 0.05  # the demo itself, from its own weights
+    np.testing.assert_allclose(batch[:, 0], np.broadcast_to(y[0], (len(demos), 2)), atol=1e-12)
+    np.testing.assert_allclose(batch[:, -1], np.broadcast_to(y[-1], (len(demos), 2)), atol=1e-12)
+    vmp.set_weight_distribution(weights[2])
+    np.testing.assert_allclose(vmp.mean(x), batch[2], atol=1e-12)

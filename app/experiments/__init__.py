@@ -1,0 +1,1 @@
+"""The thesis's experiments as commands: ``vmp-studio experiment NAME --seed S --out DIR``."""
