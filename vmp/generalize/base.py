@@ -55,7 +55,7 @@ class Mixture:
     def sample(self, n: int, rng: SeedLike = None) -> np.ndarray:
         """(m, n, n_params) draws: a component by its weight, then its Gaussian."""
         generator = as_generator(rng)
-        m, k, d = self.means.shape
+        m, _, d = self.means.shape
         cumulative = np.cumsum(self.weights, axis=1)
         picks = (generator.random((m, n, 1)) > cumulative[:, None, :-1]).sum(axis=2)  # (m, n)
         rows = np.arange(m)[:, None]
