@@ -250,9 +250,13 @@ class OptimizedElementary(_Segmented):
             raise ConfigError(f"optimized elementary n_grid must be >= {2 * order + 2}, got {n_grid}")
         if any(knot.acceleration for knot in self.knots):
             raise ConfigError("the 'optimized' elementary trajectory cannot fix accelerations")
+        # A knot replaces its nearest grid point, so no interval is shorter than half the
+        # spacing (unless two knots are that close): short intervals make A ill-conditioned.
         grid = np.linspace(0.0, 1.0, n_grid)
-        near = np.abs(grid[:, None] - self.x_knots[None, :]).min(axis=1) < 1e-6
-        grid = np.unique(np.concatenate([grid[~near], self.x_knots]))  # ascending
+        nearest = np.abs(grid[:, None] - self.x_knots[None, :]).argmin(axis=0)
+        taken = np.zeros(n_grid, dtype=bool)
+        taken[nearest] = True
+        grid = np.unique(np.concatenate([grid[~taken], self.x_knots]))  # ascending
         degree = 2 * order - 1
         operator = self._difference_operator(grid, order)
         a = operator.T @ operator
@@ -267,9 +271,10 @@ class OptimizedElementary(_Segmented):
                 constraints[row] = slope(self.x_knots[k])
         h_demo = np.asarray(demonstrated(grid), dtype=float)
         n, m = grid.size, len(layout)
-        kkt = np.block([[a, constraints.T], [constraints, np.zeros((m, m))]])
+        scale = np.abs(a).max()  # balances the constraint rows against A (same solution H)
+        kkt = np.block([[a, scale * constraints.T], [scale * constraints, np.zeros((m, m))]])
         rhs = np.zeros((n + m, m + n_dims))
-        rhs[n:, :m] = np.eye(m)
+        rhs[n:, :m] = scale * np.eye(m)
         rhs[:n, m:] = a @ h_demo
         solution = scipy.linalg.solve(kkt, rhs)[:n]  # (n_grid, m + n_dims) = [P | q]
         self._spline = scipy.interpolate.make_interp_spline(grid, solution, k=degree)
