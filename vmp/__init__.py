@@ -38,5 +38,6 @@ __all__ = [
     "SquaredExponentialBasis",
     "VMPConfig",
     "ViaPoint",
+    "ViaPointError",
     "VmpError",
 ]

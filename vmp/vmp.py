@@ -152,7 +152,9 @@ class VMP:
         """
         rows = []
         for demo in to_phase(demos, self.n_dims):
-            elementary = np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
+            elementary = (
+                np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
+            )
             weights = regress_weights(self.basis, demo.x, demo.y - elementary, self.config.regularization)
             rows.append(weights.T.ravel())
         return np.stack(rows)

@@ -130,7 +130,7 @@ def test_start_and_goal_are_never_conditioned(vmp: VMP) -> None:
 
 
 def test_removing_a_missing_via_point(vmp: VMP) -> None:
-    with pytest.raises(ViaPointError, match="no via-point at phase 0.3"):
+    with pytest.raises(ViaPointError, match=r"no via-point at phase 0\.3"):
         vmp.remove_via_point(0.3)
 
 
