@@ -19,7 +19,10 @@ from vmp.exceptions import (
     ViaPointError,
     VmpError,
 )
+from vmp.orientation import OrientationVMP
+from vmp.periodic import PeriodicVMP
 from vmp.phase import LinearPhase
+from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 from vmp.viapoint import ViaPoint
 from vmp.vmp import VMP
 
@@ -31,11 +34,15 @@ __all__ = [
     "LinearPhase",
     "NonFiniteError",
     "NotFittedError",
+    "OrientationVMP",
+    "PeriodicVMP",
     "PhaseRangeError",
+    "PoseViaPoint",
     "QuaternionError",
     "SerializationError",
     "ShapeError",
     "SquaredExponentialBasis",
+    "TaskSpaceVMP",
     "VMPConfig",
     "ViaPoint",
     "ViaPointError",

@@ -28,14 +28,17 @@ def check_unit(q: npt.ArrayLike, name: str = "quaternion", tolerance: float = UN
     """
     array = finite_array(name, q)
     if array.ndim == 0 or array.shape[-1] != 4:
-        raise QuaternionError(f"{name} must have shape (..., 4) in (w, x, y, z) order, got shape {array.shape}")
+        raise QuaternionError(
+            f"{name} must have shape (..., 4) in (w, x, y, z) order, got shape {array.shape}"
+        )
     norm = np.linalg.norm(array, axis=-1)
     bad = np.abs(norm - 1.0) > tolerance
     if np.any(bad):
         index = tuple(int(i) for i in np.argwhere(bad)[0]) if norm.ndim else ()
         where = f" at index {index}" if index else ""
         raise QuaternionError(
-            f"{name} must be a unit quaternion (norm 1 within {tolerance:g}), got norm {norm[index]:.9g}{where}"
+            f"{name} must be a unit quaternion (norm 1 within {tolerance:g}), "
+            f"got norm {norm[index]:.9g}{where}"
         )
     return array
 

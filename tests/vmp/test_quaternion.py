@@ -32,7 +32,9 @@ def test_multiply_composes_rotations_like_scipy() -> None:
     p, q = random_quaternions(50, 1), random_quaternions(50, 2)
     same_rotation(quat.multiply(p, q), from_scipy(to_scipy(p) * to_scipy(q)))
     points = np.random.default_rng(3).standard_normal((50, 3))
-    rotated = quat.multiply(quat.multiply(p, np.concatenate([np.zeros((50, 1)), points], 1)), quat.conjugate(p))
+    rotated = quat.multiply(
+        quat.multiply(p, np.concatenate([np.zeros((50, 1)), points], 1)), quat.conjugate(p)
+    )
     np.testing.assert_allclose(rotated[:, 1:], to_scipy(p).apply(points), atol=1e-12)
 
 
@@ -40,7 +42,9 @@ def test_inverse_conjugate_and_normalize() -> None:
     q = random_quaternions(20)
     same_rotation(quat.multiply(q, quat.conjugate(q)), np.tile(quat.IDENTITY, (20, 1)))
     scaled = 3.0 * q
-    np.testing.assert_allclose(quat.multiply(scaled, quat.inverse(scaled)), np.tile(quat.IDENTITY, (20, 1)), atol=1e-12)
+    np.testing.assert_allclose(
+        quat.multiply(scaled, quat.inverse(scaled)), np.tile(quat.IDENTITY, (20, 1)), atol=1e-12
+    )
     np.testing.assert_allclose(np.linalg.norm(quat.normalize(scaled), axis=1), 1.0, atol=1e-15)
     with pytest.raises(QuaternionError, match="zero quaternion"):
         quat.normalize([0.0, 0.0, 0.0, 0.0])
@@ -50,7 +54,7 @@ def test_check_unit_names_the_norm_and_shape() -> None:
     quat.check_unit(random_quaternions(5))
     with pytest.raises(QuaternionError, match=r"got norm 2 at index \(1,\)"):
         quat.check_unit([[1.0, 0, 0, 0], [2.0, 0, 0, 0]])
-    with pytest.raises(QuaternionError, match="got norm 0.5"):
+    with pytest.raises(QuaternionError, match=r"got norm 0\.5"):
         quat.check_unit([0.5, 0, 0, 0], name="goal")
     with pytest.raises(QuaternionError, match=r"shape \(\.\.\., 4\).*got shape \(3,\)"):
         quat.check_unit([1.0, 0, 0])

@@ -1,0 +1,533 @@
+"""The orientation VMP (thesis sec. 3.2.4): unit-quaternion trajectories y(x) = h(x) * f(x).
+
+Quaternions are (w, x, y, z); y, h and f are unit quaternions and * is the Hamilton product
+(eq. 3.21).
+
+Shape modulation f. Three linear models v(x) = psi(x)^T W, W (N, 3), give the vector part
+(q_x, q_y, q_z) of f; q_w = sqrt(max(0, 1 - |v|^2)) follows from the unit norm (eq. 3.25). Every
+demonstration has f(1) = identity, and fit() rejects demonstrations whose offset turns 180
+degrees or more (q_w <= 0), so q_w stays positive and continuous: the sign of f never jumps.
+Where a model or a sample overshoots |v| > 1, f = (0, v / |v|). The weights follow a Gaussian
+with the empirical mean and 1/M covariance of the demonstrations (one demo: zero covariance),
+stacked component-major (entry j N + i is kernel i of component j) with a full covariance
+across the three components (the thesis assumes them independent; the full one keeps the
+correlations between axes and reduces to it when there are none).
+
+Elementary trajectory h. SLERP segments (eq. 3.22) between adjacent virtual via-points
+q_k = y_k * f(x_k)^-1 (eq. 3.23) - start (x = 1), elementary via-points, goal (x = 0) - with
+their signs chained so that h never jumps. The progress alpha over a segment is a function
+of the local parameter s = (x_k - x) / (x_k - x_k+1) in [0, 1]:
+
+* "linear": alpha = s, constant angular speed.
+* "quintic" (eq. 3.24): a quintic with alpha(0) = 0, alpha(1) = 1 whose rotation rate along
+  the arc and its derivative at both ends equal those of the reference, the start-goal
+  elementary trajectory at that phase (the trajectory before any intermediate via-point, so
+  the result does not depend on the insertion order). The reference is the rest-to-rest
+  quintic 10 s^3 - 15 s^4 + 6 s^5 (zero rate and acceleration at x = 1 and x = 0: the demos'
+  own start and end velocities are carried by f). The thesis allows zero acceleration at
+  via-points; matching the reference's acceleration instead gives the return property
+  exactly: a via-point on the mean leaves the trajectory unchanged. The angular speed of h is
+  continuous at every via-point; its rotation axis turns there unless the via-point lies on
+  the arc of its neighbours, which piecewise SLERP cannot avoid at a non-zero speed.
+
+Via-points. mode "elementary" (the thesis's recommendation for orientation; "auto" picks it)
+moves the virtual via-points of h: exact and hard. mode "conditioning" conditions the weights
+on the vector part of h(x*)^-1 q* (eq. 3.19) with a noise of (sigma / 2)^2 per component
+(sigma in [rad]; the vector part is half the rotation vector to first order). f at the knots
+(start, goal, elementary via-points) defines h, so this constraint is nonlinear in the weights;
+iterated linearised conditioning (``OrientationVMP._condition``) meets start, goal and every
+via-point together, exactly for the mean.
+
+Samples. Every sample of the weights has its own h through its own f at the knots (as the
+position VMP's virtual via-points y* - f(x*)), so each sample passes exactly through start,
+goal and the elementary via-points, and through hard conditioning via-points to first order in
+its deviation from the mean. ``std`` is the matching first-order spread.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from vmp import quaternion as quat
+from vmp._validate import phases, positive
+from vmp.basis import Basis, SquaredExponentialBasis, basis_from_dict
+from vmp.demos import Demonstration, regress_weights, to_phase, weight_statistics
+from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ViaPointError
+from vmp.gaussian import condition
+from vmp.gaussian import sample as sample_gaussian
+from vmp.phase import LinearPhase
+from vmp.serialization import check_format, read_npz, write_npz
+from vmp.viapoint import ViaPoint, check_mode
+
+PROGRESS_KINDS: tuple[str, ...] = ("linear", "quintic")
+_LINEAR = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
+_REST_TO_REST = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+_MAX_ITERATIONS = 200
+_STEP = 1e-5  # central-difference step on the vector part of f (error ~1e-11 at the knots)
+_FORMAT = "vmp.OrientationVMP"
+
+
+def _polynomial(coef: np.ndarray, s: np.ndarray, order: int) -> np.ndarray:
+    """Value (order 0) or s-derivative (1, 2) of polynomials with coefficients (..., 6) at s (...)."""
+    for _ in range(order):
+        coef = coef[..., 1:] * np.arange(1, coef.shape[-1])
+    return np.sum(coef * s[..., None] ** np.arange(coef.shape[-1]), axis=-1)
+
+
+def _quintic(v0: np.ndarray, a0: np.ndarray, v1: np.ndarray, a1: np.ndarray) -> np.ndarray:
+    """(..., 6) coefficients of alpha(s): alpha(0) = 0, alpha(1) = 1, alpha' = v, alpha'' = a at the ends."""
+    return np.stack(
+        [
+            np.zeros_like(v0),
+            v0,
+            0.5 * a0,
+            10.0 - 6.0 * v0 - 4.0 * v1 - 0.5 * (3.0 * a0 - a1),
+            -15.0 + 8.0 * v0 + 7.0 * v1 + 0.5 * (3.0 * a0 - 2.0 * a1),
+            6.0 - 3.0 * (v0 + v1) + 0.5 * (a1 - a0),
+        ],
+        axis=-1,
+    )
+
+
+def _unit_offset(v: np.ndarray) -> np.ndarray:
+    """(..., 4) offset quaternions f = (sqrt(max(0, 1 - |v|^2)), v), or (0, v / |v|) where |v| > 1."""
+    squared = np.sum(v * v, axis=-1, keepdims=True)
+    scalar = np.sqrt(np.clip(1.0 - squared, 0.0, None))
+    return np.concatenate([scalar, v], axis=-1) / np.sqrt(np.maximum(squared, 1.0))
+
+
+@dataclass(frozen=True)
+class _Elementary:
+    """SLERP segments between K virtual via-points ordered from x = 1 to x = 0 (batched over "...")."""
+
+    xs: np.ndarray  # (K,) phases
+    qs: np.ndarray  # (..., K, 4) virtual via-points, signs chained
+    coef: np.ndarray  # (..., K - 1, 6) progress alpha(s) of each segment
+
+    def __call__(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(..., n, 4) h(x) (order 0) or dh/dx (order 1)."""
+        k = np.clip(np.searchsorted(-self.xs, -x, side="right") - 1, 0, len(self.xs) - 2)
+        delta = self.xs[k] - self.xs[k + 1]
+        s = (self.xs[k] - x) / delta
+        coef, q0, q1 = self.coef[..., k, :], self.qs[..., k, :], self.qs[..., k + 1, :]
+        alpha = _polynomial(coef, s, 0)
+        if order == 0:
+            return quat.slerp(q0, q1, alpha)
+        rate = -_polynomial(coef, s, 1) / delta  # d alpha / dx
+        return quat.slerp(q0, q1, alpha, 1) * rate[..., None]
+
+
+@dataclass(frozen=True)
+class _Model:
+    """A resolved trajectory: knots (start, elementary via-points, goal), h of the mean, weights of f."""
+
+    knots: list[ViaPoint]
+    h: _Elementary
+    mean: np.ndarray
+    cov: np.ndarray
+
+
+class OrientationVMP:
+    """Probabilistic orientation trajectory with exact orientation via-points.
+
+    Args:
+        n_kernels: Kernels per vector component of the default basis (unused if ``basis`` is given).
+        progress: "quintic" (bell-shaped angular speed, default) or "linear" (constant speed).
+        basis: Kernel basis; default squared-exponential with centres from -0.1 to 1.1 (as
+            :class:`vmp.vmp.VMP`).
+        regularization: Ridge lambda >= 0 of the weight regression (eq. 3.7).
+        duration: Duration T in [s] for time derivatives; fit() sets the demos' mean duration.
+    """
+
+    def __init__(
+        self,
+        n_kernels: int = 20,
+        progress: str = "quintic",
+        basis: Basis | None = None,
+        regularization: float = 1e-6,
+        duration: float = 1.0,
+    ) -> None:
+        if progress not in PROGRESS_KINDS:
+            raise ConfigError(f"progress must be one of {list(PROGRESS_KINDS)}, got {progress!r}")
+        self.progress = progress
+        self.basis = basis if basis is not None else SquaredExponentialBasis(n_kernels, -0.1, 1.1)
+        self.regularization = positive("regularization", regularization, allow_zero=True)
+        self.phase = LinearPhase(positive("duration", duration))
+        size = 3 * self.basis.n_kernels
+        self.weight_mean = np.zeros(size)
+        self.weight_cov = np.zeros((size, size))
+        self.demo_start: np.ndarray | None = None
+        self.demo_goal: np.ndarray | None = None
+        self.n_demos = 0
+        self._points: dict[float, tuple[ViaPoint, str]] = {}
+        self._model: _Model | None = None
+
+    @property
+    def duration(self) -> float:
+        """Duration T in [s]; the temporal factor that scales speed."""
+        return self.phase.duration
+
+    @duration.setter
+    def duration(self, value: float) -> None:
+        self.phase = LinearPhase(positive("duration", value))
+
+    @property
+    def is_fitted(self) -> bool:
+        return self.n_demos > 0
+
+    @property
+    def start(self) -> np.ndarray:
+        """(4,) start orientation in use."""
+        return self._end_point(1.0).y.copy()
+
+    @property
+    def goal(self) -> np.ndarray:
+        """(4,) goal orientation in use."""
+        return self._end_point(0.0).y.copy()
+
+    @property
+    def via_points(self) -> list[tuple[ViaPoint, str]]:
+        """User via-points (start and goal when set) with the mode used, by phase from 1 to 0."""
+        return [self._points[x] for x in sorted(self._points, reverse=True)]
+
+    def fit(self, demos: Sequence[Demonstration]) -> OrientationVMP:
+        """Learn the weight distribution of f from demonstrations.
+
+        Args:
+            demos: List of ``(t, q)`` pairs, t (n_steps,) in [s] strictly increasing, q
+                (n_steps, 4) unit quaternions (signs may jump: they are made continuous).
+
+        Returns:
+            self; start and goal default to the demos' mean start and goal, the duration to
+            their mean duration. Via-points already added are kept.
+
+        Raises:
+            QuaternionError: A quaternion is not of unit norm.
+            DemonstrationError: A demonstration turns 180 degrees or more away from the SLERP
+                between its start and goal (f could not keep q_w > 0).
+        """
+        weights, starts, goals = [], [], []
+        phase_demos = to_phase(demos, 4, value_name="q")
+        for i, demo in enumerate(phase_demos):
+            q = quat.make_continuous(quat.check_unit(demo.y, f"demo {i} q"))
+            h = quat.slerp(q[0], q[-1], self._reference_progress(1.0 - demo.x))  # (n, 4)
+            offset = quat.multiply(quat.conjugate(h), q)  # f_i: continuous as h and q are, f_i(1) = 1
+            if offset[:, 0].min() <= 0.0:
+                raise DemonstrationError(
+                    f"demo {i} turns 180 degrees or more away from the SLERP between its start and goal "
+                    f"(offset q_w falls to {offset[:, 0].min():.3g} at step {int(np.argmin(offset[:, 0]))}); "
+                    "split it into shorter motions"
+                )
+            weights.append(regress_weights(self.basis, demo.x, offset[:, 1:], self.regularization))
+            starts.append(q[0])
+            goals.append(q[-1])
+        self.weight_mean, self.weight_cov = weight_statistics(weights)
+        self.demo_start, self.demo_goal = quat.average(starts), quat.average(goals)
+        self.n_demos = len(phase_demos)
+        self.phase = LinearPhase(float(np.mean([d.duration for d in phase_demos])))
+        self._model = None
+        return self
+
+    def set_start(self, q: npt.ArrayLike) -> str:
+        """Set the start orientation (the via-point at x = 1). Returns the mode used."""
+        return self.add_via_point(ViaPoint(1.0, quat.check_unit(q, "start")))
+
+    def set_goal(self, q: npt.ArrayLike) -> str:
+        """Set the goal orientation (the via-point at x = 0). Returns the mode used."""
+        return self.add_via_point(ViaPoint(0.0, quat.check_unit(q, "goal")))
+
+    def add_via_point(self, point: ViaPoint, mode: str = "elementary") -> str:
+        """Insert an orientation via-point; one at the phase of an existing one replaces it.
+
+        Args:
+            point: ``ViaPoint(x, q)`` with q (4,) a unit quaternion. ``sigma`` is one standard
+                deviation in [rad] (the same for all four entries), only for "conditioning".
+            mode: "elementary" (default; "auto" means the same) or "conditioning".
+
+        Returns:
+            The mode used.
+
+        Raises:
+            QuaternionError: q is not a unit quaternion.
+            ViaPointError: The via-point cannot be met as asked (e.g. conditioning where the
+                learned distribution has no variance); the model is left unchanged.
+        """
+        if not isinstance(point, ViaPoint):
+            raise ViaPointError(f"point must be a ViaPoint, got {type(point).__name__}")
+        quat.check_unit(point.y, "via-point orientation")
+        used = self._resolve_mode(point, check_mode(mode))
+        previous = dict(self._points)
+        self._points[point.x] = (point, used)
+        try:
+            self._model = None
+            if self.is_fitted or {0.0, 1.0} <= self._points.keys():
+                self._compiled()  # check now that the via-point can be met
+        except Exception:
+            self._points, self._model = previous, None
+            raise
+        return used
+
+    def remove_via_point(self, x: float) -> ViaPoint:
+        """Remove and return the via-point at phase ``x`` (start/goal fall back to the demos')."""
+        x = float(phases("x", x)[0])
+        key = next((k for k in self._points if abs(k - x) <= 1e-12), None)
+        if key is None:
+            raise ViaPointError(
+                f"no via-point at phase {x}; via-points are at {sorted(self._points, reverse=True)}"
+            )
+        self._model = None
+        return self._points.pop(key)[0]
+
+    def clear_via_points(self) -> None:
+        """Remove every via-point, start and goal included."""
+        self._points.clear()
+        self._model = None
+
+    def mean(self, x: npt.ArrayLike) -> np.ndarray:
+        """(len(x), 4) mean orientation h(x) * f_mean(x), unit quaternions without sign jumps."""
+        x = phases("x", x)
+        model = self._compiled()
+        return quat.multiply(model.h(x), self._offset(x, model.mean))
+
+    def angular_velocity(self, x: npt.ArrayLike, time: bool = True) -> np.ndarray:
+        """(len(x), 3) world-frame angular velocity of the mean, in [rad/s] or in [rad] per unit phase.
+
+        With ``time=False`` it is 2 vec(dy/dx y^-1); as x decreases in time, it points opposite
+        to the motion's angular velocity, which is that times dx/dt = -1/T.
+        """
+        x = phases("x", x)
+        model = self._compiled()
+        h, f = model.h(x), self._offset(x, model.mean)
+        dy = quat.multiply(model.h(x, 1), f) + quat.multiply(h, self._offset(x, model.mean, 1))
+        omega = quat.angular_velocity(quat.multiply(h, f), dy)
+        return self.phase.to_time_derivative(omega, 1) if time else omega
+
+    def std(self, x: npt.ArrayLike) -> np.ndarray:
+        """(len(x), 3) standard deviation in [rad] of the orientation about the mean.
+
+        Per axis of the rotation vector log(y_mean^-1 y) (body frame of the mean), to first order
+        in the weights; each sample has its own h through its own f at the knots. Zero at start,
+        goal and elementary via-points.
+        """
+        x = phases("x", x)
+        model = self._compiled()
+        xs = model.h.xs
+        f, y = self._offset(x, model.mean), self.mean(x)
+        w, v = np.maximum(f[:, 0], 1e-12)[:, None, None], f[:, 1:]
+        skew = np.zeros((len(x), 3, 3))
+        skew[:, [2, 0, 1], [1, 2, 0]] = v
+        skew -= skew.transpose(0, 2, 1)
+        jac_f = 2.0 * (w * np.eye(3) + v[:, :, None] * v[:, None, :] / w - skew)  # d log / d v(x)
+        rows = np.einsum("jk,na->njka", np.eye(3), self.basis(x)).reshape(len(x), 3, -1)  # (n, 3, 3N)
+
+        def deviation(v_knots: np.ndarray) -> np.ndarray:
+            h = self._elementary(model.knots, v_knots)(x)
+            return quat.log(quat.multiply(quat.conjugate(y), quat.multiply(h, f)))  # (..., n, 3)
+
+        jac_h = self._knot_jacobian(self._vector(xs, model.mean), deviation)  # (n, 3, 3K)
+        gain = jac_f @ rows + jac_h @ self._observation(xs)  # d log / d w, (n, 3, 3N)
+        cov = gain @ model.cov @ gain.transpose(0, 2, 1)
+        return np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
+
+    def sample(self, x: npt.ArrayLike, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
+        """(n, len(x), 4) sampled orientation trajectories (unit, no sign jumps), seeded by ``rng``."""
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
+        x = phases("x", x)
+        model = self._compiled()
+        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        weights = sample_gaussian(model.mean, model.cov, int(n), generator)  # (n, 3N)
+        h = self._elementary(model.knots, self._vector(model.h.xs, weights))  # each sample's own h
+        return quat.multiply(h(x), self._offset(x, weights))
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict of lists and numbers (exact round trip through :meth:`from_dict`)."""
+        return {
+            "format": _FORMAT,
+            "version": 1,
+            "progress": self.progress,
+            "basis": self.basis.to_dict(),
+            "regularization": self.regularization,
+            "duration": self.duration,
+            "n_demos": self.n_demos,
+            "weight_mean": self.weight_mean.tolist(),
+            "weight_cov": self.weight_cov.tolist(),
+            "demo_start": None if self.demo_start is None else self.demo_start.tolist(),
+            "demo_goal": None if self.demo_goal is None else self.demo_goal.tolist(),
+            "via_points": [{"point": p.to_dict(), "mode": m} for p, m in self.via_points],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> OrientationVMP:
+        """Rebuild a model written by :meth:`to_dict`."""
+        check_format(data, _FORMAT, 1)
+        model = cls(
+            progress=data["progress"],
+            basis=basis_from_dict(data["basis"]),
+            regularization=data["regularization"],
+            duration=data["duration"],
+        )
+        model.n_demos = int(data["n_demos"])
+        model.weight_mean = np.asarray(data["weight_mean"], dtype=float).reshape(model.weight_mean.shape)
+        model.weight_cov = np.asarray(data["weight_cov"], dtype=float).reshape(model.weight_cov.shape)
+        for name in ("demo_start", "demo_goal"):
+            setattr(model, name, None if data[name] is None else quat.check_unit(data[name], name))
+        for entry in data["via_points"]:
+            point = ViaPoint.from_dict(entry["point"])
+            model._points[point.x] = (point, check_mode(entry["mode"]))
+        return model
+
+    def save(self, path: str | Path) -> None:
+        """Write the model to an ``.npz`` file (arrays plus a JSON string, no pickle)."""
+        write_npz(path, self.to_dict())
+
+    @classmethod
+    def load(cls, path: str | Path) -> OrientationVMP:
+        """Read a model written by :meth:`save`."""
+        return cls.from_dict(read_npz(path))
+
+    def _reference_progress(self, s: np.ndarray, order: int = 0) -> np.ndarray:
+        """Progress of the start-goal elementary trajectory at s = 1 - x (or its derivatives)."""
+        return _polynomial(_REST_TO_REST if self.progress == "quintic" else _LINEAR, s, order)
+
+    def _vector(self, x: np.ndarray, weights: np.ndarray, order: int = 0) -> np.ndarray:
+        """(..., len(x), 3) vector part v(x) of f, or its x-derivative, for weights (..., 3N)."""
+        coef = weights.reshape(*weights.shape[:-1], 3, self.basis.n_kernels)
+        return np.einsum("na,...ja->...nj", self.basis(x, order), coef)
+
+    def _offset(self, x: np.ndarray, weights: np.ndarray, order: int = 0) -> np.ndarray:
+        """(..., len(x), 4) f(x) (order 0) or df/dx (order 1) for weights (..., 3N)."""
+        v = self._vector(x, weights)
+        if order == 0:
+            return _unit_offset(v)
+        scalar = np.sqrt(np.clip(1.0 - np.sum(v * v, axis=-1, keepdims=True), 0.0, None))
+        dv = self._vector(x, weights, 1)
+        dscalar = np.divide(
+            -np.sum(v * dv, axis=-1, keepdims=True), scalar, out=np.zeros_like(scalar), where=scalar > 0
+        )
+        return np.concatenate([dscalar, dv], axis=-1)
+
+    def _observation(self, x: np.ndarray) -> np.ndarray:
+        """(3 len(x), 3N) map from the weights to v(x), component-major rows."""
+        return np.kron(np.eye(3), self.basis(x))
+
+    def _end_point(self, x: float) -> ViaPoint:
+        if x in self._points:
+            return self._points[x][0]
+        demo = self.demo_start if x == 1.0 else self.demo_goal
+        if demo is None:
+            name = "start" if x == 1.0 else "goal"
+            raise NotFittedError(f"the orientation VMP has no {name}: call fit() or set_{name}() first")
+        return ViaPoint(x, demo)
+
+    def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
+        if point.phase_velocity is not None or point.phase_acceleration is not None:
+            raise ViaPointError("orientation via-points do not take phase derivatives")
+        sigma = np.asarray(point.sigma)
+        if np.ptp(sigma) > 0:
+            raise ViaPointError(
+                f"orientation via-point sigma must be one value in [rad], got {sigma.tolist()}"
+            )
+        mode = "elementary" if mode == "auto" else mode
+        if mode == "conditioning":
+            if point.x in (0.0, 1.0):
+                raise ViaPointError("start (x=1) and goal (x=0) always go through the elementary trajectory")
+            if not self.is_fitted:
+                raise NotFittedError("conditioning needs a learned distribution: call fit() first")
+        elif sigma[0] != 0.0:
+            raise ViaPointError(
+                f"elementary orientation via-points are met exactly, sigma must be 0, got {sigma[0]}; "
+                "use mode='conditioning' for a soft via-point"
+            )
+        return mode
+
+    def _elementary(self, knots: list[ViaPoint], v: np.ndarray) -> _Elementary:
+        """SLERP segments through ``knots`` (x from 1 to 0) for the vector parts v (..., K, 3) of f there."""
+        xs = np.array([p.x for p in knots])
+        virtual = quat.multiply(np.stack([p.y for p in knots]), quat.conjugate(_unit_offset(v)))
+        qs = quat.make_continuous(virtual)  # (..., K, 4), eq. 3.23
+        if self.progress == "linear":
+            return _Elementary(xs, qs, np.broadcast_to(_LINEAR, (*qs.shape[:-2], len(xs) - 1, 6)))
+        # Arc half-angle rate of the start-goal reference and its derivative, per unit of 1 - x.
+        beta_ref = 0.5 * quat.geodesic_distance(qs[..., :1, :], qs[..., -1:, :])  # (..., 1)
+        rate = beta_ref * self._reference_progress(1.0 - xs, 1)  # (..., K)
+        acceleration = beta_ref * self._reference_progress(1.0 - xs, 2)
+        delta = xs[:-1] - xs[1:]
+        beta = 0.5 * quat.geodesic_distance(qs[..., :-1, :], qs[..., 1:, :])  # (..., K - 1)
+        # A segment with (numerically) no arc stays put whatever its progress.
+        scale = np.divide(delta, beta, out=np.zeros_like(beta), where=beta > 1e-12)
+        coef = _quintic(
+            rate[..., :-1] * scale,
+            acceleration[..., :-1] * delta * scale,
+            rate[..., 1:] * scale,
+            acceleration[..., 1:] * delta * scale,
+        )
+        return _Elementary(xs, qs, coef)
+
+    def _wanted(self, knots: list[ViaPoint], v: np.ndarray, soft: list[ViaPoint]) -> np.ndarray:
+        """(..., 3m) vector parts of h(x*)^-1 q* (q_w >= 0) at the m ``soft`` via-points.
+
+        Component-major like ``_observation``, for the vector parts v (..., K, 3) of f at the knots.
+        """
+        h = self._elementary(knots, v)(np.array([p.x for p in soft]))  # (..., m, 4)
+        offset = quat.multiply(quat.conjugate(h), np.stack([p.y for p in soft]))
+        vector = np.where(offset[..., :1] < 0.0, -1.0, 1.0) * offset[..., 1:]
+        return np.swapaxes(vector, -1, -2).reshape(*vector.shape[:-2], -1)
+
+    @staticmethod
+    def _knot_jacobian(v: np.ndarray, function: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """(..., 3K) central-difference derivatives of ``function`` (values (...)) by v (K, 3) at the knots.
+
+        Column j K + k is component j of knot k, like the rows of ``_observation``; ``function``
+        takes a batch (..., K, 3).
+        """
+        size = v.size
+        directions = _STEP * np.eye(size).reshape(size, 3, -1).swapaxes(1, 2)  # (3K, K, 3)
+        values = function(np.stack([v + directions, v - directions]))  # (2, 3K, ...)
+        return np.moveaxis((values[0] - values[1]) / (2.0 * _STEP), 0, -1)
+
+    def _condition(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> tuple[np.ndarray, np.ndarray]:
+        """Weights conditioned on v(x*) = vec(h(x*)^-1 q*) for the ``soft`` via-points (eq. 3.19).
+
+        h depends on f at the knots, so the constraint c(w) = O w - t(w) is nonlinear; it is
+        linearised around the current mean and the prior conditioned on it again (Gauss-Newton,
+        as an iterated Kalman update) until the mean stops moving.
+        """
+        xs = np.array([p.x for p in knots])
+        observation = self._observation(np.array([p.x for p in soft]))  # (3m, 3N)
+        rows = self._observation(xs)  # (3K, 3N)
+        noise = np.diag(np.tile([(0.5 * float(np.asarray(p.sigma)[0])) ** 2 for p in soft], 3))
+        mean = self.weight_mean
+        for _ in range(_MAX_ITERATIONS):
+            v = self._vector(xs, mean)  # (K, 3)
+            jacobian = self._knot_jacobian(v, lambda u: self._wanted(knots, u, soft))  # (3m, 3K)
+            linear = observation - jacobian @ rows  # d c / d w, (3m, 3N)
+            residual = observation @ mean - self._wanted(knots, v, soft)
+            updated, cov = condition(
+                self.weight_mean, self.weight_cov, linear, linear @ mean - residual, noise
+            )
+            moved = np.max(np.abs(updated - mean))
+            mean = updated
+            if moved <= 1e-10 * (1.0 + np.max(np.abs(mean))):
+                return mean, cov
+        raise ViaPointError(
+            f"conditioning on the orientation via-points did not converge in {_MAX_ITERATIONS} steps; "
+            "insert them with mode='elementary'"
+        )
+
+    def _compiled(self) -> _Model:
+        if self._model is None:
+            knots = {p.x: p for p in (self._end_point(1.0), self._end_point(0.0))}
+            knots.update({p.x: p for p, m in self._points.values() if m == "elementary"})
+            ordered = [knots[x] for x in sorted(knots, reverse=True)]
+            soft = [p for p, m in self._points.values() if m == "conditioning"]
+            mean, cov = self._condition(ordered, soft) if soft else (self.weight_mean, self.weight_cov)
+            xs = np.array([p.x for p in ordered])
+            self._model = _Model(ordered, self._elementary(ordered, self._vector(xs, mean)), mean, cov)
+        return self._model
