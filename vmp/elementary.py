@@ -27,7 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.interpolate
-import scipy.linalg
+import scipy.sparse
+import scipy.sparse.linalg
 
 from vmp.exceptions import ConfigError, ViaPointError
 
@@ -259,36 +260,41 @@ class OptimizedElementary(_Segmented):
         grid = np.unique(np.concatenate([grid[~taken], self.x_knots]))  # ascending
         degree = 2 * order - 1
         operator = self._difference_operator(grid, order)
-        a = operator.T @ operator
+        a = (operator.T @ operator).tocsc()  # banded (n_grid, n_grid)
         layout = self.input_layout()
         index = {float(x): i for i, x in enumerate(grid)}
         constraints = np.zeros((len(layout), grid.size))
-        slope = scipy.interpolate.make_interp_spline(grid, np.eye(grid.size), k=degree).derivative(1)
         for row, (name, k) in enumerate(layout):
             if name == "value":
                 constraints[row, index[float(self.x_knots[k])]] = 1.0
-            else:
+            else:  # the slope of the interpolating spline at the knot, linear in the grid values
+                slope = scipy.interpolate.make_interp_spline(grid, np.eye(grid.size), k=degree).derivative(1)
                 constraints[row] = slope(self.x_knots[k])
         h_demo = np.asarray(demonstrated(grid), dtype=float)
         n, m = grid.size, len(layout)
-        scale = np.abs(a).max()  # balances the constraint rows against A (same solution H)
-        kkt = np.block([[a, scale * constraints.T], [scale * constraints, np.zeros((m, m))]])
+        scale = abs(a).max()  # balances the constraint rows against A (same solution H)
+        c = scipy.sparse.csr_matrix(scale * constraints)
+        kkt = scipy.sparse.bmat([[a, c.T], [c, None]], format="csc")
         rhs = np.zeros((n + m, m + n_dims))
         rhs[n:, :m] = scale * np.eye(m)
         rhs[:n, m:] = a @ h_demo
-        solution = scipy.linalg.solve(kkt, rhs)[:n]  # (n_grid, m + n_dims) = [P | q]
+        solution = scipy.sparse.linalg.splu(kkt).solve(rhs)[:n]  # (n_grid, m + n_dims) = [P | q]
         self._spline = scipy.interpolate.make_interp_spline(grid, solution, k=degree)
         self._n_inputs = m
 
     @staticmethod
-    def _difference_operator(grid: np.ndarray, order: int) -> np.ndarray:
-        """Weighted order-p divided differences approximating d^p/dx^p on a nonuniform grid."""
-        operator = np.eye(grid.size)
+    def _difference_operator(grid: np.ndarray, order: int) -> scipy.sparse.csr_matrix:
+        """Weighted order-p divided differences approximating d^p/dx^p on a nonuniform grid.
+
+        Returns:
+            (n_grid - p, n_grid) sparse operator K; the weights make ||K h||^2 approximate
+            the integral of (h^(p))^2.
+        """
+        operator = scipy.sparse.identity(grid.size, format="csr")
         for p in range(1, order + 1):
             span = grid[p:] - grid[:-p]
-            operator = p * (operator[1:] - operator[:-1]) / span[:, None]
-        midpoints_span = (grid[order:] - grid[:-order]) / order
-        return operator * np.sqrt(midpoints_span)[:, None]
+            operator = scipy.sparse.diags(p / span) @ (operator[1:] - operator[:-1])
+        return scipy.sparse.diags(np.sqrt((grid[order:] - grid[:-order]) / order)) @ operator
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         values = self._spline(x, nu=order) if order else self._spline(x)
