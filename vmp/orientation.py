@@ -62,6 +62,7 @@ from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ViaP
 from vmp.gaussian import condition
 from vmp.gaussian import sample as sample_gaussian
 from vmp.phase import LinearPhase
+from vmp.primitive import DiscretePrimitive
 from vmp.serialization import check_format, read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
 
@@ -133,7 +134,7 @@ class _Model:
     cov: np.ndarray
 
 
-class OrientationVMP:
+class OrientationVMP(DiscretePrimitive):
     """Probabilistic orientation trajectory with exact orientation via-points.
 
     Args:
@@ -144,6 +145,8 @@ class OrientationVMP:
         regularization: Ridge lambda >= 0 of the weight regression (eq. 3.7).
         duration: Duration T in [s] for time derivatives; fit() sets the demos' mean duration.
     """
+
+    label = "orientation VMP"
 
     def __init__(
         self,
@@ -158,43 +161,11 @@ class OrientationVMP:
         self.progress = progress
         self.basis = basis if basis is not None else SquaredExponentialBasis(n_kernels, -0.1, 1.1)
         self.regularization = positive("regularization", regularization, allow_zero=True)
-        self.phase = LinearPhase(positive("duration", duration))
+        super().__init__(duration)
         size = 3 * self.basis.n_kernels
         self.weight_mean = np.zeros(size)
         self.weight_cov = np.zeros((size, size))
-        self.demo_start: np.ndarray | None = None
-        self.demo_goal: np.ndarray | None = None
-        self.n_demos = 0
-        self._points: dict[float, tuple[ViaPoint, str]] = {}
         self._model: _Model | None = None
-
-    @property
-    def duration(self) -> float:
-        """Duration T in [s]; the temporal factor that scales speed."""
-        return self.phase.duration
-
-    @duration.setter
-    def duration(self, value: float) -> None:
-        self.phase = LinearPhase(positive("duration", value))
-
-    @property
-    def is_fitted(self) -> bool:
-        return self.n_demos > 0
-
-    @property
-    def start(self) -> np.ndarray:
-        """(4,) start orientation in use."""
-        return self._end_point(1.0).y.copy()
-
-    @property
-    def goal(self) -> np.ndarray:
-        """(4,) goal orientation in use."""
-        return self._end_point(0.0).y.copy()
-
-    @property
-    def via_points(self) -> list[tuple[ViaPoint, str]]:
-        """User via-points (start and goal when set) with the mode used, by phase from 1 to 0."""
-        return [self._points[x] for x in sorted(self._points, reverse=True)]
 
     def fit(self, demos: Sequence[Demonstration]) -> OrientationVMP:
         """Learn the weight distribution of f from demonstrations.
@@ -416,15 +387,6 @@ class OrientationVMP:
     def _observation(self, x: np.ndarray) -> np.ndarray:
         """(3 len(x), 3N) map from the weights to v(x), component-major rows."""
         return np.kron(np.eye(3), self.basis(x))
-
-    def _end_point(self, x: float) -> ViaPoint:
-        if x in self._points:
-            return self._points[x][0]
-        demo = self.demo_start if x == 1.0 else self.demo_goal
-        if demo is None:
-            name = "start" if x == 1.0 else "goal"
-            raise NotFittedError(f"the orientation VMP has no {name}: call fit() or set_{name}() first")
-        return ViaPoint(x, demo)
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
         if point.phase_velocity is not None or point.phase_acceleration is not None:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from vmp._validate import finite_array, phases, positive, vector
+from vmp._validate import finite_array, phases, vector
 from vmp.affine import AffineTrajectory
 from vmp.config import VMPConfig
 from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
@@ -33,13 +33,14 @@ from vmp.elementary import (
 )
 from vmp.exceptions import ConfigError, NotFittedError, ShapeError, ViaPointError
 from vmp.phase import LinearPhase
+from vmp.primitive import DiscretePrimitive
 from vmp.serialization import read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
 
 SeedLike = np.random.Generator | int | None
 
 
-class VMP:
+class VMP(DiscretePrimitive):
     """Position VMP over ``n_dims`` dimensions.
 
     Args:
@@ -55,6 +56,8 @@ class VMP:
         >>> y = vmp.mean(np.linspace(1, 0, 100))
     """
 
+    label = "VMP"
+
     def __init__(
         self,
         n_dims: int,
@@ -66,14 +69,10 @@ class VMP:
     ) -> None:
         self.config = VMPConfig(n_dims=n_dims, n_kernels=n_kernels, elementary=elementary, **options)
         self.basis = self.config.basis()
-        self.phase = LinearPhase(positive("duration", duration))
+        super().__init__(duration)
         size = self.n_dims * self.config.n_kernels
         self.weight_mean = np.zeros(size)
         self.weight_cov = np.zeros((size, size))
-        self.demo_start: np.ndarray | None = None
-        self.demo_goal: np.ndarray | None = None
-        self.n_demos = 0
-        self._points: dict[float, tuple[ViaPoint, str]] = {}
         self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
         self._state_x: float | None = None
         self._model: AffineTrajectory | None = None
@@ -83,34 +82,6 @@ class VMP:
     @property
     def n_dims(self) -> int:
         return int(self.config.n_dims)
-
-    @property
-    def duration(self) -> float:
-        """Duration T in [s]; the temporal factor that scales speed."""
-        return self.phase.duration
-
-    @duration.setter
-    def duration(self, value: float) -> None:
-        self.phase = LinearPhase(positive("duration", value))
-
-    @property
-    def is_fitted(self) -> bool:
-        return self.n_demos > 0
-
-    @property
-    def via_points(self) -> list[tuple[ViaPoint, str]]:
-        """User via-points (start and goal included when set) with the mode used, by phase 1 -> 0."""
-        return [self._points[x] for x in sorted(self._points, reverse=True)]
-
-    @property
-    def start(self) -> np.ndarray:
-        """(n_dims,) start position in use."""
-        return self._end_point(1.0).y.copy()
-
-    @property
-    def goal(self) -> np.ndarray:
-        """(n_dims,) goal position in use."""
-        return self._end_point(0.0).y.copy()
 
     # ------------------------------------------------------------------ learning
     def fit(self, demos: Sequence[Demonstration]) -> VMP:
@@ -447,15 +418,6 @@ class VMP:
     def _invalidate(self) -> None:
         self._model = None
         self._base = None
-
-    def _end_point(self, x: float) -> ViaPoint:
-        if x in self._points:
-            return self._points[x][0]
-        demo = self.demo_start if x == 1.0 else self.demo_goal
-        if demo is None:
-            name = "start" if x == 1.0 else "goal"
-            raise NotFittedError(f"the VMP has no {name}: call fit() or set_{name}() first")
-        return ViaPoint(x, demo)
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
         is_end = point.x in (0.0, 1.0)
