@@ -14,7 +14,7 @@ affine model, so they and the elementary knots are satisfied together in one lin
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -44,24 +44,24 @@ class AffineTrajectory:
         weight_mean: np.ndarray,
         weight_cov: np.ndarray,
         conditioning: Sequence[ViaPoint] = (),
+        psi: Callable[[np.ndarray, int], np.ndarray] | None = None,
     ) -> None:
         self.basis = basis
+        self._psi = psi or basis.__call__
         self.elementary = elementary
         n_kernels, n_dims = basis.n_kernels, elementary.n_dims
         self.n_knots = len(elementary.knots)
         layout = elementary.input_layout()
         self._q = np.zeros((len(layout), n_kernels))  # (M, N)
         self._u = np.zeros((len(layout), n_dims))  # (M, D)
-        orders = {"value": 0, "velocity": 1, "acceleration": 2}
-        for row, (name, k) in enumerate(layout):
-            point = knot_points[k]
-            self._q[row] = basis(np.array([point.x]), orders[name])[0]
-            target = {
-                "value": point.y,
-                "velocity": point.phase_velocity,
-                "acceleration": point.phase_acceleration,
-            }
-            self._u[row] = target[name]
+        knot_x = np.array([p.x for p in knot_points])
+        attributes = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
+        for order, (name, attribute) in enumerate(attributes.items()):
+            rows = [row for row, (kind, _) in enumerate(layout) if kind == name]
+            if rows:
+                knots = [layout[row][1] for row in rows]
+                self._q[rows] = basis(knot_x[knots], order)
+                self._u[rows] = np.stack([getattr(knot_points[k], attribute) for k in knots])
         width = n_kernels + self.n_knots
         self.mean_z = np.zeros((width, n_dims))  # column d is the mean of z_d
         self.mean_z[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
@@ -77,7 +77,7 @@ class AffineTrajectory:
     def rows(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map."""
         b, c = self.elementary.design(x, order)
-        phi = self.basis(x, order) - b @ self._q  # (n, N)
+        phi = self._psi(x, order) - b @ self._q  # (n, N)
         return b @ self._u + c, np.hstack([phi, b[:, : self.n_knots]])
 
     def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
@@ -107,23 +107,23 @@ class AffineTrajectory:
         offset, rows = self.rows(x, order)
         width = rows.shape[1]
         draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng).reshape(n, self.n_dims, width)
-        # (n_x, width) @ (width, n * D) -> (n_x, n, D)
+        # One product (n_x, width) @ (width, n * D) with the offset added in place, returned as
+        # an (n, n_x, D) view: the large result is never copied.
         flat = rows @ draws.transpose(2, 0, 1).reshape(width, n * self.n_dims)
-        return offset[None] + flat.reshape(x.size, n, self.n_dims).transpose(1, 0, 2)
+        flat = flat.reshape(x.size, n, self.n_dims)
+        flat += offset[:, None, :]
+        return flat.transpose(1, 0, 2)
 
     def _prior_covariance(self) -> np.ndarray:
         weight_cov, knot_var = self._prior_cov
         n_kernels, n_dims = self.basis.n_kernels, self.n_dims
         width = n_kernels + self.n_knots
-        cov = np.zeros((n_dims * width, n_dims * width))
-        w_index = (np.arange(n_dims)[:, None] * width + np.arange(n_kernels)[None, :]).ravel()
-        cov[np.ix_(w_index, w_index)] = weight_cov
-        if self.n_knots:
-            e_index = (
-                np.arange(n_dims)[:, None] * width + n_kernels + np.arange(self.n_knots)[None, :]
-            ).ravel()
-            cov[e_index, e_index] = knot_var.T.ravel()  # (K, D) -> dimension-major
-        return cov
+        cov = np.zeros((n_dims, width, n_dims, width))
+        cov[:, :n_kernels, :, :n_kernels] = weight_cov.reshape(n_dims, n_kernels, n_dims, n_kernels)
+        knots = n_kernels + np.arange(self.n_knots)
+        for d in range(n_dims if self.n_knots else 0):
+            cov[d, knots, d, knots] = knot_var[:, d]
+        return cov.reshape(n_dims * width, n_dims * width)
 
     def _condition(self, points: Sequence[ViaPoint]) -> None:
         """Condition z on y(x_j) = y_j + noise for every conditioning via-point (eq. 3.19)."""

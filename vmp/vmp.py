@@ -76,7 +76,9 @@ class VMP(DiscretePrimitive):
         self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
         self._state_x: float | None = None
         self._model: AffineTrajectory | None = None
-        self._base: AffineTrajectory | None = None
+        self._base: tuple[tuple[Any, ...], AffineTrajectory] | None = None  # (key, model)
+        self._weights_version = 0
+        self._psi_cache: dict[tuple[int, bytes], np.ndarray] = {}
 
     # ------------------------------------------------------------------ properties
     @property
@@ -109,7 +111,7 @@ class VMP(DiscretePrimitive):
         self.demo_goal = np.mean([d.y[-1] for d in phase_demos], axis=0)
         self.n_demos = len(phase_demos)
         self.phase = LinearPhase(float(np.mean([d.duration for d in phase_demos])))
-        self._invalidate()
+        self._new_weights()
         return self
 
     def demo_weights(self, demos: Sequence[Demonstration]) -> np.ndarray:
@@ -144,6 +146,7 @@ class VMP(DiscretePrimitive):
             raise ShapeError(f"weight covariance must have shape ({size}, {size}), got {cov.shape}")
         self.weight_mean, self.weight_cov = mean, 0.5 * (cov + cov.T)
         self.n_demos = max(self.n_demos, 1)
+        self._new_weights()
         self._solve()
 
     def mean_for_weights(self, weights: npt.ArrayLike, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
@@ -199,27 +202,35 @@ class VMP(DiscretePrimitive):
             ViaPointError: The via-point cannot be met (e.g. conditioning where the learned
                 distribution has no variance); the VMP is left unchanged.
         """
-        if not isinstance(point, ViaPoint):
-            raise ViaPointError(f"point must be a ViaPoint, got {type(point).__name__}")
-        if point.n_dims != self.n_dims:
-            raise ShapeError(f"via-point y must have {self.n_dims} dimension(s), got {point.n_dims}")
-        used = self._resolve_mode(point, check_mode(mode))
-        self._insert(point, used, automatic=mode == "auto")
-        return self._points[point.x][1]
+        return self.add_via_points([point], mode)[0]
 
-    def _insert(self, point: ViaPoint, mode: str, automatic: bool) -> None:
-        """Store a via-point and re-solve; on failure restore the previous state and re-raise."""
+    def add_via_points(self, points: Sequence[ViaPoint], mode: str = "auto") -> list[str]:
+        """Insert several via-points with one solve; all or none are inserted.
+
+        Returns:
+            The mode used for each via-point, in the order given.
+        """
+        check_mode(mode)
+        resolved = []
+        for point in points:
+            if not isinstance(point, ViaPoint):
+                raise ViaPointError(f"point must be a ViaPoint, got {type(point).__name__}")
+            if point.n_dims != self.n_dims:
+                raise ShapeError(f"via-point y must have {self.n_dims} dimension(s), got {point.n_dims}")
+            resolved.append(self._resolve_mode(point, mode))
         previous = dict(self._points), dict(self._automatic)
-        self._points[point.x] = (point, mode)
-        self._automatic.pop(point.x, None)
-        if automatic:
-            self._automatic[point.x] = None
+        for point, used in zip(points, resolved, strict=True):
+            self._points[point.x] = (point, used)
+            self._automatic.pop(point.x, None)
+            if mode == "auto":
+                self._automatic[point.x] = None
         try:
             self._solve()
         except Exception:
             self._points, self._automatic = previous
             self._invalidate()
             raise
+        return [self._points[point.x][1] for point in points]
 
     def _solve(self) -> None:
         """Re-solve all via-points together.
@@ -232,8 +243,8 @@ class VMP(DiscretePrimitive):
         movable = [x for x in self._automatic if self._points[x][1] == "conditioning"]
         while True:
             self._invalidate()
-            if not self._has_end_points():
-                return
+            if not self._has_end_points() or all(mode == "elementary" for _, mode in self._points.values()):
+                return  # nothing can fail: the model is built on the first query
             try:
                 self._compiled()
                 return
@@ -389,7 +400,7 @@ class VMP(DiscretePrimitive):
             if entry.get("automatic"):
                 vmp._automatic[point.x] = None
         vmp._state_x = data.get("state_x")
-        vmp._invalidate()
+        vmp._new_weights()
         return vmp
 
     def save(self, path: str) -> None:
@@ -417,9 +428,21 @@ class VMP(DiscretePrimitive):
 
     def _invalidate(self) -> None:
         self._model = None
-        self._base = None
+
+    def _new_weights(self) -> None:
+        """Call after the weight distribution changed: drops every cached model."""
+        self._weights_version += 1
+        self._model = None
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
+        kind = self.config.elementary
+        if point.phase_velocity is not None and kind in ("linear", "zero"):
+            raise ConfigError(
+                f"the {kind!r} elementary trajectory cannot fix velocities or accelerations at "
+                "via-points; use 'minjerk' or 'optimized'"
+            )
+        if point.phase_acceleration is not None and kind != "minjerk":
+            raise ConfigError(f"the {kind!r} elementary trajectory cannot fix accelerations; use 'minjerk'")
         is_end = point.x in (0.0, 1.0)
         if self.config.elementary == "zero":
             if mode == "elementary":
@@ -515,13 +538,29 @@ class VMP(DiscretePrimitive):
         return [self._end_point(1.0), self._end_point(0.0)]
 
     def _base_model(self) -> AffineTrajectory:
-        """Start and goal only, prior weights: the reference for "auto" and for minjerk slopes."""
-        if self._base is None:
-            ends = self._end_points()
-            self._base = AffineTrajectory(
-                self.basis, self._knots(ends), ends, self.weight_mean, self.weight_cov
+        """Start and goal only, prior weights: the reference for "auto" and for minjerk slopes.
+
+        Cached while start, goal and the weights stay the same (via-points come and go).
+        """
+        ends = self._end_points()
+        key = (self._weights_version, *((p.y.tobytes(), p.sigma.tobytes()) for p in ends))
+        if self._base is None or self._base[0] != key:
+            model = AffineTrajectory(
+                self.basis, self._knots(ends), ends, self.weight_mean, self.weight_cov, psi=self._psi
             )
-        return self._base
+            self._base = (key, model)
+        return self._base[1]
+
+    def _psi(self, x: np.ndarray, order: int) -> np.ndarray:
+        """Kernel matrix at phases x (n, N), cached for the last few phase arrays queried."""
+        key = (order, x.tobytes())
+        values = self._psi_cache.get(key)
+        if values is None:
+            if len(self._psi_cache) >= 8:
+                self._psi_cache.pop(next(iter(self._psi_cache)))
+            values = self._psi_cache[key] = self.basis(x, order)
+            values.setflags(write=False)
+        return values
 
     def _compiled(self) -> AffineTrajectory:
         if self._model is None:
@@ -540,5 +579,6 @@ class VMP(DiscretePrimitive):
                 self.weight_mean,
                 self.weight_cov,
                 conditioning,
+                psi=self._psi,
             )
         return self._model

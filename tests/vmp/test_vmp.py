@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tests.vmp.conftest import wavy_demos
+from vmp.exceptions import ViaPointError
 from vmp.viapoint import ViaPoint
 from vmp.vmp import VMP
 
@@ -243,3 +244,17 @@ def test_weights_for_generalization(demos: list) -> None:
     np.testing.assert_allclose(batch[:, -1], np.broadcast_to(y[-1], (len(demos), 2)), atol=1e-12)
     vmp.set_weight_distribution(weights[2])
     np.testing.assert_allclose(vmp.mean(x), batch[2], atol=1e-12)
+
+
+def test_add_via_points_is_one_solve_and_all_or_nothing(demos: list, one_demo: list) -> None:
+    vmp = fitted("minjerk", demos)
+    points = [ViaPoint(0.3, [9.0, 9.0]), ViaPoint(0.6, vmp.mean([0.6])[0])]
+    single = fitted("minjerk", demos)
+    modes = [single.add_via_point(point) for point in points]
+    assert modes == ["elementary", "conditioning"]
+    assert vmp.add_via_points(points) == modes
+    np.testing.assert_allclose(vmp.mean(X), single.mean(X), atol=1e-12)
+    lonely = VMP(2).fit(one_demo)  # one demo: nothing can be conditioned
+    with pytest.raises(ViaPointError, match="no variance"):
+        lonely.add_via_points([ViaPoint(0.3, [1.0, 1.0]), ViaPoint(0.6, [2.0, 0.0])], mode="conditioning")
+    assert lonely.via_points == []
