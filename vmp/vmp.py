@@ -543,7 +543,7 @@ class VMP(DiscretePrimitive):
         Cached while start, goal and the weights stay the same (via-points come and go).
         """
         ends = self._end_points()
-        key = (self._weights_version, *((p.y.tobytes(), p.sigma.tobytes()) for p in ends))
+        key = (self._weights_version, *((p.y.tobytes(), np.asarray(p.sigma).tobytes()) for p in ends))
         if self._base is None or self._base[0] != key:
             model = AffineTrajectory(
                 self.basis, self._knots(ends), ends, self.weight_mean, self.weight_cov, psi=self._psi
