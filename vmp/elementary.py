@@ -147,23 +147,26 @@ class LinearElementary(_Segmented):
         return b, np.zeros((x.size, self.n_dims))
 
 
+# Quintic Hermite basis on s in [0, 1] for p0, p0', p0'', p1, p1', p1'': coefficients of 1, s, ..., s^5
+# (rows: basis function), and those of their first and second derivatives in s.
+_HERMITE_0 = np.array(
+    [
+        [1, 0, 0, -10, 15, -6],
+        [0, 1, 0, -6, 8, -3],
+        [0, 0, 0.5, -1.5, 1.5, -0.5],
+        [0, 0, 0, 10, -15, 6],
+        [0, 0, 0, -4, 7, -3],
+        [0, 0, 0, 0.5, -1, 0.5],
+    ]
+)
+_HERMITE = [_HERMITE_0]
+for _ in range(2):
+    _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
+
+
 def _quintic_hermite(s: np.ndarray, order: int) -> np.ndarray:
-    """Quintic Hermite basis on s in [0, 1]: (n, 6) for p0, p0', p0'', p1, p1', p1''."""
-    powers = np.stack([s**i for i in range(6)], axis=1)  # (n, 6)
-    # Coefficients of each basis function in 1, s, ..., s^5 (rows: basis function).
-    coefficients = np.array(
-        [
-            [1, 0, 0, -10, 15, -6],
-            [0, 1, 0, -6, 8, -3],
-            [0, 0, 0.5, -1.5, 1.5, -0.5],
-            [0, 0, 0, 10, -15, 6],
-            [0, 0, 0, -4, 7, -3],
-            [0, 0, 0, 0.5, -1, 0.5],
-        ]
-    )
-    for _ in range(order):  # differentiate the polynomials in s
-        coefficients = coefficients[:, 1:] * np.arange(1, coefficients.shape[1])
-    return powers[:, : coefficients.shape[1]] @ coefficients.T
+    """(n, 6) quintic Hermite basis functions (or their s-derivatives) at s in [0, 1]."""
+    return np.vander(s, 6, increasing=True) @ _HERMITE[order].T
 
 
 class MinJerkElementary(_Segmented):

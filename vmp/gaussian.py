@@ -94,4 +94,5 @@ def sample(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) 
         (n, len(mean)) samples.
     """
     factor = sqrt_psd(cov)
-    return mean[None, :] + rng.standard_normal((n, mean.size)) @ factor.T
+    rank = int(np.count_nonzero(np.any(factor, axis=0)))  # dpstrf leaves trailing zero columns
+    return mean[None, :] + rng.standard_normal((n, rank)) @ factor[:, :rank].T

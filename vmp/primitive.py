@@ -26,6 +26,7 @@ class DiscretePrimitive:
         self.demo_goal: np.ndarray | None = None
         self.n_demos = 0
         self._points: dict[float, tuple[ViaPoint, str]] = {}
+        self._demo_ends: dict[float, ViaPoint] = {}  # demonstrated start and goal as via-points
 
     @property
     def duration(self) -> float:
@@ -63,4 +64,7 @@ class DiscretePrimitive:
         if demo is None:
             name = "start" if x == 1.0 else "goal"
             raise NotFittedError(f"the {self.label} has no {name}: call fit() or set_{name}() first")
-        return ViaPoint(x, demo)
+        cached = self._demo_ends.get(x)
+        if cached is None or not np.array_equal(cached.y, demo):
+            cached = self._demo_ends[x] = ViaPoint(x, demo)
+        return cached

@@ -218,6 +218,9 @@ class VMP(DiscretePrimitive):
             if point.n_dims != self.n_dims:
                 raise ShapeError(f"via-point y must have {self.n_dims} dimension(s), got {point.n_dims}")
             resolved.append(self._resolve_mode(point, mode))
+        undecided = [i for i, used in enumerate(resolved) if used == "auto"]
+        for i, used in zip(undecided, self._decide([points[i] for i in undecided]), strict=True):
+            resolved[i] = used
         previous = dict(self._points), dict(self._automatic)
         for point, used in zip(points, resolved, strict=True):
             self._points[point.x] = (point, used)
@@ -324,7 +327,8 @@ class VMP(DiscretePrimitive):
 
     def insertion_mode(self, point: ViaPoint) -> str:
         """The mode "auto" would choose for ``point`` (rule of sec. 3.2.6)."""
-        return self._resolve_mode(point, "auto")
+        mode = self._resolve_mode(point, "auto")
+        return self._decide([point])[0] if mode == "auto" else mode
 
     # ------------------------------------------------------------------ outputs
     def mean(self, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
@@ -460,22 +464,29 @@ class VMP(DiscretePrimitive):
             raise NotFittedError("conditioning needs a learned distribution: call fit() first")
         if mode != "auto":
             return mode
-        if not self.is_fitted:
-            return "elementary"
+        return "auto" if self.is_fitted else "elementary"
+
+    def _decide(self, points: list[ViaPoint]) -> list[str]:
+        """The rule of sec. 3.2.6 for several via-points at once, against start and goal only."""
+        if not points:
+            return []
         base = self._base_model()
-        x = np.array([point.x])
-        mean = base.mean(x)[0]
-        variance = base.variance(x)[0] + self.config.sigma_f**2
-        if self.config.auto_rule == "band":
-            inside = bool(np.all(np.abs(point.y - mean) <= self.config.n_sigma * np.sqrt(variance)))
-        else:
-            total = variance + np.asarray(point.sigma) ** 2
-            if np.any(total == 0):
-                inside = bool(np.all(point.y == mean))
+        x = np.array([p.x for p in points])
+        means = base.mean(x)
+        variances = base.variance(x) + self.config.sigma_f**2
+        modes = []
+        for point, mean, variance in zip(points, means, variances, strict=True):
+            if self.config.auto_rule == "band":
+                inside = bool(np.all(np.abs(point.y - mean) <= self.config.n_sigma * np.sqrt(variance)))
             else:
-                log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
-                inside = bool(log_density > np.log(self.config.density_threshold))
-        return "conditioning" if inside else "elementary"
+                total = variance + np.asarray(point.sigma) ** 2
+                if np.any(total == 0):
+                    inside = bool(np.all(point.y == mean))
+                else:
+                    log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
+                    inside = bool(log_density > np.log(self.config.density_threshold))
+            modes.append("conditioning" if inside else "elementary")
+        return modes
 
     def _knots(self, points: list[ViaPoint]) -> Elementary:
         """The elementary trajectory through ``points`` (sorted from x = 1 to x = 0)."""
@@ -495,10 +506,10 @@ class VMP(DiscretePrimitive):
                 order=self.config.optimize_order,
                 n_grid=self.config.optimize_grid,
             )
-        return MinJerkElementary([self._minjerk_knot(p) for p in points], self.n_dims)
+        return MinJerkElementary(self._minjerk_knots(points), self.n_dims)
 
-    def _minjerk_knot(self, point: ViaPoint) -> Knot:
-        """Knot whose unfixed derivatives follow the trajectory before this via-point was added.
+    def _minjerk_knots(self, points: list[ViaPoint]) -> list[Knot]:
+        """Knots whose unfixed derivatives follow the trajectory before their via-point was added.
 
         Start and goal take the demonstrated mean's velocity and acceleration (which gives
         h' = y_0 - g of the demonstrated line and h'' = 0; zero without demonstrations).
@@ -506,22 +517,25 @@ class VMP(DiscretePrimitive):
         phase, so the result does not depend on the order of insertion and a via-point on the
         demonstrated mean leaves the trajectory unchanged (return property).
         """
-        if point.x in (0.0, 1.0):
-            slope = np.zeros(self.n_dims) if self.demo_start is None else self.demo_start - self.demo_goal
-            velocity, acceleration = slope, np.zeros(self.n_dims)
-        else:
-            x = np.array([point.x])
+        slope = np.zeros(self.n_dims) if self.demo_start is None else self.demo_start - self.demo_goal
+        references = {p.x: (slope, np.zeros(self.n_dims)) for p in points if p.x in (0.0, 1.0)}
+        inner = np.array([p.x for p in points if p.x not in references])
+        if inner.size:
             base = self._base_model()
             weights = self.weight_mean.reshape(self.n_dims, -1).T
-            velocity = (base.mean(x, 1) - self.basis(x, 1) @ weights)[0]
-            acceleration = (base.mean(x, 2) - self.basis(x, 2) @ weights)[0]
-        return Knot(
-            point.x,
-            velocity=point.phase_velocity is not None,
-            acceleration=point.phase_acceleration is not None,
-            reference_velocity=velocity,
-            reference_acceleration=acceleration,
-        )
+            velocity = base.mean(inner, 1) - self.basis(inner, 1) @ weights  # h_sg'(x_k)
+            acceleration = base.mean(inner, 2) - self.basis(inner, 2) @ weights  # h_sg''(x_k)
+            references.update({x: (v, a) for x, v, a in zip(inner, velocity, acceleration, strict=True)})
+        return [
+            Knot(
+                p.x,
+                velocity=p.phase_velocity is not None,
+                acceleration=p.phase_acceleration is not None,
+                reference_velocity=references[p.x][0],
+                reference_acceleration=references[p.x][1],
+            )
+            for p in points
+        ]
 
     def _demonstrated_elementary(self, x: np.ndarray) -> np.ndarray:
         """H_D: the straight line between the demonstrated mean start and goal, (n, n_dims)."""

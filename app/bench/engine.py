@@ -1,0 +1,270 @@
+"""The engine benchmark: our VMP against the peer library and the numpy floor.
+
+One run on the same seeded 7-D demonstrations times fitting, generating with via-points,
+conditioning and sampling for ``vmp`` and for ``movement_primitives`` (ProMP and DMP), and the
+bare numpy products Psi @ W of the same sizes. Medians and ratios are printed beside the
+targets; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from movement_primitives.dmp import DMP
+from movement_primitives.promp import ProMP
+from rich import box
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from vmp import VMP, ViaPoint
+
+N_DIMS = 7
+N_KERNELS = 20
+VIA_PHASES = (0.75, 0.5, 0.25)  # x = 1 - t / T
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Problem sizes: demonstrations, output steps per trajectory, sampled trajectories."""
+
+    n_demos: int
+    n_steps: int
+    n_samples: int
+
+
+FULL = Sizes(n_demos=30, n_steps=1000, n_samples=1000)
+QUICK = Sizes(n_demos=30, n_steps=100, n_samples=20)  # 30 demos: enough rank to condition
+
+
+@dataclass(frozen=True)
+class Row:
+    """One table row: our timer against a peer's (speed-up) or the floor's (slow-down).
+
+    Attributes:
+        case: Label of the row.
+        ours: Key of our timer.
+        other: Key of the peer's or the floor's timer.
+        target: Minimum speed-up peer / ours, or with ``floor`` maximum slow-down ours / floor.
+        floor: Whether ``other`` is the numpy floor.
+    """
+
+    case: str
+    ours: str
+    other: str
+    target: float | None = None
+    floor: bool = False
+
+    def cells(self, medians: dict[str, float]) -> tuple[str, ...]:
+        """The table cells: case, ours, peer or floor, ratio, target, met."""
+        ours, other = medians[self.ours], medians[self.other]
+        ratio = ours / other if self.floor else other / ours
+        timings = (self.case, _number(ours), _number(other), f"{_number(ratio)}x")
+        if self.target is None:
+            return (*timings, "-", "-")
+        met = ratio <= self.target if self.floor else ratio >= self.target
+        return (*timings, f"{'<=' if self.floor else '>='} {self.target:g}x", "yes" if met else "no")
+
+
+def make_demos(sizes: Sizes, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Smooth reaching-like demonstrations with varying shape, duration and length.
+
+    Each demo is a minimum-jerk reach between jittered start and goal plus, per dimension, two
+    bumps of random height, centre and width, sampled at its own number of steps.
+    """
+    rng = np.random.default_rng(seed)
+    start, goal = rng.uniform(-1.0, 1.0, (2, N_DIMS))
+    demos = []
+    for _ in range(sizes.n_demos):
+        n_steps = int(rng.integers(sizes.n_steps // 2, sizes.n_steps + 1))
+        t = np.linspace(0.0, rng.uniform(1.5, 2.5), n_steps)
+        s = (t / t[-1])[:, None]
+        reach = 10 * s**3 - 15 * s**4 + 6 * s**5
+        height = rng.normal(0.0, 0.2, (2, 1, N_DIMS))
+        centre = rng.uniform(0.25, 0.75, (2, 1, N_DIMS))
+        width = rng.uniform(0.1, 0.25, (2, 1, N_DIMS))
+        bumps = height * np.exp(-0.5 * ((s - centre) / width) ** 2)
+        shape = np.sin(np.pi * s) * bumps.sum(axis=0)
+        ends = [p + rng.normal(0.0, 0.03, N_DIMS) for p in (start, goal)]
+        demos.append((t, ends[0] + (ends[1] - ends[0]) * reach + shape))
+    return demos
+
+
+def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
+    """Fitted models and the timed callables, keyed by name."""
+    demos = make_demos(sizes)
+    x = np.linspace(1.0, 0.0, sizes.n_steps)
+    t_unit = 1.0 - x  # the ProMP's normalised time; copied per call, its basis divides in place
+    rng = np.random.default_rng(1)
+
+    vmp = VMP(N_DIMS, N_KERNELS).fit(demos)
+    query = VMP(N_DIMS, N_KERNELS).fit(demos)
+    xs = np.array(VIA_PHASES)
+    values = vmp.mean(xs) + 0.5 * vmp.std(xs)  # inside the 2-sigma band: "auto" conditions
+
+    def add_via_points(mode: str) -> VMP:
+        vmp.clear_via_points()
+        vmp.add_via_points([ViaPoint(phase, y) for phase, y in zip(VIA_PHASES, values, strict=True)], mode)
+        return vmp
+
+    if {mode for _, mode in add_via_points("auto").via_points} != {"conditioning"}:
+        raise RuntimeError(f"'auto' did not condition the via-points: {vmp.via_points}")
+
+    promp = ProMP(N_DIMS, N_KERNELS)
+
+    def promp_fit() -> ProMP:
+        weights = np.array([promp.weights(t / t[-1], y) for t, y in demos])
+        return promp.from_weight_distribution(weights.mean(axis=0), np.cov(weights, rowvar=False))
+
+    def promp_condition() -> ProMP:
+        conditioned = promp
+        for phase, y in zip(VIA_PHASES, values, strict=True):
+            conditioned = conditioned.condition_position(y, t=1.0 - phase, t_max=1.0)
+        return conditioned
+
+    promp_fit()
+    t0, y0 = demos[0]
+    dmp = DMP(N_DIMS, execution_time=t0[-1], dt=t0[-1] / (sizes.n_steps - 1), n_weights_per_dim=N_KERNELS)
+    dmp.imitate(t0, y0)
+    new_goal = y0[-1] + 0.05
+
+    def dmp_generate() -> np.ndarray:
+        dmp.configure(start_y=y0[0], goal_y=new_goal)
+        # run_t half a step short of the end: np.arange then yields exactly n_steps
+        return dmp.open_loop(run_t=t0[-1] - 0.5 * dmp.dt_, step_function="rk4-cython")[1]
+
+    psi = vmp.basis(x)
+    centres, scale = vmp.basis.centres, -0.5 / vmp.basis.sigma**2
+    w_one = rng.standard_normal((N_KERNELS, N_DIMS))
+    w_many = rng.standard_normal((N_KERNELS, N_DIMS * sizes.n_samples))
+
+    def psi_times(w: np.ndarray) -> np.ndarray:
+        return np.exp(scale * (x[:, None] - centres[None, :]) ** 2) @ w
+
+    return {
+        "vmp.fit": lambda: VMP(N_DIMS, N_KERNELS).fit(demos),
+        "promp.fit": promp_fit,
+        "dmp.imitate": lambda: dmp.imitate(t0, y0),
+        "vmp.generate.auto": lambda: add_via_points("auto").mean(x),
+        "vmp.generate.elementary": lambda: add_via_points("elementary").mean(x),
+        "promp.generate": lambda: promp_condition().mean_trajectory(t_unit.copy()),
+        "dmp.generate": dmp_generate,
+        "vmp.condition": lambda: add_via_points("conditioning"),
+        "promp.condition": promp_condition,
+        "vmp.mean": lambda: query.mean(x),
+        "vmp.sample": lambda: query.sample(x, sizes.n_samples, rng),
+        "promp.sample": lambda: promp.sample_trajectories(
+            t_unit.copy(), sizes.n_samples, np.random.RandomState(1)
+        ),
+        "floor.mean": lambda: psi @ w_one,
+        "floor.mean+psi": lambda: psi_times(w_one),
+        "floor.sample": lambda: psi @ w_many,
+        "floor.sample+psi": lambda: psi_times(w_many),
+    }
+
+
+def _rows(sizes: Sizes) -> list[Row]:
+    """The table rows; targets from the issue (DMP rows: a new goal only, see the notes)."""
+    n = sizes.n_samples
+    return [
+        Row(f"fit {sizes.n_demos} demos vs ProMP", "vmp.fit", "promp.fit"),
+        Row("fit vs DMP (1 demo)", "vmp.fit", "dmp.imitate"),
+        Row("gen 3 vp auto vs ProMP", "vmp.generate.auto", "promp.generate", 2.0),
+        Row("gen 3 vp auto vs DMP*", "vmp.generate.auto", "dmp.generate", 100.0),
+        Row("gen 3 vp elem vs ProMP", "vmp.generate.elementary", "promp.generate", 2.0),
+        Row("gen 3 vp elem vs DMP*", "vmp.generate.elementary", "dmp.generate", 100.0),
+        Row("condition 3 vp vs ProMP", "vmp.condition", "promp.condition"),
+        Row(f"sample {n} vs ProMP", "vmp.sample", "promp.sample"),
+        Row("mean vs floor", "vmp.mean", "floor.mean", 10.0, floor=True),
+        Row("mean vs floor+exp", "vmp.mean", "floor.mean+psi", 10.0, floor=True),
+        Row(f"sample {n} vs floor", "vmp.sample", "floor.sample", 2.0, floor=True),
+        Row(f"sample {n} vs floor+exp", "vmp.sample", "floor.sample+psi", 2.0, floor=True),
+    ]
+
+
+def _medians_ms(
+    timers: dict[str, Callable[[], object]], repeats: int, progress: Progress
+) -> dict[str, float]:
+    """Median wall time in ms of every timer: one warm-up call each, then ``repeats`` rounds.
+
+    Each round calls every timer once, so load that drifts on a shared machine hits ours and
+    the peer's alike.
+    """
+    task = progress.add_task("warm-up", total=len(timers) * repeats)
+    seconds: dict[str, list[float]] = {name: [] for name in timers}
+    for function in timers.values():
+        function()
+    for _ in range(repeats):
+        for name, function in timers.items():
+            progress.update(task, description=name)
+            start = time.perf_counter()
+            function()
+            seconds[name].append(time.perf_counter() - start)
+            progress.advance(task)
+    return {name: 1e3 * statistics.median(values) for name, values in seconds.items()}
+
+
+def _number(value: float) -> str:
+    """Three significant digits, without exponent notation from 10 up."""
+    return f"{value:.1f}" if value >= 10 else f"{value:.3g}"
+
+
+def blas_info() -> str | None:
+    """One line describing numpy's BLAS (via threadpoolctl), or None without threadpoolctl."""
+    try:
+        from threadpoolctl import threadpool_info
+    except ImportError:
+        return None
+    blas = [lib for lib in threadpool_info() if lib["user_api"] == "blas"]
+    blas = [lib for lib in blas if "numpy" in lib["filepath"]] or blas  # numpy's own, if bundled
+    libraries = [
+        f"{lib['internal_api']} {lib['version']} ({lib.get('architecture', '?')}, "
+        f"{lib['num_threads']} threads)"
+        for lib in blas
+    ]
+    return f"numpy {np.__version__}, BLAS: {'; '.join(libraries) or 'none found'}"
+
+
+def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
+    """Time every case, print the table and return the medians in ms by timer name.
+
+    Args:
+        repeats: Timed repetitions per timer (the median is reported), after one warm-up.
+        quick: Small sizes, for a smoke test.
+    """
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
+    sizes = QUICK if quick else FULL
+    console = Console()
+    timers = _timers(sizes)
+    with Progress(console=console, transient=True) as progress:
+        medians = _medians_ms(timers, repeats, progress)
+
+    title = f"vmp engine benchmark ({sizes.n_demos} demos, {N_DIMS}-D, {sizes.n_steps} steps)"
+    table = Table(title=title, box=box.SIMPLE_HEAVY)
+    table.add_column("case", no_wrap=True)
+    for header in ("ours (median, ms)", "peer/floor (median, ms)", "ratio", "target", "met"):
+        table.add_column(header, justify="right")
+    for row in _rows(sizes):
+        table.add_row(*row.cells(medians))
+    console.print(table)
+    notes = [
+        "ratio: peer / ours (speed-up) against a peer; ours / floor (slow-down) against the floor.",
+        "ours: fit = VMP.fit; gen = clear_via_points + add_via_points(3) (one solve; auto -> conditioning, or "
+        "elementary) + mean; condition = 3 conditioning via-points with the solve; mean and sample "
+        "query the fitted VMP without via-points.",
+        "ProMP: fit = weights per demo + Gaussian fit; gen = 3 x condition_position + mean_trajectory.",
+        "* the DMP cannot take intermediate via-points: it is timed for a new goal only "
+        f"(configure + open_loop, {sizes.n_steps} steps, rk4-cython); its imitate learns one demo.",
+        f"floor: Psi @ W with Psi ({sizes.n_steps}, {N_KERNELS}), W ({N_KERNELS}, {N_DIMS}) for mean, "
+        f"({N_KERNELS}, {N_DIMS} x {sizes.n_samples}) for sample; +exp also computes Psi.",
+        f"The machine is shared and noisy: medians of {repeats} interleaved repetitions after a warm-up.",
+    ]
+    info = blas_info()
+    for line in [*notes, *([info] if info else [])]:
+        console.print(line, highlight=False)
+    return medians
