@@ -48,6 +48,7 @@ class AffineTrajectory:
     ) -> None:
         self.basis = basis
         self._psi = psi or basis.__call__
+        self._rows_cache: dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self.elementary = elementary
         n_kernels, n_dims = basis.n_kernels, elementary.n_dims
         self.n_knots = len(elementary.knots)
@@ -75,10 +76,23 @@ class AffineTrajectory:
         return self.elementary.n_dims
 
     def rows(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map."""
+        """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map.
+
+        The last few phase arrays queried are cached (a viewer re-queries the same grid).
+        """
+        key = (order, x.tobytes())
+        cached = self._rows_cache.get(key)
+        if cached is not None:
+            return cached
         b, c = self.elementary.design(x, order)
         phi = self._psi(x, order) - b @ self._q  # (n, N)
-        return b @ self._u + c, np.hstack([phi, b[:, : self.n_knots]])
+        result = (b @ self._u + c, np.hstack([phi, b[:, : self.n_knots]]))
+        for array in result:
+            array.setflags(write=False)
+        if len(self._rows_cache) >= 4:
+            self._rows_cache.pop(next(iter(self._rows_cache)))
+        self._rows_cache[key] = result
+        return result
 
     def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
         """(n, D) mean of the r-th phase derivative."""
