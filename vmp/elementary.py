@@ -187,35 +187,37 @@ class MinJerkElementary(_Segmented):
                 if not given and getattr(knot, f"reference_{name}") is None:
                     raise ConfigError(f"minjerk knot at x={knot.x} needs a reference {name}")
         rows = {entry: i for i, entry in enumerate(self.input_layout())}
-        n_knots = len(self.knots)
-        # Per knot and derivative: the input row that fixes it (-1 if none) and the reference.
-        self._input_row: dict[str, np.ndarray] = {}
-        self._reference: dict[str, np.ndarray] = {}
-        for name in ("velocity", "acceleration"):
-            self._input_row[name] = np.array([rows.get((name, k), -1) for k in range(n_knots)])
-            self._reference[name] = np.array(
-                [
-                    np.zeros(n_dims) if getattr(knot, name) else getattr(knot, f"reference_{name}")
-                    for knot in self.knots
-                ]
-            ).reshape(n_knots, n_dims)
+        lengths = -np.diff(self.x_knots)  # (K - 1,) segment lengths L
+        # Per segment: the six Hermite data (p0, p0', p0'', p1, p1', p1'') in the local parameter
+        # as map (6, n_inputs) @ u + constant (6, n_dims); dp/ds = -L h'(x), d2p/ds2 = L^2 h''(x).
+        self._maps = np.zeros((lengths.size, 6, self.n_inputs))
+        self._constants = np.zeros((lengths.size, 6, n_dims))
+        for segment, length in enumerate(lengths):
+            for end, offset in ((0, 0), (1, 3)):
+                k = segment + end
+                knot = self.knots[k]
+                self._maps[segment, offset, rows[("value", k)]] = 1.0
+                for derivative, name, scale in ((1, "velocity", -length), (2, "acceleration", length**2)):
+                    if getattr(knot, name):
+                        self._maps[segment, offset + derivative, rows[(name, k)]] = scale
+                    else:
+                        self._constants[segment, offset + derivative] = scale * getattr(
+                            knot, f"reference_{name}"
+                        )
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         k, s, length = self._segments(x)
         basis = _quintic_hermite(s, order) * (-1.0 / length[:, None]) ** order  # d/dx = -1/L d/ds
-        b = np.zeros((x.size, self.n_inputs))
-        c = np.zeros((x.size, self.n_dims))
-        rows = np.arange(x.size)
-        for end, offset in ((0, 0), (1, 3)):
-            knot_index = k + end
-            b[rows, knot_index] += basis[:, offset]
-            # In s: dp/ds = -L h'(x) and d2p/ds2 = L^2 h''(x).
-            for derivative, name, scale in ((1, "velocity", -length), (2, "acceleration", length**2)):
-                factor = basis[:, offset + derivative] * scale
-                input_row = self._input_row[name][knot_index]
-                given = input_row >= 0
-                b[rows[given], input_row[given]] += factor[given]
-                c += factor[:, None] * self._reference[name][knot_index]
+        b = np.empty((x.size, self.n_inputs))
+        c = np.empty((x.size, self.n_dims))
+        if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
+            edges = np.searchsorted(k, np.arange(self._maps.shape[0] + 1))
+            groups: list[slice | np.ndarray] = [slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)]
+        else:
+            groups = [np.flatnonzero(k == j) for j in range(self._maps.shape[0])]
+        for segment, rows in enumerate(groups):
+            b[rows] = basis[rows] @ self._maps[segment]
+            c[rows] = basis[rows] @ self._constants[segment]
         return b, c
 
 
