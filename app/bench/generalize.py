@@ -1,0 +1,194 @@
+"""The generalization benchmark: MDN training time and query latency, LOO-EM against plain EM.
+
+All cases use synthetic data of the random-obstacles shapes (thesis sec. 4.4.2): 100 pairs of a
+query of 10 numbers (3 obstacle centres in [-5, 5]^2, a start in [-9, 0]^2, a goal in [0, 9]^2)
+and 2-D VMP weights of 20 kernels per dimension (40 numbers), bimodal in the queries. The full
+MDN is the one of the experiment: K = 3, one branch per obstacle, entropy cost and failure cost
+with a (cheap, synthetic) success check on 100 evaluation queries every 100 steps. Medians are
+printed beside the targets; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from rich import box
+from rich.console import Console
+from rich.progress import Progress
+from rich.table import Table
+
+from vmp.generalize.mdn import MDN
+from vmp.generalize.mdn_network import BranchTrunk
+from vmp.generalize.moe import MixtureOfExperts
+
+N_DEMOS, N_INPUTS, N_OUTPUTS, N_EVAL = 100, 10, 40, 100
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Step counts and the most timed repeats of the MDN and MoE trainings."""
+
+    mdn_steps: int
+    moe_steps: int
+    moe_iterations: int
+    mdn_repeats: int
+    moe_repeats: int
+
+
+# MoE: the MixtureOfExperts defaults (2000 steps per M-step, 10 iterations); one LOO-EM training
+# takes minutes here, so it is timed once.
+FULL = Sizes(mdn_steps=2000, moe_steps=2000, moe_iterations=10, mdn_repeats=3, moe_repeats=1)
+QUICK = Sizes(mdn_steps=50, moe_steps=20, moe_iterations=2, mdn_repeats=1, moe_repeats=1)
+
+
+@dataclass(frozen=True)
+class Case:
+    """One table row.
+
+    Attributes:
+        label: Row label.
+        function: The timed call.
+        unit: "s" or "ms" for the table.
+        target: Upper target in ``unit``, or None.
+        max_repeats: Cap on the timed repeats (trainings), or None for the CLI's ``repeats``.
+    """
+
+    label: str
+    function: Callable[[], object]
+    unit: str
+    target: float | None = None
+    max_repeats: int | None = None
+
+
+def synthetic_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Training queries (100, 10), weights (100, 40) and evaluation queries (100, 10).
+
+    The weights are a smooth function of the queries, mirrored for a random half of the pairs
+    (two modes, as passing an obstacle on either side), plus noise.
+    """
+    rng = np.random.default_rng(seed)
+
+    def queries(n: int) -> np.ndarray:
+        obstacles = rng.uniform(-5.0, 5.0, (n, 6))
+        return np.hstack([obstacles, rng.uniform(-9.0, 0.0, (n, 2)), rng.uniform(0.0, 9.0, (n, 2))])
+
+    q = queries(N_DEMOS)
+    mixing = rng.standard_normal((N_INPUTS, N_OUTPUTS)) / np.sqrt(N_INPUTS)
+    side = rng.choice([-1.0, 1.0], (N_DEMOS, 1))
+    w = side * np.tanh(q / 5.0 @ mixing) + 0.05 * rng.standard_normal((N_DEMOS, N_OUTPUTS))
+    return q, w, queries(N_EVAL)
+
+
+def synthetic_check(queries: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(m,) a stand-in success check: the first weight of each dimension is positive."""
+    return (weights[:, 0] > 0) & (weights[:, N_OUTPUTS // 2] > 0)
+
+
+def _median_ms(
+    function: Callable[[], object], repeats: int, warm_up: bool, advance: Callable[[], None]
+) -> float:
+    """Median wall time in ms of ``repeats`` calls, after one untimed call if ``warm_up``."""
+    if warm_up:
+        function()
+    seconds = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        function()
+        seconds.append(time.perf_counter() - start)
+        advance()
+    return 1e3 * statistics.median(seconds)
+
+
+def _cases(sizes: Sizes) -> list[Case]:
+    q, w, eval_q = synthetic_data()
+    trunk = BranchTrunk(n_branches=3, branch_inputs=2)
+
+    def mdn(full: bool) -> Callable[[], object]:
+        every = min(100, max(1, sizes.mdn_steps // 2))  # the thesis's 100; quick runs still refresh
+        model = MDN(trunk=trunk if full else None, n_steps=sizes.mdn_steps, failure_every=every, seed=0)
+        if full:
+            return lambda: model.fit(q, w, success_check=synthetic_check, eval_queries=eval_q)
+        return lambda: model.fit(q, w)
+
+    fitted = MDN(trunk=trunk, n_steps=sizes.mdn_steps, seed=0).fit(q, w)
+    batch = np.tile(eval_q, (10, 1))  # (1000, 10)
+
+    def moe(em: str) -> Callable[[], object]:
+        model = MixtureOfExperts(
+            n_experts=3, em=em, n_steps=sizes.moe_steps, n_iterations=sizes.moe_iterations, seed=0
+        )
+        return lambda: model.fit(q, w)
+
+    steps, mdn_repeats, moe_repeats = sizes.mdn_steps, sizes.mdn_repeats, sizes.moe_repeats
+    return [
+        Case(f"MDN train, NLL + entropy, dense trunk ({steps} steps)", mdn(False), "s", None, mdn_repeats),
+        Case(
+            f"MDN train, full: 3 branches + entropy + failure ({steps} steps)",
+            mdn(True),
+            "s",
+            60.0,
+            mdn_repeats,
+        ),
+        Case("MDN query, 1 query (most_probable)", lambda: fitted.most_probable(eval_q[0]), "ms", 1.0),
+        Case("MDN query, 1000 queries batched (predict)", lambda: fitted.predict(batch), "ms"),
+        Case(EM_LABEL, moe("em"), "s", None, moe_repeats),
+        Case(LOO_LABEL, moe("loo"), "s", None, moe_repeats),
+    ]
+
+
+EM_LABEL, LOO_LABEL = "MoE train, plain EM (3 MLP experts)", "MoE train, LOO-EM (3 MLP experts)"
+
+
+def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
+    """Time every case, print the table and return the medians in ms by label.
+
+    Args:
+        repeats: Timed repetitions of the queries (median reported); the trainings repeat at
+            most ``Sizes.mdn_repeats`` / ``Sizes.moe_repeats`` times.
+        quick: Tiny step counts, for a smoke test.
+    """
+    sizes = QUICK if quick else FULL
+    console = Console()
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    cases = _cases(sizes)
+    counts = [repeats if case.max_repeats is None else min(repeats, case.max_repeats) for case in cases]
+    medians: dict[str, float] = {}
+    try:
+        with Progress(console=console, transient=True) as progress:
+            task = progress.add_task("benchmarking", total=sum(counts))
+            for case, count in zip(cases, counts, strict=True):
+                progress.update(task, description=case.label)
+                warm_up = case.max_repeats is None  # the queries; a training has nothing to warm up
+                medians[case.label] = _median_ms(
+                    case.function, count, warm_up, lambda: progress.advance(task)
+                )
+    finally:
+        torch.set_num_threads(threads)
+
+    title = f"generalization benchmark ({N_DEMOS} demos, query {N_INPUTS}, weights {N_OUTPUTS})"
+    table = Table(title=title, box=box.SIMPLE_HEAVY)
+    table.add_column("case", no_wrap=True)
+    for header in ("median", "repeats", "target", "met"):
+        table.add_column(header, justify="right")
+    for case, count in zip(cases, counts, strict=True):
+        value = medians[case.label] / (1e3 if case.unit == "s" else 1.0)
+        target = "-" if case.target is None else f"< {case.target:g} {case.unit}"
+        met = "-" if case.target is None else ("yes" if value < case.target else "no")
+        table.add_row(case.label, f"{value:#.3g} {case.unit}", str(count), target, met)
+    ratio = medians[LOO_LABEL] / medians[EM_LABEL]
+    console.print(table)
+    notes = [
+        f"LOO-EM / plain EM training time: {ratio:#.3g}x (MoE: {sizes.moe_iterations} iterations at most, "
+        f"{sizes.moe_steps} Adam steps per M-step; EM usually stops early, when no sample moves).",
+        "Query timings include input validation and the conversion to a numpy Mixture.",
+        f"torch {torch.__version__}, 1 thread; the machine is shared: medians (queries after a warm-up call).",
+    ]
+    for line in notes:
+        console.print(line, highlight=False)
+    return medians
