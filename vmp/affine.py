@@ -68,6 +68,7 @@ class AffineTrajectory:
         self.mean_z[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
         self._prior_cov = (weight_cov, np.array([np.asarray(p.sigma) ** 2 for p in knot_points]))
         self._cov: np.ndarray | None = None
+        self._factor: np.ndarray | None = None  # low-rank square root of cov, built on first sample
         if conditioning:
             self._condition(conditioning)
 
@@ -120,10 +121,13 @@ class AffineTrajectory:
         """(n, len(x), D) trajectories of the r-th phase derivative drawn from the distribution."""
         offset, rows = self.rows(x, order)
         width = rows.shape[1]
-        draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng).reshape(n, self.n_dims, width)
+        if self._factor is None:
+            self._factor = gaussian.low_rank_factor(self.cov)
+        draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng, self._factor)
+        draws = draws.reshape(n, self.n_dims, width)
         # One product (n_x, width) @ (width, n * D) with the offset added in place, returned as
         # an (n, n_x, D) view: the large result is never copied.
-        flat = rows @ draws.transpose(2, 0, 1).reshape(width, n * self.n_dims)
+        flat = rows @ np.ascontiguousarray(draws.transpose(2, 0, 1)).reshape(width, n * self.n_dims)
         flat = flat.reshape(x.size, n, self.n_dims)
         flat += offset[:, None, :]
         return flat.transpose(1, 0, 2)

@@ -87,12 +87,27 @@ def sqrt_psd(cov: np.ndarray) -> np.ndarray:
     return result
 
 
-def sample(mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
-    """Draw ``n`` samples of N(mean, cov) with the generator ``rng``.
-
-    Returns:
-        (n, len(mean)) samples.
-    """
+def low_rank_factor(cov: np.ndarray) -> np.ndarray:
+    """(n, rank) factor F with F @ F.T == cov, dropping the zero columns of :func:`sqrt_psd`."""
     factor = sqrt_psd(cov)
     rank = int(np.count_nonzero(np.any(factor, axis=0)))  # dpstrf leaves trailing zero columns
-    return mean[None, :] + rng.standard_normal((n, rank)) @ factor[:, :rank].T
+    return np.ascontiguousarray(factor[:, :rank])
+
+
+def sample(
+    mean: np.ndarray, cov: np.ndarray, n: int, rng: np.random.Generator, factor: np.ndarray | None = None
+) -> np.ndarray:
+    """Draw ``n`` samples of N(mean, cov) with the generator ``rng``.
+
+    Args:
+        mean: (d,) mean.
+        cov: (d, d) covariance.
+        n: Number of samples.
+        rng: Random generator.
+        factor: Optional precomputed :func:`low_rank_factor` of ``cov``.
+
+    Returns:
+        (n, d) samples.
+    """
+    factor = low_rank_factor(cov) if factor is None else factor
+    return mean[None, :] + rng.standard_normal((n, factor.shape[1])) @ factor.T
