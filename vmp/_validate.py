@@ -81,3 +81,21 @@ def positive(name: str, value: float, allow_zero: bool = False) -> float:
         allowed = ">= 0" if allow_zero else "> 0"
         raise ConfigError(f"{name} must be finite and {allowed}, got {value!r}")
     return number
+
+
+def choice(name: str, value: object, options: tuple[str, ...]) -> str:
+    """Return ``value`` if it is one of ``options``, else raise ConfigError naming them."""
+    from vmp.exceptions import ConfigError
+
+    if value not in options:
+        raise ConfigError(f"{name} must be one of {list(options)}, got {value!r}")
+    return str(value)
+
+
+def count(name: str, value: object, minimum: int = 1) -> int:
+    """Return ``value`` as an int if it is an integer >= ``minimum`` (bools rejected)."""
+    from vmp.exceptions import ConfigError
+
+    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
+        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)

@@ -32,23 +32,11 @@ import numpy as np
 from sklearn.cluster import KMeans
 from sklearn.linear_model import LogisticRegression
 
-from vmp._validate import positive
+from vmp._validate import choice, count, positive
 from vmp.exceptions import ConfigError, NotFittedError, SerializationError
 from vmp.generalize.base import Generalizer, Mixture
 from vmp.generalize.experts import Experts, GPExperts, MLPExperts
 from vmp.generalize.regression import column_scale
-
-
-def _choice(name: str, value: object, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise ConfigError(f"{name} must be one of {list(options)}, got {value!r}")
-    return str(value)
-
-
-def _count(name: str, value: object) -> int:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
-        raise ConfigError(f"{name} must be an integer >= 1, got {value!r}")
-    return int(value)
 
 
 class MixtureOfExperts(Generalizer):
@@ -92,15 +80,15 @@ class MixtureOfExperts(Generalizer):
         seed: int = 0,
     ) -> None:
         super().__init__()
-        self.n_experts = _count("n_experts (K)", n_experts)
-        self.expert = _choice("expert", expert, ("mlp", "gpr"))
-        self.em = _choice("em", em, ("em", "loo"))
-        self.selector = _choice("selector", selector, ("nearest", "classifier"))
-        self.init = _choice("init", init, ("kmeans", "random"))
-        self.n_iterations = _count("n_iterations", n_iterations)
+        self.n_experts = count("n_experts (K)", n_experts)
+        self.expert = choice("expert", expert, ("mlp", "gpr"))
+        self.em = choice("em", em, ("em", "loo"))
+        self.selector = choice("selector", selector, ("nearest", "classifier"))
+        self.init = choice("init", init, ("kmeans", "random"))
+        self.n_iterations = count("n_iterations", n_iterations)
         self.variance = positive("variance", variance, allow_zero=True)
-        self.hidden = _count("hidden", hidden)
-        self.n_steps = _count("n_steps", n_steps)
+        self.hidden = count("hidden", hidden)
+        self.n_steps = count("n_steps", n_steps)
         self.learning_rate = positive("learning_rate", learning_rate)
         self.seed = int(seed)
         self.labels_ = np.zeros(0, dtype=int)

@@ -25,7 +25,7 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, DotProduct, Kernel, WhiteKernel
 from sklearn.svm import SVR
 
-from vmp._validate import positive
+from vmp._validate import choice, count, positive
 from vmp.exceptions import ConfigError, SerializationError
 from vmp.generalize.base import Generalizer, Mixture
 
@@ -46,24 +46,12 @@ def gp_kernel(kind: str) -> Kernel:
     raise ConfigError(f"GP kernel must be 'se' or 'dot', got {kind!r}")
 
 
-def _choice(name: str, value: object, options: tuple[str, ...]) -> str:
-    if value not in options:
-        raise ConfigError(f"{name} must be one of {list(options)}, got {value!r}")
-    return str(value)
-
-
 def _auto_or_positive(name: str, value: object) -> float | str:
     if value == "auto":
         return "auto"
     if isinstance(value, str):
         raise ConfigError(f"{name} must be 'auto' or a number > 0, got {value!r}")
     return positive(name, value)  # type: ignore[arg-type]
-
-
-def _count(name: str, value: object, minimum: int = 1) -> int:
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
 
 
 class PointRegressor(Generalizer):
@@ -144,7 +132,7 @@ class KernelRegression(PointRegressor):
     def __init__(self, bandwidth: float | str = "auto", n_neighbors: int = 5, variance: float = 0.01) -> None:
         super().__init__(variance)
         self.bandwidth = _auto_or_positive("bandwidth", bandwidth)
-        self.n_neighbors = _count("n_neighbors", n_neighbors)
+        self.n_neighbors = count("n_neighbors", n_neighbors)
         self._x = np.zeros((0, 0))
         self._w = np.zeros((0, 0))
 
@@ -206,9 +194,9 @@ class LocallyWeightedRegression(PointRegressor):
         seed: int = 0,
     ) -> None:
         super().__init__(variance)
-        self.n_centres = None if n_centres is None else _count("n_centres", n_centres)
+        self.n_centres = None if n_centres is None else count("n_centres", n_centres)
         self.width = _auto_or_positive("width", width)
-        self.local_model = _choice("local_model", local_model, ("linear", "constant"))
+        self.local_model = choice("local_model", local_model, ("linear", "constant"))
         self.ridge = positive("ridge", ridge, allow_zero=True)
         self.seed = int(seed)
         self._centres = np.zeros((0, 0))
@@ -297,8 +285,8 @@ class GaussianProcess(PointRegressor):
         if isinstance(variance, str) and not self.predictive:
             raise ConfigError(f"variance must be 'predictive' or a number >= 0, got {variance!r}")
         super().__init__(0.0 if isinstance(variance, str) else variance)
-        self.kernel = _choice("kernel", kernel, ("se", "dot"))
-        self.n_restarts = _count("n_restarts", n_restarts, minimum=0)
+        self.kernel = choice("kernel", kernel, ("se", "dot"))
+        self.n_restarts = count("n_restarts", n_restarts, minimum=0)
         self.seed = int(seed)
         self._x = np.zeros((0, 0))
         self._w = np.zeros((0, 0))
@@ -355,7 +343,7 @@ class SupportVectorRegression(PointRegressor):
         self, kernel: str = "rbf", C: float = 1.0, epsilon: float = 0.1, variance: float = 0.01
     ) -> None:
         super().__init__(variance)
-        self.kernel = _choice("kernel", kernel, ("rbf", "linear", "poly", "sigmoid"))
+        self.kernel = choice("kernel", kernel, ("rbf", "linear", "poly", "sigmoid"))
         self.C = positive("C", C)
         self.epsilon = positive("epsilon", epsilon, allow_zero=True)
         self._x = np.zeros((0, 0))
