@@ -1,0 +1,31 @@
+"""Seeded task generators and success checks for the generalization experiments (thesis ch. 4).
+
+* :mod:`vmp.datasets.obstacles` - three random discs, random start and goal (sec. 4.4.2).
+* :mod:`vmp.datasets.docking` - between two U-shaped docking stations (sec. 4.4.3).
+
+Each gives a world (geometry, query layout, the task's success test on trajectories), a
+demonstrator ``make_demos(world, n, rng)`` whose demonstrations show several modes and models,
+and a batched ``SuccessCheck`` for the weights of a line-elementary VMP.
+"""
+
+from vmp.datasets.docking import DockingCheck, DockingDemos, DockingWorld
+from vmp.datasets.docking import make_demos as make_docking_demos
+from vmp.datasets.obstacles import (
+    ObstacleCheck,
+    ObstacleDemos,
+    ObstacleWorld,
+    line_trajectories,
+)
+from vmp.datasets.obstacles import make_demos as make_obstacle_demos
+
+__all__ = [
+    "DockingCheck",
+    "DockingDemos",
+    "DockingWorld",
+    "ObstacleCheck",
+    "ObstacleDemos",
+    "ObstacleWorld",
+    "line_trajectories",
+    "make_docking_demos",
+    "make_obstacle_demos",
+]
