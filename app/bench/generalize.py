@@ -1,11 +1,11 @@
 """The generalization benchmark: MDN training time and query latency, LOO-EM against plain EM.
 
-All cases use synthetic data of the random-obstacles shapes (thesis sec. 4.4.2): 100 pairs of a
-query of 10 numbers (3 obstacle centres in [-5, 5]^2, a start in [-9, 0]^2, a goal in [0, 9]^2)
-and 2-D VMP weights of 20 kernels per dimension (40 numbers), bimodal in the queries. The full
-MDN is the one of the experiment: K = 3, one branch per obstacle, entropy cost and failure cost
-with a (cheap, synthetic) success check on 100 evaluation queries every 100 steps. Medians are
-printed beside the targets; nothing is asserted.
+All cases use 100 demonstrations of the random-obstacles task (thesis sec. 4.4.2) from the
+seeded demonstrator of :mod:`vmp.datasets.obstacles`: queries of 10 numbers (3 obstacle centres,
+start, goal) and 2-D VMP weights of 20 kernels per dimension (40 numbers). The full MDN is the
+one of the experiment: K = 3, one branch per obstacle, entropy cost and failure cost fed by the
+task's success check on 100 evaluation queries every 100 steps. Medians are printed beside the
+targets; nothing is asserted.
 """
 
 from __future__ import annotations
@@ -22,6 +22,10 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from vmp import VMP
+from vmp.datasets.obstacles import ObstacleCheck, ObstacleWorld
+from vmp.datasets.obstacles import make_demos as make_obstacle_demos
+from vmp.generalize.generation import SuccessCheck
 from vmp.generalize.mdn import MDN
 from vmp.generalize.mdn_network import BranchTrunk
 from vmp.generalize.moe import MixtureOfExperts
@@ -65,28 +69,19 @@ class Case:
     max_repeats: int | None = None
 
 
-def synthetic_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Training queries (100, 10), weights (100, 40) and evaluation queries (100, 10).
+def obstacle_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, SuccessCheck]:
+    """The random-obstacles task: 100 demonstrations of the seeded demonstrator.
 
-    The weights are a smooth function of the queries, mirrored for a random half of the pairs
-    (two modes, as passing an obstacle on either side), plus noise.
+    Returns:
+        Training queries (100, 10), their VMP weights (100, 40: 2-D, 20 kernels per dimension,
+        line elementary), 100 evaluation queries (100, 10), and the task's success check.
     """
     rng = np.random.default_rng(seed)
-
-    def queries(n: int) -> np.ndarray:
-        obstacles = rng.uniform(-5.0, 5.0, (n, 6))
-        return np.hstack([obstacles, rng.uniform(-9.0, 0.0, (n, 2)), rng.uniform(0.0, 9.0, (n, 2))])
-
-    q = queries(N_DEMOS)
-    mixing = rng.standard_normal((N_INPUTS, N_OUTPUTS)) / np.sqrt(N_INPUTS)
-    side = rng.choice([-1.0, 1.0], (N_DEMOS, 1))
-    w = side * np.tanh(q / 5.0 @ mixing) + 0.05 * rng.standard_normal((N_DEMOS, N_OUTPUTS))
-    return q, w, queries(N_EVAL)
-
-
-def synthetic_check(queries: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """(m,) a stand-in success check: the first weight of each dimension is positive."""
-    return (weights[:, 0] > 0) & (weights[:, N_OUTPUTS // 2] > 0)
+    world = ObstacleWorld()
+    demos = make_obstacle_demos(world, N_DEMOS, rng)
+    vmp = VMP(2, n_kernels=N_OUTPUTS // 2, elementary="linear")
+    weights = vmp.demo_weights(demos.as_demos())
+    return demos.queries, weights, world.sample_queries(N_EVAL, rng), ObstacleCheck(vmp, world)
 
 
 def _median_ms(
@@ -105,14 +100,14 @@ def _median_ms(
 
 
 def _cases(sizes: Sizes) -> list[Case]:
-    q, w, eval_q = synthetic_data()
+    q, w, eval_q, check = obstacle_data()
     trunk = BranchTrunk(n_branches=3, branch_inputs=2)
 
     def mdn(full: bool) -> Callable[[], object]:
         every = min(100, max(1, sizes.mdn_steps // 2))  # the thesis's 100; quick runs still refresh
         model = MDN(trunk=trunk if full else None, n_steps=sizes.mdn_steps, failure_every=every, seed=0)
         if full:
-            return lambda: model.fit(q, w, success_check=synthetic_check, eval_queries=eval_q)
+            return lambda: model.fit(q, w, success_check=check, eval_queries=eval_q)
         return lambda: model.fit(q, w)
 
     fitted = MDN(trunk=trunk, n_steps=sizes.mdn_steps, seed=0).fit(q, w)

@@ -62,7 +62,7 @@ class Settings:
 
 
 #: The thesis ran 30 training sets per size; 10 keep a full run here (2 shared cores) near 20 min.
-FULL = Settings(n_sets=10)
+FULL = Settings()  # 30 training sets per size, as the issue asks
 QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40)
 
 
