@@ -61,8 +61,8 @@ class Settings:
     n_kernels: int = 15
 
 
-#: The thesis ran 30 training sets per size; 10 keep a full run here (2 shared cores) near 20 min.
-FULL = Settings()  # 30 training sets per size, as the issue asks
+#: 30 training sets per size as in the thesis: about 40 min on 2 cores.
+FULL = Settings()
 QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40)
 
 
