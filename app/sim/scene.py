@@ -1,0 +1,242 @@
+"""MuJoCo scenes: an MJCF scene plus the ``robot.toml`` that names each arm's joints and sites.
+
+A bare scene name such as ``"reach"`` resolves to ``scenes/humanoid/scene_reach.xml``; any other
+string or path is taken as an MJCF file, with its ``robot.toml`` next to it unless one is given.
+Every name in ``robot.toml`` is checked against the compiled model, so a typo fails at load time
+with a :class:`SceneError` that names the missing item and lists what the model has.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from vmp.exceptions import VmpError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+DEFAULT_ROBOT = "humanoid"
+
+
+class SceneError(VmpError, ValueError):
+    """A scene or robot config cannot be loaded, or names something the model lacks."""
+
+
+@dataclass(frozen=True)
+class ArmConfig:
+    """Names of one arm in the MJCF model.
+
+    Attributes:
+        joints: 1-DoF (hinge or slide) joints from base to hand.
+        actuators: One actuator per joint, in the same order.
+        end_effector_site: Site whose frame is the end effector (``T_world_hand``).
+        force_sensor: Wrist force sensor, or None if the robot has none.
+        torque_sensor: Wrist torque sensor, or None if the robot has none.
+    """
+
+    joints: tuple[str, ...]
+    actuators: tuple[str, ...]
+    end_effector_site: str
+    force_sensor: str | None = None
+    torque_sensor: str | None = None
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Contents of a ``robot.toml``: the robot's name, home keyframe and arms by name."""
+
+    name: str
+    home_keyframe: str
+    arms: dict[str, ArmConfig]
+
+
+@dataclass(frozen=True)
+class ArmIndices:
+    """Indices of one arm in ``mjModel`` / ``mjData`` arrays.
+
+    Attributes:
+        qpos: (n_joints,) addresses in ``data.qpos``.
+        qvel: (n_joints,) addresses in ``data.qvel`` (and ``data.qfrc_*``).
+        actuators: (n_joints,) actuator ids, i.e. indices in ``data.ctrl``.
+        site: Id of the end-effector site (``data.site_xpos[site]``).
+    """
+
+    qpos: npt.NDArray[np.int_]
+    qvel: npt.NDArray[np.int_]
+    actuators: npt.NDArray[np.int_]
+    site: int
+
+
+def _get(table: dict[str, Any], key: str, kind: type, path: Path, where: str) -> Any:
+    if key not in table:
+        raise SceneError(f"{path}: missing key '{where}{key}'")
+    value = table[key]
+    if kind is list:
+        if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+            raise SceneError(f"{path}: key '{where}{key}' must be a non-empty list of strings, got {value!r}")
+    elif not isinstance(value, kind):
+        raise SceneError(f"{path}: key '{where}{key}' must be a {kind.__name__}, got {value!r}")
+    return value
+
+
+def load_robot_config(path: str | Path) -> RobotConfig:
+    """Reads a ``robot.toml`` with ``[robot]`` and one ``[arms.<name>]`` table per arm.
+
+    Raises:
+        SceneError: The file is missing or not TOML, or a key is missing or of the wrong type.
+    """
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise SceneError(f"{path}: cannot read robot config: {err}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: invalid TOML: {err}") from err
+    robot = _get(doc, "robot", dict, path, "")
+    arms_table = _get(doc, "arms", dict, path, "")
+    if not arms_table:
+        raise SceneError(f"{path}: table 'arms' must hold at least one [arms.<name>] table")
+    arms = {}
+    for arm_name, table in arms_table.items():
+        where = f"arms.{arm_name}."
+        if not isinstance(table, dict):
+            raise SceneError(f"{path}: 'arms.{arm_name}' must be a table, got {table!r}")
+        joints = tuple(_get(table, "joints", list, path, where))
+        actuators = tuple(_get(table, "actuators", list, path, where))
+        if len(actuators) != len(joints):
+            raise SceneError(
+                f"{path}: '{where}actuators' has {len(actuators)} names but '{where}joints' has {len(joints)}"
+            )
+        sensors = {
+            k: _get(table, k, str, path, where) if k in table else None
+            for k in ("force_sensor", "torque_sensor")
+        }
+        arms[arm_name] = ArmConfig(
+            joints, actuators, _get(table, "end_effector_site", str, path, where), **sensors
+        )
+    return RobotConfig(
+        name=_get(robot, "name", str, path, "robot."),
+        home_keyframe=_get(robot, "home_keyframe", str, path, "robot."),
+        arms=arms,
+    )
+
+
+def scenes_dir() -> Path:
+    """Returns the bundled ``scenes/`` folder: the first one found above this file."""
+    for parent in Path(__file__).resolve().parents:
+        if (parent / "scenes").is_dir():
+            return parent / "scenes"
+    raise SceneError(f"no 'scenes' folder found above {Path(__file__).resolve().parent}")
+
+
+def resolve_scene(scene: str | Path) -> Path:
+    """Maps a bare task name (``"reach"``) to the bundled humanoid scene; other values are paths."""
+    if isinstance(scene, str) and scene.isidentifier():
+        robot_dir = scenes_dir() / DEFAULT_ROBOT
+        path = robot_dir / f"scene_{scene}.xml"
+        if not path.is_file():
+            names = sorted(p.stem.removeprefix("scene_") for p in robot_dir.glob("scene_*.xml"))
+            raise SceneError(f"unknown scene '{scene}'; bundled scenes: {', '.join(names)}")
+        return path
+    path = Path(scene)
+    if not path.is_file():
+        raise SceneError(f"scene file {path} does not exist")
+    return path
+
+
+_COUNTS = {
+    mujoco.mjtObj.mjOBJ_KEY: "nkey",
+    mujoco.mjtObj.mjOBJ_JOINT: "njnt",
+    mujoco.mjtObj.mjOBJ_ACTUATOR: "nu",
+    mujoco.mjtObj.mjOBJ_SITE: "nsite",
+    mujoco.mjtObj.mjOBJ_SENSOR: "nsensor",
+}
+
+
+def _find(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, what: str, where: str) -> int:
+    index = mujoco.mj_name2id(model, obj, name)
+    if index < 0:
+        count = getattr(model, _COUNTS[obj])
+        names = [mujoco.mj_id2name(model, obj, i) or f"<unnamed {i}>" for i in range(count)]
+        raise SceneError(f"{where}: {what} '{name}' not found; the model has: {', '.join(names) or 'none'}")
+    return index
+
+
+def _index_arm(model: mujoco.MjModel, arm_name: str, arm: ArmConfig, where: str) -> ArmIndices:
+    what = f"arm '{arm_name}'"
+    joints = [_find(model, mujoco.mjtObj.mjOBJ_JOINT, j, f"{what} joint", where) for j in arm.joints]
+    for name, j in zip(arm.joints, joints, strict=True):
+        if mujoco.mjtJoint(model.jnt_type[j]) not in (
+            mujoco.mjtJoint.mjJNT_HINGE,
+            mujoco.mjtJoint.mjJNT_SLIDE,
+        ):
+            raise SceneError(f"{where}: {what} joint '{name}' is not a hinge or slide joint")
+    actuators = [
+        _find(model, mujoco.mjtObj.mjOBJ_ACTUATOR, a, f"{what} actuator", where) for a in arm.actuators
+    ]
+    site = _find(model, mujoco.mjtObj.mjOBJ_SITE, arm.end_effector_site, f"{what} site", where)
+    for sensor in (arm.force_sensor, arm.torque_sensor):
+        if sensor is not None:
+            _find(model, mujoco.mjtObj.mjOBJ_SENSOR, sensor, f"{what} sensor", where)
+    return ArmIndices(
+        qpos=model.jnt_qposadr[joints].copy(),
+        qvel=model.jnt_dofadr[joints].copy(),
+        actuators=np.asarray(actuators),
+        site=site,
+    )
+
+
+@dataclass
+class Scene:
+    """A compiled MuJoCo scene with its robot config and the arms' indices."""
+
+    model: mujoco.MjModel
+    data: mujoco.MjData
+    config: RobotConfig
+    arms: dict[str, ArmIndices]
+    home_key: int
+
+    @classmethod
+    def load(cls, scene: str | Path, robot_toml: Path | None = None) -> Scene:
+        """Compiles a scene and checks its ``robot.toml`` against the model.
+
+        Args:
+            scene: Bundled task name (``"reach"``, ``"pick_place"``, ...) or path to an MJCF file.
+            robot_toml: Robot config; default ``robot.toml`` in the scene's folder.
+
+        Raises:
+            SceneError: A file is missing or malformed, or a name in the config is not in the model.
+        """
+        path = resolve_scene(scene)
+        toml_path = robot_toml if robot_toml is not None else path.parent / "robot.toml"
+        config = load_robot_config(toml_path)
+        try:
+            model = mujoco.MjModel.from_xml_path(str(path))
+        except ValueError as err:
+            raise SceneError(f"{path}: MuJoCo cannot load the model: {err}") from err
+        where = f"{toml_path} (model {path})"
+        home = _find(model, mujoco.mjtObj.mjOBJ_KEY, config.home_keyframe, "keyframe", where)
+        arms = {name: _index_arm(model, name, arm, where) for name, arm in config.arms.items()}
+        loaded = cls(model=model, data=mujoco.MjData(model), config=config, arms=arms, home_key=home)
+        loaded.reset_home()
+        return loaded
+
+    def arm(self, name: str) -> ArmIndices:
+        """Returns the indices of arm ``name`` ("left", "right", ...)."""
+        if name not in self.arms:
+            raise SceneError(f"unknown arm '{name}'; the robot has: {', '.join(self.arms)}")
+        return self.arms[name]
+
+    def reset_home(self) -> None:
+        """Resets ``data`` to the home keyframe (qpos, qvel, ctrl, mocap) and runs ``mj_forward``."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.home_key)
+        mujoco.mj_forward(self.model, self.data)

@@ -1,0 +1,136 @@
+"""Every bundled scene loads and holds `home`; robot.toml names are checked against the model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from app.sim.scene import RobotConfig, Scene, SceneError, load_robot_config, scenes_dir
+
+SCENES = ["reach", "pick_place", "hit_ball", "wiping", "bimanual"]
+ROBOT_TOML = scenes_dir() / "humanoid" / "robot.toml"
+
+TINY_ROBOT = """
+<mujoco model="tiny">
+  <worldbody>
+    <body name="link" pos="0 0 0.5">
+      <joint name="shoulder" axis="0 1 0" range="-1 1"/>
+      <geom type="capsule" size="0.03" fromto="0 0 0 0.3 0 0"/>
+      <site name="tip" pos="0.3 0 0"/>
+    </body>
+  </worldbody>
+  <actuator><position name="shoulder_act" joint="shoulder" kp="50" ctrlrange="-1 1"/></actuator>
+  <keyframe><key name="start" qpos="0.2" ctrl="0.2"/></keyframe>
+</mujoco>
+"""
+
+TINY_TOML = """
+[robot]
+name = "tiny"
+home_keyframe = "start"
+
+[arms.main]
+joints = ["{joint}"]
+actuators = ["shoulder_act"]
+end_effector_site = "tip"
+"""
+
+
+def _warnings(data: mujoco.MjData) -> dict[str, int]:
+    return {mujoco.mjtWarning(i).name: data.warning[i].number for i in range(mujoco.mjtWarning.mjNWARNING)}
+
+
+@pytest.mark.parametrize("name", [*SCENES, str(ROBOT_TOML.parent / "robot.xml")])
+def test_scene_holds_home_for_two_seconds(name: str) -> None:
+    scene = Scene.load(name)
+    model, data = scene.model, scene.data
+    assert model.nbody < 40
+    key = model.key(scene.config.home_keyframe)
+    hands = [scene.arm(a).site for a in ("left", "right")]
+    home_hands = data.site_xpos[hands].copy()  # (2, 3)
+    # Hold the home pose: every position actuator aims at its joint's home value.
+    data.ctrl[:] = model.key_qpos[key.id][model.jnt_qposadr[model.actuator_trnid[:, 0]]]
+    while data.time < 2.0:
+        mujoco.mj_step(model, data)
+    assert all(n == 0 for n in _warnings(data).values()), _warnings(data)
+    assert np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()
+    drift = np.linalg.norm(data.site_xpos[hands] - home_hands, axis=1)
+    assert drift.max() < 0.01, f"hands drifted {drift} m"
+
+
+def test_home_ctrl_matches_home_qpos() -> None:
+    scene = Scene.load("reach")
+    model = scene.model
+    key = model.key("home").id
+    joint_qpos = model.key_qpos[key][model.jnt_qposadr[model.actuator_trnid[:, 0]]]
+    np.testing.assert_allclose(model.key_ctrl[key], joint_qpos)
+    np.testing.assert_allclose(scene.data.ctrl, joint_qpos)
+
+
+def test_robot_toml_names_resolve() -> None:
+    config = load_robot_config(ROBOT_TOML)
+    assert isinstance(config, RobotConfig)
+    assert config.name == "humanoid" and set(config.arms) == {"left", "right"}
+    scene = Scene.load("bimanual")
+    for arm_name, arm in config.arms.items():
+        idx = scene.arm(arm_name)
+        assert len(arm.joints) == len(idx.qpos) == len(idx.actuators) == 7
+        assert [scene.model.joint(j).name for j in scene.model.actuator_trnid[idx.actuators, 0]] == list(
+            arm.joints
+        )
+        assert scene.model.site(idx.site).name == f"{arm_name}_hand_site"
+        # Hands ~0.3-0.7 m ahead of the torso and above the 0.75 m table.
+        x, _, z = scene.data.site_xpos[idx.site]
+        assert 0.3 < x < 0.7 and 0.75 < z < 1.1
+        for sensor in (arm.force_sensor, arm.torque_sensor):
+            assert scene.model.sensor(sensor).dim[0] == 3
+
+
+def test_unknown_scene_and_arm_list_options() -> None:
+    with pytest.raises(SceneError, match=r"unknown scene 'nope'.*bimanual"):
+        Scene.load("nope")
+    with pytest.raises(SceneError, match=r"unknown arm 'middle'.*left, right"):
+        Scene.load("reach").arm("middle")
+
+
+def test_misspelled_joint_names_it(tmp_path: Path) -> None:
+    bad = tmp_path / "robot.toml"
+    bad.write_text(ROBOT_TOML.read_text().replace('"left_elbow_joint"', '"left_elbo_joint"'))
+    with pytest.raises(SceneError, match=r"arm 'left' joint 'left_elbo_joint' not found.*left_elbow_joint"):
+        Scene.load("reach", robot_toml=bad)
+
+
+def test_missing_key_names_file_and_key(tmp_path: Path) -> None:
+    bad = tmp_path / "robot.toml"
+    bad.write_text(ROBOT_TOML.read_text().replace('end_effector_site = "right_hand_site"', ""))
+    with pytest.raises(SceneError, match=r"robot.toml: missing key 'arms.right.end_effector_site'"):
+        load_robot_config(bad)
+    bad.write_text("[robot\nname=")
+    with pytest.raises(SceneError, match="invalid TOML"):
+        load_robot_config(bad)
+
+
+def test_broken_xml_raises_scene_error(tmp_path: Path) -> None:
+    xml = tmp_path / "scene_broken.xml"
+    xml.write_text("<mujoco><worldbody><body><geom type='sphere' size='0.1'/></worldbody></mujoco>")
+    (tmp_path / "robot.toml").write_text(TINY_TOML.format(joint="shoulder"))
+    with pytest.raises(SceneError, match=r"scene_broken\.xml: MuJoCo cannot load the model"):
+        Scene.load(xml)
+
+
+def test_user_robot_loads_from_own_files(tmp_path: Path) -> None:
+    xml = tmp_path / "my_robot.xml"
+    xml.write_text(TINY_ROBOT)
+    toml = tmp_path / "my_robot.toml"
+    toml.write_text(TINY_TOML.format(joint="shoulder"))
+    scene = Scene.load(xml, robot_toml=toml)
+    arm = scene.arm("main")
+    assert scene.config.arms["main"].force_sensor is None
+    assert scene.data.qpos[arm.qpos] == pytest.approx([0.2])
+    assert arm.actuators.tolist() == [0] and scene.model.site(arm.site).name == "tip"
+    toml.write_text(TINY_TOML.format(joint="elbow"))
+    with pytest.raises(SceneError, match=r"my_robot.toml.*joint 'elbow' not found; the model has: shoulder"):
+        Scene.load(xml, robot_toml=toml)
