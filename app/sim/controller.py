@@ -1,0 +1,204 @@
+"""Task-space control of one or both arms: differential IK (mink) on top of the joint position servos.
+
+Each control tick, :class:`TaskSpaceController` loads the measured ``data.qpos`` into a
+:class:`mink.Configuration` of the scene's own model, solves one differential-IK QP (a
+:class:`mink.FrameTask` per controlled hand site, a :class:`mink.PostureTask` to the ``home``
+keyframe, :class:`mink.ConfigurationLimit`) and writes the resulting joint positions into the
+arm's position actuators (``ctrl`` = joint target; their PD gains do the tracking).
+
+Dofs that are not controlled (free joints of loose objects, the head, an arm left out) are held
+by a :class:`mink.DofFreezingTask` passed as an equality constraint, i.e. zero IK velocity: the
+remaining dofs solve the same QP as on a robot-only model, so one configuration fits every scene.
+
+Feed-forward: a desired twist (linear [m/s], world-frame angular [rad/s]) moves the frame
+target one step ahead, ``p + v * ik_dt`` and ``exp(omega * ik_dt) * q``, so with the default
+task gain of 1 the commanded joints are the IK solution of the next tick's desired pose.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from app.sim.scene import Scene
+from vmp import quaternion as quat
+from vmp.phase import LinearPhase
+from vmp.taskspace import TaskSpaceVMP
+
+Target = tuple[npt.ArrayLike, npt.ArrayLike]
+
+
+def site_pose(scene: Scene, arm: str) -> np.ndarray:
+    """(7,) current pose [x, y, z in m, qw, qx, qy, qz] of ``arm``'s end-effector site (world)."""
+    site = scene.arm(arm).site
+    wxyz = np.empty(4)
+    mujoco.mju_mat2Quat(wxyz, scene.data.site_xmat[site])
+    return np.concatenate([scene.data.site_xpos[site], wxyz])
+
+
+class TaskSpaceController:
+    """Differential-IK pose control of the hands of ``arms``, one QP per :meth:`command`.
+
+    Args:
+        scene: Loaded scene; its ``data`` is read (qpos) and written (ctrl).
+        arms: Names of the controlled arms, e.g. ("right",) or ("left", "right").
+        ik_dt: IK integration step in [s]; use the control period (also the look-ahead of the
+            feed-forward velocity).
+        position_cost: Frame-task cost of the position error [1/m].
+        orientation_cost: Frame-task cost of the orientation error [1/rad].
+        posture_cost: Posture-task cost [1/rad] towards the home keyframe (null-space bias).
+        damping: Levenberg-Marquardt damping of the QP (keeps steps bounded near singularities).
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        arms: Sequence[str] = ("right",),
+        ik_dt: float = 0.01,
+        position_cost: float = 1.0,
+        orientation_cost: float = 0.5,
+        posture_cost: float = 1e-3,
+        damping: float = 1e-4,
+    ) -> None:
+        self.scene = scene
+        self.arms = tuple(arms)
+        self.ik_dt = ik_dt
+        self.damping = damping
+        model = scene.model
+        self.configuration = mink.Configuration(model, scene.data.qpos)
+        self.frame_tasks = {
+            arm: mink.FrameTask(scene.arm(arm).site, "site", position_cost, orientation_cost)
+            for arm in self.arms
+        }
+        self.posture_task = mink.PostureTask(model, cost=posture_cost)
+        self.posture_task.set_target(model.key_qpos[scene.home_key])
+        self.limits = [mink.ConfigurationLimit(model)]
+        controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
+        frozen = [i for i in range(model.nv) if i not in controlled]
+        self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
+
+    def command(
+        self, targets: Mapping[str, Target], velocities: Mapping[str, npt.ArrayLike] | None = None
+    ) -> np.ndarray:
+        """One differential-IK step from the measured joints; writes the arms' ``data.ctrl``.
+
+        Args:
+            targets: Per controlled arm, (position (3,) in m, unit quaternion (4,) wxyz) in world.
+            velocities: Optional per-arm (6,) desired twist [vx, vy, vz in m/s, wx, wy, wz in
+                rad/s] (world frame), used as feed-forward by a one-step-ahead target.
+
+        Returns:
+            (sum of n_joints,) commanded joint positions in [rad], arms in ``self.arms`` order.
+        """
+        data = self.scene.data
+        self.configuration.update(data.qpos)
+        for arm in self.arms:
+            position, wxyz = (np.asarray(v, dtype=float) for v in targets[arm])
+            if velocities is not None and arm in velocities:
+                twist = np.asarray(velocities[arm], dtype=float)
+                position = position + twist[:3] * self.ik_dt
+                wxyz = quat.multiply(quat.exp(twist[3:] * self.ik_dt), wxyz)
+            wxyz = quat.normalize(wxyz)
+            self.frame_tasks[arm].set_target(mink.SE3(np.concatenate([wxyz, position])))
+        velocity = mink.solve_ik(
+            self.configuration,
+            [*self.frame_tasks.values(), self.posture_task],
+            self.ik_dt,
+            solver="daqp",
+            damping=self.damping,
+            limits=self.limits,
+            constraints=self.constraints,
+        )
+        q = self.configuration.integrate(velocity, self.ik_dt)
+        commanded = []
+        for arm in self.arms:
+            indices = self.scene.arm(arm)
+            data.ctrl[indices.actuators] = q[indices.qpos]
+            commanded.append(q[indices.qpos])
+        return np.concatenate(commanded)
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Record of a played skill, sampled at the control instants (before each command).
+
+    Attributes:
+        times: (n,) time in [s] since the skill's start.
+        desired: (n, 7) desired hand poses [x, y, z in m, qw, qx, qy, qz].
+        actual: (n, 7) measured hand-site poses, same layout.
+    """
+
+    times: np.ndarray
+    desired: np.ndarray
+    actual: np.ndarray
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """(n,) distance in [m] between desired and actual hand positions."""
+        return np.linalg.norm(self.desired[:, :3] - self.actual[:, :3], axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray:
+        """(n,) rotation angle in [rad] between desired and actual hand orientations."""
+        return quat.geodesic_distance(self.desired[:, 3:], self.actual[:, 3:])
+
+
+def execute(
+    scene: Scene,
+    skill: TaskSpaceVMP,
+    arm: str = "right",
+    control_dt: float = 0.01,
+    duration: float | None = None,
+    hold: float = 0.5,
+    approach: float = 2.0,
+) -> Execution:
+    """Play ``skill`` with ``arm`` from its start pose to its goal in simulated time.
+
+    The hand first moves to the skill's start pose under the same controller (at most
+    ``approach`` seconds, stopping early once within 1 mm and 0.5 degrees); that phase is not
+    recorded. Then the phase runs linearly from 1 to 0 over ``duration`` and the goal is held
+    for ``hold`` seconds. MuJoCo steps at the model's timestep, the controller every
+    ``control_dt`` (rounded to whole steps).
+
+    Args:
+        scene: Loaded scene, in the state to start from (e.g. after ``reset_home()``).
+        skill: Fitted task-space VMP (poses in the world frame, metres).
+        arm: Arm that plays the skill; the other arms keep their actuator targets.
+        control_dt: Control period in [s].
+        duration: Motion duration T in [s]; default ``skill.duration`` (others rescale time).
+        hold: Time in [s] the goal is held after the motion ends.
+        approach: Maximum time in [s] to reach the start pose.
+
+    Returns:
+        The record of the played motion and hold.
+    """
+    model, data = scene.model, scene.data
+    substeps = max(1, round(control_dt / model.opt.timestep))
+    control_dt = substeps * model.opt.timestep
+    phase = LinearPhase(skill.duration if duration is None else duration)
+    controller = TaskSpaceController(scene, (arm,), ik_dt=control_dt)
+    start = skill.mean([1.0])[0]
+    for _ in range(round(approach / control_dt)):
+        pose = site_pose(scene, arm)
+        if np.linalg.norm(pose[:3] - start[:3]) < 1e-3 and quat.geodesic_distance(
+            pose[3:], start[3:]
+        ) < np.deg2rad(0.5):
+            break
+        controller.command({arm: (start[:3], start[3:])})
+        mujoco.mj_step(model, data, substeps)
+    times = np.arange(round((phase.duration + hold) / control_dt) + 1) * control_dt
+    x = phase.phase(times)
+    desired = skill.mean(x)
+    twists = phase.to_time_derivative(skill.velocity(x, time=False), 1)
+    twists[x <= 0.0] = 0.0
+    actual = np.empty_like(desired)
+    for k in range(len(times)):
+        actual[k] = site_pose(scene, arm)
+        controller.command({arm: (desired[k, :3], desired[k, 3:])}, {arm: twists[k]})
+        mujoco.mj_step(model, data, substeps)
+    return Execution(times=times, desired=desired, actual=actual)
