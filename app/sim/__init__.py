@@ -1,1 +1,1 @@
-"""MuJoCo simulation of the studio: scenes and robot configuration (controller and runner to come)."""
+"""MuJoCo simulation of the studio: scenes and robot configuration, task-space control, the skill runner."""
