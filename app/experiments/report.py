@@ -25,6 +25,7 @@ EXPERIMENTS: dict[str, str] = {
     "one-obstacle": "one_obstacle",
     "random-obstacles": "random_obstacles",
     "docking": "docking",
+    "hit-ball": "hit_ball",
 }
 
 
