@@ -10,7 +10,7 @@ import typer
 
 app = typer.Typer(help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.")
 
-BENCHMARKS = ("engine", "generalize")
+BENCHMARKS = ("engine", "generalize", "sim")
 
 
 @app.callback()

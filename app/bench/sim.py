@@ -1,0 +1,225 @@
+"""The simulation benchmark: real-time factor of the humanoid under task-space IK, and rollout rate.
+
+The humanoid of the reach scene plays a two-arm skill (each hand a 1 s task-space VMP reaching
+10 cm forward and 10 cm down, then holding its goal) with one differential-IK QP for both hands
+per control tick at 100 Hz, MuJoCo stepping at the model's timestep in between. It is timed
+(a) as a plain synchronous loop over the motion planned at once (as
+:func:`~app.sim.controller.execute` does) and (b) through a :class:`~app.sim.runner.SkillRunner`
+stepped with ``step_for`` (no realtime sleeping; it queries the skill at every tick), without
+snapshots and with snapshots at 30 Hz to a subscriber, and with the right arm alone (the runner's
+own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 worker processes. Medians are
+printed beside the target; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+from rich import box
+from rich.console import Console
+from rich.table import Table
+
+from app.sim.controller import Target, TaskSpaceController, site_pose
+from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
+from app.sim.runner import SkillRunner, Snapshot
+from app.sim.scene import Scene
+from vmp import quaternion as quat
+from vmp.taskspace import TaskSpaceVMP
+
+ARMS = ("left", "right")
+SCENE, CONTROL_DT, SNAPSHOT_HZ, TARGET = "reach", 0.01, 30.0, 10.0
+
+
+@dataclass(frozen=True)
+class Sizes:
+    """Simulated seconds per timed run, rollouts per batch and most timed batches."""
+
+    sim_seconds: float
+    n_rollouts: int
+    rollout_repeats: int
+    max_roll: float
+
+
+FULL = Sizes(sim_seconds=2.0, n_rollouts=48, rollout_repeats=3, max_roll=12.0)
+QUICK = Sizes(sim_seconds=0.3, n_rollouts=4, rollout_repeats=1, max_roll=1.0)
+CASES = {
+    "direct": "(a) two-arm skill + IK, direct loop",
+    "runner": "(b) two-arm skill + IK, SkillRunner, no snapshots",
+    "snapshots": f"(b) two-arm skill + IK, SkillRunner, {SNAPSHOT_HZ:g} Hz snapshots",
+    "one arm": f"(b) right-arm skill + IK, SkillRunner, {SNAPSHOT_HZ:g} Hz snapshots",
+    "rollouts 1": "(c) hit-ball rollouts, 1 worker",
+    "rollouts 2": "(c) hit-ball rollouts, 2 workers",
+}
+
+
+def reaching_skills(scene: Scene, seed: int = 0) -> dict[str, TaskSpaceVMP]:
+    """Per arm, a 1 s skill from the hand's home pose 10 cm forward and down, pitched 0.3 rad."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, 1.0, 101)
+    progress = 10 * t**3 - 15 * t**4 + 6 * t**5
+    skills = {}
+    for arm in ARMS:
+        home = site_pose(scene, arm)
+        goal = np.concatenate(
+            [home[:3] + np.array([0.10, 0.0, -0.10]), quat.multiply(quat.exp([0, 0.3, 0]), home[3:])]
+        )
+        orientations = quat.slerp(home[3:], goal[3:], progress)
+        demos = []
+        for _ in range(4):  # seeded 1 cm mid-way bumps
+            bump = np.sin(np.pi * t)[:, None] * rng.normal(0.0, 0.01, 3)
+            positions = home[:3] + progress[:, None] * (goal[:3] - home[:3]) + bump
+            demos.append((t, np.hstack([positions, orientations])))
+        skills[arm] = TaskSpaceVMP(n_kernels=10).fit(demos)
+    return skills
+
+
+def _direct(scene: Scene, skills: dict[str, TaskSpaceVMP], seconds: float) -> float:
+    """Plays both skills from home for ``seconds`` of sim time; returns the wall time in [s]."""
+    scene.reset_home()
+    controller = TaskSpaceController(scene, ARMS, ik_dt=CONTROL_DT)
+    substeps = max(1, round(CONTROL_DT / scene.model.opt.timestep))
+    start = time.perf_counter()
+    plans = {}  # the whole motion at once, as app.sim.controller.execute does
+    for arm, skill in skills.items():
+        x = np.clip(1.0 - np.arange(round(seconds / CONTROL_DT)) * CONTROL_DT / skill.duration, 0.0, 1.0)
+        twists = skill.velocity(x)
+        twists[x <= 0.0] = 0.0
+        plans[arm] = (skill.mean(x), twists)
+    for k in range(round(seconds / CONTROL_DT)):
+        targets: dict[str, Target] = {arm: (pose[k, :3], pose[k, 3:]) for arm, (pose, _) in plans.items()}
+        controller.command(targets, {arm: twist[k] for arm, (_, twist) in plans.items()})
+        mujoco.mj_step(scene.model, scene.data, substeps)
+    return time.perf_counter() - start
+
+
+class _BothHands:
+    """The runner's controller for both hands: adds the left skill at the runner's phase."""
+
+    def __init__(self, runner: SkillRunner, left: TaskSpaceVMP) -> None:
+        self.runner, self.left = runner, left
+        self.controller = TaskSpaceController(runner.scene, ARMS, ik_dt=runner.control_dt)
+
+    def command(self, targets: Mapping[str, Target], velocities: Mapping[str, npt.ArrayLike]) -> np.ndarray:
+        """One QP for both hands: the runner's right-hand target plus the left skill's pose."""
+        x, pose = self.runner.phase, self.left.mean([self.runner.phase])[0]
+        twist = self.left.velocity([x])[0] if self.runner.state == "playing" else np.zeros(6)
+        both = {**targets, "left": (pose[:3], pose[3:])}
+        return self.controller.command(both, {**velocities, "left": twist})
+
+
+def _runner(
+    scene: Scene, skills: dict[str, TaskSpaceVMP], seconds: float, hz: float | None, both: bool = True
+) -> float:
+    """Like :func:`_direct` through a SkillRunner, snapshots at ``hz`` (None: only the first).
+
+    With ``both`` the left hand joins the runner's QP (see :class:`_BothHands`), else the right
+    hand plays alone; returns the wall time in [s] of ``step_for(seconds)``.
+    """
+    scene.reset_home()
+    runner = SkillRunner(scene, skills["right"], "right", CONTROL_DT, False, hz or 1e-9)
+    if both:
+        runner.controller = _BothHands(runner, skills["left"])  # type: ignore[assignment]
+    received: list[Snapshot] = []
+    runner.subscribe(received.append)
+    runner.play()
+    start = time.perf_counter()
+    runner.step_for(seconds)
+    wall = time.perf_counter() - start
+    expected = 1 if hz is None else round(seconds * hz)
+    if abs(len(received) - expected) > 1 or runner.resets:
+        raise RuntimeError(f"{len(received)} snapshots (expected {expected}), {runner.resets} resets")
+    return wall
+
+
+def hit_weights(n: int, seed: int = 0) -> np.ndarray:
+    """(n, 20) hit-ball VMP weights: quintic hand paths hitting at 0.1-0.9 m/s, +-0.3 rad."""
+    rng = np.random.default_rng(seed)
+    sim, setup = HitBallSim(), HitBallSetup()
+    t = np.linspace(0.0, setup.duration, 200)
+    s = (t / setup.duration)[:, None]
+    start = np.asarray(setup.hand_start)
+    demos = []
+    for speed, angle in zip(rng.uniform(0.1, 0.9, n), rng.uniform(-0.3, 0.3, n), strict=True):
+        velocity = speed * setup.duration * np.array([np.cos(angle), np.sin(angle)])
+        a = np.linalg.solve(
+            np.array([[1.0, 1.0, 1.0], [3.0, 4.0, 5.0], [6.0, 12.0, 20.0]]),
+            np.stack([sim.ball_start - start, velocity, np.zeros(2)]),
+        )
+        demos.append((t, start + s**3 * a[0] + s**4 * a[1] + s**5 * a[2]))
+    return sim.vmp.demo_weights(demos)
+
+
+def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
+    """Time every case, print the table and return the medians (sim s / wall s, rollouts / s).
+
+    Args:
+        repeats: Timed runs of the skill cases, interleaved (median reported) after a warm-up;
+            the rollout batches repeat at most ``Sizes.rollout_repeats`` times.
+        quick: Short runs and few rollouts, for a smoke test.
+    """
+    if repeats < 1:
+        raise ValueError(f"repeats must be >= 1, got {repeats}")
+    sizes, console = QUICK if quick else FULL, Console()
+    scene = Scene.load(SCENE)
+    skills, seconds = reaching_skills(scene), sizes.sim_seconds
+    timers: dict[str, Callable[[], float]] = {
+        "direct": lambda: _direct(scene, skills, seconds),
+        "runner": lambda: _runner(scene, skills, seconds, None),
+        "snapshots": lambda: _runner(scene, skills, seconds, SNAPSHOT_HZ),
+        "one arm": lambda: _runner(scene, skills, seconds, SNAPSHOT_HZ, both=False),
+    }
+    walls: dict[str, list[float]] = {name: [] for name in timers}
+    with console.status("benchmarking the skill cases"):
+        for timer in timers.values():
+            timer()
+        for _ in range(repeats):
+            for name, timer in timers.items():
+                walls[name].append(timer())
+    medians = {name: seconds / statistics.median(values) for name, values in walls.items()}
+    setup, weights = HitBallSetup(max_roll=sizes.max_roll), hit_weights(sizes.n_rollouts)
+    n_batches = min(repeats, sizes.rollout_repeats)
+    with console.status("benchmarking the rollouts"):
+        for workers in (1, 2):
+            batches = [_rollout_seconds(weights, setup, workers) for _ in range(n_batches)]
+            medians[f"rollouts {workers}"] = sizes.n_rollouts / statistics.median(batches)
+
+    table = Table(title=f"simulation benchmark (humanoid, scene {SCENE!r})", box=box.SIMPLE_HEAVY)
+    table.add_column("case", no_wrap=True)
+    for header in ("median", "repeats", "target", "met"):
+        table.add_column(header, justify="right")
+    for name, label in CASES.items():
+        if name.startswith("rollouts"):
+            table.add_row(label, f"{medians[name]:#.3g} rollouts/s", str(n_batches), "-", "-")
+            continue
+        met = "yes" if medians[name] >= TARGET else "no"
+        table.add_row(
+            label, f"{medians[name]:#.3g}x real time", str(repeats), f">= {TARGET:g}x real time", met
+        )
+    console.print(table)
+    notes = [
+        f"control rate {1 / CONTROL_DT:g} Hz (one mink QP for both hands per tick), MuJoCo timestep "
+        f"{scene.model.opt.timestep * 1e3:g} ms ({mujoco.mjtIntegrator(scene.model.opt.integrator).name}), "
+        f"{seconds:g} s simulated per run, synchronous (no realtime sleeping).",
+        "x real time = simulated s / wall s. (a) plans each hand's whole motion with one mean + velocity "
+        "call; the runner queries mean + velocity at one phase per tick and arm (two-arm: the left hand "
+        "is added to its QP); 'no snapshots' publishes only the first one.",
+        f"rollouts: {sizes.n_rollouts} hit-ball rollouts per batch (max_roll {sizes.max_roll:g} s), wall time "
+        "of rollout_many including the workers' spawn and scene loading.",
+        f"mujoco {mujoco.__version__}; the machine is shared: medians of interleaved runs after a warm-up.",
+    ]
+    for line in notes:
+        console.print(line, highlight=False)
+    return medians
+
+
+def _rollout_seconds(weights: np.ndarray, setup: HitBallSetup, workers: int) -> float:
+    """Wall time in [s] of one ``rollout_many`` batch (with the workers' spawn)."""
+    start = time.perf_counter()
+    rollout_many(weights, setup, workers)
+    return time.perf_counter() - start
