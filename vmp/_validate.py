@@ -12,6 +12,14 @@ from vmp.exceptions import NonFiniteError, PhaseRangeError, ShapeError
 
 _PHASE_TOLERANCE = 1e-12
 
+#: A random generator, a seed, or None for fresh entropy.
+SeedLike = np.random.Generator | int | None
+
+
+def as_generator(rng: SeedLike) -> np.random.Generator:
+    """A numpy Generator from a Generator (returned as is), a seed or None."""
+    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+
 
 def finite_array(name: str, value: npt.ArrayLike, ndim: int | None = None) -> np.ndarray:
     """Return ``value`` as a float array, checking dimensionality and finiteness.

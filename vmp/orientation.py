@@ -55,7 +55,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vmp import quaternion as quat
-from vmp._validate import phases, positive
+from vmp._validate import SeedLike, as_generator, phases, positive
 from vmp.basis import Basis, SquaredExponentialBasis, basis_from_dict
 from vmp.demos import Demonstration, regress_weights, to_phase, weight_statistics
 from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ViaPointError
@@ -306,13 +306,13 @@ class OrientationVMP(DiscretePrimitive):
         cov = gain @ model.cov @ gain.transpose(0, 2, 1)
         return np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
 
-    def sample(self, x: npt.ArrayLike, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
+    def sample(self, x: npt.ArrayLike, n: int, rng: SeedLike = None) -> np.ndarray:
         """(n, len(x), 4) sampled orientation trajectories (unit, no sign jumps), seeded by ``rng``."""
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
         x = phases("x", x)
         model = self._compiled()
-        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        generator = as_generator(rng)
         weights = sample_gaussian(model.mean, model.cov, int(n), generator)  # (n, 3N)
         h = self._elementary(model.knots, self._vector(model.h.xs, weights))  # each sample's own h
         return quat.multiply(h(x), self._offset(x, weights))

@@ -18,7 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from vmp import quaternion as quat
-from vmp._validate import finite_array, phases, vector
+from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
 from vmp.demos import Demonstration, to_phase
 from vmp.exceptions import ConfigError, QuaternionError, ViaPointError
 from vmp.orientation import OrientationVMP
@@ -227,11 +227,11 @@ class TaskSpaceVMP:
         """(len(x), 6) standard deviation of the position and of the orientation in [rad]."""
         return np.hstack([self.position.std(x), self.orientation.std(x)])
 
-    def sample(self, x: npt.ArrayLike, n: int, rng: np.random.Generator | int | None = None) -> np.ndarray:
+    def sample(self, x: npt.ArrayLike, n: int, rng: SeedLike = None) -> np.ndarray:
         """(n, len(x), 7) sampled pose trajectories (positions and orientations drawn independently)."""
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
-        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        generator = as_generator(rng)
         return np.concatenate(
             [self.position.sample(x, n, generator), self.orientation.sample(x, n, generator)], axis=-1
         )

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from vmp._validate import finite_array, phases, vector
+from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
 from vmp.affine import AffineTrajectory
 from vmp.config import VMPConfig
 from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
@@ -36,8 +36,6 @@ from vmp.phase import LinearPhase
 from vmp.primitive import DiscretePrimitive
 from vmp.serialization import read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
-
-SeedLike = np.random.Generator | int | None
 
 
 class VMP(DiscretePrimitive):
@@ -344,8 +342,7 @@ class VMP(DiscretePrimitive):
         """(n, len(x), n_dims) sampled trajectories (seeded by ``rng``)."""
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
-        generator = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
-        return self._compiled().sample(phases("x", x), int(n), generator, self._order(order))
+        return self._compiled().sample(phases("x", x), int(n), as_generator(rng), self._order(order))
 
     def velocity(self, x: npt.ArrayLike, time: bool = True) -> np.ndarray:
         """(len(x), n_dims) mean velocity, in time [units/s] or in phase (dy/dx)."""

@@ -31,10 +31,9 @@ import numpy as np
 import numpy.typing as npt
 import scipy.interpolate
 
-from vmp._validate import finite_array
+from vmp._validate import SeedLike, as_generator, finite_array
 from vmp.datasets.obstacles import line_trajectories
 from vmp.exceptions import ConfigError, ShapeError
-from vmp.generalize.base import SeedLike, as_generator
 from vmp.vmp import VMP
 
 _STEP = np.pi / 4  # via-points every 45 degrees round a station

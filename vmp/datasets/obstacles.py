@@ -26,9 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from vmp._validate import finite_array
+from vmp._validate import SeedLike, as_generator, finite_array
 from vmp.exceptions import ConfigError, ShapeError
-from vmp.generalize.base import SeedLike, as_generator
 from vmp.vmp import VMP
 
 #: Mode labels of the demonstrator.

@@ -18,15 +18,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from vmp._validate import finite_array
+from vmp._validate import SeedLike, as_generator, finite_array
 from vmp.exceptions import ConfigError, NotFittedError, SerializationError, ShapeError
-
-SeedLike = np.random.Generator | int | None
-
-
-def as_generator(rng: SeedLike) -> np.random.Generator:
-    """A numpy Generator from a Generator, a seed or None."""
-    return rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from vmp._validate import SeedLike, as_generator
 from vmp.exceptions import ConfigError
-from vmp.generalize.base import Generalizer, SeedLike, as_generator
+from vmp.generalize.base import Generalizer
 
 #: Success check of a task: queries (m, n_inputs) and MP weights (m, n_outputs) -> (m,) bool.
 SuccessCheck = Callable[[np.ndarray, np.ndarray], np.ndarray]
