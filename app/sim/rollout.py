@@ -114,11 +114,19 @@ class HitBallSim:
         """(n_ticks + 1, 2) desired hand (x, y) in [m] at the control ticks of the motion."""
         return self.vmp.mean_for_weights(np.asarray(weights, dtype=float)[None], self._phases)[0]
 
-    def rollout(self, weights: npt.ArrayLike) -> np.ndarray:
+    def rollout(
+        self,
+        weights: npt.ArrayLike,
+        on_frame: Callable[[float, np.ndarray], None] | None = None,
+        frame_dt: float = 1.0 / 30.0,
+    ) -> np.ndarray:
         """Plays one hand motion and returns the (x, y) in [m] where the ball stopped.
 
         Args:
             weights: (2 * n_kernels,) VMP weights, dimension-major.
+            on_frame: Called with (time in s, (nbody, 7) body poses [x, y, z, qw, qx, qy, qz])
+                every ``frame_dt`` of simulated time, e.g. to replay the rollout in a viewer.
+            frame_dt: Period in [s] of ``on_frame``.
         """
         path = self.hand_path(weights)
         targets = np.column_stack([path, np.full(len(path), self.setup.height)])
@@ -130,13 +138,22 @@ class HitBallSim:
         data.qpos[arm.qpos] = self._q_start
         data.ctrl[arm.actuators] = self._q_start
         mujoco.mj_forward(model, data)
+        next_frame = 0.0
+
+        def step() -> None:
+            nonlocal next_frame
+            mujoco.mj_step(model, data, self._substeps)
+            if on_frame is not None and data.time + 1e-9 >= next_frame:
+                next_frame += frame_dt
+                on_frame(float(data.time), np.hstack([data.xpos, data.xquat]))
+
         for q, dq in zip(joints, feed_forward, strict=True):
             data.ctrl[arm.actuators] = q + dq
-            mujoco.mj_step(model, data, self._substeps)
+            step()
         for _ in range(round(self.setup.max_roll / self.control_dt)):
             if np.linalg.norm(data.qvel[self._ball_dof : self._ball_dof + 3]) < self.setup.stop_speed:
                 break
-            mujoco.mj_step(model, data, self._substeps)
+            step()
         return data.qpos[self._ball : self._ball + 2].copy()
 
     def _ik(

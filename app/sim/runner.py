@@ -74,8 +74,9 @@ class SkillRunner:
 
     Args:
         scene: Loaded scene (its ``data`` is stepped in place).
-        skill: Task-space skill in the world frame; :meth:`accept` and :meth:`add_via_point`
-            change it. While the thread runs, change it only through the runner.
+        skill: Task-space skill in the world frame, or None to hold the hand until
+            :meth:`set_skill`; :meth:`accept` and :meth:`add_via_point` change it. While the
+            thread runs, change it only through the runner.
         arm: Arm that plays the skill.
         control_dt: Control period in [s] (rounded to whole MuJoCo steps).
         realtime: Whether the thread paces ticks to the wall clock (else it runs flat out).
@@ -90,7 +91,7 @@ class SkillRunner:
     def __init__(
         self,
         scene: Scene,
-        skill: TaskSpaceVMP,
+        skill: TaskSpaceVMP | None,
         arm: str = "right",
         control_dt: float = 0.01,
         realtime: bool = True,
@@ -117,9 +118,24 @@ class SkillRunner:
         self._thread: threading.Thread | None = None
 
     # ------------------------------------------------------------------ commands
+    def set_skill(self, skill: TaskSpaceVMP | None, arm: str | None = None, keep_phase: bool = False) -> None:
+        """Play ``skill`` (None: hold the hand) with ``arm`` (default: the current arm).
+
+        With ``keep_phase`` the phase and the state are kept (a re-planned version of the same
+        skill); otherwise the phase returns to 1 and the state to "idle" (the hand holds where it
+        is without a skill, else moving to the skill's start pose) until :meth:`play`.
+        """
+        if arm is not None:
+            self.scene.arm(arm)  # raises SceneError for an unknown arm
+        self._wait(self._submit("set_skill", skill, arm, keep_phase))
+
     def play(self) -> None:
-        """Start or continue playing from the current phase (from x = 1 once at the goal)."""
-        self._submit("play")
+        """Start or continue playing from the current phase (from x = 1 once at the goal).
+
+        Raises:
+            RuntimeError: There is no skill to play.
+        """
+        self._wait(self._submit("play"))
 
     def pause(self) -> None:
         """Freeze the phase; the hand holds the skill's pose at the current phase."""
@@ -174,6 +190,10 @@ class SkillRunner:
     def reset(self) -> None:
         """Reset the sim to the home keyframe and the phase to 1 (state "reset")."""
         self._submit("reset")
+
+    def hand_pose(self) -> np.ndarray:
+        """(7,) measured pose of the arm's end-effector site [x, y, z in m, qw, qx, qy, qz]."""
+        return self._wait(self._submit("hand_pose"))
 
     # ------------------------------------------------------------------ outputs
     @property
@@ -253,7 +273,21 @@ class SkillRunner:
                 future.set_exception(error)
 
     # ------------------------------------------------------------------ command handlers
+    def _do_set_skill(self, skill: TaskSpaceVMP | None, arm: str | None, keep_phase: bool) -> None:
+        if arm is not None and arm != self.arm:
+            self.arm = arm
+            self.controller = TaskSpaceController(self.scene, (arm,), ik_dt=self.control_dt)
+            self._held, self._state = site_pose(self.scene, arm), "idle"
+        self.skill = skill
+        if skill is None or not keep_phase:
+            self._held, self._x, self._state = site_pose(self.scene, self.arm), 1.0, "idle"
+
+    def _do_hand_pose(self) -> np.ndarray:
+        return site_pose(self.scene, self.arm)
+
     def _do_play(self) -> None:
+        if self.skill is None:
+            raise RuntimeError("there is no skill to play: select one first")
         if self._x == 0.0:
             self._x = 1.0
         self._state = "playing"
@@ -269,14 +303,16 @@ class SkillRunner:
         self._held, self._state = pose, "holding"
 
     def _do_accept(self) -> PoseViaPoint:
-        if self._state != "holding":
-            raise RuntimeError(f"accept() needs the runner to be holding, it is {self._state!r}")
+        if self._state != "holding" or self.skill is None:
+            raise RuntimeError(f"accept() needs the runner to be holding a skill, it is {self._state!r}")
         pose = site_pose(self.scene, self.arm)
         point = PoseViaPoint(self._x, position=pose[:3], orientation=quat.normalize(pose[3:]))
         self.skill.add_via_point(point)
         return point
 
     def _do_via_point(self, point: PoseViaPoint) -> None:
+        if self.skill is None:
+            raise ViaPointError("there is no skill to add an online via-point to")
         if point.x >= self._x:
             raise ViaPointError(f"an online via-point must lie ahead of x={self._x}, got x={point.x}")
         if point.position is not None:
@@ -285,9 +321,12 @@ class SkillRunner:
                 mujoco.mj_objectVelocity(scene.model, scene.data, site, scene.arm(self.arm).site, velocity, 0)
                 velocity /= self._rate_scale  # in nominal time, the VMP's own time scale
             hand = site_pose(self.scene, self.arm)[:3]
-            self.skill.position.replan(self._x, hand, velocity[3:], [point.position_point()])
-        if point.orientation is not None:
-            self.skill.orientation.add_via_point(point.orientation_point())
+            position = point.position_point()
+            assert position is not None
+            self.skill.position.replan(self._x, hand, velocity[3:], [position])
+        orientation = point.orientation_point()
+        if orientation is not None:
+            self.skill.orientation.add_via_point(orientation)
 
     def _do_reset(self) -> None:
         self.scene.reset_home()
@@ -298,7 +337,7 @@ class SkillRunner:
         self._drain()
         self._check()
         target, twist, error = self._held, np.zeros(6), 0.0
-        if self._state not in ("holding", "reset"):
+        if self.skill is not None and self._state not in ("holding", "reset"):
             target = self.skill.mean([self._x])[0]
             if self._state == "playing":
                 error = float(np.linalg.norm(site_pose(self.scene, self.arm)[:3] - target[:3]))
@@ -306,7 +345,7 @@ class SkillRunner:
                 twist = self.skill.velocity([self._x])[0] * self._rate_scale
         self.controller.command({self.arm: (target[:3], target[3:])}, {self.arm: twist})
         mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
-        if self._check() and self._state == "playing":
+        if self._check() and self._state == "playing" and self.skill is not None:
             phase = LinearPhase(self.skill.duration)
             self._x = phase.step(self._x, self.control_dt * self._speed, error, self.alpha_error)
             if self._x == 0.0:

@@ -24,6 +24,7 @@ Example:
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -173,6 +174,8 @@ class MDN(Generalizer):
         if device == "cuda" and not torch.cuda.is_available():
             raise ConfigError("device 'cuda' was asked for but torch.cuda.is_available() is False")
         self.device = torch.device(device)
+        #: Optional ``callback(steps_done, n_steps)`` called with the history during fit().
+        self.on_progress: Callable[[int, int], None] | None = None
         self.network: MixtureDensityNetwork | None = None
         self.history = MDNHistory()
         self._failure_setup: tuple[SuccessCheck, npt.ArrayLike] | None = None
@@ -319,6 +322,8 @@ class MDN(Generalizer):
             optimizer.step()
             if step % self.history_every == 0 or step == self.n_steps - 1:
                 history.record(step, total, nll, entropy, failure)
+                if self.on_progress is not None:
+                    self.on_progress(step + 1, self.n_steps)
         self.network, self.history = network.eval(), history
 
     def _predict(self, queries: np.ndarray) -> Mixture:

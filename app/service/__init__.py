@@ -1,0 +1,260 @@
+"""The one service layer: the only code that changes the studio's state.
+
+REST routes (:mod:`app.api`) and the viser front end (:mod:`app.studio`) both call one
+:class:`Studio`; it publishes every change on :attr:`Studio.events`, so every browser tab and
+every API client sees the same skills and the same simulation.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import tempfile
+import threading
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import select
+
+from app.errors import ConflictError, NotFoundError
+from app.jobs import Job, Jobs
+from app.service.events import Events, Listener
+from app.service.generalizers import Generalizers
+from app.service.simulation import Simulation
+from app.service.skills import Skills
+from app.sim.tasks import Outcome
+from app.skills import ViaPointRecord, copy_model
+from app.store import Execution, Store
+from vmp.taskspace import TaskSpaceVMP
+
+__all__ = ["Events", "Listener", "Studio"]
+
+logger = logging.getLogger(__name__)
+
+#: Experiments the studio can start (names of ``vmp-studio experiment``).
+EXPERIMENT_NAMES = ("loo-em", "polynomial", "one-obstacle", "random-obstacles", "docking", "hit-ball")
+
+
+class Studio:
+    """Skills, generalizers, the live simulation, executions and jobs, behind one object.
+
+    Args:
+        store: The open store.
+        scene: Scene loaded at start (name or MJCF path).
+        realtime: Pace the simulation to the wall clock.
+        simulate: Start the live simulation (False for engine-only use, e.g. some tests).
+    """
+
+    def __init__(
+        self, store: Store, scene: str | Path = "reach", realtime: bool = True, simulate: bool = True
+    ) -> None:
+        self.store = store
+        self.events = Events()
+        self.jobs = Jobs()
+        self.skills = Skills(store, self.events)
+        self.generalizers = Generalizers(store, self.events, self.jobs, self.skills)
+        self.sim = Simulation(scene, realtime=realtime) if simulate else None
+        self._execution: int | None = None
+        self._lock = threading.RLock()
+        self.last_replay: Outcome | None = None
+        if self.sim is not None:
+            self.sim.on_state(self._on_sim_state)
+        self.events.subscribe(self._on_event)
+
+    # ------------------------------------------------------------------ simulation
+    def simulation(self) -> Simulation:
+        """The live simulation (ConflictError when the studio runs without one)."""
+        if self.sim is None:
+            raise ConflictError("this studio runs without a simulation")
+        return self.sim
+
+    def select(self, skill_id: int) -> dict[str, Any]:
+        """Make a task-space skill the one the simulation plays (loading its scene)."""
+        info = self.skills.get(skill_id)
+        sim = self.simulation()
+        if info["kind"] != "taskspace":
+            sim.ensure_scene(info["scene"])
+            sim.activate(skill_id, None, None, None)
+        else:
+            model = self.skills.model(skill_id)
+            assert isinstance(model, TaskSpaceVMP)
+            sim.activate(skill_id, copy_model(model), info["arm"], info["scene"])  # type: ignore[arg-type]
+        self.events.publish("sim", {"skill_id": skill_id})
+        return self.sim_state()
+
+    def sim_state(self) -> dict[str, Any]:
+        """What the simulation does now."""
+        return self.simulation().state()
+
+    def sim_command(self, command: str, **args: Any) -> dict[str, Any]:
+        """play, pause, stop, resume, seek (phase), speed (factor), correct (position,
+        orientation) or reset; returns the new state."""
+        sim = self.simulation()
+        handlers: dict[str, Callable[..., None]] = {
+            "play": sim.play,
+            "pause": sim.pause,
+            "stop": sim.stop,
+            "resume": sim.resume,
+            "seek": sim.seek,
+            "speed": sim.set_speed,
+            "correct": sim.correct,
+            "reset": sim.reset,
+        }
+        if command not in handlers:
+            raise NotFoundError(f"unknown simulation command {command!r}; known: {sorted(handlers)}")
+        if command in ("play", "resume") and sim.skill_id is not None:
+            info = self.skills.get(sim.skill_id)
+            if info["kind"] != "taskspace":
+                raise ConflictError(
+                    f"skill {info['name']!r} is a {info['kind']} skill: replay it through its generalizer"
+                )
+        handlers[command](**args)
+        if command in ("play", "resume"):
+            self._start_execution("play")
+        elif command in ("stop", "reset"):
+            self._end_execution("stopped")
+        return self.sim_state()
+
+    def accept_correction(self, tolerance: float = 0.0) -> dict[str, Any]:
+        """Store the held hand pose as a via-point at the current phase (source "correction").
+
+        The skill is re-planned through it and the runner keeps its phase, so Resume continues
+        along the new motion.
+        """
+        sim = self.simulation()
+        if sim.skill_id is None:
+            raise ConflictError("no skill is active in the simulation")
+        state = sim.state()
+        if state["state"] != "holding":
+            raise ConflictError(
+                f"stop the robot first: accept needs the state 'holding', it is {state['state']!r}"
+            )
+        pose = sim.hand_pose()
+        record = ViaPointRecord(
+            phase=state["phase"],
+            position=tuple(pose[:3]),
+            orientation=tuple(pose[3:]),
+            position_sigma=tolerance,
+            source="correction",
+        )
+        return self.skills.add_via_point(sim.skill_id, record)
+
+    def start_teaching(self, skill_id: int) -> dict[str, Any]:
+        """Select the skill and start recording the hand while the user drags it."""
+        self.select(skill_id)
+        self.simulation().start_recording()
+        return self.sim_state()
+
+    def stop_teaching(self, name: str | None = None) -> dict[str, Any]:
+        """Stop recording and store the recording as a demonstration (source "teach")."""
+        sim = self.simulation()
+        if sim.skill_id is None:
+            raise ConflictError("no skill is active in the simulation")
+        times, poses = sim.stop_recording()
+        label = name or f"taught {datetime.now(UTC):%Y-%m-%d %H:%M:%S}"
+        return self.skills.add_demonstrations(sim.skill_id, [(label, times, poses)], source="teach")[0]
+
+    # ------------------------------------------------------------------ generalizers
+    def replay(self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0) -> dict[str, Any]:
+        """Replay a generalized motion in the task's simulation and store the execution."""
+        info = self.generalizers.get(generalizer_id)
+        summary, outcome = self.generalizers.replay(generalizer_id, query, n_samples, seed)
+        self.last_replay = outcome
+        with self.store.transaction() as session:
+            row = Execution(
+                skill_id=info["skill_id"],
+                kind="samples" if n_samples else "replay",
+                outcome="success" if summary["success"] else "failure",
+                details={**summary, "generalizer_id": generalizer_id},
+                finished_at=datetime.now(UTC),
+            )
+            session.add(row)
+            session.flush()
+            summary["execution_id"] = row.id
+        self.events.publish("replay", {"generalizer_id": generalizer_id, **summary})
+        return summary
+
+    # ------------------------------------------------------------------ executions
+    def executions(self, skill_id: int) -> list[dict[str, Any]]:
+        """A skill's executions, oldest first."""
+        self.skills.get(skill_id)
+        with self.store.read() as session:
+            rows = session.scalars(
+                select(Execution).where(Execution.skill_id == skill_id).order_by(Execution.id)
+            )
+            return [
+                {
+                    "id": r.id,
+                    "kind": r.kind,
+                    "outcome": r.outcome,
+                    "details": dict(r.details or {}),
+                    "started_at": r.started_at.isoformat(),
+                    "finished_at": None if r.finished_at is None else r.finished_at.isoformat(),
+                }
+                for r in rows
+            ]
+
+    def _start_execution(self, kind: str) -> None:
+        sim = self.simulation()
+        with self._lock:
+            if self._execution is not None or sim.skill_id is None:
+                return
+            with self.store.transaction() as session:
+                row = Execution(
+                    skill_id=sim.skill_id, kind=kind, outcome="running", details={"scene": sim.scene_name}
+                )
+                session.add(row)
+                session.flush()
+                self._execution = row.id
+
+    def _end_execution(self, outcome: str) -> None:
+        with self._lock:
+            execution, self._execution = self._execution, None
+            if execution is None:
+                return
+            with self.store.transaction() as session:
+                row = session.get(Execution, execution)
+                if row is not None:
+                    row.outcome, row.finished_at = outcome, datetime.now(UTC)
+                    row.details = {**(row.details or {}), "resets": self.simulation().runner.resets}
+
+    def _on_sim_state(self, old: str, new: str) -> None:
+        if new == "finished":
+            self._end_execution("success")
+        elif new == "reset" and old == "playing":
+            self._end_execution("failure")  # an automatic reset while playing: the sim went unstable
+
+    def _on_event(self, topic: str, payload: dict[str, Any]) -> None:
+        """Keep the simulation on the re-planned model of the active skill."""
+        if self.sim is None or topic != "skill" or payload.get("id") != self.sim.skill_id:
+            return
+        try:
+            model = self.skills.model(payload["id"])
+        except (ConflictError, NotFoundError):
+            return
+        if isinstance(model, TaskSpaceVMP):
+            self.sim.replan(payload["id"], copy_model(model))  # type: ignore[arg-type]
+
+    # ------------------------------------------------------------------ experiments
+    def start_experiment(self, name: str, seed: int = 0, quick: bool = True, out: Path | None = None) -> Job:
+        """Run ``vmp-studio experiment NAME`` as a job; its result is the report's JSON."""
+        if name not in EXPERIMENT_NAMES:
+            raise NotFoundError(f"unknown experiment {name!r}; known: {list(EXPERIMENT_NAMES)}")
+
+        directory = out if out is not None else Path(tempfile.mkdtemp(prefix=f"vmp-{name}-"))
+
+        def work(report: Any) -> Any:
+            from app.experiments.report import run_experiment
+
+            run_experiment(name, seed=seed, out=directory, quick=quick)
+            return {"out": str(directory), **json.loads((directory / "results.json").read_text())}
+
+        return self.jobs.start("experiment", name, work)
+
+    def close(self) -> None:
+        """Stop the simulation and wait briefly for jobs."""
+        if self.sim is not None:
+            self.sim.close()
+        self.jobs.join(timeout=1.0)

@@ -1,0 +1,359 @@
+"""Generalizers: from task parameters to a skill's MP weights (thesis ch. 4), trained in the background.
+
+A stored generalizer belongs to one skill, names its task parameters and, optionally, a task
+(:mod:`app.sim.tasks`) whose success check replays a generalized motion. Its trained state is
+the engine's :meth:`~vmp.generalize.base.Generalizer.save` directory (JSON config plus torch
+state dicts or ``.npz``, no pickle), zipped into the store, with the training pairs beside it.
+The models see the weights times ``weight_scale`` (the hit-ball task trains in [cm]).
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session
+
+from app.errors import ConflictError, NotFoundError
+from app.jobs import Job, Jobs
+from app.service.events import Events
+from app.service.skills import Skills
+from app.sim.tasks import TASKS, Outcome, task
+from app.store import Generalizer as GeneralizerRow
+from app.store import Store, pack_directory, unpack_directory
+from vmp._validate import finite_array
+from vmp.exceptions import ConfigError, ShapeError
+from vmp.generalize.base import Generalizer
+from vmp.generalize.registry import KINDS, generalizer_class
+from vmp.vmp import VMP
+
+#: Training pairs file inside a stored state directory.
+TRAINING_FILE = "training.npz"
+
+
+class Generalizers:
+    """Create, train (as a job), query and replay generalizers; thread-safe.
+
+    Args:
+        store: The open store.
+        events: Where changes are published ("generalizer").
+        jobs: Runs the training.
+        skills: The skills whose weights are generalized.
+    """
+
+    def __init__(self, store: Store, events: Events, jobs: Jobs, skills: Skills) -> None:
+        self.store, self.events, self.jobs, self.skills = store, events, jobs, skills
+        self._models: dict[int, Generalizer] = {}
+        self._tasks: dict[str, Any] = {}
+        self._lock = threading.RLock()
+
+    # ------------------------------------------------------------------ records
+    def all(self) -> list[dict[str, Any]]:
+        """Every generalizer, by id."""
+        with self.store.read() as session:
+            return [_view(row) for row in session.scalars(select(GeneralizerRow).order_by(GeneralizerRow.id))]
+
+    def get(self, generalizer_id: int) -> dict[str, Any]:
+        """One generalizer's summary (status and progress while it trains)."""
+        with self.store.read() as session:
+            return _view(_row(session, generalizer_id))
+
+    def create(
+        self,
+        name: str,
+        skill_id: int,
+        kind: str,
+        parameter_names: Sequence[str],
+        config: dict[str, Any] | None = None,
+        task_name: str | None = None,
+        weight_scale: float = 1.0,
+    ) -> dict[str, Any]:
+        """A new, untrained generalizer for ``skill_id``'s weights.
+
+        Args:
+            kind: One of :data:`vmp.generalize.registry.KINDS`.
+            parameter_names: Names of the task parameters (the query's entries).
+            config: Keyword arguments of the model's constructor (e.g. ``n_components``).
+            task_name: A task of :data:`app.sim.tasks.TASKS` for replays, or None.
+            weight_scale: Factor from the skill's weights to the model's training units.
+        """
+        if kind not in KINDS:
+            raise ConfigError(f"generalizer kind must be one of {sorted(KINDS)}, got {kind!r}")
+        if task_name is not None and task_name not in TASKS:
+            raise ConfigError(f"task must be one of {sorted(TASKS)} or null, got {task_name!r}")
+        names = [str(n) for n in parameter_names]
+        if not names or len(set(names)) != len(names):
+            raise ConfigError(f"parameter_names must be unique and not empty, got {names}")
+        if not (np.isfinite(weight_scale) and weight_scale > 0):
+            raise ConfigError(f"weight_scale must be a finite number > 0, got {weight_scale!r}")
+        config = dict(config or {})
+        _build(kind, config)  # validates the constructor arguments
+        self.skills.get(skill_id)
+        try:
+            with self.store.transaction() as session:
+                row = GeneralizerRow(
+                    name=str(name).strip(),
+                    skill_id=skill_id,
+                    kind=kind,
+                    parameter_names=names,
+                    config={"model": config, "task": task_name, "weight_scale": float(weight_scale)},
+                )
+                session.add(row)
+                session.flush()
+                view = _view(row)
+        except IntegrityError as error:
+            raise ConflictError(f"a generalizer named {name!r} exists already") from error
+        self.events.publish("generalizer", {"id": view["id"]})
+        return view
+
+    def delete(self, generalizer_id: int) -> None:
+        """Delete a generalizer and its trained state."""
+        with self.store.transaction() as session:
+            row = _row(session, generalizer_id)
+            if row.status == "training":
+                raise ConflictError(f"generalizer {generalizer_id} is training; wait for the job to end")
+            session.delete(row)
+        with self._lock:
+            self._models.pop(generalizer_id, None)
+        self.events.publish("generalizer", {"id": generalizer_id, "deleted": True})
+
+    # ------------------------------------------------------------------ training
+    def train(
+        self,
+        generalizer_id: int,
+        queries: Any,
+        weights: Any = None,
+        demonstration_ids: Sequence[int] | None = None,
+    ) -> Job:
+        """Start training on (queries, weights) pairs; returns the job to poll.
+
+        Args:
+            queries: (n, n_parameters) task parameters.
+            weights: (n, n_weights) skill weights, or None to regress them from the skill's
+                demonstrations ``demonstration_ids`` (one per query, in order).
+        """
+        with self.store.read() as session:
+            row = _row(session, generalizer_id)
+            names, skill_id, status = list(row.parameter_names), row.skill_id, row.status
+        if skill_id is None:
+            raise ConflictError(f"generalizer {generalizer_id} belongs to no skill (it was deleted)")
+        if status == "training":
+            raise ConflictError(f"generalizer {generalizer_id} is training already")
+        q = finite_array("queries", queries, ndim=2)
+        if q.shape[1] != len(names):
+            raise ShapeError(f"queries must have {len(names)} columns ({names}), got shape {q.shape}")
+        w = self._training_weights(skill_id, weights, demonstration_ids)
+        if len(w) != len(q):
+            raise ShapeError(f"{len(q)} queries but {len(w)} weight vectors; give one per query")
+        if len(q) < 2:
+            raise ShapeError(f"training needs at least 2 pairs, got {len(q)}")
+        self._set(generalizer_id, status="training", progress=0.0, error=None)
+        return self.jobs.start(
+            "train",
+            f"generalizer {generalizer_id}",
+            lambda report: self._train(generalizer_id, q, w, report),
+            on_end=lambda job: self._ended(generalizer_id, job),
+        )
+
+    def _training_weights(
+        self, skill_id: int, weights: Any, demonstration_ids: Sequence[int] | None
+    ) -> np.ndarray:
+        model = self.skills.model(skill_id)
+        if not isinstance(model, VMP):
+            raise ConflictError("generalizers are trained on position skills (their VMP weights)")
+        n_weights = model.n_dims * model.config.n_kernels
+        if weights is not None:
+            w = finite_array("weights", weights, ndim=2)
+            if w.shape[1] != n_weights:
+                raise ShapeError(f"weights must have {n_weights} columns for this skill, got shape {w.shape}")
+            return w
+        if not demonstration_ids:
+            raise ShapeError("give either weights or demonstration_ids")
+        demos = {d["id"]: i for i, d in enumerate(self.skills.demonstrations(skill_id))}
+        missing = [i for i in demonstration_ids if i not in demos]
+        if missing:
+            raise NotFoundError(f"skill {skill_id} has no demonstrations with ids {missing}")
+        arrays = self.skills.demo_arrays(skill_id)
+        return model.demo_weights([arrays[demos[i]] for i in demonstration_ids])
+
+    def _train(
+        self, generalizer_id: int, q: np.ndarray, w: np.ndarray, report: Callable[[float], None]
+    ) -> dict[str, Any]:
+        with self.store.read() as session:
+            row = _row(session, generalizer_id)
+            kind, config = row.kind, dict(row.config)
+        model = _build(kind, dict(config["model"]))
+        if hasattr(model, "on_progress"):
+            model.on_progress = lambda done, total: self._progress(generalizer_id, done / total, report)
+        model.fit(q, config["weight_scale"] * w)
+        with tempfile.TemporaryDirectory() as directory:
+            path = Path(directory)
+            model.save(path / "model")
+            np.savez(path / TRAINING_FILE, queries=q, weights=w, allow_pickle=False)
+            state = pack_directory(path)
+        self._set(generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)})
+        with self._lock:
+            self._models[generalizer_id] = model
+        return {"n_pairs": len(q)}
+
+    def _progress(self, generalizer_id: int, fraction: float, report: Callable[[float], None]) -> None:
+        report(fraction)
+        self._set(generalizer_id, progress=fraction, publish=False)
+
+    def _ended(self, generalizer_id: int, job: Job) -> None:
+        if job.status == "failed":
+            self._set(generalizer_id, status="failed", error=job.error)
+        self.events.publish(
+            "notify", {"title": f"Training {job.status}", "body": job.error or "", "level": "info"}
+        )
+
+    # ------------------------------------------------------------------ queries
+    def model(self, generalizer_id: int) -> Generalizer:
+        """The trained engine model (loaded once from the store)."""
+        with self._lock:
+            if generalizer_id in self._models:
+                return self._models[generalizer_id]
+            with self.store.read() as session:
+                row = _row(session, generalizer_id)
+                if row.state is None:
+                    raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
+                state = row.state
+            with tempfile.TemporaryDirectory() as directory:
+                unpack_directory(state, Path(directory))
+                model = Generalizer.load(Path(directory) / "model")
+            self._models[generalizer_id] = model
+            return model
+
+    def query(
+        self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0, n_steps: int = 100
+    ) -> dict[str, Any]:
+        """The mixture for one query, each mode as skill weights and its mean path.
+
+        Returns:
+            "modes": per component, sorted by weight: "weight", "weights" (skill weights),
+            "variances" (model units) and "path" (n_steps, d) mean values; "most_probable"
+            (index into modes); "samples": n_samples paths (n_steps, d).
+        """
+        info = self.get(generalizer_id)
+        q = finite_array("query", query, ndim=1)
+        if len(q) != len(info["parameter_names"]):
+            raise ShapeError(
+                f"query must have {len(info['parameter_names'])} numbers ({info['parameter_names']}), got {len(q)}"
+            )
+        if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
+            raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
+        scale = info["config"]["weight_scale"]
+        mixture = self.model(generalizer_id).predict(q[None])
+        skill = self._skill_vmp(info["skill_id"])
+        x = np.linspace(1.0, 0.0, n_steps)
+        order = np.argsort(-mixture.weights[0])
+        means = mixture.means[0, order] / scale
+        paths = skill.mean_for_weights(means, x)
+        modes = [
+            {
+                "weight": float(mixture.weights[0, k]),
+                "weights": means[i].tolist(),
+                "variances": mixture.variances[0, k].tolist(),
+                "path": paths[i].tolist(),
+            }
+            for i, k in enumerate(order)
+        ]
+        samples: list[Any] = []
+        if n_samples:
+            drawn = mixture.sample(n_samples, seed)[0] / scale
+            samples = skill.mean_for_weights(drawn, x).tolist()
+        return {
+            "query": q.tolist(),
+            "modes": modes,
+            "most_probable": 0,
+            "samples": samples,
+            "phase": x.tolist(),
+        }
+
+    def replay(
+        self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0
+    ) -> tuple[dict[str, Any], Outcome]:
+        """Run the most probable mode (``n_samples`` = 0) or samples in turn until one succeeds.
+
+        Returns:
+            A JSON-ready summary ("success", "tries", "details", "weights") and the last outcome
+            (with its frames, for the viewer).
+        """
+        info = self.get(generalizer_id)
+        task_name = info["config"]["task"]
+        if task_name is None:
+            raise ConflictError(f"generalizer {generalizer_id} has no task, so a replay has no success check")
+        q = finite_array("query", query, ndim=1)
+        scale = info["config"]["weight_scale"]
+        model = self.model(generalizer_id)
+        if n_samples:
+            candidates = np.atleast_2d(model.sample(q, n_samples, seed)) / scale
+        else:
+            candidates = model.most_probable(q)[None] / scale
+        with self._lock:
+            if task_name not in self._tasks:
+                self._tasks[task_name] = task(task_name)
+            runner = self._tasks[task_name]
+        outcomes = []
+        for weights in candidates:
+            outcomes.append(runner.run(weights, q))
+            if outcomes[-1].success:
+                break
+        outcome = outcomes[-1]
+        summary = {
+            "success": outcome.success,
+            "tries": len(outcomes),
+            "details": outcome.details,
+            "weights": candidates[len(outcomes) - 1].tolist(),
+        }
+        return summary, outcome
+
+    def _skill_vmp(self, skill_id: int) -> VMP:
+        model = self.skills.model(skill_id)
+        if not isinstance(model, VMP):
+            raise ConflictError("generalizers work on position skills (their VMP weights)")
+        return model
+
+    def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> None:
+        with self.store.transaction() as session:
+            row = _row(session, generalizer_id)
+            for name, value in values.items():
+                setattr(row, name, value)
+        if publish:
+            self.events.publish("generalizer", {"id": generalizer_id})
+
+
+def _build(kind: str, config: dict[str, Any]) -> Generalizer:
+    try:
+        return generalizer_class(kind).from_config(config)
+    except TypeError as error:
+        raise ConfigError(f"bad config for a {kind!r} generalizer: {error}") from error
+
+
+def _row(session: Session, generalizer_id: int) -> GeneralizerRow:
+    row = session.get(GeneralizerRow, generalizer_id)
+    if row is None:
+        raise NotFoundError(f"no generalizer with id {generalizer_id}")
+    return row
+
+
+def _view(row: GeneralizerRow) -> dict[str, Any]:
+    return {
+        "id": row.id,
+        "name": row.name,
+        "skill_id": row.skill_id,
+        "kind": row.kind,
+        "parameter_names": list(row.parameter_names),
+        "config": dict(row.config),
+        "status": row.status,
+        "progress": row.progress,
+        "error": row.error,
+        "metrics": dict(row.metrics or {}),
+        "trained": row.state is not None,
+    }

@@ -1,0 +1,61 @@
+"""Settings of ``vmp-studio serve`` (validated once, at start)."""
+
+from __future__ import annotations
+
+import ipaddress
+from pathlib import Path
+
+from pydantic import BaseModel, Field, model_validator
+
+from app.store import default_path
+
+LOOPBACK_NAMES = ("localhost",)
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` only accepts connections from this machine."""
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+class Settings(BaseModel):
+    """Where the studio listens and what it opens.
+
+    Attributes:
+        host: REST host (loopback by default; anything else needs ``token``).
+        port: REST port (0: a free port).
+        viser_host: Host of the 3D studio (viser has no authentication: loopback by default).
+        viser_port: Port of the 3D studio (0: a free port), or None to run without it.
+        db: SQLite file of the skill store.
+        scene: Scene loaded at start (a name in scenes/humanoid or an MJCF path).
+        token: Bearer token every REST call must carry (required off loopback).
+        seed_examples: Seed an empty store with the bundled example skills.
+        realtime: Pace the simulation to the wall clock.
+        simulate: Run the live simulation.
+        max_upload_bytes: Largest demonstration upload accepted.
+    """
+
+    host: str = "127.0.0.1"
+    port: int = Field(8000, ge=0, le=65535)
+    viser_host: str = "127.0.0.1"
+    viser_port: int | None = Field(8080, ge=0, le=65535)
+    db: Path = Field(default_factory=default_path)
+    scene: str = "reach"
+    token: str | None = None
+    seed_examples: bool = True
+    realtime: bool = True
+    simulate: bool = True
+    max_upload_bytes: int = Field(8 * 1024 * 1024, ge=1)
+
+    @model_validator(mode="after")
+    def _token_off_loopback(self) -> Settings:
+        if not is_loopback(self.host) and not self.token:
+            raise ValueError(
+                f"--host {self.host} is reachable from other machines: pass --token SECRET, "
+                "and every REST call must then send 'Authorization: Bearer SECRET'"
+            )
+        return self

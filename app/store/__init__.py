@@ -1,0 +1,39 @@
+"""SQLite persistence of the studio: skills and everything attached to them.
+
+The service layer opens sessions with :meth:`Store.transaction` (writes) and :meth:`Store.read`
+and works on the ORM models directly; arrays and saved directories are stored as bytes with
+:func:`to_npy` / :func:`from_npy` and :func:`pack_directory` / :func:`unpack_directory`.
+"""
+
+from app.store.arrays import from_npy, pack_directory, to_npy, unpack_directory
+from app.store.database import Store, StoreError, default_path
+from app.store.models import (
+    SCHEMA_VERSION,
+    Base,
+    Demonstration,
+    Execution,
+    Generalizer,
+    SchemaInfo,
+    Skill,
+    ViaPoint,
+    ViaPointRevision,
+)
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "Base",
+    "Demonstration",
+    "Execution",
+    "Generalizer",
+    "SchemaInfo",
+    "Skill",
+    "Store",
+    "StoreError",
+    "ViaPoint",
+    "ViaPointRevision",
+    "default_path",
+    "from_npy",
+    "pack_directory",
+    "to_npy",
+    "unpack_directory",
+]

@@ -1,0 +1,1 @@
+"""The browser studio: live MuJoCo scene drawn in viser."""
