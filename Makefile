@@ -18,9 +18,11 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	touch $(STAMP)
 
 studio: $(STAMP)
-	$(BIN)/python examples/00_fit_and_viapoints.py
+	$(BIN)/vmp-studio serve
 
+# Browser tests drive Debian's Chromium; the script installs it once (apt-get).
 test: $(STAMP)
+	scripts/install-chromium
 	$(BIN)/python -m pytest -n 2
 
 lint: $(STAMP)

@@ -10,7 +10,7 @@ import typer
 
 app = typer.Typer(help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.")
 
-BENCHMARKS = ("engine", "generalize", "sim")
+BENCHMARKS = ("engine", "generalize", "sim", "studio")
 
 
 @app.callback()
@@ -43,6 +43,49 @@ def experiment(
     if name not in EXPERIMENTS:
         raise typer.BadParameter(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
     run_experiment(name, seed, out or Path("results") / name, quick)
+
+
+@app.command()
+def serve(
+    host: Annotated[str, typer.Option(help="REST host; off loopback it needs --token.")] = "127.0.0.1",
+    port: Annotated[int, typer.Option(help="REST port (landing page, /docs, /api).")] = 8000,
+    viser_host: Annotated[
+        str,
+        typer.Option(help="3D studio host. viser has no authentication: keep loopback, use an SSH tunnel."),
+    ] = "127.0.0.1",
+    viser_port: Annotated[int, typer.Option(help="3D studio port.")] = 8080,
+    db: Annotated[
+        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
+    ] = None,
+    scene: Annotated[
+        str, typer.Option(help="Scene at start: a name in scenes/humanoid or an MJCF path.")
+    ] = "reach",
+    token: Annotated[
+        str | None, typer.Option(envvar="VMP_STUDIO_TOKEN", help="Bearer token of every REST call.")
+    ] = None,
+    seed: Annotated[bool, typer.Option(help="Seed an empty store with the example skills.")] = True,
+) -> None:
+    """Run the studio: REST API, 3D studio (viser) and the live MuJoCo simulation, in one process."""
+    import logging
+
+    import uvicorn
+    from pydantic import ValidationError
+
+    from app.main import create_app
+    from app.settings import Settings
+
+    options = {"host": host, "port": port, "viser_host": viser_host, "viser_port": viser_port, "scene": scene}
+    options.update({"token": token, "seed_examples": seed, **({"db": db} if db is not None else {})})
+    try:
+        settings = Settings(**options)
+    except ValidationError as error:
+        raise typer.BadParameter("; ".join(e["msg"] for e in error.errors())) from error
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    typer.echo(
+        f"VMP Studio: http://{host}:{port}  (API docs /docs), 3D studio http://{viser_host}:{viser_port}"
+    )
+    typer.echo(f"skill store: {settings.db}")
+    uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
 
 
 def main() -> None:

@@ -107,6 +107,10 @@ class Skills:
     def __init__(self, store: Store, events: Events) -> None:
         self.store, self.events = store, events
         self._models: dict[int, Model] = {}
+        self._configs: dict[int, SkillConfig] = {}
+        # Trajectories of the current models, by (skill id, n_steps, n_samples, seed, velocity):
+        # a model's outputs do not change until its next change, which clears its entries.
+        self._trajectories: dict[tuple[int, int, int, int, bool], dict[str, Any]] = {}
         self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ skills
@@ -167,6 +171,8 @@ class Skills:
             session.delete(self._skill(session, skill_id))
         with self._lock:
             self._models.pop(skill_id, None)
+            self._configs.pop(skill_id, None)
+            self._forget_trajectories(skill_id)
         self.events.publish("skills", {"id": skill_id, "deleted": True})
 
     # ------------------------------------------------------------------ demonstrations
@@ -308,16 +314,24 @@ class Skills:
             return model
 
     def config(self, skill_id: int) -> SkillConfig:
-        """The skill's configuration."""
-        with self.store.read() as session:
-            return SkillConfig.from_dict(self._skill(session, skill_id).config)
+        """The skill's configuration (fixed at creation, so cached)."""
+        with self._lock:
+            if skill_id not in self._configs:
+                with self.store.read() as session:
+                    self._configs[skill_id] = SkillConfig.from_dict(self._skill(session, skill_id).config)
+            return self._configs[skill_id]
 
     def generate(
         self, skill_id: int, n_steps: int = 100, n_samples: int = 0, seed: int = 0, velocity: bool = False
     ) -> dict[str, Any]:
-        """The skill's trajectory (see :func:`app.skills.trajectory`)."""
+        """The skill's trajectory (see :func:`app.skills.trajectory`); cached until the skill changes."""
+        key = (skill_id, n_steps, n_samples, seed, velocity)
         with self._lock:
-            return trajectory(self.model(skill_id), n_steps, n_samples, seed, velocity)
+            if key not in self._trajectories:
+                if len(self._trajectories) > 256:
+                    self._trajectories.clear()
+                self._trajectories[key] = trajectory(self.model(skill_id), n_steps, n_samples, seed, velocity)
+            return dict(self._trajectories[key])  # a new dict: callers may add keys
 
     def preview(self, skill_id: int, record: ViaPointRecord, n_steps: int = 100) -> np.ndarray:
         """Mean (n_steps, d) with ``record`` added, without storing it (live drag re-planning).
@@ -373,10 +387,15 @@ class Skills:
         """After a commit: the skill's new model (None: not fitted), and no drag scratch copy."""
         with self._lock:
             self._models.pop(-skill_id, None)
+            self._forget_trajectories(skill_id)
             if model is None:
                 self._models.pop(skill_id, None)
             else:
                 self._models[skill_id] = model
+
+    def _forget_trajectories(self, skill_id: int) -> None:
+        for key in [k for k in self._trajectories if k[0] == skill_id]:
+            del self._trajectories[key]
 
     def _replace(
         self, session: Session, skill: Skill, records: list[ViaPointRecord]

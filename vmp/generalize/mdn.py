@@ -253,7 +253,8 @@ class MDN(Generalizer):
                     "this MDN was saved with a custom trunk; load it with MDN.load(trunk=)"
                 )
             options["trunk"] = trunk_from_config(spec)
-        options["log_variance_range"] = tuple(options["log_variance_range"])
+        if "log_variance_range" in options:
+            options["log_variance_range"] = tuple(options["log_variance_range"])
         return cls(**options)
 
     def _config(self) -> dict[str, Any]:
