@@ -57,16 +57,16 @@ def main() -> None:
     home = site_pose(scene, "right")
     # Reach: from beside the rod to in front of the ladder's middle gap, over the table.
     reach = hand_demos(
-        np.array([0.50, -0.30, 0.90]),
-        np.array([0.62, -0.15, 1.02]),
+        np.array([0.50, -0.32, 0.90]),
+        np.array([0.58, -0.22, 1.02]),
         rng.uniform(0.04, 0.09, 5),
         home[3:],
         rng,
     )
     # Pick and place: above the cube, over the obstacle, down into the tray.
     place = hand_demos(
-        np.array([0.46, -0.02, 0.86]),
-        np.array([0.48, -0.40, 0.86]),
+        np.array([0.40, -0.23, 0.85]),
+        np.array([0.40, -0.51, 0.85]),
         rng.uniform(0.16, 0.22, 5),
         home[3:],
         rng,

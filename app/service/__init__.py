@@ -142,8 +142,9 @@ class Studio:
         return self.skills.add_via_point(sim.skill_id, record)
 
     def start_teaching(self, skill_id: int) -> dict[str, Any]:
-        """Select the skill and start recording the hand while the user drags it."""
-        self.select(skill_id)
+        """Start recording the hand while the user drags it (selecting the skill if needed)."""
+        if self.simulation().skill_id != skill_id:
+            self.select(skill_id)
         self.simulation().start_recording()
         return self.sim_state()
 

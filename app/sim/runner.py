@@ -3,7 +3,8 @@
 A :class:`SkillRunner` steps MuJoCo and a :class:`~app.sim.controller.TaskSpaceController` every
 ``control_dt``, in its own thread (:meth:`SkillRunner.start`) or synchronously
 (:meth:`SkillRunner.step_for`, no sleeping: fast and deterministic for tests). Commands from
-any thread go through a lock-protected queue and take effect at the start of the next tick.
+any thread go through a lock-protected queue, take effect at the start of the next tick, and
+return once they have (so a caller sees their effect at once).
 
 States: "idle" (before play), "playing", "paused" (phase frozen, the hand held on the skill's
 pose at that phase), "holding" (stop-and-hold: the hand held where it was, then following
@@ -139,30 +140,30 @@ class SkillRunner:
 
     def pause(self) -> None:
         """Freeze the phase; the hand holds the skill's pose at the current phase."""
-        self._submit("set", {"_state": "paused"})
+        self._wait(self._submit("set", {"_state": "paused"}))
 
     def hold(self) -> None:
         """Stop and hold: freeze the phase and hold the hand where it is now."""
-        self._submit("hold")
+        self._wait(self._submit("hold"))
 
     def resume(self) -> None:
         """Continue playing from the current phase after :meth:`pause` or :meth:`hold`."""
-        self._submit("play")
+        self._wait(self._submit("play"))
 
     def seek(self, x: float) -> None:
         """Jump to phase ``x`` in [0, 1]; the state is kept."""
-        self._submit("set", {"_x": float(phases("x", x)[0])})
+        self._wait(self._submit("set", {"_x": float(phases("x", x)[0])}))
 
     def set_speed(self, factor: float) -> None:
         """Temporal factor: the phase runs ``factor`` (> 0) times faster than nominal."""
-        self._submit("set", {"_speed": positive("speed factor", factor)})
+        self._wait(self._submit("set", {"_speed": positive("speed factor", factor)}))
 
     def correct(self, position: npt.ArrayLike, quaternion: npt.ArrayLike) -> None:
         """Hold (if not holding yet) and make the hand follow this pose (position m, wxyz)."""
         pose = np.concatenate(
             [vector("position", position, 3), quat.normalize(vector("quaternion", quaternion, 4))]
         )
-        self._submit("correct", pose)
+        self._wait(self._submit("correct", pose))
 
     def accept(self) -> PoseViaPoint:
         """While holding, add the measured hand pose as a via-point at the current phase.
@@ -189,7 +190,7 @@ class SkillRunner:
 
     def reset(self) -> None:
         """Reset the sim to the home keyframe and the phase to 1 (state "reset")."""
-        self._submit("reset")
+        self._wait(self._submit("reset"))
 
     def hand_pose(self) -> np.ndarray:
         """(7,) measured pose of the arm's end-effector site [x, y, z in m, qw, qx, qy, qz]."""
@@ -257,8 +258,8 @@ class SkillRunner:
         return future
 
     def _wait(self, future: Future[Any]) -> Any:
-        if self._thread is None:
-            self._drain()
+        if self._thread is None or threading.current_thread() is self._thread:
+            self._drain()  # no thread, or called from a subscriber on the stepping thread
         return future.result(timeout=5.0)
 
     def _drain(self) -> None:

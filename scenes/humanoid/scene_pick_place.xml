@@ -32,10 +32,10 @@
       <geom type="box" size="0.025 0.025 0.355" pos="-0.35 0.55 0.355" material="metal"/>
       <geom type="box" size="0.025 0.025 0.355" pos="-0.35 -0.55 0.355" material="metal"/>
     </body>
-    <body name="obstacle" pos="0.5 -0.2 0.75">
-      <geom name="obstacle_geom" type="box" size="0.05 0.05 0.1" pos="0 0 0.1" material="metal"/>
+    <body name="obstacle" pos="0.42 -0.375 0.75">
+      <geom name="obstacle_geom" type="box" size="0.04 0.04 0.07" pos="0 0 0.07" material="metal"/>
     </body>
-    <body name="tray" pos="0.48 -0.42 0.75">
+    <body name="tray" pos="0.42 -0.53 0.75">
       <geom name="tray_bottom" type="box" size="0.08 0.08 0.005" pos="0 0 0.005" material="green"/>
       <geom type="box" size="0.08 0.005 0.02" pos="0 0.075 0.02" material="green"/>
       <geom type="box" size="0.08 0.005 0.02" pos="0 -0.075 0.02" material="green"/>
@@ -43,7 +43,7 @@
       <geom type="box" size="0.005 0.08 0.02" pos="-0.075 0 0.02" material="green"/>
       <site name="place_target" pos="0 0 0.035" size="0.01" rgba="0 1 0 0.5"/>
     </body>
-    <body name="cube" pos="0.46 0.0 0.775">
+    <body name="cube" pos="0.42 -0.22 0.775">
       <freejoint name="cube_joint"/>
       <geom name="cube_geom" type="box" size="0.025 0.025 0.025" material="red" density="500"
         friction="1 0.01 0.001"/>

@@ -1,0 +1,107 @@
+"""The studio facade with the real MuJoCo simulation and real generalizers."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+from app.errors import ConflictError
+from app.seed import seed_examples, select_default
+from app.service import Studio
+from app.store import Store
+
+
+def wait(predicate, timeout: float = 30.0) -> None:
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.02)
+
+
+@pytest.fixture
+def studio(tmp_path):
+    studio = Studio(Store(tmp_path / "s.db"), scene="reach", realtime=True)
+    seed_examples(studio, train=False)
+    select_default(studio)
+    yield studio
+    studio.close()
+    studio.store.close()
+
+
+def test_seeding_gives_three_fitted_skills_and_an_active_reach(studio):
+    skills = studio.skills.all()
+    assert [(s["name"], s["kind"], s["fitted"]) for s in skills] == [
+        ("reach to the gap", "taskspace", True),
+        ("pick and place", "taskspace", True),
+        ("hit ball", "position", True),
+    ]
+    assert studio.sim_state()["skill_id"] == skills[0]["id"] and studio.sim_state()["scene"] == "reach"
+    assert not seed_examples(studio)  # a second start seeds nothing
+
+
+def test_stop_correct_accept_resume_adds_a_correction_via_point(studio):
+    skill = studio.sim_state()["skill_id"]
+    studio.sim_command("speed", factor=2.0)
+    studio.sim_command("play")
+    wait(lambda: studio.sim_state()["phase"] < 0.6)
+    studio.sim_command("stop")
+    held = studio.sim_state()
+    assert held["state"] == "holding"
+    target = np.array(held["hand_pose"][:3]) + np.array([0.0, 0.0, 0.04])
+    studio.sim_command("correct", position=target, orientation=held["hand_pose"][3:])
+    wait(lambda: np.linalg.norm(np.array(studio.sim_state()["hand_pose"][:3]) - target) < 0.01)
+    point = studio.accept_correction()
+    assert point["source"] == "correction" and point["phase"] == pytest.approx(held["phase"])
+    mean = studio.skills.model(skill).mean([point["phase"]])[0]
+    assert np.allclose(mean[:3], point["position"], atol=1e-9)
+    studio.sim_command("resume")
+    wait(lambda: studio.executions(skill)[-1]["outcome"] != "running")  # seen at the snapshot rate
+    assert studio.executions(skill)[-1]["outcome"] == "success"
+
+
+def test_accept_needs_a_stopped_robot(studio):
+    with pytest.raises(ConflictError, match="holding"):
+        studio.accept_correction()
+
+
+def test_teaching_records_a_demonstration_of_the_dragged_hand(studio):
+    skill = studio.skills.all()[1]["id"]
+    before = len(studio.skills.demonstrations(skill))
+    studio.select(skill)
+    time.sleep(1.0)  # the hand settles on the skill's start pose
+    studio.start_teaching(skill)
+    start = np.array(studio.sim_state()["hand_pose"])
+    for k in range(1, 16):
+        studio.sim_command(
+            "correct", position=start[:3] + np.array([0.0, 0.004 * k, 0.0]), orientation=start[3:]
+        )
+        time.sleep(0.03)
+    demo = studio.stop_teaching("dragged")
+    assert demo["source"] == "teach" and demo["n_steps"] >= 10
+    assert len(studio.skills.demonstrations(skill)) == before + 1
+    values = np.array(studio.skills.demonstration(skill, demo["id"])["values"])
+    assert values.shape[1] == 7 and values[-1, 1] - values[0, 1] > 0.02  # the hand moved along +y
+
+
+def test_generalizer_trains_as_a_job_queries_modes_and_replays_in_the_sim(studio):
+    hit = studio.skills.all()[2]["id"]
+    demos = studio.skills.demonstrations(hit)[:20]
+    data = np.load("app/data/examples.npz")
+    gen = studio.generalizers.create(
+        "gpr", hit, "gpr", ["stop_x", "stop_y"], {"variance": 1.0}, "hit_ball", 100.0
+    )
+    job = studio.generalizers.train(
+        gen["id"], data["hit_ball_stops"][:20], demonstration_ids=[d["id"] for d in demos]
+    )
+    wait(lambda: studio.jobs.get(job.id).status != "running")
+    assert studio.jobs.get(job.id).status == "done", studio.jobs.get(job.id).error
+    assert studio.generalizers.get(gen["id"])["status"] == "trained"
+    answer = studio.generalizers.query(gen["id"], data["hit_ball_stops"][0], n_samples=2, n_steps=50)
+    assert sum(m["weight"] for m in answer["modes"]) == pytest.approx(1.0)
+    assert np.array(answer["modes"][0]["path"]).shape == (50, 2) and len(answer["samples"]) == 2
+    summary = studio.replay(gen["id"], data["hit_ball_stops"][0])
+    assert summary["tries"] == 1 and summary["details"]["distance"] >= 0.0
+    assert len(studio.last_replay.frames) > 30  # about 1/30 s apart: the viewer replays them
+    assert studio.executions(hit)[-1]["kind"] == "replay"
