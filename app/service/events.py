@@ -27,6 +27,12 @@ class Events:
         with self._lock:
             self._listeners.append(listener)
 
+    def unsubscribe(self, listener: Listener) -> None:
+        """Stop calling ``listener`` (no error if it was not subscribed)."""
+        with self._lock:
+            if listener in self._listeners:
+                self._listeners.remove(listener)
+
     def publish(self, topic: str, payload: dict[str, Any]) -> None:
         """Tell every listener."""
         with self._lock:

@@ -174,6 +174,12 @@ class Simulation:
         """Call ``listener(old, new)`` when the runner's state changes (seen at the snapshot rate)."""
         self._state_listeners.append(listener)
 
+    def remove_listener(self, listener: Callable[..., None]) -> None:
+        """Stop calling a snapshot, scene or state listener."""
+        for listeners in (self._snapshot_listeners, self._scene_listeners, self._state_listeners):
+            if listener in listeners:
+                listeners.remove(listener)  # type: ignore[arg-type]
+
     def _on_snapshot(self, snapshot: Snapshot) -> None:
         recording = self._recording
         if recording is not None:

@@ -1,0 +1,190 @@
+"""The "Generalize" folder: a task-parameter marker on the table, the mixture's modes, replays.
+
+Shown when the selected skill has a trained generalizer. The marker (node
+``/generalize/target``, a gizmo moving only in the table plane at z = 0.75 m) is where the ball
+should stop; on release the generalizer is queried and each mode is drawn in its own colour
+(``/generalize/mode_<k>``, at the hand height 0.805 m) with a label of its mixing weight
+(``/generalize/labels/mode_<k>``). "Replay" and "Try samples" run the task's simulation in a
+worker thread, then play its frames through the scene view and notify the outcome.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+from app.errors import ConflictError
+from app.sim.tasks import TASKS
+from app.studio.drawing import TABLE_HEIGHT, to_points
+
+if TYPE_CHECKING:
+    from app.studio.front import FrontEnd
+
+NONE = "(none)"
+#: Where the marker starts: on the hit-ball table, in line with the ball.
+DEFAULT_TARGET = (1.4, -0.25)
+#: Samples tried by "Try samples".
+N_TRY = 10
+MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))
+
+
+class GeneralizeView:
+    """Folder, marker, drawn modes and replays of the selected skill's generalizers."""
+
+    def __init__(self, front: FrontEnd) -> None:
+        self.front, gui, self.scene = front, front.server.gui, front.server.scene
+        self.generalizers: dict[str, dict[str, Any]] = {}
+        self.modes: list[viser.SplineCatmullRomHandle] = []
+        self.labels: list[viser.LabelHandle] = []
+        self.last_query: dict[str, Any] | None = None
+        self.last_summary: dict[str, Any] | None = None
+        self._thread: threading.Thread | None = None
+        self.folder = gui.add_folder("Generalize", order=40, visible=False)
+        with self.folder:
+            self.dropdown = gui.add_dropdown("Generalizer", (NONE,), initial_value=NONE)
+            self.info = gui.add_markdown("Drag the marker on the table to where the ball should stop.")
+            self.replay_button = gui.add_button("Replay")
+            self.samples_button = gui.add_button("Try samples")
+        self.marker = self.scene.add_transform_controls(
+            "/generalize/target",
+            scale=0.25,
+            disable_rotations=True,
+            active_axes=(True, True, False),
+            depth_test=False,
+            position=(*DEFAULT_TARGET, TABLE_HEIGHT),
+            visible=False,
+        )
+        self.marker.on_update(self._on_marker)
+        self.dropdown.on_update(front.callback(lambda: self.query() if self.generalizers else None))
+        self.replay_button.on_click(front.callback(lambda: self.replay()))
+        self.samples_button.on_click(front.callback(lambda: self.replay(n_samples=N_TRY)))
+
+    # ------------------------------------------------------------------ state
+    @property
+    def busy(self) -> bool:
+        """Whether a replay is running."""
+        return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def target(self) -> list[float]:
+        """The marker's (x, y) in [m]."""
+        return [float(v) for v in np.asarray(self.marker.position)[:2]]
+
+    def generalizer_id(self) -> int:
+        """The generalizer picked in the dropdown."""
+        info = self.generalizers.get(self.dropdown.value)
+        if info is None:
+            raise ConflictError("this skill has no trained generalizer")
+        return int(info["id"])
+
+    def refresh(self, skill_id: int | None) -> None:
+        """Show the folder and the marker if ``skill_id`` has trained generalizers."""
+        trained = [
+            g
+            for g in (self.front.studio.generalizers.all() if skill_id is not None else [])
+            if g["skill_id"] == skill_id and g["trained"]
+        ]
+        self.generalizers = {f"{g['name']} (#{g['id']})": g for g in trained}
+        with self.front.quiet():
+            self.dropdown.options = tuple(self.generalizers) or (NONE,)
+        shown = bool(trained)
+        self.folder.visible = shown
+        self.marker.visible = shown
+        if not shown:
+            self.clear_modes()
+
+    # ------------------------------------------------------------------ queries
+    async def _on_marker(self, event: viser.TransformControlsEvent) -> None:
+        """Event loop: on release, query at the marker (on the worker)."""
+        if event.phase == "end" and self.generalizers:
+            target = [float(v) for v in np.asarray(event.target.position)[:2]]
+            self.front.worker.submit(self.front.notifier.guard, self.query, None, target)
+
+    def query(self, generalizer_id: int | None = None, target: Any = None) -> dict[str, Any]:
+        """Query the mixture at ``target`` (default: the marker) and draw its modes."""
+        gid = self.generalizer_id() if generalizer_id is None else generalizer_id
+        q = self.target if target is None else [float(v) for v in target]
+        result = self.front.studio.generalizers.query(gid, q, n_steps=100)
+        if target is not None and len(q) == 2:
+            self.marker.position = (q[0], q[1], TABLE_HEIGHT)
+        self.last_query = result
+        self.draw_modes(result["modes"])
+        weights = ", ".join(f"{m['weight']:.0%}" for m in result["modes"])
+        self.info.content = f"Target ({q[0]:.2f}, {q[1]:.2f}) m · modes {weights}"
+        return result
+
+    def draw_modes(self, modes: list[dict[str, Any]]) -> None:
+        """One path per mode, in its own colour, labelled with its weight."""
+        with self.front.server.atomic():
+            self.clear_modes()
+            for k, mode in enumerate(modes):
+                points = to_points(np.asarray(mode["path"]), "position")
+                if points is None:
+                    continue
+                colour = MODE_COLOURS[k % len(MODE_COLOURS)]
+                self.modes.append(
+                    self.scene.add_spline_catmull_rom(
+                        f"/generalize/mode_{k}",
+                        points,
+                        thickness=0.006 + 0.006 * mode["weight"],
+                        color=colour,
+                    )
+                )
+                middle = points[len(points) // 2] + np.array([0.0, 0.0, 0.05])
+                self.labels.append(
+                    self.scene.add_label(
+                        f"/generalize/labels/mode_{k}", f"mode {k + 1}: {mode['weight']:.0%}", position=middle
+                    )
+                )
+
+    def clear_modes(self) -> None:
+        """Remove the drawn modes."""
+        for handle in [*self.modes, *self.labels]:
+            handle.remove()
+        self.modes, self.labels = [], []
+
+    # ------------------------------------------------------------------ replays
+    def replay(
+        self, generalizer_id: int | None = None, target: Any = None, n_samples: int = 0
+    ) -> threading.Thread:
+        """Start a replay (most probable mode, or up to ``n_samples`` samples) in a thread."""
+        if self.busy:
+            raise ConflictError("a replay is running; wait for it to end")
+        gid = self.generalizer_id() if generalizer_id is None else generalizer_id
+        q = self.target if target is None else [float(v) for v in target]
+        thread = threading.Thread(
+            target=self._replay, args=(gid, q, n_samples), name="vmp-front-replay", daemon=True
+        )
+        self._thread = thread
+        thread.start()
+        return thread
+
+    def join(self, timeout: float = 5.0) -> None:
+        """Wait for a running replay."""
+        thread = self._thread
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout)
+
+    def _replay(self, generalizer_id: int, q: list[float], n_samples: int) -> None:
+        front = self.front
+        try:
+            info = front.studio.generalizers.get(generalizer_id)
+            summary = front.studio.replay(generalizer_id, q, n_samples=n_samples)
+            outcome = front.studio.last_replay
+            task = TASKS.get(info["config"].get("task") or "")
+            if outcome is not None:
+                front.play_frames(outcome.frames, None if task is None else task.scene)
+            self.last_summary = summary
+            success, tries = bool(summary["success"]), int(summary["tries"])
+            distance = summary["details"].get("distance")
+            body = "" if distance is None else f"The ball stopped {distance:.3f} m from the target."
+            if n_samples:
+                title = f"{'succeeded' if success else 'failed'} after {tries} tries"
+            else:
+                title = "success" if success else "failure"
+            front.notifier.notify(title, body, "success" if success else "warning")
+        except Exception as error:  # shown, never raised into a thread nobody joins
+            front.notifier.error(error)

@@ -1,0 +1,178 @@
+"""GUI panels of the selected skill: the skill picker with its info and plot, and the via-points.
+
+Panels only build controls and show what the front end hands them; every action goes to a
+:class:`~app.studio.front.FrontEnd` method through ``front.callback`` (on the front end's worker,
+errors shown as notifications). Values the server assigns while redrawing are set quietly
+(:class:`~app.studio.quiet.Quiet`), so a redraw never acts as a user change.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+import viser.uplot
+
+from app.errors import ConflictError
+from app.studio.drawing import SkillDrawing
+
+if TYPE_CHECKING:
+    from app.studio.front import FrontEnd
+
+NONE = "(none)"
+MODES = ("auto", "elementary", "conditioning")
+_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+
+
+class SkillPanel:
+    """The "Skill" folder (dropdown "Skill", "Show samples", info) and the "Plot" folder."""
+
+    def __init__(self, front: FrontEnd) -> None:
+        self.front, gui = front, front.server.gui
+        self._ids: dict[str, int] = {}
+        self._names: dict[int, str] = {}
+        with gui.add_folder("Skill", order=0):
+            self.dropdown = gui.add_dropdown("Skill", (NONE,), initial_value=NONE)
+            self.samples = gui.add_checkbox("Show samples", False, hint="Draw 5 samples of the skill")
+            self.info = gui.add_markdown("No skill selected.")
+        self.plot_folder = gui.add_folder("Plot", order=50)
+        self.plot: viser.GuiUplotHandle | None = None
+        self._plot_dims = 0
+        self.dropdown.on_update(
+            front.callback(lambda: front.select_skill(self._ids.get(self.dropdown.value)))
+        )
+        self.samples.on_update(front.callback(lambda: front.set_show_samples(self.samples.value)))
+
+    def set_skills(self, skills: list[dict[str, Any]]) -> None:
+        """Offer these skills (the service's list)."""
+        self._ids = {s["name"]: s["id"] for s in skills}
+        self._names = {s["id"]: s["name"] for s in skills}
+        with self.front.quiet():
+            self.dropdown.options = (NONE, *self._ids)
+
+    def set_selected(self, skill_id: int | None) -> None:
+        """Show ``skill_id`` as the selected skill (None: no skill)."""
+        label = NONE if skill_id is None else self._names.get(skill_id, NONE)
+        self.front.quiet.assign(self.dropdown, label)
+
+    def show(self, drawing: SkillDrawing | None, message: str = "") -> None:
+        """Info text and plot of ``drawing`` (None: ``message`` only)."""
+        if drawing is None:
+            self.info.content = message or "No skill selected."
+            if self.plot is not None:
+                self.plot.visible = False
+            return
+        n_points = sum(1 for r in drawing.via_points if 0.0 < r["phase"] < 1.0)
+        self.info.content = (
+            f"**{drawing.name}** · {drawing.kind} · {drawing.duration:.2f} s · {n_points} via-point(s)"
+            + ("" if drawing.mean is not None else " · not drawn in 3D")
+            + (f"\n\n{message}" if message else "")
+        )
+        self._plot(drawing)
+
+    def _plot(self, drawing: SkillDrawing) -> None:
+        columns = 3 if drawing.kind == "taskspace" else drawing.values.shape[1]
+        names = ("x", "y", "z") if columns <= 3 else tuple(f"y{k}" for k in range(columns))
+        x = drawing.phase[::-1].astype(float)  # uPlot wants x ascending; the x scale runs 1 -> 0
+        data = (x, *(drawing.values[::-1, k].astype(float) for k in range(columns)))
+        if self.plot is not None and self._plot_dims == columns:
+            self.plot.data = data
+            self.plot.visible = True
+            return
+        if self.plot is not None:
+            self.plot.remove()
+        series: tuple[viser.uplot.Series, ...] = (
+            viser.uplot.Series(label="phase"),
+            *(
+                viser.uplot.Series(label=names[k], stroke=_COLOURS[k % len(_COLOURS)], width=2)
+                for k in range(columns)
+            ),
+        )
+        with self.plot_folder:
+            self.plot = self.front.server.gui.add_uplot(
+                data=data,
+                series=series,
+                title="Mean over phase",
+                scales={"x": viser.uplot.Scale(time=False, dir=-1)},
+                aspect=1.4,
+            )
+        self._plot_dims = columns
+
+
+class ViaPointPanel:
+    """The "Via-points" folder: pick one, edit phase / tolerance / insertion, delete, add, undo, redo."""
+
+    def __init__(self, front: FrontEnd) -> None:
+        self.front, gui = front, front.server.gui
+        self.records: list[dict[str, Any]] = []
+        self.selected: dict[str, Any] | None = None
+        self._want_phase: float | None = None
+        self._labels: dict[str, dict[str, Any]] = {}
+        with gui.add_folder("Via-points", order=10):
+            self.dropdown = gui.add_dropdown("Via-point", (NONE,), initial_value=NONE)
+            self.phase = gui.add_slider("Via-point phase", 0.0, 1.0, 0.01, 0.5, disabled=True)
+            self.tolerance = gui.add_number(
+                "Tolerance (m)", 0.0, min=0.0, max=1.0, step=0.001, disabled=True, hint="position_sigma"
+            )
+            self.mode = gui.add_dropdown("Insertion", MODES, initial_value="auto", disabled=True)
+            self.delete = gui.add_button("Delete via-point", disabled=True, color="red")
+            self.new_phase = gui.add_slider("New via-point phase", 0.0, 1.0, 0.01, 0.5)
+            self.add = gui.add_button("Add via-point", hint="At the new phase, on the mean")
+            self.undo = gui.add_button("Undo")
+            self.redo = gui.add_button("Redo")
+        self.dropdown.on_update(front.quiet.wrap(lambda _: self._pick(self._labels.get(self.dropdown.value))))
+        self.phase.on_update(
+            front.callback(lambda: self._change(phase=self.phase.value), coalesce="vp-phase")
+        )
+        self.tolerance.on_update(
+            front.callback(lambda: self._change(position_sigma=self.tolerance.value), coalesce="vp-sigma")
+        )
+        self.mode.on_update(front.callback(lambda: self._change(mode=self.mode.value)))
+        self.delete.on_click(front.callback(lambda: front.delete_via_point(self._selected_id())))
+        self.add.on_click(front.callback(lambda: front.add_via_point(self.new_phase.value)))
+        self.undo.on_click(front.callback(front.undo))
+        self.redo.on_click(front.callback(front.redo))
+
+    def show(self, records: list[dict[str, Any]]) -> None:
+        """List ``records`` (stored via-points, phase 1 -> 0), keeping the selection by phase."""
+        self.records = list(records)
+        self._labels = {
+            f"{i + 1}: phase {r['phase']:.3f} · {r['source']}": r for i, r in enumerate(self.records)
+        }
+        pick = None
+        if self.records:
+            want = self._want_phase if self._want_phase is not None else self.records[0]["phase"]
+            pick = min(self.records, key=lambda r: abs(r["phase"] - want))
+        with self.front.quiet():
+            self.dropdown.options = (NONE, *self._labels) if not self._labels else tuple(self._labels)
+        self._pick(pick)
+
+    def _pick(self, record: dict[str, Any] | None) -> None:
+        self.selected = record
+        disabled = record is None
+        with self.front.quiet():
+            if record is not None:
+                self._want_phase = float(record["phase"])
+                quiet = self.front.quiet
+                quiet.assign(self.dropdown, next(k for k, r in self._labels.items() if r is record))
+                quiet.assign(self.phase, float(record["phase"]))
+                quiet.assign(self.tolerance, float(record["position_sigma"]))
+                quiet.assign(self.mode, record["mode"])
+            for control in (self.phase, self.tolerance, self.mode, self.delete):
+                control.disabled = disabled
+
+    def _selected_id(self) -> int:
+        if self.selected is None:
+            raise ConflictError("select a via-point first")
+        return int(self.selected["id"])
+
+    def _change(self, **changes: Any) -> None:
+        via_point_id = self._selected_id()
+        if "phase" in changes:
+            self._want_phase = float(changes["phase"])
+        self.front.update_via_point(via_point_id, **changes)
+
+    def phases(self) -> np.ndarray:
+        """Phases of the listed via-points."""
+        return np.array([r["phase"] for r in self.records], dtype=float)

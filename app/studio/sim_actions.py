@@ -1,0 +1,130 @@
+"""What the front end does with the live simulation: commands, stop and correct, teaching, replays.
+
+A mixin of :class:`~app.studio.front.FrontEnd` (which owns the attributes declared here). The
+hand gizmo appears at the measured hand pose when the robot stops (or a recording starts);
+its drags become "correct" commands. :meth:`SimActions.play_frames` plays recorded body poses
+(a generalizer's replay) through the scene view while live snapshot updates pause.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.errors import ConflictError
+from app.service import Studio
+from app.sim.scene import Scene
+from app.studio.notify import Notifier
+from app.studio.scene_view import SceneView
+from app.studio.sim_panels import CorrectionPanel
+
+
+class SimActions:
+    """Simulation commands, correction, teaching and replay playback of the front end."""
+
+    studio: Studio
+    server: viser.ViserServer
+    skill_id: int | None
+    notifier: Notifier
+    correction: CorrectionPanel
+    scene_view: SceneView | None
+    replay_speed: float
+    _stopping: threading.Event
+    _animating: bool
+
+    def sim_command(self, command: str, **args: Any) -> dict[str, Any]:
+        """play, pause, stop, resume, seek (phase=...), speed (factor=...), correct or reset."""
+        return self.studio.sim_command(command, **args)
+
+    def stop_and_correct(self) -> np.ndarray:
+        """Stop and hold the robot and show the hand gizmo at the measured hand pose."""
+        self.studio.sim_command("stop")
+        pose = self.studio.simulation().hand_pose()
+        self.correction.show_hand(pose)
+        return pose
+
+    def correct(self, position: Any, wxyz: Any) -> dict[str, Any]:
+        """Move the held hand to this pose (the hand gizmo's drag)."""
+        position = [float(v) for v in position]
+        return self.studio.sim_command("correct", position=position, orientation=[float(v) for v in wxyz])
+
+    def accept(self, tolerance: float = 0.0) -> dict[str, Any]:
+        """Store the held hand pose as a via-point; hides the hand gizmo."""
+        view = self.studio.accept_correction(tolerance)
+        self.correction.hide_hand()
+        self.notifier.notify("Correction accepted", f"Via-point at phase {view['phase']:.3f}", "success")
+        return view
+
+    def resume(self) -> dict[str, Any]:
+        """Continue playing from the current phase; hides the hand gizmo."""
+        state = self.studio.sim_command("resume")
+        self.correction.hide_hand()
+        return state
+
+    def record_demo(self) -> np.ndarray:
+        """Start teaching the selected skill: the hand gizmo appears, dragging it records."""
+        self.studio.start_teaching(_selected(self.skill_id))
+        pose = self.studio.simulation().hand_pose()
+        self.correction.show_hand(pose)
+        return pose
+
+    def stop_recording(self) -> dict[str, Any]:
+        """Store the recording as a demonstration."""
+        try:
+            demo = self.studio.stop_teaching()
+        finally:
+            self.correction.hide_hand()
+        self.notifier.notify("Demonstration recorded", f"{demo['n_steps']} samples, {demo['duration']:.1f} s")
+        return demo
+
+    def fit_from_demos(self) -> dict[str, Any]:
+        """Re-fit the selected skill from all its demonstrations."""
+        view = self.studio.skills.fit(_selected(self.skill_id))
+        self.notifier.notify(
+            "Fitted", f"{view['name']}: {view['n_demonstrations']} demonstration(s)", "success"
+        )
+        return view
+
+    def play_frames(self, frames: list[tuple[float, np.ndarray]], scene: str | None = None) -> None:
+        """Show (time, body poses) frames at their pace, live updates paused (a replay)."""
+        if not frames:
+            return
+        nbody = np.asarray(frames[0][1]).shape[0]
+        self._animating = True
+        live, temporary = self.scene_view, None
+        try:
+            view = live
+            if view is None or view.nbody != nbody:
+                if scene is None:
+                    return
+                temporary = view = SceneView(
+                    self.server.scene, Scene.load(scene).model, "/replay", atomic=self.server.atomic
+                )
+                _set_visible(live, False)
+            begin, t0 = time.perf_counter(), frames[0][0]
+            for t, poses in frames:
+                delay = (t - t0) / self.replay_speed - (time.perf_counter() - begin)
+                if delay > 0 and self._stopping.wait(delay):
+                    break
+                view.update(poses)
+        finally:
+            if temporary is not None:
+                temporary.remove()
+                _set_visible(live, True)
+            self._animating = False
+
+
+def _set_visible(view: SceneView | None, visible: bool) -> None:
+    if view is not None:
+        for handle in [*view.frames.values(), *view.meshes]:
+            handle.visible = visible
+
+
+def _selected(skill_id: int | None) -> int:
+    if skill_id is None:
+        raise ConflictError("select a skill first")
+    return skill_id

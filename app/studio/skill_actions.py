@@ -1,0 +1,203 @@
+"""What the front end does with the selected skill: select, redraw, drag, edit via-points.
+
+A mixin of :class:`~app.studio.front.FrontEnd` (which owns the attributes declared here). A drag
+"update" previews the re-planned mean through the service without storing anything and moves
+only the mean path; "end" stores the via-point, and the service's "skill" event redraws
+everything. Every change goes through :class:`~app.service.Studio`.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+
+from app.errors import ConflictError, NotFoundError
+from app.service import Studio
+from app.skills import ViaPointRecord
+from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
+from app.studio.generalize_view import GeneralizeView
+from app.studio.notify import Notifier
+from app.studio.panels import SkillPanel, ViaPointPanel
+from app.studio.trajectory_view import TrajectoryView
+from app.studio.worker import Worker
+
+#: Latencies kept in ``drag_latencies``.
+MAX_LATENCIES = 10_000
+
+
+class SkillActions:
+    """Skill selection, drawing, drags and via-point edits of the front end."""
+
+    studio: Studio
+    skill_id: int | None
+    show_samples: bool
+    drag_latencies: list[float]
+    notifier: Notifier
+    worker: Worker
+    trajectory: TrajectoryView
+    skill_panel: SkillPanel
+    via_panel: ViaPointPanel
+    generalize: GeneralizeView
+    _lock: threading.RLock
+
+    def select_skill(self, skill_id: int | None) -> None:
+        """Draw ``skill_id`` and make it the simulation's skill (None: draw nothing)."""
+        self.show_skill(skill_id)
+        if skill_id is not None:
+            self.studio.select(skill_id)
+
+    def show_skill(self, skill_id: int | None) -> None:
+        """Draw ``skill_id`` without selecting it in the simulation."""
+        with self._lock:
+            self.skill_id = skill_id
+            self.skill_panel.set_selected(skill_id)
+            self.redraw()
+            self.generalize.refresh(skill_id)
+
+    def set_show_samples(self, show: bool) -> None:
+        """Draw samples of the skill or not."""
+        self.show_samples = bool(show)
+        self.redraw()
+
+    def redraw(self) -> None:
+        """Draw the current skill from the service."""
+        with self._lock:
+            if self.skill_id is None:
+                self.trajectory.clear()
+                self.via_panel.show([])
+                self.skill_panel.show(None)
+                return
+            try:
+                drawing = skill_drawing(
+                    self.studio.skills, self.skill_id, N_STEPS, N_SAMPLES if self.show_samples else 0
+                )
+            except (ConflictError, NotFoundError) as error:
+                self.trajectory.clear()
+                self.via_panel.show([])
+                self.skill_panel.show(None, str(error))
+                return
+            self.trajectory.show(drawing, self.show_samples)
+            self.via_panel.show(drawing.via_points)
+            self.skill_panel.show(drawing)
+
+    # ------------------------------------------------------------------ dragging
+    def gizmo_event(self, key: str, drag_phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
+        """Event loop: hand a gizmo event to the worker (updates of one gizmo coalesce)."""
+        received = time.perf_counter()
+        drawing = self.trajectory.drawing
+        handle = None if drawing is None else next((h for h in drawing.handles if h.key == key), None)
+        if drawing is None or handle is None or drag_phase == "start":
+            return
+        self.worker.submit(
+            self.notifier.guard,
+            self.on_drag,
+            drawing.skill_id,
+            handle.phase,
+            position,
+            wxyz,
+            drag_phase,
+            received,
+            coalesce=("drag", key) if drag_phase == "update" else None,
+        )
+
+    def on_drag(
+        self,
+        skill_id: int,
+        phase: float,
+        position: Any,
+        wxyz: Any,
+        phase_name: str,
+        received: float | None = None,
+    ) -> dict[str, Any] | None:
+        """A gizmo drag event: "update" re-plans the drawn mean live, "end" stores a via-point.
+
+        "update" previews a position-only via-point (only positions are drawn) and moves the
+        mean; nothing is stored. "end" stores ``ViaPointRecord(phase, position, orientation,
+        ..., source="drag")`` (replacing the via-point at that phase; phase 1 is the start and
+        0 the goal), keeping the tolerances and mode of a via-point stored there; for a
+        task-space skill the orientation is stored if the gizmo was turned or it was
+        constrained already, else it stays free.
+
+        Args:
+            phase: The dragged point's phase (1 = start, 0 = goal).
+            position: (3,) world position of the gizmo. wxyz: (4,) its orientation.
+            phase_name: "start" (nothing), "update" or "end".
+            received: perf_counter() when the event arrived (default: now).
+
+        Returns:
+            The stored via-point after "end", else None.
+        """
+        start = time.perf_counter() if received is None else received
+        if phase_name not in ("update", "end"):
+            return None
+        drawing = self.trajectory.drawing
+        handle = None
+        if drawing is not None and drawing.skill_id == skill_id:
+            kind, n_dims = drawing.kind, drawing.n_dims
+            handle = next((h for h in drawing.handles if h.phase == phase), None)
+        else:
+            info = self.studio.skills.get(skill_id)
+            kind, n_dims = info["kind"], int(info["config"].get("n_dims", 3))
+        base = None if handle is None else handle.record
+        value = drag_value(kind, n_dims, position)
+        sigma = 0.0 if base is None else float(base["position_sigma"])
+        mode = "auto" if base is None else str(base["mode"])
+        if phase_name == "update":  # positions only: the drawn mean does not depend on orientations
+            record = ViaPointRecord(phase, value, None, sigma, mode=mode, source="drag")
+            mean = self.studio.skills.preview(skill_id, record, N_STEPS)
+            points = to_points(mean, kind)
+            with self._lock:
+                if points is not None and skill_id == self.skill_id:
+                    self.trajectory.set_mean(points)
+            self.drag_latencies.append(time.perf_counter() - start)
+            del self.drag_latencies[:-MAX_LATENCIES]
+            return None
+        orientation = None  # kept free unless it was constrained or the gizmo was turned
+        if kind == "taskspace":
+            turned = handle is None or abs(float(np.dot(handle.wxyz, np.asarray(wxyz, float)))) < 1 - 1e-6
+            if turned or (base is not None and base["orientation"] is not None):
+                orientation = tuple(float(v) for v in wxyz)
+        turn = 0.0 if base is None else float(base["orientation_sigma"])
+        record = ViaPointRecord(phase, value, orientation, sigma, turn, mode, source="drag")
+        try:
+            return self.studio.skills.add_via_point(skill_id, record)
+        except Exception:
+            self.redraw()  # back to the stored skill, gizmo included
+            raise
+        finally:
+            self.studio.skills.end_preview(skill_id)
+
+    # ------------------------------------------------------------------ via-points
+    def _need_skill(self) -> int:
+        if self.skill_id is None:
+            raise ConflictError("select a skill first")
+        return self.skill_id
+
+    def add_via_point(self, phase: float) -> dict[str, Any]:
+        """A via-point at ``phase`` on the mean's position there."""
+        skill_id = self._need_skill()
+        taskspace = self.studio.skills.get(skill_id)["kind"] == "taskspace"
+        value = np.asarray(self.studio.skills.model(skill_id).mean([float(phase)])[0], dtype=float)
+        position = tuple(float(v) for v in (value[:3] if taskspace else value))
+        return self.studio.skills.add_via_point(
+            skill_id, ViaPointRecord(float(phase), position, source="drag")
+        )
+
+    def update_via_point(self, via_point_id: int, **changes: Any) -> dict[str, Any]:
+        """Change a stored via-point (phase, position_sigma, mode, ...)."""
+        return self.studio.skills.update_via_point(self._need_skill(), via_point_id, **changes)
+
+    def delete_via_point(self, via_point_id: int) -> None:
+        """Delete a stored via-point."""
+        self.studio.skills.delete_via_point(self._need_skill(), via_point_id)
+
+    def undo(self) -> list[dict[str, Any]]:
+        """Undo the last via-point change."""
+        return self.studio.skills.undo(self._need_skill())
+
+    def redo(self) -> list[dict[str, Any]]:
+        """Redo the last undone via-point change."""
+        return self.studio.skills.redo(self._need_skill())

@@ -1,0 +1,67 @@
+"""The "Generalize" folder on a real hit-ball skill with a (fast) kernel-regression generalizer."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.seed import EXAMPLES
+from app.service import Studio
+from app.sim.rollout import HitBallSetup
+from app.studio.drawing import PATH_HEIGHT, TABLE_HEIGHT
+from app.studio.front import FrontEnd
+
+
+@pytest.fixture
+def hit_ball(studio: Studio) -> dict[str, Any]:
+    """The hit-ball skill from the bundled paths, with a trained generalizer (stop -> weights)."""
+    setup = HitBallSetup()
+    config = {"kind": "position", "n_dims": 2, "n_kernels": setup.n_kernels, "elementary": "linear"}
+    skill = studio.skills.create("hit ball", config, scene="hit_ball", arm="right")
+    with np.load(EXAMPLES, allow_pickle=False) as data:
+        times, paths, stops = data["hit_ball_times"], data["hit_ball_paths"], data["hit_ball_stops"]
+    demos = [(f"hit {i}", t, p) for i, (t, p) in enumerate(zip(times[:20], paths[:20], strict=True))]
+    views = studio.skills.add_demonstrations(skill["id"], demos)
+    studio.skills.fit(skill["id"])
+    generalizer = studio.generalizers.create(
+        "stops",
+        skill["id"],
+        "kernel_regression",
+        ["stop_x", "stop_y"],
+        task_name="hit_ball",
+        weight_scale=100.0,
+    )
+    studio.generalizers.train(generalizer["id"], stops[:20], demonstration_ids=[v["id"] for v in views])
+    studio.jobs.join(timeout=30.0)
+    assert studio.generalizers.get(generalizer["id"])["trained"]
+    return {"skill": skill, "generalizer": generalizer, "stop": stops[0]}
+
+
+def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[str, Any]) -> None:
+    front = FrontEnd(studio, port=0, replay_speed=200.0)
+    try:
+        assert not front.generalize.folder.visible
+        front.select_skill(hit_ball["skill"]["id"])
+        assert front.generalize.folder.visible and front.generalize.marker.visible
+        assert front.generalize.marker.name == "/generalize/target"
+        assert front.generalize.marker.position[2] == pytest.approx(TABLE_HEIGHT)
+
+        result = front.generalize.query(None, hit_ball["stop"])
+        assert len(result["modes"]) == len(front.generalize.modes) >= 1
+        assert front.generalize.modes[0].name == "/generalize/mode_0"
+        np.testing.assert_allclose(np.asarray(front.generalize.modes[0].points)[:, 2], PATH_HEIGHT, atol=1e-6)
+        assert front.generalize.labels[0].text.startswith("mode 1: ")
+        np.testing.assert_allclose(front.generalize.target, hit_ball["stop"])  # the marker moved there
+
+        front.generalize.replay(None, hit_ball["stop"]).join(timeout=30.0)
+        title, body, _ = front.notifier.history[-1]
+        assert title in ("success", "failure") and "m from the target" in body
+        assert front.generalize.last_summary is not None and front.generalize.last_summary["tries"] == 1
+
+        front.generalize.replay(None, hit_ball["stop"], n_samples=3).join(timeout=30.0)
+        assert " after " in front.notifier.history[-1][0] and "tries" in front.notifier.history[-1][0]
+        assert not front.generalize.busy
+    finally:
+        front.stop()
