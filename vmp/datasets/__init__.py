@@ -2,6 +2,7 @@
 
 * :mod:`vmp.datasets.obstacles` - three random discs, random start and goal (sec. 4.4.2).
 * :mod:`vmp.datasets.docking` - between two U-shaped docking stations (sec. 4.4.3).
+* :mod:`vmp.datasets.wiping` - human-like 3-D wiping motions on a tilted plane (sec. 5.1.1).
 
 Each gives a world (geometry, query layout, the task's success test on trajectories), a
 demonstrator ``make_demos(world, n, rng)`` whose demonstrations show several modes and models,
@@ -17,6 +18,7 @@ from vmp.datasets.obstacles import (
     line_trajectories,
 )
 from vmp.datasets.obstacles import make_demos as make_obstacle_demos
+from vmp.datasets.wiping import WipingTruth, wiping_demo
 
 __all__ = [
     "DockingCheck",
@@ -25,7 +27,9 @@ __all__ = [
     "ObstacleCheck",
     "ObstacleDemos",
     "ObstacleWorld",
+    "WipingTruth",
     "line_trajectories",
     "make_docking_demos",
     "make_obstacle_demos",
+    "wiping_demo",
 ]
