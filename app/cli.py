@@ -64,6 +64,9 @@ def serve(
         str | None, typer.Option(envvar="VMP_STUDIO_TOKEN", help="Bearer token of every REST call.")
     ] = None,
     seed: Annotated[bool, typer.Option(help="Seed an empty store with the example skills.")] = True,
+    train_examples: Annotated[
+        bool, typer.Option(help="Train the seeded hit-ball generalizer in the background.")
+    ] = True,
 ) -> None:
     """Run the studio: REST API, 3D studio (viser) and the live MuJoCo simulation, in one process."""
     import logging
@@ -75,7 +78,9 @@ def serve(
     from app.settings import Settings
 
     options = {"host": host, "port": port, "viser_host": viser_host, "viser_port": viser_port, "scene": scene}
-    options.update({"token": token, "seed_examples": seed, **({"db": db} if db is not None else {})})
+    options.update({"token": token, "seed_examples": seed, "train_examples": train_examples})
+    if db is not None:
+        options["db"] = db
     try:
         settings = Settings(**options)
     except ValidationError as error:
@@ -91,3 +96,7 @@ def serve(
 def main() -> None:
     """Console-script entry point."""
     app()
+
+
+if __name__ == "__main__":
+    main()

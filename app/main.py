@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import AsyncIterator
-from contextlib import asynccontextmanager
+import socket
+import threading
+import time
+from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
+from contextlib import asynccontextmanager, contextmanager
 from pathlib import Path
 
-from fastapi import FastAPI
+import uvicorn
+from fastapi import FastAPI, Request, Response
 from fastapi.staticfiles import StaticFiles
 
 from app.api import install_error_handlers, router
@@ -32,7 +36,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         front = None
         try:
             if settings.seed_examples:
-                seed_examples(studio)
+                seed_examples(studio, train=settings.train_examples)
             select_default(studio)
             if settings.viser_port is not None:
                 from app.studio.front import FrontEnd
@@ -54,7 +58,49 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         lifespan=lifespan,
     )
     app.state.settings = settings
+
+    @app.middleware("http")
+    async def server_timing(
+        request: Request, call_next: Callable[[Request], Awaitable[Response]]
+    ) -> Response:
+        """Adds ``Server-Timing: app;dur=<ms>``: the time spent in the server, without the network."""
+        start = time.perf_counter()
+        response = await call_next(request)
+        response.headers["Server-Timing"] = f"app;dur={1e3 * (time.perf_counter() - start):.3f}"
+        return response
+
     install_error_handlers(app)
     app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
     return app
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port that was free a moment ago on ``host``."""
+    with socket.socket() as sock:
+        sock.bind((host, 0))
+        return int(sock.getsockname()[1])
+
+
+@contextmanager
+def serve_in_thread(settings: Settings, timeout: float = 120.0) -> Iterator[tuple[FastAPI, str]]:
+    """The whole studio served by uvicorn in a thread of this process (benchmarks, browser tests).
+
+    Yields the app (its ``state`` holds the studio and the front end) and the REST base URL; on
+    exit the server shuts down through the lifespan.
+    """
+    app = create_app(settings)
+    server = uvicorn.Server(uvicorn.Config(app, host=settings.host, port=settings.port, log_level="warning"))
+    thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
+    thread.start()
+    deadline = time.monotonic() + timeout
+    while not server.started:
+        if time.monotonic() > deadline or not thread.is_alive():
+            server.should_exit = True
+            raise RuntimeError(f"the studio did not start within {timeout} s")
+        time.sleep(0.05)
+    try:
+        yield app, f"http://{settings.host}:{settings.port}"
+    finally:
+        server.should_exit = True
+        thread.join(30)

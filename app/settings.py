@@ -34,6 +34,7 @@ class Settings(BaseModel):
         scene: Scene loaded at start (a name in scenes/humanoid or an MJCF path).
         token: Bearer token every REST call must carry (required off loopback).
         seed_examples: Seed an empty store with the bundled example skills.
+        train_examples: Train the seeded hit-ball generalizer (a background job of ~10-30 s).
         realtime: Pace the simulation to the wall clock.
         simulate: Run the live simulation.
         max_upload_bytes: Largest demonstration upload accepted.
@@ -47,6 +48,7 @@ class Settings(BaseModel):
     scene: str = "reach"
     token: str | None = None
     seed_examples: bool = True
+    train_examples: bool = True
     realtime: bool = True
     simulate: bool = True
     max_upload_bytes: int = Field(8 * 1024 * 1024, ge=1)

@@ -228,8 +228,14 @@ class Studio:
             self._end_execution("failure")  # an automatic reset while playing: the sim went unstable
 
     def _on_event(self, topic: str, payload: dict[str, Any]) -> None:
-        """Keep the simulation on the re-planned model of the active skill."""
-        if self.sim is None or topic != "skill" or payload.get("id") != self.sim.skill_id:
+        """Keep the simulation on the re-planned model of the active skill (none once deleted)."""
+        if self.sim is None or payload.get("id") != self.sim.skill_id:
+            return
+        if topic == "skills" and payload.get("deleted"):
+            self.sim.activate(None, None, None, None)
+            self.events.publish("sim", {"skill_id": None})
+            return
+        if topic != "skill":
             return
         try:
             model = self.skills.model(payload["id"])

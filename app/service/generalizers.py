@@ -23,7 +23,7 @@ from sqlalchemy.orm import Session
 from app.errors import ConflictError, NotFoundError
 from app.jobs import Job, Jobs
 from app.service.events import Events
-from app.service.skills import Skills
+from app.service.skills import Skills, check_name
 from app.sim.tasks import TASKS, Outcome, task
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
@@ -98,7 +98,7 @@ class Generalizers:
         try:
             with self.store.transaction() as session:
                 row = GeneralizerRow(
-                    name=str(name).strip(),
+                    name=check_name(name),
                     skill_id=skill_id,
                     kind=kind,
                     parameter_names=names,
@@ -248,6 +248,8 @@ class Generalizers:
             )
         if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
             raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
+        if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
+            raise ConfigError(f"n_steps must be an integer in [2, 10000], got {n_steps!r}")
         scale = info["config"]["weight_scale"]
         mixture = self.model(generalizer_id).predict(q[None])
         skill = self._skill_vmp(info["skill_id"])
@@ -290,6 +292,12 @@ class Generalizers:
         if task_name is None:
             raise ConflictError(f"generalizer {generalizer_id} has no task, so a replay has no success check")
         q = finite_array("query", query, ndim=1)
+        if len(q) != len(info["parameter_names"]):
+            raise ShapeError(
+                f"query must have {len(info['parameter_names'])} numbers ({info['parameter_names']}), got {len(q)}"
+            )
+        if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
+            raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
         scale = info["config"]["weight_scale"]
         model = self.model(generalizer_id)
         if n_samples:

@@ -178,7 +178,7 @@ class Simulation:
         """Stop calling a snapshot, scene or state listener."""
         for listeners in (self._snapshot_listeners, self._scene_listeners, self._state_listeners):
             if listener in listeners:
-                listeners.remove(listener)  # type: ignore[arg-type]
+                listeners.remove(listener)
 
     def _on_snapshot(self, snapshot: Snapshot) -> None:
         recording = self._recording

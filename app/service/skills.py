@@ -20,6 +20,7 @@ from sqlalchemy.orm import Session
 
 from app.errors import ConflictError, NotFoundError
 from app.service.events import Events
+from app.sim.scene import SceneError, load_robot_config, resolve_scene
 from app.skills import (
     Model,
     SkillConfig,
@@ -33,7 +34,7 @@ from app.skills import (
 )
 from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, from_npy, to_npy
 from vmp._validate import finite_array
-from vmp.exceptions import ShapeError
+from vmp.exceptions import ConfigError, ShapeError
 
 #: Largest demonstration accepted, in samples.
 MAX_DEMO_STEPS = 100_000
@@ -130,7 +131,8 @@ class Skills:
     ) -> dict[str, Any]:
         """A new, unfitted skill. Raises ConflictError if the name is taken."""
         checked = SkillConfig.from_dict(config)
-        name = _name(name)
+        name = check_name(name)
+        check_place(scene, arm)
         if checked.kind == "taskspace" and arm is None:
             arm = "right"
         try:
@@ -148,11 +150,14 @@ class Skills:
         self, skill_id: int, name: str | None = None, scene: str | None = None, arm: str | None = None
     ) -> dict[str, Any]:
         """Rename a skill or move it to another scene or arm."""
+        if scene is not None or arm is not None:
+            current = self.get(skill_id)
+            check_place(scene or current["scene"], arm or current["arm"])
         try:
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
                 if name is not None:
-                    skill.name = _name(name)
+                    skill.name = check_name(name)
                 if scene is not None:
                     skill.scene = scene
                 if arm is not None:
@@ -190,7 +195,11 @@ class Skills:
                 t, y = demo_arrays(times, values, dims, f"demonstration {i} ({name!r})")
                 rows.append(
                     Demonstration(
-                        skill_id=skill_id, name=_name(name), source=source, times=to_npy(t), values=to_npy(y)
+                        skill_id=skill_id,
+                        name=check_name(name),
+                        source=source,
+                        times=to_npy(t),
+                        values=to_npy(y),
                     )
                 )
             session.add_all(rows)
@@ -474,7 +483,20 @@ class Skills:
         return _skill_view(skill, n_demos, n_points)
 
 
-def _name(name: str) -> str:
+def check_place(scene: str | None, arm: str | None) -> None:
+    """Raises ConfigError unless ``scene`` names a scene and ``arm`` an arm of its robot."""
+    if scene is not None:
+        try:
+            resolve_scene(scene)
+        except SceneError as error:
+            raise ConfigError(str(error)) from error
+    if arm is not None:
+        arms = load_robot_config(resolve_scene(scene or "reach").parent / "robot.toml").arms
+        if arm not in arms:
+            raise ConfigError(f"arm must be one of {sorted(arms)}, got {arm!r}")
+
+
+def check_name(name: str) -> str:
     name = str(name).strip()
     if not 1 <= len(name) <= 100:
         raise ShapeError(f"a name must have 1 to 100 characters, got {len(name)}")

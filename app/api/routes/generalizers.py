@@ -1,0 +1,85 @@
+"""Generalizers: from task parameters to a position skill's weights; training runs as a job."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Path, Response
+
+from app.api.deps import StudioDep
+from app.api.errors import finite_json
+from app.api.schemas import (
+    CONFLICT,
+    MAX_ID,
+    NOT_FOUND,
+    GeneralizerCreate,
+    GeneralizerOut,
+    JobOut,
+    QueryIn,
+    QueryOut,
+    ReplayIn,
+    ReplayOut,
+    TrainIn,
+)
+
+router = APIRouter(prefix="/generalizers", tags=["generalizers"], responses={**NOT_FOUND, **CONFLICT})
+
+GeneralizerId = Annotated[int, Path(ge=1, le=MAX_ID, description="Generalizer id")]
+
+
+@router.get("", response_model=list[GeneralizerOut], summary="List the generalizers")
+def list_generalizers(studio: StudioDep) -> Any:
+    return finite_json(studio.generalizers.all())
+
+
+@router.post("", response_model=GeneralizerOut, status_code=201, summary="Create an untrained generalizer")
+def create_generalizer(body: GeneralizerCreate, studio: StudioDep) -> Any:
+    return studio.generalizers.create(
+        body.name,
+        body.skill_id,
+        body.kind,
+        body.parameter_names,
+        config=body.config,
+        task_name=body.task,
+        weight_scale=body.weight_scale,
+    )
+
+
+@router.get("/{generalizer_id}", response_model=GeneralizerOut, summary="One generalizer (status, progress)")
+def get_generalizer(generalizer_id: GeneralizerId, studio: StudioDep) -> Any:
+    return finite_json(studio.generalizers.get(generalizer_id))
+
+
+@router.delete("/{generalizer_id}", status_code=204, summary="Delete a generalizer and its trained state")
+def delete_generalizer(generalizer_id: GeneralizerId, studio: StudioDep) -> Response:
+    studio.generalizers.delete(generalizer_id)
+    return Response(status_code=204)
+
+
+@router.post(
+    "/{generalizer_id}/train",
+    response_model=JobOut,
+    status_code=202,
+    summary="Start training; poll the job at /api/jobs/{job_id}",
+)
+def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: StudioDep) -> Any:
+    job = studio.generalizers.train(generalizer_id, body.queries, body.weights, body.demonstration_ids)
+    return finite_json(job.to_dict())
+
+
+@router.post(
+    "/{generalizer_id}/query",
+    response_model=QueryOut,
+    summary="The mixture over the skill's weights for one query, with each mode's path",
+)
+def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: StudioDep) -> Any:
+    return studio.generalizers.query(generalizer_id, body.query, body.n_samples, body.seed, body.n_steps)
+
+
+@router.post(
+    "/{generalizer_id}/replay",
+    response_model=ReplayOut,
+    summary="Run the generalized motion in the generalizer's task and store the execution",
+)
+def replay_generalizer(generalizer_id: GeneralizerId, body: ReplayIn, studio: StudioDep) -> Any:
+    return finite_json(studio.replay(generalizer_id, body.query, body.n_samples, body.seed))

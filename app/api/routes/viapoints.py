@@ -1,0 +1,68 @@
+"""Via-points of a skill: add, change, delete, undo and redo (each change re-plans the skill)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Path, Response
+
+from app.api.deps import StudioDep
+from app.api.routes.skills import SkillId
+from app.api.schemas import CONFLICT, MAX_ID, NOT_FOUND, ViaPointIn, ViaPointOut, ViaPointUpdate
+from app.skills import ViaPointRecord
+
+router = APIRouter(
+    prefix="/skills/{skill_id}/via-points", tags=["via-points"], responses={**NOT_FOUND, **CONFLICT}
+)
+
+ViaPointId = Annotated[int, Path(ge=1, le=MAX_ID, description="Via-point id")]
+
+
+@router.get("", response_model=list[ViaPointOut], summary="A skill's via-points, from phase 1 to 0")
+def list_via_points(skill_id: SkillId, studio: StudioDep) -> Any:
+    return studio.skills.via_points(skill_id)
+
+
+@router.post(
+    "",
+    response_model=ViaPointOut,
+    status_code=201,
+    summary="Add a via-point (replacing the one at the same phase)",
+)
+def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> Any:
+    record = ViaPointRecord(
+        phase=body.phase,
+        position=None if body.position is None else tuple(body.position),
+        orientation=body.orientation,
+        position_sigma=body.position_sigma,
+        orientation_sigma=body.orientation_sigma,
+        mode=body.mode,
+        source=body.source,
+    )
+    return studio.skills.add_via_point(skill_id, record)
+
+
+@router.patch("/{via_point_id}", response_model=ViaPointOut, summary="Change fields of a via-point")
+def update_via_point(
+    skill_id: SkillId, via_point_id: ViaPointId, body: ViaPointUpdate, studio: StudioDep
+) -> Any:
+    changes = body.model_dump(exclude_unset=True)
+    if changes.get("position") is not None:
+        changes["position"] = tuple(changes["position"])
+    return studio.skills.update_via_point(skill_id, via_point_id, **changes)
+
+
+@router.delete("/{via_point_id}", status_code=204, summary="Delete a via-point")
+def delete_via_point(skill_id: SkillId, via_point_id: ViaPointId, studio: StudioDep) -> Response:
+    studio.skills.delete_via_point(skill_id, via_point_id)
+    return Response(status_code=204)
+
+
+@router.post("/undo", response_model=list[ViaPointOut], summary="Undo the last via-point change")
+def undo(skill_id: SkillId, studio: StudioDep) -> Any:
+    return studio.skills.undo(skill_id)
+
+
+@router.post("/redo", response_model=list[ViaPointOut], summary="Redo the change undone last")
+def redo(skill_id: SkillId, studio: StudioDep) -> Any:
+    return studio.skills.redo(skill_id)

@@ -1,0 +1,345 @@
+"""Request and response bodies of the REST API (shapes and types; the service checks values).
+
+Every float a client sends is finite (``NaN``/``Infinity`` in a JSON text are rejected with 422);
+phases lie in [0, 1]. Unknown fields in a request are rejected, so a typo never goes unnoticed.
+Responses mirror the service's JSON-ready dicts.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator, model_validator
+
+#: Largest id SQLite stores (a larger one would overflow before the lookup).
+MAX_ID = 2**63 - 1
+#: Largest random seed accepted.
+MAX_SEED = 2**63 - 1
+
+Id = Annotated[int, Field(ge=1, le=MAX_ID)]
+Phase = Annotated[
+    float, Field(ge=0.0, le=1.0, allow_inf_nan=False, description="Phase x: 1 = start, 0 = goal")
+]
+Sigma = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Name = Annotated[str, Field(min_length=1, max_length=100, pattern=r"\S", description="Not blank")]
+#: A bundled scene's or an arm's name (the API never takes a file path: it would read the server's disk).
+Identifier = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)]
+Seed = Annotated[int, Field(ge=0, le=MAX_SEED, description="Seed of the random draws")]
+NSamples = Annotated[int, Field(ge=0, le=100, description="Number of sampled trajectories")]
+NSteps = Annotated[int, Field(ge=2, le=10_000, description="Number of phases from 1 to 0")]
+Quaternion = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
+Position3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+Matrix = list[list[FiniteFloat]]
+
+SkillKind = Literal["taskspace", "position"]
+Elementary = Literal["linear", "minjerk", "optimized"]
+Mode = Literal["auto", "elementary", "conditioning"]
+Source = Literal["api", "drag", "correction", "teach", "seed"]
+
+
+class RequestBody(BaseModel):
+    """Base of request bodies: unknown fields are errors."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+# ---------------------------------------------------------------------- errors and the studio
+class ErrorOut(BaseModel):
+    detail: str
+
+
+#: OpenAPI entries of the errors a route may answer with (besides FastAPI's 422 of a bad request).
+NOT_FOUND: dict[int | str, dict[str, Any]] = {404: {"model": ErrorOut, "description": "Unknown id"}}
+CONFLICT: dict[int | str, dict[str, Any]] = {
+    409: {"model": ErrorOut, "description": "Valid, but not now (e.g. not fitted, no simulation)"}
+}
+UNAUTHORIZED: dict[int | str, dict[str, Any]] = {
+    401: {"model": ErrorOut, "description": "Missing or wrong bearer token"}
+}
+
+
+class Health(BaseModel):
+    status: Literal["ok"] = "ok"
+
+
+class StudioInfo(BaseModel):
+    viser_url: str | None = Field(description="URL of the 3D studio, or null when it is not running")
+    scene: str
+    version: str
+
+
+# ---------------------------------------------------------------------- skills
+class SkillConfigIn(RequestBody):
+    """How the skill's model is built; everything but ``kind`` has the service's default."""
+
+    kind: SkillKind
+    n_dims: int | None = Field(default=None, ge=1, le=32, description="Position dimensions (3 for taskspace)")
+    n_kernels: int | None = Field(default=None, ge=2, le=200)
+    elementary: Elementary | None = None
+    duration: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="[s] before fitting")
+    regularization: float | None = Field(default=None, ge=0, allow_inf_nan=False)
+
+
+class SkillCreate(RequestBody):
+    name: Name
+    config: SkillConfigIn
+    scene: Identifier | None = Field(default=None, description="A bundled scene: reach, pick_place, ...")
+    arm: Identifier | None = Field(default=None, description="right or left")
+
+
+class SkillUpdate(RequestBody):
+    name: Name | None = None
+    scene: Identifier | None = Field(default=None, description="A bundled scene: reach, pick_place, ...")
+    arm: Identifier | None = Field(default=None, description="right or left")
+
+
+class SkillOut(BaseModel):
+    id: int
+    name: str
+    kind: str
+    scene: str | None
+    arm: str | None
+    config: dict[str, Any]
+    fitted: bool
+    duration: float | None
+    n_demonstrations: int
+    n_via_points: int
+    revision: int
+    created_at: str
+    updated_at: str
+
+
+class ExecutionOut(BaseModel):
+    id: int
+    kind: str
+    outcome: str
+    details: dict[str, Any]
+    started_at: str
+    finished_at: str | None
+
+
+# ---------------------------------------------------------------------- demonstrations
+class DemonstrationIn(RequestBody):
+    name: Name
+    times: list[FiniteFloat] = Field(description="(n,) time stamps in [s], strictly increasing")
+    values: Matrix = Field(description="(n, d) values: d = 7 (pose) for taskspace, else n_dims")
+
+
+class DemonstrationsIn(RequestBody):
+    demonstrations: list[DemonstrationIn] = Field(min_length=1, max_length=1000)
+
+
+class DemonstrationOut(BaseModel):
+    id: int
+    name: str
+    source: str
+    n_steps: int
+    duration: float
+    created_at: str
+
+
+class DemonstrationDetail(DemonstrationOut):
+    times: list[float]
+    values: list[list[float]]
+
+
+# ---------------------------------------------------------------------- via-points
+class ViaPointIn(RequestBody):
+    phase: Phase
+    position: list[FiniteFloat] | None = Field(default=None, min_length=1, max_length=32)
+    orientation: Quaternion | None = Field(default=None, description="Unit quaternion (w, x, y, z)")
+    position_sigma: Sigma = 0.0
+    orientation_sigma: Sigma = 0.0
+    mode: Mode = "auto"
+    source: Source = "api"
+
+
+class ViaPointUpdate(RequestBody):
+    """Fields to change; ``position`` or ``orientation`` may be set to null to free them."""
+
+    phase: Phase | None = None
+    position: list[FiniteFloat] | None = Field(default=None, min_length=1, max_length=32)
+    orientation: Quaternion | None = None
+    position_sigma: Sigma | None = None
+    orientation_sigma: Sigma | None = None
+    mode: Mode | None = None
+
+    @field_validator("phase", "position_sigma", "orientation_sigma", "mode")
+    @classmethod
+    def _not_null(cls, value: Any) -> Any:
+        if value is None:
+            raise ValueError("may be left out but not null")
+        return value
+
+    @model_validator(mode="after")
+    def _something(self) -> ViaPointUpdate:
+        if not self.model_fields_set:
+            raise ValueError("give at least one field to change")
+        return self
+
+
+class ViaPointOut(BaseModel):
+    id: int
+    phase: float
+    position: list[float] | None
+    orientation: list[float] | None
+    position_sigma: float
+    orientation_sigma: float
+    mode: str
+    source: str
+
+
+# ---------------------------------------------------------------------- trajectories
+class GenerateIn(RequestBody):
+    n_steps: NSteps = 100
+    n_samples: NSamples = 0
+    seed: Seed = 0
+    velocity: bool = False
+    domain: Literal["phase", "time"] = Field(
+        default="phase",
+        description='Derivative of "velocity": per unit phase (dy/dx, "phase") or per second ("time")',
+    )
+
+
+class TrajectoryOut(BaseModel):
+    phase: list[float] = Field(description="(n,) phases from 1 to 0")
+    time: list[float] = Field(description="(n,) times in [s]")
+    mean: list[list[float]] = Field(description="(n, d) mean (poses x, y, z, qw, qx, qy, qz for taskspace)")
+    std: list[list[float]] = Field(description="(n, d') standard deviation (position m, orientation rad)")
+    samples: list[list[list[float]]] = Field(description="(n_samples, n, d) sampled trajectories")
+    velocity: list[list[float]] | None = Field(default=None, description="(n, d') mean velocity, if asked")
+    positions: list[list[float]] = Field(description="(n, n_dims) the position part of mean")
+    poses: list[list[float]] | None = Field(default=None, description="(n, 7) poses (taskspace skills)")
+
+
+# ---------------------------------------------------------------------- generalizers
+class GeneralizerCreate(RequestBody):
+    name: Name
+    skill_id: Id
+    kind: str = Field(description="gpr, lwr, kernel_regression, svr, moe or mdn")
+    parameter_names: list[Annotated[str, Field(min_length=1, max_length=100)]] = Field(
+        min_length=1, max_length=100
+    )
+    config: dict[str, Any] | None = Field(default=None, description="Keyword arguments of the model")
+    task: str | None = Field(default=None, description="Task whose success check a replay runs (hit_ball)")
+    weight_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
+
+
+class GeneralizerOut(BaseModel):
+    id: int
+    name: str
+    skill_id: int | None
+    kind: str
+    parameter_names: list[str]
+    config: dict[str, Any]
+    status: str
+    progress: float
+    error: str | None
+    metrics: dict[str, Any]
+    trained: bool
+
+
+class TrainIn(RequestBody):
+    queries: Matrix = Field(min_length=1, description="(n, n_parameters) task parameters")
+    weights: Matrix | None = Field(
+        default=None, description="(n, n_weights) skill weights, one row per query"
+    )
+    demonstration_ids: list[Id] | None = Field(
+        default=None, description="Instead of weights: the skill's demonstrations, one per query"
+    )
+
+
+class QueryIn(RequestBody):
+    query: list[FiniteFloat] = Field(min_length=1, max_length=100)
+    n_samples: NSamples = 0
+    seed: Seed = 0
+    n_steps: NSteps = 100
+
+
+class ModeOut(BaseModel):
+    weight: float
+    weights: list[float]
+    variances: list[float]
+    path: list[list[float]]
+
+
+class QueryOut(BaseModel):
+    query: list[float]
+    modes: list[ModeOut]
+    most_probable: int
+    samples: list[list[list[float]]]
+    phase: list[float]
+
+
+class ReplayIn(RequestBody):
+    query: list[FiniteFloat] = Field(min_length=1, max_length=100)
+    n_samples: NSamples = 0
+    seed: Seed = 0
+
+
+class ReplayOut(BaseModel):
+    success: bool
+    tries: int
+    details: dict[str, Any]
+    weights: list[float]
+    execution_id: int
+
+
+class JobOut(BaseModel):
+    id: int
+    kind: str
+    name: str
+    status: Literal["running", "done", "failed"]
+    progress: float
+    result: Any = None
+    error: str | None
+    started: float
+    finished: float | None
+
+
+# ---------------------------------------------------------------------- simulation
+class SimState(BaseModel):
+    scene: str
+    skill_id: int | None
+    arm: str
+    state: str
+    phase: float
+    time: float | None
+    hand_pose: list[float] | None
+    resets: int
+    recording: bool
+
+
+class SelectIn(RequestBody):
+    skill_id: Id
+
+
+class SeekIn(RequestBody):
+    phase: Phase
+
+
+class SpeedIn(RequestBody):
+    factor: float = Field(gt=0, le=10, allow_inf_nan=False, description="2 plays twice as fast")
+
+
+class CorrectIn(RequestBody):
+    position: Position3 = Field(description="Hand position [m]")
+    orientation: Quaternion = Field(description="Hand orientation (w, x, y, z)")
+
+
+class AcceptIn(RequestBody):
+    tolerance: Sigma = Field(default=0.0, description="Position tolerance [m] of the new via-point (0: hard)")
+
+
+class TeachStartIn(RequestBody):
+    skill_id: Id
+
+
+class TeachStopIn(RequestBody):
+    name: Name | None = None
+
+
+# ---------------------------------------------------------------------- experiments
+class ExperimentIn(RequestBody):
+    seed: Seed = 0
+    quick: bool = True

@@ -1,0 +1,165 @@
+"""The studio benchmark: drag-to-redraw time, REST generate latency and throughput, memory.
+
+One real studio runs in this process (uvicorn with the FastAPI app in a thread, the viser 3D
+studio, the live MuJoCo simulation in real time, the seeded example skills in a temporary SQLite
+file). It measures
+
+- drag: server-side time from a via-point drag event (a gizmo "update" on the selected task-space
+  skill) to the re-planned mean line handed to viser for sending (``FrontEnd.drag_latencies``);
+- generate: ``POST /api/skills/{id}/generate`` (100 steps, mean and std of 7-D poses) over
+  loopback with a keep-alive client: latency p50/p99, then throughput with 4 client threads;
+- memory: resident set size of this process (the serve process: API, viser, sim, engine);
+
+first with no 3D client, then with 8 websocket clients connected to viser (each receiving every
+scene update, as 8 browser tabs would). Medians and p99 are printed beside the targets; nothing
+is asserted.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import psutil
+import viser
+from rich import box
+from rich.console import Console
+from rich.table import Table
+from websockets.sync.client import ClientConnection, connect
+
+from app.main import free_port, serve_in_thread
+from app.settings import Settings
+
+DRAG_TARGET_MS, GENERATE_TARGET_MS = 5.0, 2.0
+
+
+@contextmanager
+def viser_clients(port: int, n: int) -> Iterator[list[int]]:
+    """``n`` websocket clients of the 3D studio, each reading every message in its own thread.
+
+    Yields the bytes each client has received so far (a live list).
+    """
+    clients = [
+        connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"]) for _ in range(n)
+    ]  # type: ignore[list-item]
+    received = [0] * n
+
+    def read(i: int, client: ClientConnection) -> None:
+        try:
+            for message in client:
+                received[i] += len(message)
+        except Exception:  # closed at the end
+            return
+
+    threads = [threading.Thread(target=read, args=(i, c), daemon=True) for i, c in enumerate(clients)]
+    for thread in threads:
+        thread.start()
+    time.sleep(1.0)  # the initial scene reaches every client
+    try:
+        yield received
+    finally:
+        for client in clients:
+            client.close()
+
+
+def _drag_ms(app: Any, n: int) -> np.ndarray:
+    front, studio = app.state.front, app.state.studio
+    skill_id = studio.sim.skill_id
+    model = studio.skills.model(skill_id)
+    pose = model.mean([0.5])[0]
+    front.drag_latencies.clear()
+    for k in range(n):
+        offset = 0.05 * np.sin(2 * np.pi * k / n)
+        front.on_drag(skill_id, 0.5, pose[:3] + np.array([0.0, offset, offset]), pose[3:], "update")
+    front.on_drag(skill_id, 0.5, pose[:3], pose[3:], "end")
+    return 1e3 * np.array(front.drag_latencies[-n:])
+
+
+def _generate_ms(url: str, skill_id: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Client-observed and server-side (``Server-Timing``) times in [ms] of ``n`` calls."""
+    client_ms, server_ms = [], []
+    with httpx.Client(base_url=url, timeout=30) as client:
+        body = {"n_steps": 100}
+        client.post(f"/api/skills/{skill_id}/generate", json=body).raise_for_status()
+        for _ in range(n):
+            start = time.perf_counter()
+            response = client.post(f"/api/skills/{skill_id}/generate", json=body)
+            client_ms.append(1e3 * (time.perf_counter() - start))
+            response.raise_for_status()
+            server_ms.append(float(response.headers["server-timing"].split("dur=")[1]))
+    return np.array(client_ms), np.array(server_ms)
+
+
+def _throughput(url: str, skill_id: int, seconds: float, threads: int = 4) -> float:
+    counts = [0] * threads
+    stop = time.monotonic() + seconds
+
+    def work(i: int) -> None:
+        with httpx.Client(base_url=url, timeout=30) as client:
+            while time.monotonic() < stop:
+                client.post(f"/api/skills/{skill_id}/generate", json={"n_steps": 100}).raise_for_status()
+                counts[i] += 1
+
+    pool = [threading.Thread(target=work, args=(i,)) for i in range(threads)]
+    for thread in pool:
+        thread.start()
+    for thread in pool:
+        thread.join()
+    return sum(counts) / seconds
+
+
+def _measure(app: Any, url: str, n: int, seconds: float) -> dict[str, float]:
+    skill_id = app.state.studio.sim.skill_id
+    drag = _drag_ms(app, n)
+    generate, server = _generate_ms(url, skill_id, n)
+    return {
+        "drag p50 ms": float(np.median(drag)),
+        "drag p99 ms": float(np.percentile(drag, 99)),
+        "generate p50 ms (server)": float(np.median(server)),
+        "generate p99 ms (server)": float(np.percentile(server, 99)),
+        "generate p50 ms (client, loopback)": float(np.median(generate)),
+        "generate p99 ms (client, loopback)": float(np.percentile(generate, 99)),
+        "generate req/s (4 clients)": _throughput(url, skill_id, seconds),
+        "RSS MiB": psutil.Process().memory_info().rss / 2**20,
+    }
+
+
+def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
+    """Measure with 0 and 8 viser clients and print the table; returns the figures."""
+    n, seconds = (30, 0.5) if quick else (max(200, 20 * repeats), 3.0)
+    results: dict[str, dict[str, float]] = {}
+    with tempfile.TemporaryDirectory() as directory:
+        db = Path(directory) / "bench.sqlite3"
+        settings = Settings(port=free_port(), viser_port=free_port(), db=db, train_examples=False)
+        with serve_in_thread(settings) as (app, url):
+            results["0 clients"] = _measure(app, url, n, seconds)
+            with viser_clients(app.state.front.port, 8) as received:
+                start, before = time.perf_counter(), sum(received)
+                results["8 clients"] = _measure(app, url, n, seconds)
+                rate = (sum(received) - before) / 8 / (time.perf_counter() - start) / 1024
+    results["0 clients"]["viser KiB/s per client"] = float("nan")
+    results["8 clients"]["viser KiB/s per client"] = rate
+    targets = {
+        "drag p99 ms": f"< {DRAG_TARGET_MS:g}",
+        "generate p50 ms (server)": f"< {GENERATE_TARGET_MS:g}",
+        "generate p50 ms (client, loopback)": f"< {GENERATE_TARGET_MS:g}",
+    }
+    table = Table(title="vmp-studio bench studio (one serve process, loopback)", box=box.SIMPLE)
+    for column in ("figure", *results, "target"):
+        table.add_column(column, justify="left" if column == "figure" else "right")
+    for figure in results["0 clients"]:
+        table.add_row(figure, *(f"{r[figure]:.3g}" for r in results.values()), targets.get(figure, "-"))
+    Console().print(table)
+    Console().print(
+        f"{n} drag events and {n} sequential generate calls per column; drag = server-side, from the "
+        "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "
+        "client = observed by an httpx keep-alive client over loopback."
+    )
+    return results

@@ -1,0 +1,36 @@
+"""schemathesis against /openapi.json of a running `vmp-studio serve`: no request gets a 5xx."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+from tests.support.server import start_server
+
+
+def test_no_operation_answers_with_a_server_error(tmp_path):
+    server = start_server(tmp_path / "s.db", "--no-train-examples")
+    try:
+        command = [
+            str(Path(sys.executable).parent / "schemathesis"),
+            "run",
+            f"{server.url}/openapi.json",
+            "--checks",
+            "not_a_server_error",
+            "--max-examples",
+            "20",
+            "--phases",
+            "examples,fuzzing",
+            "--seed",
+            "1",
+            "--request-timeout",
+            "60",
+            # Starting experiments runs minutes of CPU per request; they have their own tests.
+            "--exclude-path-regex",
+            "^/api/experiments/",
+        ]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
+    finally:
+        server.stop()

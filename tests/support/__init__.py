@@ -1,0 +1,1 @@
+"""Helpers shared by the suites (a real `vmp-studio serve` process)."""
