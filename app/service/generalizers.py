@@ -241,13 +241,7 @@ class Generalizers:
             (index into modes); "samples": n_samples paths (n_steps, d).
         """
         info = self.get(generalizer_id)
-        q = finite_array("query", query, ndim=1)
-        if len(q) != len(info["parameter_names"]):
-            raise ShapeError(
-                f"query must have {len(info['parameter_names'])} numbers ({info['parameter_names']}), got {len(q)}"
-            )
-        if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
-            raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
+        q = _query(info, query, n_samples)
         if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
             raise ConfigError(f"n_steps must be an integer in [2, 10000], got {n_steps!r}")
         scale = info["config"]["weight_scale"]
@@ -291,13 +285,7 @@ class Generalizers:
         task_name = info["config"]["task"]
         if task_name is None:
             raise ConflictError(f"generalizer {generalizer_id} has no task, so a replay has no success check")
-        q = finite_array("query", query, ndim=1)
-        if len(q) != len(info["parameter_names"]):
-            raise ShapeError(
-                f"query must have {len(info['parameter_names'])} numbers ({info['parameter_names']}), got {len(q)}"
-            )
-        if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
-            raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
+        q = _query(info, query, n_samples)
         scale = info["config"]["weight_scale"]
         model = self.model(generalizer_id)
         if n_samples:
@@ -335,6 +323,17 @@ class Generalizers:
                 setattr(row, name, value)
         if publish:
             self.events.publish("generalizer", {"id": generalizer_id})
+
+
+def _query(info: dict[str, Any], query: Any, n_samples: int) -> np.ndarray:
+    """The validated (n_parameters,) query of generalizer ``info``; checks n_samples in [0, 100]."""
+    q = finite_array("query", query, ndim=1)
+    names = info["parameter_names"]
+    if len(q) != len(names):
+        raise ShapeError(f"query must have {len(names)} numbers ({names}), got {len(q)}")
+    if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
+        raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
+    return q
 
 
 def _build(kind: str, config: dict[str, Any]) -> Generalizer:
