@@ -45,6 +45,6 @@
   </contact>
 
   <equality>
-    <weld name="sponge_grasp" body1="right_hand" body2="sponge" relpose="0 0 -0.135 1 0 0 0"/>
+    <weld name="sponge_grasp" body1="right_hand" body2="sponge" relpose="0 0 -0.135 1 0 0 0" solref="0.005 1"/>
   </equality>
 </mujoco>

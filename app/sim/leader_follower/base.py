@@ -1,0 +1,327 @@
+"""The control loop shared by the leader-follower tasks of :mod:`app.sim.leader_follower`.
+
+:class:`LeaderFollowerTask` runs one control tick per :meth:`~LeaderFollowerTask.step`: apply the
+inputs set from other threads, check the state, ask the task for its desired hand poses
+(eq. 5.2 with the leader's current pose), solve one IK QP for all controlled hands, step MuJoCo,
+and publish a :class:`LeaderFollowerState`. A non-finite or exploding state resets the scene to
+home with a :class:`RuntimeWarning`. Also here: pose checks and small pose helpers, and the
+:class:`PoseSmoother` that turns a dragged leader's jumps into smooth motion.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import warnings
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import ClassVar
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from app.sim.controller import TaskSpaceController, site_pose
+from app.sim.scene import Scene
+from vmp import quaternion as quat
+from vmp._validate import count, positive, vector
+
+logger = logging.getLogger(__name__)
+
+
+# --------------------------------------------------------------------------- poses
+def check_pose(name: str, value: npt.ArrayLike) -> np.ndarray:
+    """``value`` as a (7,) pose with its quaternion normalised.
+
+    Raises:
+        ShapeError: Not 7 numbers.
+        QuaternionError: The quaternion is not of unit norm within 1e-6.
+        NonFiniteError: NaN or infinite entries.
+    """
+    pose = vector(name, value, 7)
+    q = quat.check_unit(pose[3:], f"{name} orientation")
+    return np.concatenate([pose[:3], quat.normalize(q)])
+
+
+def rotation(q: npt.ArrayLike) -> np.ndarray:
+    """(3, 3) rotation matrix of a unit quaternion (4,) in (w, x, y, z) order."""
+    matrix = np.empty(9)
+    mujoco.mju_quat2Mat(matrix, np.asarray(q, dtype=float))
+    return matrix.reshape(3, 3)
+
+
+def quat_of(matrix: np.ndarray) -> np.ndarray:
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(matrix, dtype=float).ravel())
+    return q
+
+
+def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Distance [m] and rotation angle [rad] between poses a and b (7,)."""
+    return float(np.linalg.norm(a[:3] - b[:3])), float(quat.geodesic_distance(a[3:], b[3:]))
+
+
+def minjerk(s: npt.ArrayLike) -> np.ndarray:
+    """Minimum-jerk progress 10 s^3 - 15 s^4 + 6 s^5 of s clipped to [0, 1]."""
+    progress = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    return np.asarray(progress**3 * (10.0 - 15.0 * progress + 6.0 * progress**2))
+
+
+def leader_twist(leader: np.ndarray, local_twist: np.ndarray) -> np.ndarray:
+    """(6,) world twist of a follower moving with ``local_twist`` (6,) in a still leader's frame."""
+    matrix = rotation(leader[3:])
+    return np.concatenate([matrix @ local_twist[:3], matrix @ local_twist[3:]])
+
+
+class PoseSmoother:
+    """Exponential smoothing of a pose input with rate limits (for user-dragged leaders).
+
+    Each :meth:`update` moves the output towards the input by the fraction
+    1 - exp(-dt / time_constant) of the remaining error, at most ``max_speed`` * dt in position
+    and ``max_angular_speed`` * dt in angle, so a jump of the input becomes a smooth motion.
+
+    Args:
+        time_constant: Smoothing time constant in [s]; 0 passes the input through.
+        max_speed: Speed limit of the output's position in [m/s].
+        max_angular_speed: Angular speed limit of the output's orientation in [rad/s].
+    """
+
+    def __init__(self, time_constant: float, max_speed: float = 0.3, max_angular_speed: float = 1.5) -> None:
+        self.time_constant = positive("smoothing time constant", time_constant, allow_zero=True)
+        self.max_speed = positive("max_speed", max_speed)
+        self.max_angular_speed = positive("max_angular_speed", max_angular_speed)
+        self.pose = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+
+    def reset(self, pose: np.ndarray) -> None:
+        """Jump the output to ``pose`` (7,)."""
+        self.pose = np.array(pose, dtype=float)
+
+    def update(self, target: np.ndarray, dt: float) -> np.ndarray:
+        """Advance the output by ``dt`` [s] towards ``target`` (7,); returns the new output (7,)."""
+        if self.time_constant == 0.0:
+            self.pose = np.array(target, dtype=float)
+            return self.pose.copy()
+        fraction = 1.0 - np.exp(-dt / self.time_constant)
+        gap = target[:3] - self.pose[:3]
+        distance = float(np.linalg.norm(gap))
+        step = min(fraction * distance, self.max_speed * dt)
+        position = self.pose[:3] + (gap * (step / distance) if distance > 0.0 else 0.0)
+        angle = float(quat.geodesic_distance(self.pose[3:], target[3:]))
+        turn = min(fraction * angle, self.max_angular_speed * dt)
+        alpha = turn / angle if angle > 1e-12 else 1.0
+        q = quat.normalize(quat.slerp(self.pose[3:], target[3:], alpha))
+        self.pose = np.concatenate([position, q])
+        return self.pose.copy()
+
+    def settled(self, target: np.ndarray, position_tol: float = 1e-4, angle_tol: float = 1e-3) -> bool:
+        """Whether the output is within the tolerances ([m], [rad]) of ``target`` (7,)."""
+        distance, angle = pose_error(self.pose, target)
+        return distance <= position_tol and angle <= angle_tol
+
+
+# --------------------------------------------------------------------------- state
+@dataclass(frozen=True)
+class LeaderFollowerState:
+    """Snapshot of a task after a control tick (arrays are read-only copies).
+
+    Attributes:
+        task: Task name ("docking", "wiping", "bimanual").
+        time: Task time in [s] since the last (re)start.
+        phase: Follower phase: x in [0, 1] (1 = start) for a discrete follower, the angle in
+            [rad] (growing without end) for the periodic wiping pattern.
+        stage: What the task is doing, e.g. "approaching", "docked", "wiping", "playing".
+        leader_pose: (7,) the leader's pose the follower was mapped with (eq. 5.2).
+        hand_poses: Per arm, (7,) measured end-effector site pose.
+        targets: Per controlled arm, (7,) desired site pose at this instant.
+        relative_position_error: [m] distance between the follower's measured and learned
+            position in the leader's frame (docking: hand site in the smoothed target's frame;
+            wiping: sponge centre in the board's frame; bimanual: right hand site in the
+            measured left hand's frame).
+        relative_orientation_error: [rad] the same for the orientation.
+        details: Task-specific figures (see each task's docstring), JSON-ready floats.
+        resets: Automatic resets to home so far.
+    """
+
+    task: str
+    time: float
+    phase: float
+    stage: str
+    leader_pose: np.ndarray
+    hand_poses: Mapping[str, np.ndarray]
+    targets: Mapping[str, np.ndarray]
+    relative_position_error: float
+    relative_orientation_error: float
+    details: Mapping[str, float] = field(default_factory=dict)
+    resets: int = 0
+
+
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array = np.array(array, dtype=float)
+    array.setflags(write=False)
+    return array
+
+
+@dataclass
+class Desired:
+    """What a task wants at one instant (built by the tasks' ``_desired``).
+
+    Attributes:
+        targets: Per controlled arm, (7,) desired site pose in the world.
+        twists: Per controlled arm, (6,) feed-forward twist [m/s, rad/s] (world frame).
+        local: The follower's learned pose (7,) or position (3,) in the leader's frame.
+        phase: The follower's phase.
+        stage: What the task is doing.
+    """
+
+    targets: dict[str, np.ndarray]
+    twists: dict[str, np.ndarray]
+    local: np.ndarray
+    phase: float
+    stage: str
+
+
+# --------------------------------------------------------------------------- base
+class LeaderFollowerTask:
+    """Common loop of the leader-follower tasks: tick, health check, snapshot, thread safety.
+
+    Args:
+        scene: Loaded scene; the task owns its ``data`` (resets it to home on construction).
+        arms: Controlled arms (one IK QP for all of them).
+        control_dt: Control period in [s], rounded to whole MuJoCo steps.
+        max_qvel: Joint speed bound [rad/s]; a larger |qvel| counts as an explosion.
+        lead: Preview time in [s]: the hands are commanded the learned motion this far ahead of
+            the task time, which cancels most of the joint servos' lag (about 0.07 s for the
+            humanoid's position actuators); the leader's own pose is never extrapolated.
+
+    Attributes:
+        resets: Number of automatic resets to home.
+    """
+
+    name: ClassVar[str] = ""
+    #: Bundled scene the task is made for (``Scene.load(task.scene_name)``).
+    scene_name: ClassVar[str] = ""
+
+    def __init__(
+        self, scene: Scene, arms: Sequence[str], control_dt: float, max_qvel: float, lead: float
+    ) -> None:
+        for arm in arms:
+            scene.arm(arm)  # SceneError for an unknown arm
+        self.scene = scene
+        self.arms = tuple(arms)
+        self.substeps = max(1, round(positive("control_dt", control_dt) / scene.model.opt.timestep))
+        self.control_dt = self.substeps * scene.model.opt.timestep
+        self.max_qvel = positive("max_qvel", max_qvel)
+        self.lead = positive("lead", lead, allow_zero=True)
+        self.controller = TaskSpaceController(scene, self.arms, ik_dt=self.control_dt)
+        self.resets = 0
+        self._lock = threading.RLock()
+        self._time = 0.0
+        self._state: LeaderFollowerState | None = None
+
+    # ---------------------------------------------------------------- public
+    def step(self, n: int = 1) -> LeaderFollowerState:
+        """Run ``n`` control ticks (default one); returns the state after the last.
+
+        The lock is taken per tick, so inputs from other threads land between ticks.
+        """
+        for _ in range(count("number of ticks n", n)):
+            with self._lock:
+                self._tick()
+        return self.state()
+
+    def run(self, seconds: float) -> LeaderFollowerState:
+        """Run synchronously for ``seconds`` of simulated time (whole ticks, no sleeping)."""
+        ticks = round(positive("seconds", seconds, allow_zero=True) / self.control_dt)
+        for _ in range(ticks):
+            with self._lock:
+                self._tick()
+        return self.state()
+
+    def state(self) -> LeaderFollowerState:
+        """The snapshot of the last tick (or of the last reset)."""
+        state = self._state
+        assert state is not None
+        return state
+
+    def reset(self) -> None:
+        """Reset the scene to the home keyframe and restart the task from there (time 0)."""
+        with self._lock:
+            self.scene.reset_home()
+            self._restart()
+            self._publish()
+
+    def restart(self) -> None:
+        """Restart the task (time 0) from the current simulation state, without resetting it."""
+        with self._lock:
+            self._restart()
+            self._publish()
+
+    # ---------------------------------------------------------------- subclass hooks
+    def _restart(self) -> None:
+        raise NotImplementedError
+
+    def _inputs(self) -> None:
+        """Apply the inputs set since the last tick (once per tick, before the command)."""
+
+    def _desired(self, ahead: float) -> Desired:
+        """The desired poses ``ahead`` seconds after the current task time (servo-lag lead)."""
+        raise NotImplementedError
+
+    def _advance(self) -> None:
+        """Advance the task's clock after a healthy physics step."""
+        self._time += self.control_dt
+
+    def _leader(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def _measure(self, desired: Desired) -> tuple[float, float, dict[str, float]]:
+        raise NotImplementedError
+
+    # ---------------------------------------------------------------- loop
+    def _tick(self) -> None:
+        self._inputs()
+        if not self._healthy():
+            return
+        desired = self._desired(self.lead)
+        self.controller.command(
+            {arm: (pose[:3], pose[3:]) for arm, pose in desired.targets.items()}, desired.twists
+        )
+        mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
+        if not self._healthy():
+            return
+        self._advance()
+        self._publish()
+
+    def _healthy(self) -> bool:
+        """Resets to home (and warns) if qpos/qvel are non-finite or |qvel| > max_qvel."""
+        data = self.scene.data
+        if np.all(np.isfinite(data.qpos)) and np.all(np.abs(data.qvel) <= self.max_qvel):
+            return True
+        reason = f"non-finite or exploding state (max |qvel| = {np.max(np.abs(data.qvel)):.3g})"
+        self.scene.reset_home()
+        self._restart()
+        self.resets += 1
+        logger.warning("%s task: simulation reset to home: %s", self.name, reason)
+        warnings.warn(f"{self.name} task: simulation reset to home: {reason}", RuntimeWarning, stacklevel=4)
+        self._publish()
+        return False
+
+    def _publish(self) -> None:
+        desired = self._desired(0.0)
+        position_error, angle_error, details = self._measure(desired)
+        self._state = LeaderFollowerState(
+            task=self.name,
+            time=self._time,
+            phase=desired.phase,
+            stage=desired.stage,
+            leader_pose=_frozen(self._leader()),
+            hand_poses=MappingProxyType(
+                {arm: _frozen(site_pose(self.scene, arm)) for arm in self.scene.arms}
+            ),
+            targets=MappingProxyType({arm: _frozen(pose) for arm, pose in desired.targets.items()}),
+            relative_position_error=position_error,
+            relative_orientation_error=angle_error,
+            details=MappingProxyType(details),
+            resets=self.resets,
+        )
