@@ -30,7 +30,7 @@ def test_no_operation_answers_with_a_server_error(tmp_path):
             "--exclude-path-regex",
             "^/api/experiments/",
         ]
-        result = subprocess.run(command, capture_output=True, text=True, timeout=600)
+        result = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
         assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]
     finally:
         server.stop()
