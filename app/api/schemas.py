@@ -301,13 +301,31 @@ class JobOut(BaseModel):
 class SimState(BaseModel):
     scene: str
     skill_id: int | None
-    arm: str
-    state: str
-    phase: float
-    time: float | None
-    hand_pose: list[float] | None
-    resets: int
-    recording: bool
+    task: str | None = Field(None, description="The chapter-5 task running instead of a skill, if any")
+    task_state: dict[str, Any] | None = Field(None, description="The running task's last state")
+    arm: str | None = None
+    state: str | None = None
+    phase: float | None = None
+    time: float | None = None
+    hand_pose: list[float] | None = None
+    resets: int | None = None
+    recording: bool = False
+
+
+class TaskStartIn(RequestBody):
+    name: Literal["docking", "board-wiping", "bimanual", "compliant-wiping"]
+
+
+class LeaderPoseIn(RequestBody):
+    pose: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] = (
+        Field(description="Leader pose [x, y, z in m, qw, qx, qy, qz] (docking target, board, left hand)")
+    )
+
+
+class PushIn(RequestBody):
+    body: Identifier = Field(description="Body of the scene to push, e.g. right_forearm")
+    force: Position3 = Field(description="Force [N] in the world frame, at most 200 N")
+    duration: float = Field(0.5, gt=0, le=10, allow_inf_nan=False, description="Seconds")
 
 
 class SelectIn(RequestBody):

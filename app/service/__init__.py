@@ -102,6 +102,10 @@ class Studio:
             "correct": sim.correct,
             "reset": sim.reset,
         }
+        if sim.task_name is not None:
+            raise ConflictError(
+                f"the task {sim.task_name!r} is running; stop it first (POST /api/sim/task/stop)"
+            )
         if command not in handlers:
             raise NotFoundError(f"unknown simulation command {command!r}; known: {sorted(handlers)}")
         if command in ("play", "resume") and sim.skill_id is not None:
@@ -117,6 +121,19 @@ class Studio:
             self._end_execution("stopped")
         return self.sim_state()
 
+    def start_task(self, name: str) -> dict[str, Any]:
+        """Run a chapter-5 task (docking, board wiping, bimanual, compliant wiping) in the sim."""
+        self._end_execution("stopped")
+        self.simulation().start_task(name)
+        self.events.publish("sim", {"task": name})
+        return self.sim_state()
+
+    def stop_task(self) -> dict[str, Any]:
+        """End the running task; the simulation returns to the skills."""
+        self.simulation().stop_task()
+        self.events.publish("sim", {"task": None})
+        return self.sim_state()
+
     def accept_correction(self, tolerance: float = 0.0) -> dict[str, Any]:
         """Store the held hand pose as a via-point at the current phase (source "correction").
 
@@ -124,7 +141,7 @@ class Studio:
         along the new motion.
         """
         sim = self.simulation()
-        if sim.skill_id is None:
+        if sim.skill_id is None or sim.task_name is not None:
             raise ConflictError("no skill is active in the simulation")
         state = sim.state()
         if state["state"] != "holding":

@@ -16,12 +16,17 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import ConflictError
+from app.errors import ConflictError, NotFoundError
+from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
 from app.sim.runner import SkillRunner, Snapshot
 from app.sim.scene import Scene
+from app.sim.task_loop import TaskLoop, jsonable
 from vmp.taskspace import TaskSpaceVMP
 
 logger = logging.getLogger(__name__)
+
+#: The chapter-5 tasks the live simulation can run instead of a skill, by name.
+TASKS: dict[str, Any] = {"docking": DockingTask, "board-wiping": WipingTask, "bimanual": BimanualTask}
 
 #: Called with the new scene after a scene change (the 3D view rebuilds its nodes).
 SceneListener = Callable[[Scene], None]
@@ -48,6 +53,8 @@ class Simulation:
         self.scene_name = ""
         self.scene: Scene
         self.runner: SkillRunner
+        self.task_loop: TaskLoop | None = None
+        self.task_name: str | None = None
         self._load(scene)
 
     # ------------------------------------------------------------------ scene and skill
@@ -65,8 +72,10 @@ class Simulation:
             listener(loaded)
 
     def ensure_scene(self, scene: str | Path | None) -> None:
-        """Load ``scene`` unless it is the current one (None keeps the current one)."""
+        """Load ``scene`` unless it is the current one (None keeps the current one); ends a task."""
         with self._lock:
+            if self.task_loop is not None:
+                self.stop_task()
             if scene is not None and str(scene) != self.scene_name:
                 self._load(scene)
 
@@ -84,6 +93,55 @@ class Simulation:
         with self._lock:
             if skill_id == self.skill_id:
                 self.runner.set_skill(model, keep_phase=True)
+
+    # ------------------------------------------------------------------ chapter-5 tasks
+    def start_task(self, name: str) -> dict[str, Any]:
+        """Stop the skill runner and run task ``name`` of :data:`TASKS` in its own scene."""
+        if name not in TASKS:
+            raise NotFoundError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
+        with self._lock:
+            if self.task_loop is not None:
+                self.stop_task()
+            task_class = TASKS[name]
+            task = task_class(Scene.load(task_class.scene_name))
+            loop = TaskLoop(task, realtime=self.realtime, snapshot_hz=self.snapshot_hz)
+            loop.subscribe(self._on_snapshot)
+            self.runner.close()
+            self.task_loop, self.task_name, self.skill_id = loop, name, None
+            self.scene, self.scene_name = task.scene, task_class.scene_name
+            loop.start()
+            for listener in list(self._scene_listeners):
+                listener(task.scene)
+        return self.task_state()
+
+    def stop_task(self) -> None:
+        """End the running task and return to the skill runner (in the task's scene)."""
+        with self._lock:
+            loop = self._need_task()
+            loop.close()
+            self.task_loop, self.task_name = None, None
+            self._load(self.scene_name)
+
+    def task(self) -> Any:
+        """The running task object (ConflictError if none)."""
+        return self._need_task().task
+
+    def set_leader_pose(self, pose: Any) -> None:
+        """Move the running task's leader (docking target, board, left hand) to ``pose`` (7,)."""
+        self.task().set_leader_pose(pose)
+
+    def push(self, body: str, force: Any, duration: float = 0.5) -> None:
+        """Push ``body`` of the running task's scene with ``force`` (3,) [N] for ``duration`` [s]."""
+        self._need_task().push(body, force, duration)
+
+    def task_state(self) -> dict[str, Any]:
+        """The running task's last state, JSON-ready."""
+        return jsonable(self.task().state())
+
+    def _need_task(self) -> TaskLoop:
+        if self.task_loop is None:
+            raise ConflictError(f"no task is running; start one of {sorted(TASKS)} first")
+        return self.task_loop
 
     # ------------------------------------------------------------------ commands
     def play(self) -> None:
@@ -128,8 +186,16 @@ class Simulation:
 
     def state(self) -> dict[str, Any]:
         """What the sim is doing now (JSON-ready)."""
+        if self.task_loop is not None:
+            return {
+                "scene": self.scene_name,
+                "skill_id": None,
+                "task": self.task_name,
+                "task_state": self.task_state(),
+            }
         snapshot = self.runner.latest()
         return {
+            "task": None,
             "scene": self.scene_name,
             "skill_id": self.skill_id,
             "arm": self.runner.arm,
@@ -192,6 +258,8 @@ class Simulation:
             listener(snapshot)
 
     def _need_skill(self) -> None:
+        if self.task_loop is not None:
+            raise ConflictError(f"the task {self.task_name!r} is running; stop it first")
         if self.skill_id is None:
             raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
 
@@ -199,4 +267,6 @@ class Simulation:
         """Stop the runner thread."""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
+            if self.task_loop is not None:
+                self.task_loop.close()
             self.runner.close()

@@ -1,5 +1,6 @@
 """The live simulation: select a skill, play/pause/stop/resume/reset, seek, speed, correct,
-accept the correction as a via-point, and teach by dragging. 409 when the studio runs without
+accept the correction as a via-point, and teach by dragging; run a chapter-5 task instead of a
+skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm. 409 when the studio runs without
 a simulation.
 
 Each command is applied by the simulation's thread at its next control tick; the route returns
@@ -19,10 +20,13 @@ from app.api.schemas import (
     AcceptIn,
     CorrectIn,
     DemonstrationOut,
+    LeaderPoseIn,
+    PushIn,
     SeekIn,
     SelectIn,
     SimState,
     SpeedIn,
+    TaskStartIn,
     TeachStartIn,
     TeachStopIn,
     ViaPointOut,
@@ -104,3 +108,27 @@ def teach_start(body: TeachStartIn, studio: StudioDep) -> Any:
 )
 def teach_stop(studio: StudioDep, body: TeachStopIn | None = None) -> Any:
     return studio.stop_teaching((body or TeachStopIn()).name)
+
+
+@router.post("/task/start", response_model=SimState, summary="Run a chapter-5 task instead of a skill")
+def task_start(body: TaskStartIn, studio: StudioDep) -> Any:
+    return studio.start_task(body.name)
+
+
+@router.post("/task/stop", response_model=SimState, summary="End the task and return to the skills")
+def task_stop(studio: StudioDep) -> Any:
+    return studio.stop_task()
+
+
+@router.post(
+    "/task/leader", response_model=SimState, summary="Move the task's leader (target, board, left hand)"
+)
+def task_leader(body: LeaderPoseIn, studio: StudioDep) -> Any:
+    studio.simulation().set_leader_pose(list(body.pose))
+    return studio.sim_state()
+
+
+@router.post("/task/push", response_model=SimState, summary="Push a body of the task's scene for a while")
+def task_push(body: PushIn, studio: StudioDep) -> Any:
+    studio.simulation().push(body.body, list(body.force), body.duration)
+    return studio.sim_state()

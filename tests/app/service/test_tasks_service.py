@@ -1,0 +1,60 @@
+"""Chapter-5 tasks in the live simulation, through the service and the REST API."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.errors import ConflictError, NotFoundError
+from app.main import create_app
+from app.settings import Settings
+
+
+def wait(predicate, timeout: float = 30.0) -> None:
+    end = time.monotonic() + timeout
+    while not predicate():
+        assert time.monotonic() < end, "timed out"
+        time.sleep(0.05)
+
+
+@pytest.fixture
+def client(tmp_path):
+    settings = Settings(db=tmp_path / "s.db", viser_port=None, train_examples=False)
+    with TestClient(create_app(settings)) as client:
+        yield client
+
+
+def test_docking_task_follows_a_target_moved_through_the_api(client):
+    studio = client.app.state.studio
+    state = client.post("/api/sim/task/start", json={"name": "docking"}).json()
+    assert state["task"] == "docking" and state["scene"] == "reach"
+    with pytest.raises(ConflictError, match="task 'docking' is running"):
+        studio.sim_command("play")
+    assert client.post("/api/sim/play").status_code == 409
+    target = np.array(studio.sim.task().target_pose())
+    target[:3] += [0.0, -0.05, 0.03]
+    assert client.post("/api/sim/task/leader", json={"pose": target.tolist()}).status_code == 200
+
+    def docked() -> bool:
+        details = client.get("/api/sim").json()["task_state"]["details"]
+        return details["target_position_error"] < 0.01
+
+    wait(docked, timeout=60)
+    push = {"body": "right_forearm", "force": [0.0, 0.0, 20.0], "duration": 0.2}
+    assert client.post("/api/sim/task/push", json=push).status_code == 200
+    assert client.post("/api/sim/task/push", json={**push, "body": "nothing"}).status_code == 422
+    state = client.post("/api/sim/task/stop").json()
+    assert state["task"] is None and state["scene"] == "reach"
+    assert client.post("/api/sim/select", json={"skill_id": 1}).status_code == 200  # skills again
+
+
+def test_unknown_tasks_and_task_commands_without_a_task_are_refused(client):
+    studio = client.app.state.studio
+    with pytest.raises(NotFoundError, match="unknown task"):
+        studio.simulation().start_task("juggling")
+    assert client.post("/api/sim/task/stop").status_code == 409
+    assert client.post("/api/sim/task/leader", json={"pose": [0, 0, 1, 1, 0, 0, 0]}).status_code == 409
+    assert client.post("/api/sim/task/start", json={"name": "juggling"}).status_code == 422
