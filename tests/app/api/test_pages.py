@@ -53,6 +53,10 @@ ROUTES = {
             "accept",
             "teach/start",
             "teach/stop",
+            "task/start",
+            "task/stop",
+            "task/leader",
+            "task/push",
         )
     ),
     ("get", "/api/experiments"),
