@@ -9,6 +9,7 @@ event, so a change made through REST shows in every browser tab. Scene nodes:
     /skill/...               mean, band, samples, gizmos (:mod:`app.studio.trajectory_view`)
     /hand/gizmo              the hand gizmo of stop-and-correct and teaching
     /generalize/...          task-parameter marker and modes (:mod:`app.studio.generalize_view`)
+    /task/leader, /task/push the chapter-5 task's leader and the push tool (:mod:`app.studio.task_panel`)
 
 Threads: snapshots arrive on the runner's thread (only body poses and a throttled readout are
 sent from there); GUI actions and gizmo drags run in order on one worker thread
@@ -37,6 +38,7 @@ from app.studio.scene_view import SceneView
 from app.studio.sim_actions import SimActions
 from app.studio.sim_panels import CorrectionPanel, PlaybackPanel
 from app.studio.skill_actions import SkillActions
+from app.studio.task_panel import TaskPanel
 from app.studio.trajectory_view import TrajectoryView
 from app.studio.worker import Worker
 
@@ -111,6 +113,7 @@ class FrontEnd(SkillActions, SimActions):
         self.playback = PlaybackPanel(self)
         self.correction = CorrectionPanel(self)
         self.generalize = GeneralizeView(self)
+        self.tasks = TaskPanel(self)
         if studio.sim is not None:
             self._on_scene(studio.sim.scene)
             studio.sim.on_scene(self._on_scene)
@@ -179,6 +182,7 @@ class FrontEnd(SkillActions, SimActions):
         if self._stopping.is_set():
             return
         self.playback.show_state(snapshot)
+        self.tasks.show_state(snapshot)
         now = time.perf_counter()
         if self._animating or now - self._last_pose < 1.0 / POSE_HZ:
             return

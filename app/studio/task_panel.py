@@ -1,0 +1,121 @@
+"""GUI of the chapter-5 tasks: run one instead of a skill, drag its leader, push the arm.
+
+The "Chapter 5 tasks" folder starts a task of :data:`app.service.simulation.TASKS` (docking onto
+a target, wiping a moving board, bimanual carrying, compliant wiping) and shows its state a few
+times per second (stage, the follower's error in its leader's frame, and, for compliant
+wiping, the stiffness and the abnormal score). Two gizmos:
+
+* ``/task/leader``: the task's leader (the docking target, the board, the left hand); dragging
+  it moves the leader, and the follower keeps its pose in the leader's frame (eq. 5.2);
+* ``/task/push``: a push tool on the right forearm, like MuJoCo's viewer perturbation: dragging
+  it away from the forearm applies a force proportional to the displacement
+  (:data:`PUSH_STIFFNESS`), released when the drag ends.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+
+from app.service.simulation import TASKS
+from app.sim.runner import Snapshot
+
+if TYPE_CHECKING:
+    from app.studio.front import FrontEnd
+
+LEADER_GIZMO, PUSH_GIZMO = "/task/leader", "/task/push"
+#: Force per displacement [N/m] of the push tool, and the body it pushes.
+PUSH_STIFFNESS, PUSH_BODY = 300.0, "right_forearm"
+#: Seconds a push lasts after the last drag event (renewed while dragging).
+PUSH_HOLD = 0.3
+READOUT_PERIOD = 0.25
+NONE = "(none)"
+
+
+class TaskPanel:
+    """The "Chapter 5 tasks" folder, the leader gizmo and the push tool."""
+
+    def __init__(self, front: FrontEnd) -> None:
+        self.front, gui, scene = front, front.server.gui, front.server.scene
+        with gui.add_folder("Chapter 5 tasks", order=50, expand_by_default=False):
+            self.dropdown = gui.add_dropdown("Task", (NONE, *sorted(TASKS)), initial_value=NONE)
+            self.start = gui.add_button("Start task", icon=viser.Icon.PLAYER_PLAY)
+            self.stop = gui.add_button("Stop task", icon=viser.Icon.PLAYER_STOP)
+            self.readout = gui.add_markdown("No task running.")
+        self.start.on_click(front.callback(self._start))
+        self.stop.on_click(front.callback(self._stop))
+        self.leader = scene.add_transform_controls(LEADER_GIZMO, scale=0.15, depth_test=False, visible=False)
+        self.push = scene.add_transform_controls(
+            PUSH_GIZMO, scale=0.1, disable_rotations=True, depth_test=False, visible=False
+        )
+        self.leader.on_update(self._on_leader)
+        self.push.on_update(self._on_push)
+        self._anchor = np.zeros(3)
+        self._last = 0.0
+
+    # ------------------------------------------------------------------ actions (worker thread)
+    def _start(self) -> None:
+        name = self.dropdown.value
+        if name == NONE:
+            raise ValueError("choose a task in the 'Task' dropdown first")
+        self.front.show_skill(None)
+        self.front.studio.start_task(name)
+        self.show_gizmos()
+
+    def _stop(self) -> None:
+        self.front.studio.stop_task()
+        self.leader.visible = self.push.visible = False
+        self.readout.content = "No task running."
+
+    def show_gizmos(self) -> None:
+        """Put the leader gizmo on the task's leader and the push tool on the forearm."""
+        sim = self.front.studio.simulation()
+        state = sim.task().state()
+        leader = np.asarray(state.leader_pose, dtype=float)
+        self.leader.position, self.leader.wxyz = tuple(leader[:3]), tuple(leader[3:])
+        model, data = sim.scene.model, sim.scene.data
+        self._anchor = np.array(data.xpos[model.body(PUSH_BODY).id])
+        self.push.position, self.push.wxyz = self._anchor.copy(), (1.0, 0.0, 0.0, 0.0)
+        self.leader.visible = self.push.visible = True
+
+    # ------------------------------------------------------------------ gizmos (viser's thread)
+    def _on_leader(self, event: Any) -> None:
+        handle = event.target
+        pose = [*handle.position, *handle.wxyz]
+        self.front.worker.submit(
+            self.front.notifier.guard, self.front.studio.simulation().set_leader_pose, pose, coalesce="leader"
+        )
+
+    def _on_push(self, event: Any) -> None:
+        sim = self.front.studio.simulation()
+        if event.phase == "end":
+            force = np.zeros(3)
+            self.push.position = self._anchor.copy()
+        else:
+            force = PUSH_STIFFNESS * (np.asarray(event.target.position) - self._anchor)
+            force *= min(1.0, 150.0 / max(float(np.linalg.norm(force)), 1e-9))  # at most 150 N
+        self.front.worker.submit(
+            self.front.notifier.guard, sim.push, PUSH_BODY, force, PUSH_HOLD, coalesce="push"
+        )
+
+    # ------------------------------------------------------------------ readout (sim thread)
+    def show_state(self, snapshot: Snapshot) -> None:
+        """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds."""
+        sim = self.front.studio.sim
+        now = time.perf_counter()
+        if sim is None or sim.task_loop is None or now - self._last < READOUT_PERIOD:
+            return
+        self._last = now
+        state = sim.task_loop.task.state()
+        lines = [f"**{sim.task_name}** · {snapshot.state} · t {snapshot.time:.1f} s"]
+        error = getattr(state, "relative_position_error", None)
+        if error is not None:
+            lines.append(f"follower error in the leader's frame: {1e3 * error:.1f} mm")
+        details = getattr(state, "details", {}) or {}
+        for key in ("stiffness", "abnormal_score", "normal_force", "contact_force"):
+            if key in details:
+                lines.append(f"{key.replace('_', ' ')}: {details[key]:.3g}")
+        self.readout.content = "  \n".join(lines)
