@@ -26,6 +26,7 @@ EXPERIMENTS: dict[str, str] = {
     "random-obstacles": "random_obstacles",
     "docking": "docking",
     "hit-ball": "hit_ball",
+    "compliant-wiping": "compliant_wiping",
 }
 
 
