@@ -1,0 +1,279 @@
+"""The 3D studio end to end: the real app served in this process, its viser page in Chromium,
+driven with the real mouse and keyboard.
+
+Each test starts its own studio (fresh store, seeded examples) and browser. Gizmos are grabbed
+where :func:`~tests.browser.support.arrow_grab` projects one of their arrows with the client's
+camera, clear of every other gizmo, and only once the arrow shows the hover colour there.
+The interactive tests open the page at half rendering resolution (``HALF_RESOLUTION``) to make
+the software-rendered frames cheaper; the first test loads the plain URL.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+from app.studio.drawing import N_STEPS
+
+from .conftest import BrowserSession
+from .studio_fixtures import (
+    CANVAS,
+    HALF_RESOLUTION,
+    RENDER_TIMEOUT,
+    StudioServer,
+    click_now,
+    open_studio,
+    serve_studio,
+    slider_thumb,
+    train_generalizer,
+    wait_for_via_point,
+    wait_until_drawn,
+)
+from .support import Gizmo, arrow_grab, drag_from_here, hover_until, offset_along_line, wait_for
+
+REACH = "reach to the gap"
+HIT_BALL = "hit ball"
+
+#: Console errors that a healthy studio page may log in headless Chromium; anything else fails.
+#: With Debian's Chromium 156 the studio logs no error at all: its software-rendering notes
+#: ("WebGL support: ... SwiftShader ...", "THREE.Clock: This module has been deprecated",
+#: "[.WebGL-0x...]GL Driver Message (OpenGL, Performance, GL_CLOSE_PATH_NV, High): GPU stall due
+#: to ReadPixels" when a screenshot reads the canvas back) are logs and warnings, which
+#: ``console_errors`` does not collect. The GL driver's performance notes are the one kind let
+#: through should a Chromium report them as errors; they say nothing about the page.
+BENIGN_CONSOLE_ERRORS = (
+    re.compile(
+        r"^\[\.WebGL-0x[0-9a-f]+\]GL Driver Message \(OpenGL, Performance, GL_CLOSE_PATH_NV, High\): "
+    ),
+)
+#: Replay frames play this many times faster than real time (the seeded hit-ball replay lasts
+#: 11.6 s of simulated time; ``FrontEnd(replay_speed=...)`` exists for tests, ``Settings`` has no
+#: such field, so the test sets the attribute of the running front end).
+REPLAY_SPEED = 20.0
+#: Timeout of Playwright's ``expect`` (its default is 5 s): the page answers once its first frames,
+#: which compile shaders in software for seconds, are drawn.
+EXPECT_MS = 60_000
+
+
+def unexpected_console_errors(session: BrowserSession) -> list[str]:
+    """The page's console errors that are not in :data:`BENIGN_CONSOLE_ERRORS`."""
+    return [e for e in session.console_errors if not any(p.search(e) for p in BENIGN_CONSOLE_ERRORS)]
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[StudioServer]:
+    """The studio with the seeded examples (tests list it before ``browser_page``)."""
+    with serve_studio(tmp_path) as running:
+        yield running
+
+
+def test_studio_page_loads_and_connects(server: StudioServer, browser_page: BrowserSession) -> None:
+    page, front = browser_page.page, server.front
+    client, _ = open_studio(browser_page, server)
+    assert list(front.server.get_clients().values()) == [client]
+
+    expect(page.get_by_label("Skill", exact=True)).to_have_value(REACH, timeout=EXPECT_MS)
+    assert front.skill_id == server.skill_id(REACH) == server.studio.sim_state()["skill_id"]
+    expect(page.get_by_role("button", name="Play", exact=True)).to_be_visible(timeout=EXPECT_MS)
+    buttons = {text.strip() for text in page.get_by_role("button").all_inner_texts()}
+    wanted = {
+        "Play",
+        "Pause",
+        "Stop",
+        "Reset",
+        "Stop and correct",
+        "Accept",
+        "Resume",
+        "Add via-point",
+        "Undo",
+    }
+    assert wanted <= buttons, f"buttons missing: {wanted - buttons}"
+    assert "Replay" not in buttons  # the Generalize folder shows once the skill has a trained generalizer
+
+    assert front.trajectory.mean is not None and front.trajectory.mean.name == "/skill/mean"
+    assert {g.name for g in front.trajectory.gizmos.values()} == {"/skill/gizmos/start", "/skill/gizmos/goal"}
+    assert front.correction.gizmo.name == "/hand/gizmo" and not front.correction.gizmo.visible
+    assert front.generalize.marker.name == "/generalize/target" and not front.generalize.marker.visible
+    assert front.scene_view is not None and front.scene_view.meshes
+    assert all(m.name.startswith("/sim/") for m in front.scene_view.meshes)
+
+    unexpected = unexpected_console_errors(browser_page)
+    assert not unexpected, f"console errors: {unexpected}"
+
+
+def test_drag_via_point_gizmo(server: StudioServer, browser_page: BrowserSession) -> None:
+    page, front = browser_page.page, server.front
+    _, camera = open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    trajectory = server.post(f"/api/skills/{skill_id}/generate", {"n_steps": N_STEPS})
+    k = int(np.argmin(np.abs(np.asarray(trajectory["phase"]) - 0.5)))
+    assert trajectory["phase"][k] == pytest.approx(0.5, abs=1e-12)  # the mean is drawn at these phases
+    before = np.asarray(trajectory["positions"][k])
+    added = server.post(f"/api/skills/{skill_id}/via-points", {"phase": 0.5, "position": before.tolist()})
+    assert added["source"] == "api"
+
+    gizmos = front.trajectory.gizmos
+    wait_for(lambda: "via_0" in gizmos, message="the via-point's gizmo /skill/gizmos/via_0 did not appear")
+    target = Gizmo.from_handle(gizmos["via_0"])
+    assert target.name == "/skill/gizmos/via_0"
+    np.testing.assert_allclose(target.position, before, atol=1e-9)
+    grab = arrow_grab(camera, target, server.gizmos(exclude=target.name), viewport=CANVAS)
+    end_px = grab.end_px(min(40.0, 0.06 * grab.pixels_per_metre))  # about 6 cm
+    expected = offset_along_line(camera, end_px, grab.point, grab.direction, viewport=CANVAS)
+
+    hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
+    drag_from_here(page, grab.start_px, end_px)
+
+    moved = wait_for_via_point(server, skill_id, "drag")
+    assert [v["id"] for v in server.via_points(skill_id)] == [moved["id"]]  # replaced, not added
+    assert moved["phase"] == pytest.approx(0.5, abs=1e-12)
+    delta = np.asarray(moved["position"]) - before
+    along = float(delta @ grab.direction)
+    assert along > 0.01, f"the via-point moved {along:.4f} m along arrow {grab.axis}: {delta}"
+    assert along == pytest.approx(expected, rel=0.25, abs=0.003)
+    np.testing.assert_allclose(delta, along * grab.direction, atol=1e-4)  # only along the arrow
+
+    def drawn_at_phase() -> np.ndarray:
+        mean = front.trajectory.mean
+        return np.full(3, np.nan) if mean is None else np.asarray(mean.points, dtype=float)[k]
+
+    wait_for(
+        lambda: np.allclose(drawn_at_phase(), moved["position"], atol=1e-6, rtol=0.0),
+        message=lambda: (
+            f"the mean is drawn at {drawn_at_phase()} at phase 0.5, not through {moved['position']}"
+        ),
+    )
+    np.testing.assert_allclose(np.asarray(gizmos["via_0"].position), moved["position"], atol=1e-6)
+    assert not unexpected_console_errors(browser_page), browser_page.console_errors
+
+
+def test_stop_and_correct_then_accept(server: StudioServer, browser_page: BrowserSession) -> None:
+    page, front, studio = browser_page.page, server.front, server.studio
+    _, camera = open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    stop_and_correct = page.get_by_role("button", name="Stop and correct")
+    stop_and_correct.evaluate("element => element.scrollIntoView({block: 'center'})")  # Play stays in view
+    speed = slider_thumb(page, "Speed")
+    speed.focus()
+    page.keyboard.press("Home")  # the slowest speed, 0.25: 10 s for the whole reach
+    wait_for(lambda: front.playback.speed.value == 0.25, message="the Speed slider did not go to 0.25")
+    assert front.worker.wait_idle(), "the speed change did not run"
+    wait_until_drawn(page, server, camera)  # the first frames are drawn: clicks now land in a frame or two
+    click_now(page, page.get_by_role("button", name="Play", exact=True))
+    wait_for(
+        lambda: studio.sim_state()["state"] == "playing" and studio.sim_state()["phase"] < 0.7,
+        message=lambda: f"the skill did not play past phase 0.7: {studio.sim_state()}",
+    )
+    click_now(page, stop_and_correct)
+    wait_for(lambda: front.correction.visible, message="the hand gizmo did not appear")
+    held = studio.sim_state()
+    assert held["state"] == "holding" and 0.0 < held["phase"] < 0.7, held
+    stopped_at = np.asarray(held["hand_pose"][:3])
+    hand = Gizmo.from_handle(front.correction.gizmo)
+    assert hand.name == "/hand/gizmo"
+    np.testing.assert_allclose(hand.position, stopped_at, atol=5e-3)
+
+    others = server.gizmos(exclude=hand.name)
+    try:  # up (the hand's x axis points up): free space whatever the phase
+        grab = arrow_grab(camera, hand, others, viewport=CANVAS, axes=(0,))
+    except AssertionError:
+        grab = arrow_grab(camera, hand, others, viewport=CANVAS)
+    hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
+    drag_from_here(page, grab.start_px, grab.end_px(min(40.0, 0.05 * grab.pixels_per_metre)))  # ~5 cm
+
+    def hand_followed() -> bool:
+        gizmo = np.asarray(front.correction.gizmo.position)
+        hand_now = np.asarray(studio.sim_state()["hand_pose"][:3])
+        return float((gizmo - hand.position) @ grab.direction) > 0.01 and bool(
+            np.linalg.norm(hand_now - gizmo) < 2e-3
+        )
+
+    wait_for(
+        hand_followed,
+        message=lambda: (
+            f"the held hand {studio.sim_state()['hand_pose'][:3]} did not follow "
+            f"the gizmo {front.correction.gizmo.position} (stopped at {stopped_at})"
+        ),
+    )
+    held_phase = studio.sim_state()["phase"]
+    assert held_phase == held["phase"]  # holding keeps the phase
+    click_now(page, page.get_by_role("button", name="Accept"))
+
+    accepted = wait_for_via_point(server, skill_id, "correction")
+    assert accepted["phase"] == pytest.approx(held["phase"], abs=1e-12)
+    position = np.asarray(accepted["position"])
+    np.testing.assert_allclose(position, front.correction.gizmo.position, atol=3e-3)
+    assert float((position - stopped_at) @ grab.direction) > 0.01, (position, stopped_at)
+    assert accepted["orientation"] is not None
+    wait_for(lambda: not front.correction.visible, message="Accept did not hide the hand gizmo")
+    notice = ("Correction accepted", f"Via-point at phase {held['phase']:.3f}", "success")
+    wait_for(lambda: notice in front.notifier.history, message=lambda: f"{list(front.notifier.history)}")
+
+    speed.focus()
+    page.keyboard.press("End")  # the fastest speed for the rest
+    wait_for(lambda: front.playback.speed.value == 3.0, message="the Speed slider did not go to 3")
+    click_now(page, page.get_by_role("button", name="Resume"))
+    wait_for(
+        lambda: studio.sim_state()["state"] == "finished",
+        message=lambda: f"the resumed skill did not finish: {studio.sim_state()}",
+    )
+    runs: list[tuple[str, str]] = []
+
+    def both_runs_ended() -> bool:  # the finished state reaches the store at the next snapshot
+        runs[:] = [(e["kind"], e["outcome"]) for e in server.get(f"/api/skills/{skill_id}/executions")]
+        return "running" not in {outcome for _, outcome in runs}
+
+    wait_for(both_runs_ended, message=lambda: f"executions still running: {runs}")
+    assert runs == [("play", "stopped"), ("play", "success")]
+    assert not unexpected_console_errors(browser_page), browser_page.console_errors
+
+
+def test_replay_generalized_motion(server: StudioServer, browser_page: BrowserSession) -> None:
+    page, front = browser_page.page, server.front
+    front.replay_speed = REPLAY_SPEED
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(HIT_BALL)
+    generalizer_id = train_generalizer(server, skill_id, "stops (gpr)", "gpr", {"variance": 1.0})
+
+    skill = page.get_by_label("Skill", exact=True)
+    expect(skill).to_have_value(REACH, timeout=EXPECT_MS)
+    click_now(page, skill)
+    option = page.get_by_role("option", name=HIT_BALL, exact=True)
+    expect(option).to_be_visible(timeout=EXPECT_MS)
+    click_now(page, option)
+    expect(skill).to_have_value(HIT_BALL, timeout=EXPECT_MS)
+    wait_for(
+        lambda: (
+            front.skill_id == skill_id
+            and front.generalize.folder.visible
+            and server.studio.sim_state()["scene"] == "hit_ball"
+        ),
+        message=lambda: (
+            f"selecting the hit-ball skill did not show it with its Generalize folder "
+            f"(drawn skill {front.skill_id}, simulation {server.studio.sim_state()['scene']})"
+        ),
+    )
+    assert front.generalize.generalizer_id() == generalizer_id
+    shown = len(front.notifier.history)
+    click_now(page, page.get_by_role("button", name="Replay", exact=True))
+
+    def outcome() -> tuple[str, str, str] | None:
+        return next((n for n in list(front.notifier.history)[shown:] if n[0] in ("success", "failure")), None)
+
+    title, body, level = wait_for(
+        outcome, timeout=60.0, message=lambda: f"no replay outcome notified: {list(front.notifier.history)}"
+    )
+    executions = server.get(f"/api/skills/{skill_id}/executions")
+    replays = [e for e in executions if e["kind"] == "replay"]
+    assert len(replays) == 1, executions
+    replay = replays[0]
+    assert replay["outcome"] == title and level == ("success" if title == "success" else "warning")
+    assert replay["details"]["generalizer_id"] == generalizer_id
+    assert replay["details"]["tries"] == 1
+    assert body == f"The ball stopped {replay['details']['details']['distance']:.3f} m from the target."
+    assert not unexpected_console_errors(browser_page), browser_page.console_errors
