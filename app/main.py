@@ -99,8 +99,9 @@ def serve_in_thread(settings: Settings, timeout: float = 120.0) -> Iterator[tupl
             server.should_exit = True
             raise RuntimeError(f"the studio did not start within {timeout} s")
         time.sleep(0.05)
+    port = server.servers[0].sockets[0].getsockname()[1]  # the bound one (settings.port may be 0)
     try:
-        yield app, f"http://{settings.host}:{settings.port}"
+        yield app, f"http://{settings.host}:{port}"
     finally:
         server.should_exit = True
         thread.join(30)

@@ -64,6 +64,30 @@ class Snapshot:
     contacts: tuple[tuple[int, int, float], ...]
 
 
+class Subscribers:
+    """Snapshot callbacks, thread-safe; a failing callback is logged, never raised (a broken
+    viewer must not stop the robot)."""
+
+    def __init__(self) -> None:
+        self._callbacks: list[Callable[[Snapshot], None]] = []
+        self._lock = threading.Lock()
+
+    def add(self, callback: Callable[[Snapshot], None]) -> None:
+        """Call ``callback(snapshot)`` on every :meth:`publish`."""
+        with self._lock:
+            self._callbacks.append(callback)
+
+    def publish(self, snapshot: Snapshot) -> None:
+        """Hand ``snapshot`` to every callback, in the caller's thread."""
+        with self._lock:
+            callbacks = list(self._callbacks)
+        for callback in callbacks:
+            try:
+                callback(snapshot)
+            except Exception:
+                logger.exception("snapshot subscriber %r failed", callback)
+
+
 def _frozen(array: np.ndarray) -> np.ndarray:
     array = np.array(array, dtype=float)
     array.setflags(write=False)
@@ -112,7 +136,7 @@ class SkillRunner:
         self._held = site_pose(scene, arm)
         self._lock = threading.Lock()
         self._queue: deque[tuple[str, tuple[Any, ...], Future[Any]]] = deque()
-        self._subscribers: list[Callable[[Snapshot], None]] = []
+        self._subscribers = Subscribers()
         self._latest: Snapshot | None = None
         self._clock = self._next_snapshot = 0.0
         self._stop = threading.Event()
@@ -213,8 +237,7 @@ class SkillRunner:
 
     def subscribe(self, callback: Callable[[Snapshot], None]) -> None:
         """Call ``callback(snapshot)`` from the stepping thread at ``snapshot_hz``."""
-        with self._lock:
-            self._subscribers.append(callback)
+        self._subscribers.add(callback)
 
     # ------------------------------------------------------------------ running
     def start(self) -> None:
@@ -389,10 +412,4 @@ class SkillRunner:
             contacts=tuple(contacts),
         )
         self._latest = snapshot
-        with self._lock:
-            subscribers = list(self._subscribers)
-        for callback in subscribers:
-            try:
-                callback(snapshot)
-            except Exception:  # a broken viewer must not stop the robot
-                logger.exception("snapshot subscriber %r failed", callback)
+        self._subscribers.publish(snapshot)

@@ -22,7 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.sim.controller import site_pose
-from app.sim.runner import Snapshot
+from app.sim.runner import Snapshot, Subscribers
 from app.sim.scene import Scene, SceneError
 from vmp._validate import positive, vector
 
@@ -67,7 +67,7 @@ class TaskLoop:
     def __init__(self, task: Task, realtime: bool = True, snapshot_hz: float = 30.0) -> None:
         self.task, self.realtime = task, realtime
         self.snapshot_period = 1.0 / positive("snapshot_hz", snapshot_hz)
-        self._subscribers: list[Callable[[Snapshot], None]] = []
+        self._subscribers = Subscribers()
         self._push: tuple[int, np.ndarray, float] | None = None
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -82,8 +82,7 @@ class TaskLoop:
 
     def subscribe(self, callback: Callable[[Snapshot], None]) -> None:
         """Call ``callback(snapshot)`` from the loop's thread at ``snapshot_hz``."""
-        with self._lock:
-            self._subscribers.append(callback)
+        self._subscribers.add(callback)
 
     def latest(self) -> Snapshot | None:
         """The last snapshot (None before the first)."""
@@ -155,10 +154,4 @@ class TaskLoop:
             contacts=(),
         )
         self._latest = snapshot
-        with self._lock:
-            subscribers = list(self._subscribers)
-        for callback in subscribers:
-            try:
-                callback(snapshot)
-            except Exception:  # a broken viewer must not stop the task
-                logger.exception("snapshot subscriber %r failed", callback)
+        self._subscribers.publish(snapshot)
