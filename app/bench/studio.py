@@ -10,13 +10,14 @@ file). It measures
   loopback with a keep-alive client: latency p50/p99, then throughput with 4 client threads;
 - memory: resident set size of this process (the serve process: API, viser, sim, engine);
 
-first with no 3D client, then with 8 websocket clients connected to viser (each receiving every
-scene update, as 8 browser tabs would). Medians and p99 are printed beside the targets; nothing
+first with no 3D client, then with 8 websocket clients connected to viser from another process
+(each receiving every scene update, as 8 browser tabs would). Medians and p99 are printed beside the targets; nothing
 is asserted.
 """
 
 from __future__ import annotations
 
+import multiprocessing
 import tempfile
 import threading
 import time
@@ -40,33 +41,47 @@ from app.settings import Settings
 DRAG_TARGET_MS, GENERATE_TARGET_MS = 5.0, 2.0
 
 
-@contextmanager
-def viser_clients(port: int, n: int) -> Iterator[list[int]]:
-    """``n`` websocket clients of the 3D studio, each reading every message in its own thread.
-
-    Yields the bytes each client has received so far (a live list).
-    """
+def _read_clients(port: int, n: int, received: Any, stop: Any) -> None:
+    """Child process: ``n`` websocket clients of viser, each reading every message in a thread."""
     clients = [
-        connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"]) for _ in range(n)
-    ]  # type: ignore[list-item]
-    received = [0] * n
+        connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"])  # type: ignore[list-item]
+        for _ in range(n)
+    ]
 
-    def read(i: int, client: ClientConnection) -> None:
+    def read(client: ClientConnection) -> None:
         try:
             for message in client:
-                received[i] += len(message)
+                with received.get_lock():
+                    received.value += len(message)
         except Exception:  # closed at the end
             return
 
-    threads = [threading.Thread(target=read, args=(i, c), daemon=True) for i, c in enumerate(clients)]
-    for thread in threads:
-        thread.start()
-    time.sleep(1.0)  # the initial scene reaches every client
+    for client in clients:
+        threading.Thread(target=read, args=(client,), daemon=True).start()
+    stop.wait()
+    for client in clients:
+        client.close()
+
+
+@contextmanager
+def viser_clients(port: int, n: int) -> Iterator[Any]:
+    """``n`` websocket clients of the 3D studio in another process (as browser tabs would be).
+
+    Yields a shared counter (``.value``) of the bytes all clients have received so far.
+    """
+    context = multiprocessing.get_context("spawn")
+    received, stop = context.Value("q", 0), context.Event()
+    process = context.Process(target=_read_clients, args=(port, n, received, stop), daemon=True)
+    process.start()
+    deadline = time.monotonic() + 60
+    while received.value == 0 and time.monotonic() < deadline:
+        time.sleep(0.1)  # the initial scene reaches the clients
+    time.sleep(1.0)
     try:
         yield received
     finally:
-        for client in clients:
-            client.close()
+        stop.set()
+        process.join(10)
 
 
 def _drag_ms(app: Any, n: int) -> np.ndarray:
@@ -141,9 +156,9 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         with serve_in_thread(settings) as (app, url):
             results["0 clients"] = _measure(app, url, n, seconds)
             with viser_clients(app.state.front.port, 8) as received:
-                start, before = time.perf_counter(), sum(received)
+                start, before = time.perf_counter(), received.value
                 results["8 clients"] = _measure(app, url, n, seconds)
-                rate = (sum(received) - before) / 8 / (time.perf_counter() - start) / 1024
+                rate = (received.value - before) / 8 / (time.perf_counter() - start) / 1024
     results["0 clients"]["viser KiB/s per client"] = float("nan")
     results["8 clients"]["viser KiB/s per client"] = rate
     targets = {
