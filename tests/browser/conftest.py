@@ -2,8 +2,8 @@
 
 Every test in this folder is marked ``browser``; select or skip them with
 ``-m browser`` / ``-m "not browser"``. They use Debian's Chromium at
-``/usr/bin/chromium`` (install it with ``scripts/install-chromium``; never
-``playwright install``). Without it the tests are skipped, or fail when the
+``/usr/bin/chromium`` (install it with ``scripts/install-chromium``; Playwright's
+own browser download fails offline). Without it the tests are skipped, or fail when the
 ``CI`` environment variable is set.
 
 ``browser_page`` yields a :class:`BrowserSession`: ``session.page`` is a fresh
