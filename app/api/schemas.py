@@ -322,6 +322,18 @@ class LeaderPoseIn(RequestBody):
     )
 
 
+class LeaderViaPointIn(RequestBody):
+    phase: Phase
+    position: Position3 | None = Field(None, description="Leader hand position [m]")
+    orientation: Quaternion | None = Field(None, description="Leader hand orientation (w, x, y, z)")
+
+    @model_validator(mode="after")
+    def _something(self) -> LeaderViaPointIn:
+        if self.position is None and self.orientation is None:
+            raise ValueError("give a position, an orientation or both")
+        return self
+
+
 class PushIn(RequestBody):
     body: Identifier = Field(description="Body of the scene to push, e.g. right_forearm")
     force: Position3 = Field(description="Force [N] in the world frame, at most 200 N")

@@ -21,7 +21,7 @@ from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
 from app.sim.runner import SkillRunner, Snapshot
 from app.sim.scene import Scene
 from app.sim.task_loop import TaskLoop, jsonable
-from vmp.taskspace import TaskSpaceVMP
+from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 
 logger = logging.getLogger(__name__)
 
@@ -129,6 +129,13 @@ class Simulation:
     def set_leader_pose(self, pose: Any) -> None:
         """Move the running task's leader (docking target, board, left hand) to ``pose`` (7,)."""
         self.task().set_leader_pose(pose)
+
+    def add_leader_via_point(self, point: PoseViaPoint) -> None:
+        """A via-point on the running task's leader skill (bimanual carrying: the leader only)."""
+        task = self.task()
+        if not hasattr(task, "add_via_point"):
+            raise ConflictError(f"the task {self.task_name!r} has no leader skill to add a via-point to")
+        task.add_via_point(point)
 
     def push(self, body: str, force: Any, duration: float = 0.5) -> None:
         """Push ``body`` of the running task's scene with ``force`` (3,) [N] for ``duration`` [s]."""

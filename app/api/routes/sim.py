@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from fastapi import APIRouter
 
 from app.api.deps import StudioDep
@@ -21,6 +22,7 @@ from app.api.schemas import (
     CorrectIn,
     DemonstrationOut,
     LeaderPoseIn,
+    LeaderViaPointIn,
     PushIn,
     SeekIn,
     SelectIn,
@@ -31,6 +33,7 @@ from app.api.schemas import (
     TeachStopIn,
     ViaPointOut,
 )
+from vmp.taskspace import PoseViaPoint
 
 router = APIRouter(prefix="/sim", tags=["simulation"], responses={**NOT_FOUND, **CONFLICT})
 
@@ -131,4 +134,17 @@ def task_leader(body: LeaderPoseIn, studio: StudioDep) -> Any:
 @router.post("/task/push", response_model=SimState, summary="Push a body of the task's scene for a while")
 def task_push(body: PushIn, studio: StudioDep) -> Any:
     studio.simulation().push(body.body, list(body.force), body.duration)
+    return studio.sim_state()
+
+
+@router.post(
+    "/task/via-point", response_model=SimState, summary="Add a via-point to the task's leader (bimanual carrying)"
+)
+def task_via_point(body: LeaderViaPointIn, studio: StudioDep) -> Any:
+    point = PoseViaPoint(
+        body.phase,
+        position=None if body.position is None else np.array(body.position),
+        orientation=None if body.orientation is None else np.array(body.orientation),
+    )
+    studio.simulation().add_leader_via_point(point)
     return studio.sim_state()

@@ -57,6 +57,7 @@ ROUTES = {
             "task/stop",
             "task/leader",
             "task/push",
+            "task/via-point",
         )
     ),
     ("get", "/api/experiments"),

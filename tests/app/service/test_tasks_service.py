@@ -58,3 +58,17 @@ def test_unknown_tasks_and_task_commands_without_a_task_are_refused(client):
     assert client.post("/api/sim/task/stop").status_code == 409
     assert client.post("/api/sim/task/leader", json={"pose": [0, 0, 1, 1, 0, 0, 0]}).status_code == 409
     assert client.post("/api/sim/task/start", json={"name": "juggling"}).status_code == 422
+
+
+def test_bimanual_leader_via_point_through_the_api_keeps_the_follower_on_the_leader(client):
+    assert client.post("/api/sim/task/start", json={"name": "bimanual"}).status_code == 200
+    task = client.app.state.studio.sim.task()
+    lifted = task.skill.mean([0.5])[0, :3] + np.array([0.0, 0.0, 0.06])
+    body = {"phase": 0.5, "position": lifted.tolist()}
+    response = client.post("/api/sim/task/via-point", json=body)
+    assert response.status_code == 200, response.text
+    assert np.allclose(task.skill.mean([0.5])[0, :3], lifted, atol=1e-9)
+    assert client.post("/api/sim/task/via-point", json={"phase": 0.5}).status_code == 422
+    client.post("/api/sim/task/stop")
+    assert client.post("/api/sim/task/start", json={"name": "docking"}).status_code == 200
+    assert client.post("/api/sim/task/via-point", json=body).status_code == 409
