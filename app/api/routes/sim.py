@@ -138,7 +138,9 @@ def task_push(body: PushIn, studio: StudioDep) -> Any:
 
 
 @router.post(
-    "/task/via-point", response_model=SimState, summary="Add a via-point to the task's leader (bimanual carrying)"
+    "/task/via-point",
+    response_model=SimState,
+    summary="Add a via-point to the task's leader (bimanual carrying)",
 )
 def task_via_point(body: LeaderViaPointIn, studio: StudioDep) -> Any:
     point = PoseViaPoint(
