@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from app.errors import ConflictError, NotFoundError
+from app.sim.compliant_task import CompliantWipingTask
 from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
 from app.sim.runner import SkillRunner, Snapshot
 from app.sim.scene import Scene
@@ -26,7 +27,12 @@ from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 logger = logging.getLogger(__name__)
 
 #: The chapter-5 tasks the live simulation can run instead of a skill, by name.
-TASKS: dict[str, Any] = {"docking": DockingTask, "board-wiping": WipingTask, "bimanual": BimanualTask}
+TASKS: dict[str, Any] = {
+    "docking": DockingTask,
+    "board-wiping": WipingTask,
+    "bimanual": BimanualTask,
+    "compliant-wiping": CompliantWipingTask,
+}
 
 #: Called with the new scene after a scene change (the 3D view rebuilds its nodes).
 SceneListener = Callable[[Scene], None]
