@@ -57,6 +57,14 @@ for a welded body is what the joint torques J^T m g of a payload-aware controlle
 it the limp arm sinks 4.6 cm in 1 s under the sponge's 23 g; with it the joints drift below
 1e-10 rad in 1 s. While compliant the PIDs' integrals and the alignment correction are reset.
 
+Force coupling (optional, thesis eq. 5.6-5.9): with a :class:`vmp.control.ForceCoupling` c
+over the stroke's board (x, y) s, the commanded depth in contact is c(s) + u, u the force PID's
+integrated depth; c(s)'s rate along the stroke is fed forward like v_f, and after each step c
+learns the executed c(s) + u at s. On a surface that departs from the plane the pattern assumes
+the PID alone lags a periodic force error; c learns the shape and u tends to zero (measured in
+``tests/app/sim/test_force_coupling_sim.py``: 4-degree tilt, 1.14 N RMS per period with the PID
+alone, 0.3 N with the coupling from the second period on).
+
 Re-engagement (our addition; the thesis does not say how contact resumes). After a compliant
 phase the force loop waits until the stiffness is full again, the hand is back over the stroke
 (in-plane error < 1.5 cm) and the tool aligned (tilt < 3 degrees), hovering 1 cm above the
@@ -98,7 +106,7 @@ from app.sim.wiping_task import (
     pose_rotation,
 )
 from vmp import quaternion as quat
-from vmp.control import AbnormalScore, Mode, StiffnessSchedule
+from vmp.control import AbnormalScore, ForceCoupling, Mode, StiffnessSchedule
 from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture, sliding_windows
 from vmp.exceptions import ConfigError
 
@@ -228,6 +236,7 @@ class StepRecord:
         offset: Commanded depth of the sponge face below the surface [m].
         tilt: Angle [rad] between the tool axis and the board's inward normal.
         push: (3,) external force on the arm, world frame [N].
+        coupling: The force coupling's part c(s) [m] of ``offset`` (0 without a coupling).
     """
 
     time: float
@@ -246,6 +255,7 @@ class StepRecord:
     offset: float
     tilt: float
     push: np.ndarray
+    coupling: float = 0.0
 
 
 @dataclass
@@ -393,6 +403,12 @@ class CompliantWiping:
         seed: Seed of the sensor noise.
         log_limit: Keep at least the last ``log_limit`` records in :attr:`log` and at most twice
             as many (for a studio that runs for hours); None keeps every record.
+        coupling: Optional force coupling c(s) (thesis eq. 5.6-5.9) over the stroke's board
+            (x, y) s: while the force loop presses, the commanded depth is c(s) + u, u the force
+            PID's integrated depth (:attr:`offset`), and after each step the coupling learns
+            the executed c(s) + u at s (``coupling.update(s, u)``). The PID is unchanged; over
+            the periods c takes over the surface's shape the PID had to correct. None (the
+            default): no coupling, the depth is u.
 
     Attributes:
         log: Every step's :class:`StepRecord` (see ``log_limit``).
@@ -427,6 +443,7 @@ class CompliantWiping:
         noise: SensorNoise | None = None,
         seed: int = 0,
         log_limit: int | None = None,
+        coupling: ForceCoupling | None = None,
     ) -> None:
         if not 0.0 <= initial_stiffness <= 1.0:
             raise ConfigError(f"initial_stiffness must lie in [0, 1], got {initial_stiffness!r}")
@@ -440,6 +457,7 @@ class CompliantWiping:
         self.board_motion = board_motion
         self.velocity_feedforward = velocity_feedforward
         self.log_limit = log_limit
+        self.coupling = coupling
         self.noise = SensorNoise() if noise is None else noise
         self._rng = np.random.default_rng(seed)
         model = scene.model
@@ -471,6 +489,7 @@ class CompliantWiping:
         self._forces: deque[np.ndarray] = deque(maxlen=self.window)
         self.time, self._steps = 0.0, 0
         self.offset = 0.0
+        self._previous_coupling: float | None = None
         self.engaged = True
         self.correction = np.zeros(3)
         self._force_integral, self._force_error = 0.0, math.nan
@@ -636,15 +655,27 @@ class CompliantWiping:
                 correction * (g.max_correction / angle) if angle > g.max_correction else correction
             )
 
+        # force coupling (eq. 5.7): c(s) at the stroke's board (x, y) on top of the PID's depth u;
+        # its rate along the stroke (finite difference) is fed forward like v_f
+        coupled, v_c = 0.0, 0.0
+        if self.coupling is not None and self.engaged:
+            coupled = float(self.coupling(xy)[0])
+            if self._previous_coupling is not None:
+                v_c = (coupled - self._previous_coupling) / dt
+            self._previous_coupling = coupled
+        else:
+            self._previous_coupling = None
+        depth = self.offset + coupled
+
         # the stroke in the board's current frame (CC-MP) + the force offset -> impedance command
-        position = self.task.site_target(xy, self.offset, board)
+        position = self.task.site_target(xy, depth, board)
         orientation = quat.multiply(quat.exp(self.correction), quat.multiply(board[3:], TOOL_IN_BOARD))
         twist = np.zeros(6)
-        twist[:3] = rotation @ np.array([xy_velocity[0], xy_velocity[1], 0.0]) - v_f * rotation[:, 2]
+        twist[:3] = rotation @ np.array([xy_velocity[0], xy_velocity[1], 0.0]) - (v_f + v_c) * rotation[:, 2]
         twist[3:] = v_r
         if self._previous_board is not None and not np.array_equal(board, self._previous_board):
             # the board's own motion, by finite differences of its pose
-            before = self.task.site_target(xy, self.offset, self._previous_board)
+            before = self.task.site_target(xy, depth, self._previous_board)
             twist[:3] += (position - before) / dt
             turn = quat.multiply(board[3:], quat.conjugate(self._previous_board[3:]))
             twist[3:] += quat.log(turn) / dt
@@ -658,6 +689,8 @@ class CompliantWiping:
             mujoco.mj_step(model, data)
             total += self.task.contact_force(board)
         self._force = total / self.substeps
+        if self.coupling is not None and self.engaged:
+            self.coupling.update(xy, self.offset)  # learns the executed c(s) + u at s
 
         record = StepRecord(
             time=self.time,
@@ -673,9 +706,10 @@ class CompliantWiping:
             hand=hand,
             desired=xy,
             tracking_error=tracking_error,
-            offset=self.offset,
+            offset=depth,
             tilt=tilt,
             push=push,
+            coupling=coupled,
         )
         self._steps += 1
         self.time = round(self._steps * dt, 9)  # no drift from repeated sums
