@@ -7,6 +7,8 @@ wiping, the stiffness and the abnormal score). Two gizmos:
 
 * ``/task/leader``: the task's leader (the docking target, the board, the left hand); dragging
   it moves the leader, and the follower keeps its pose in the leader's frame (eq. 5.2);
+* "Add leader via-point" (bimanual carrying): a via-point on the leader's skill only, at the
+  leader gizmo's position and the chosen phase; the follower keeps its pose on the leader;
 * ``/task/push``: a push tool on the right forearm, like MuJoCo's viewer perturbation: dragging
   it away from the forearm applies a force proportional to the displacement
   (:data:`PUSH_STIFFNESS`), released when the drag ends.
@@ -22,6 +24,7 @@ import viser
 
 from app.service.simulation import TASKS
 from app.sim.runner import Snapshot
+from vmp.taskspace import PoseViaPoint
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
@@ -44,9 +47,12 @@ class TaskPanel:
             self.dropdown = gui.add_dropdown("Task", (NONE, *sorted(TASKS)), initial_value=NONE)
             self.start = gui.add_button("Start task", icon=viser.Icon.PLAYER_PLAY)
             self.stop = gui.add_button("Stop task", icon=viser.Icon.PLAYER_STOP)
+            self.via_phase = gui.add_slider("Leader via-point phase", 0.0, 1.0, 0.01, 0.5)
+            self.add_via = gui.add_button("Add leader via-point", hint="At the leader gizmo (bimanual)")
             self.readout = gui.add_markdown("No task running.")
         self.start.on_click(front.callback(self._start))
         self.stop.on_click(front.callback(self._stop))
+        self.add_via.on_click(front.callback(self.add_leader_via_point))
         self.leader = scene.add_transform_controls(LEADER_GIZMO, scale=0.15, depth_test=False, visible=False)
         self.push = scene.add_transform_controls(
             PUSH_GIZMO, scale=0.1, disable_rotations=True, depth_test=False, visible=False
@@ -69,6 +75,17 @@ class TaskPanel:
         self.front.studio.stop_task()
         self.leader.visible = self.push.visible = False
         self.readout.content = "No task running."
+
+    def add_leader_via_point(self) -> None:
+        """A via-point on the leader's skill at the leader gizmo's position and the chosen phase;
+        the dragged leader is then released onto the re-planned skill."""
+        sim = self.front.studio.simulation()
+        point = PoseViaPoint(self.via_phase.value, position=np.asarray(self.leader.position, dtype=float))
+        sim.add_leader_via_point(point)
+        release = getattr(sim.task(), "release_leader", None)
+        if release is not None:
+            release()
+        self.front.notifier.notify("Leader via-point", f"at phase {point.x:.2f}")
 
     def show_gizmos(self) -> None:
         """Put the leader gizmo on the task's leader and the push tool on the forearm."""

@@ -35,3 +35,16 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
     wait(lambda: not np.any(studio.sim.scene.data.xfrc_applied[body]))
     panel._stop()
     assert studio.sim.task_name is None and not panel.leader.visible
+
+
+def test_a_leader_via_point_from_the_panel_moves_only_the_leader_skill(front):
+    studio, panel = front.studio, front.tasks
+    panel.dropdown.value = "bimanual"
+    panel._start()
+    task = studio.sim.task()
+    lifted = task.skill.mean([0.5])[0, :3] + np.array([0.0, 0.0, 0.06])
+    panel.leader.position = tuple(lifted)
+    panel.via_phase.value = 0.5
+    panel.add_leader_via_point()
+    assert np.allclose(task.skill.mean([0.5])[0, :3], lifted, atol=1e-9)
+    panel._stop()
