@@ -67,17 +67,6 @@ def _matching(leader: np.ndarray, other: np.ndarray, other_name: str) -> None:
         raise ShapeError(f"leader poses have {len(leader)} rows but {other_name} has {len(other)}")
 
 
-def _rotation(q: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices of unit quaternions (..., 4) in (w, x, y, z) order."""
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    rows = [
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ]
-    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)
-
-
 def to_leader_frame(leader_poses: npt.ArrayLike, follower: npt.ArrayLike) -> np.ndarray:
     """Express follower poses or positions in the leader's frame (eq. 5.1).
 
@@ -99,7 +88,7 @@ def to_leader_frame(leader_poses: npt.ArrayLike, follower: npt.ArrayLike) -> np.
     leader = _poses("leader poses", leader_poses, (7,))
     world = _poses("follower", follower, (3, 7))
     _matching(leader, world, "follower")
-    rotation = _rotation(leader[..., 3:])
+    rotation = quat.to_matrix(leader[..., 3:])
     position = np.einsum("...ji,...j->...i", rotation, world[..., :3] - leader[..., :3])
     if world.shape[-1] == 3:
         return position
@@ -125,7 +114,9 @@ def to_world(leader_pose: npt.ArrayLike, local: npt.ArrayLike) -> np.ndarray:
     leader = _poses("leader pose", leader_pose, (7,))
     follower = _poses("local", local, (3, 7))
     _matching(leader, follower, "local")
-    position = leader[..., :3] + np.einsum("...ij,...j->...i", _rotation(leader[..., 3:]), follower[..., :3])
+    position = leader[..., :3] + np.einsum(
+        "...ij,...j->...i", quat.to_matrix(leader[..., 3:]), follower[..., :3]
+    )
     if follower.shape[-1] == 3:
         return position
     return np.concatenate([position, quat.multiply(leader[..., 3:], follower[..., 3:])], axis=-1)

@@ -174,3 +174,14 @@ def geodesic_distance(p: npt.ArrayLike, q: npt.ArrayLike) -> np.ndarray:
     """(...) rotation angle in [rad], in [0, pi], between unit quaternions p and q (sign-invariant)."""
     relative = multiply(conjugate(p), q)
     return 2.0 * np.arctan2(np.linalg.norm(relative[..., 1:], axis=-1), np.abs(relative[..., 0]))
+
+
+def to_matrix(q: npt.ArrayLike) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of unit quaternions (..., 4) in (w, x, y, z) order."""
+    w, x, y, z = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    rows = [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+    return np.stack([np.stack(row, axis=-1) for row in rows], axis=-2)

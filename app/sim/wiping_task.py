@@ -61,9 +61,7 @@ BOARD_BODY, BOARD_GEOM, TOOL_GEOM, GRASP = "wiping_board", "wiping_board_geom", 
 
 def pose_rotation(pose: npt.ArrayLike) -> np.ndarray:
     """(3, 3) rotation matrix of a pose (7,) [x, y, z, qw, qx, qy, qz]."""
-    matrix = np.empty(9)
-    mujoco.mju_quat2Mat(matrix, np.asarray(pose, dtype=float)[3:])
-    return matrix.reshape(3, 3)
+    return quat.to_matrix(np.asarray(pose, dtype=float)[3:])
 
 
 @dataclass(frozen=True)

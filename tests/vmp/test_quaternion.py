@@ -139,3 +139,12 @@ def test_average_of_one_and_of_antipodal_copies() -> None:
     np.testing.assert_allclose(quat.average(np.stack([q, -q, q])), q, atol=1e-15)
     spread = quat.multiply(q, quat.exp(np.array([[0.1, 0, 0], [-0.1, 0, 0]])))
     assert quat.geodesic_distance(quat.average(spread), q) < 1e-12
+
+
+def test_to_matrix_matches_mujoco_for_a_batch():
+    mujoco = pytest.importorskip("mujoco")
+    q = quat.normalize(np.random.default_rng(3).normal(size=(5, 4)))
+    expected = np.empty((5, 9))
+    for row, quaternion in zip(expected, q, strict=True):
+        mujoco.mju_quat2Mat(row, quaternion)
+    np.testing.assert_allclose(quat.to_matrix(q), expected.reshape(5, 3, 3), atol=1e-15)

@@ -44,13 +44,6 @@ def check_pose(name: str, value: npt.ArrayLike) -> np.ndarray:
     return np.concatenate([pose[:3], quat.normalize(q)])
 
 
-def rotation(q: npt.ArrayLike) -> np.ndarray:
-    """(3, 3) rotation matrix of a unit quaternion (4,) in (w, x, y, z) order."""
-    matrix = np.empty(9)
-    mujoco.mju_quat2Mat(matrix, np.asarray(q, dtype=float))
-    return matrix.reshape(3, 3)
-
-
 def quat_of(matrix: np.ndarray) -> np.ndarray:
     q = np.empty(4)
     mujoco.mju_mat2Quat(q, np.ascontiguousarray(matrix, dtype=float).ravel())
@@ -70,7 +63,7 @@ def minjerk(s: npt.ArrayLike) -> np.ndarray:
 
 def leader_twist(leader: np.ndarray, local_twist: np.ndarray) -> np.ndarray:
     """(6,) world twist of a follower moving with ``local_twist`` (6,) in a still leader's frame."""
-    matrix = rotation(leader[3:])
+    matrix = quat.to_matrix(leader[3:])
     return np.concatenate([matrix @ local_twist[:3], matrix @ local_twist[3:]])
 
 

@@ -14,7 +14,6 @@ from app.sim.leader_follower.base import (
     leader_twist,
     minjerk,
     quat_of,
-    rotation,
 )
 from app.sim.scene import Scene, SceneError
 from vmp import quaternion as quat
@@ -183,7 +182,7 @@ class WipingTask(LeaderFollowerTask):
         half thickness [m] across that face."""
         data, geom = self.scene.data, self._tool_geom
         site = site_pose(self.scene, self.arm)
-        site_rotation = rotation(site[3:])
+        site_rotation = quat.to_matrix(site[3:])
         centre = site_rotation.T @ (data.geom_xpos[geom] - site[:3])
         in_site = site_rotation.T @ data.geom_xmat[geom].reshape(3, 3)  # the geom's axes in the site frame
         half = float(np.abs(in_site[1]) @ self.scene.model.geom_size[geom])  # extent along site y
@@ -226,7 +225,7 @@ class WipingTask(LeaderFollowerTask):
 
     def _site_local(self, face: np.ndarray) -> np.ndarray:
         """(7,) the hand site's pose in the board frame that puts the sponge face at ``face`` (3,)."""
-        position = face - rotation(self.hand_in_board) @ self._tool_in_site
+        position = face - quat.to_matrix(self.hand_in_board) @ self._tool_in_site
         return np.concatenate([position, self.hand_in_board])
 
     def _desired(self, ahead: float) -> Desired:
@@ -241,7 +240,7 @@ class WipingTask(LeaderFollowerTask):
             site_local, stage = self._site_local(face), "wiping"
         else:
             site_local, twist, stage = self._approach(face, self._time + ahead), np.zeros(6), "approach"
-            face = site_local[:3] + rotation(site_local[3:]) @ self._tool_in_site
+            face = site_local[:3] + quat.to_matrix(site_local[3:]) @ self._tool_in_site
         return Desired(
             targets={self.arm: to_world(board, site_local)},
             twists={self.arm: leader_twist(board, twist)},
@@ -282,7 +281,7 @@ class WipingTask(LeaderFollowerTask):
                 force += float(wrench[0])
         gap = mujoco.mj_geomDistance(model, data, self._tool_geom, self._board_geom, 0.5, None)
         in_hand = quat.multiply(quat.conjugate(site_pose(self.scene, self.arm)[3:]), tool[3:])
-        normal = rotation(board[3:])[:, 2]
+        normal = quat.to_matrix(board[3:])[:, 2]
         details = {
             "in_plane_error": float(np.linalg.norm(centre[:2] - learned[:2])),
             "surface_distance": float(gap),

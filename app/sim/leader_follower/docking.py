@@ -18,7 +18,6 @@ from app.sim.leader_follower.base import (
     minjerk,
     pose_error,
     quat_of,
-    rotation,
 )
 from app.sim.scene import Scene
 from vmp import quaternion as quat
@@ -73,7 +72,7 @@ def docking_demo(
     distance = positive("approach_distance", approach_distance, allow_zero=True)
     t = np.linspace(0.0, duration, max(round(duration * rate) + 1, 10))
     split = 0.65 * duration
-    pre_dock = target[:3] - distance * rotation(target[3:])[:, 2]
+    pre_dock = target[:3] - distance * quat.to_matrix(target[3:])[:, 2]
     first, second = minjerk(t / split), minjerk((t - split) / (duration - split))
     position = np.where(
         (t <= split)[:, None],
