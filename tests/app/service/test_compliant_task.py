@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -12,13 +11,7 @@ import pytest
 from app.service.simulation import TASKS, Simulation
 from app.sim.compliant_task import CompliantWipingTask
 from app.sim.task_loop import jsonable
-
-
-def wait(predicate: Callable[[], bool], timeout: float = 20.0) -> None:
-    end = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < end, "timed out"
-        time.sleep(0.02)
+from tests.support.waiting import wait_for
 
 
 @pytest.fixture
@@ -36,7 +29,7 @@ def test_compliant_wiping_task_presses_then_yields_to_a_push(sim):
     task = sim.task()
     assert task.log_limit is not None and task.wiping.log_limit == task.log_limit
 
-    wait(lambda: task.state().time >= 3.0)
+    wait_for(lambda: task.state().time >= 3.0)
     forces, stiffness, abnormal = [], [], []
     end = time.monotonic() + 10.0
     while task.state().time < 4.0 and time.monotonic() < end:
@@ -52,7 +45,7 @@ def test_compliant_wiping_task_presses_then_yields_to_a_push(sim):
 
     pushed = task.state().time
     sim.push("right_forearm", [0.0, 0.0, -60.0], 2.0)
-    wait(lambda: task.state().details["stiffness"] < 0.5)
+    wait_for(lambda: task.state().details["stiffness"] < 0.5)
     state = task.state()
     assert state.time < pushed + 2.5  # during the push (or just after it)
     assert state.details["abnormal_score"] < before

@@ -11,13 +11,7 @@ from app.errors import ConflictError
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.store import Store
-
-
-def wait(predicate, timeout: float = 30.0) -> None:
-    end = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < end, "timed out"
-        time.sleep(0.02)
+from tests.support.waiting import wait_for
 
 
 @pytest.fixture
@@ -45,19 +39,19 @@ def test_stop_correct_accept_resume_adds_a_correction_via_point(studio):
     skill = studio.sim_state()["skill_id"]
     studio.sim_command("speed", factor=2.0)
     studio.sim_command("play")
-    wait(lambda: studio.sim_state()["phase"] < 0.6)
+    wait_for(lambda: studio.sim_state()["phase"] < 0.6)
     studio.sim_command("stop")
     held = studio.sim_state()
     assert held["state"] == "holding"
     target = np.array(held["hand_pose"][:3]) + np.array([0.0, 0.0, 0.04])
     studio.sim_command("correct", position=target, orientation=held["hand_pose"][3:])
-    wait(lambda: np.linalg.norm(np.array(studio.sim_state()["hand_pose"][:3]) - target) < 0.01)
+    wait_for(lambda: np.linalg.norm(np.array(studio.sim_state()["hand_pose"][:3]) - target) < 0.01)
     point = studio.accept_correction()
     assert point["source"] == "correction" and point["phase"] == pytest.approx(held["phase"])
     mean = studio.skills.model(skill).mean([point["phase"]])[0]
     assert np.allclose(mean[:3], point["position"], atol=1e-9)
     studio.sim_command("resume")
-    wait(lambda: studio.executions(skill)[-1]["outcome"] != "running")  # seen at the snapshot rate
+    wait_for(lambda: studio.executions(skill)[-1]["outcome"] != "running")  # seen at the snapshot rate
     assert studio.executions(skill)[-1]["outcome"] == "success"
 
 
@@ -95,7 +89,7 @@ def test_generalizer_trains_as_a_job_queries_modes_and_replays_in_the_sim(studio
     job = studio.generalizers.train(
         gen["id"], data["hit_ball_stops"][:20], demonstration_ids=[d["id"] for d in demos]
     )
-    wait(lambda: studio.jobs.get(job.id).status != "running")
+    wait_for(lambda: studio.jobs.get(job.id).status != "running")
     assert studio.jobs.get(job.id).status == "done", studio.jobs.get(job.id).error
     assert studio.generalizers.get(gen["id"])["status"] == "trained"
     answer = studio.generalizers.query(gen["id"], data["hit_ball_stops"][0], n_samples=2, n_steps=50)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -11,13 +9,7 @@ from fastapi.testclient import TestClient
 from app.errors import ConflictError, NotFoundError
 from app.main import create_app
 from app.settings import Settings
-
-
-def wait(predicate, timeout: float = 30.0) -> None:
-    end = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < end, "timed out"
-        time.sleep(0.05)
+from tests.support.waiting import wait_for
 
 
 @pytest.fixture
@@ -42,7 +34,7 @@ def test_docking_task_follows_a_target_moved_through_the_api(client):
         details = client.get("/api/sim").json()["task_state"]["details"]
         return details["target_position_error"] < 0.01
 
-    wait(docked, timeout=60)
+    wait_for(docked, timeout=60)
     push = {"body": "right_forearm", "force": [0.0, 0.0, 20.0], "duration": 0.2}
     assert client.post("/api/sim/task/push", json=push).status_code == 200
     assert client.post("/api/sim/task/push", json={**push, "body": "nothing"}).status_code == 422

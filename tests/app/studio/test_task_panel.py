@@ -2,19 +2,12 @@
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 import numpy as np
 
 from app.studio.task_panel import PUSH_BODY
-
-
-def wait(predicate, timeout: float = 30.0) -> None:
-    end = time.monotonic() + timeout
-    while not predicate():
-        assert time.monotonic() < end, "timed out"
-        time.sleep(0.05)
+from tests.support.waiting import wait_for
 
 
 def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pushes(front):
@@ -26,13 +19,13 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
     moved = target[:3] + np.array([0.0, -0.04, 0.02])
     panel.leader.position = tuple(moved)
     panel._on_leader(SimpleNamespace(target=panel.leader, phase="update"))
-    wait(lambda: np.allclose(studio.sim.task().target_pose()[:3], moved))
+    wait_for(lambda: np.allclose(studio.sim.task().target_pose()[:3], moved))
     body = studio.sim.scene.model.body(PUSH_BODY).id
     panel.push.position = tuple(panel._anchor + np.array([0.0, 0.0, 0.1]))
     panel._on_push(SimpleNamespace(target=panel.push, phase="update"))
-    wait(lambda: np.allclose(studio.sim.scene.data.xfrc_applied[body, :3], [0.0, 0.0, 30.0]))
+    wait_for(lambda: np.allclose(studio.sim.scene.data.xfrc_applied[body, :3], [0.0, 0.0, 30.0]))
     panel._on_push(SimpleNamespace(target=panel.push, phase="end"))
-    wait(lambda: not np.any(studio.sim.scene.data.xfrc_applied[body]))
+    wait_for(lambda: not np.any(studio.sim.scene.data.xfrc_applied[body]))
     panel._stop()
     assert studio.sim.task_name is None and not panel.leader.visible
 
