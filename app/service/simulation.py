@@ -161,17 +161,17 @@ class Simulation:
         """Play the active skill from the current phase."""
         self._need_skill()
         try:
-            self.runner.play()
+            self._skill_runner().play()
         except RuntimeError as error:
             raise ConflictError(str(error)) from error
 
     def pause(self) -> None:
         """Freeze the phase (the hand holds the skill's pose)."""
-        self.runner.pause()
+        self._skill_runner().pause()
 
     def stop(self) -> None:
         """Stop and hold: freeze the phase and hold the hand where it is (ready to correct)."""
-        self.runner.hold()
+        self._skill_runner().hold()
 
     def resume(self) -> None:
         """Continue from the current phase."""
@@ -179,23 +179,23 @@ class Simulation:
 
     def seek(self, phase: float) -> None:
         """Jump to ``phase`` in [0, 1]."""
-        self.runner.seek(phase)
+        self._skill_runner().seek(phase)
 
     def set_speed(self, factor: float) -> None:
         """Temporal factor (> 0): 2 plays twice as fast."""
-        self.runner.set_speed(factor)
+        self._skill_runner().set_speed(factor)
 
     def correct(self, position: Any, orientation: Any) -> None:
         """Hold and move the hand to this pose (position m, quaternion wxyz)."""
-        self.runner.correct(position, orientation)
+        self._skill_runner().correct(position, orientation)
 
     def reset(self) -> None:
         """Back to the home keyframe, phase 1."""
-        self.runner.reset()
+        self._skill_runner().reset()
 
     def hand_pose(self) -> np.ndarray:
         """(7,) measured hand pose of the active arm."""
-        return self.runner.hand_pose()
+        return self._skill_runner().hand_pose()
 
     def state(self) -> dict[str, Any]:
         """What the sim is doing now (JSON-ready)."""
@@ -226,7 +226,7 @@ class Simulation:
         with self._lock:
             if self._recording is not None:
                 raise ConflictError("a recording is running already")
-            self.runner.hold()
+            self._skill_runner().hold()
             self._recording = []
 
     def stop_recording(self) -> tuple[np.ndarray, np.ndarray]:
@@ -270,9 +270,16 @@ class Simulation:
         for listener in list(self._snapshot_listeners):
             listener(snapshot)
 
-    def _need_skill(self) -> None:
+    def _skill_runner(self) -> SkillRunner:
+        """The skill runner; ConflictError while a chapter-5 task runs instead."""
         if self.task_loop is not None:
-            raise ConflictError(f"the task {self.task_name!r} is running; stop it first")
+            raise ConflictError(
+                f"the task {self.task_name!r} is running; stop it first (POST /api/sim/task/stop)"
+            )
+        return self.runner
+
+    def _need_skill(self) -> None:
+        self._skill_runner()
         if self.skill_id is None:
             raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
 
