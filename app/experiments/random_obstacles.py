@@ -9,6 +9,8 @@ modes: left of, right of, or close to the start-goal line), not from a person as
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from functools import partial
@@ -50,39 +52,103 @@ class Settings:
         n_eval: Evaluation queries (not demonstrated) that feed the failure buffer.
         n_steps: MDN training steps.
         n_kernels: VMP kernels per dimension.
+        workers: Processes the training sets are spread over (0 = one per CPU).
     """
 
     sizes: tuple[int, ...] = (100, 300)
     n_sets: int = 30
     n_pool: int = 1000
     n_test: int = 200
-    n_eval: int = 200
+    n_eval: int = 1000
     n_steps: int = 3000
     n_kernels: int = 15
+    workers: int = 0
 
 
 #: 30 training sets per size as in the thesis: about 40 min on 2 cores.
 FULL = Settings()
-QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40)
+QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40, workers=1)
+#: Methods whose K component means are also scored one by one (the best mode selection can do).
+MIXTURES = METHODS[:3]
 
 
 def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
     # one branch per obstacle (sec. 4.4.2), one network for all three: the obstacles are
     # interchangeable (test success 0.67 against 0.57 with three separate branches, 100 demos)
     trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=True)
-    mdn = partial(MDN, trunk=trunk, n_steps=settings.n_steps, seed=seed, failure_every=100)
+    mdn = partial(MDN, trunk=trunk, n_steps=settings.n_steps, seed=seed)
     return {
         "MDN NLL": lambda: mdn(entropy_weight=0.0),
         "MDN NLL+entropy": mdn,
-        FULL_MDN: mdn,  # fitted with the success check (see run)
+        FULL_MDN: mdn,  # fitted with the success check (see _score_set)
         "GPR": GaussianProcess,
         "SVR": SupportVectorRegression,
     }
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
-    """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
-    settings = QUICK if quick else FULL
+@dataclass(frozen=True)
+class _Task:
+    """Everything a worker needs, sent once per process."""
+
+    settings: Settings
+    seed: int
+    pool_q: np.ndarray
+    pool_w: np.ndarray
+    test_q: np.ndarray
+    eval_q: np.ndarray
+
+
+@dataclass(frozen=True)
+class _SetResult:
+    size: int
+    index: int
+    success: dict[str, float]  # method -> success rate of the most probable weights
+    any_mode: dict[str, float]  # mixture method -> share of tasks some component mean solves
+    examples: dict[str, np.ndarray]  # method -> (8, n_points, 2) trajectories of the first tasks
+
+
+_TASK: _Task | None = None
+
+
+def _init_worker(task: _Task) -> None:
+    global _TASK
+    _TASK = task
+    torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
+
+
+def _score_set(job: tuple[int, int, np.ndarray]) -> _SetResult:
+    """Fit every method on one training set (size, index, rows of the pool) and score it."""
+    assert _TASK is not None, "worker not initialised"
+    size, index, rows = job
+    task, world = _TASK, ObstacleWorld()
+    vmp = VMP(2, n_kernels=task.settings.n_kernels, elementary="linear")
+    check = ObstacleCheck(vmp, world)
+    train_q, train_w = task.pool_q[rows], task.pool_w[rows]
+    success = {NEAREST: float(check(task.test_q, _nearest(train_q, train_w, task.test_q)).mean())}
+    any_mode, examples = {}, {}
+    for name, build in _models(task.settings, task.seed + index).items():
+        model = build()
+        if name == FULL_MDN:
+            assert isinstance(model, MDN)
+            model.fit(train_q, train_w, success_check=check, eval_queries=task.eval_q)
+        else:
+            model.fit(train_q, train_w)
+        mixture = model.predict(task.test_q)
+        best = mixture.most_probable()
+        success[name] = float(check(task.test_q, best).mean())
+        if name in MIXTURES:
+            solved = [check(task.test_q, mixture.means[:, k]) for k in range(mixture.n_components)]
+            any_mode[name] = float(np.any(solved, axis=0).mean())
+        examples[name] = check.trajectories(task.test_q[:8], best[:8])
+    return _SetResult(size, index, success, any_mode, examples)
+
+
+def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> Report:
+    """Run the experiment; ``out`` is where the caller writes results.json and plot.png.
+
+    ``settings`` replaces the sizes ``quick`` selects (e.g. another number of workers).
+    """
+    settings = settings or (QUICK if quick else FULL)
     world = ObstacleWorld()
     rng = np.random.default_rng(seed)
     demos = make_demos(world, settings.n_pool + settings.n_test, rng)
@@ -90,37 +156,28 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     vmp = VMP(2, n_kernels=settings.n_kernels, elementary="linear")
     weights = vmp.demo_weights(demos.as_demos())  # (M, 2 N)
     check = ObstacleCheck(vmp, world)
-    test_q = demos.queries[settings.n_pool :]
-    pool_q, pool_w = demos.queries[: settings.n_pool], weights[: settings.n_pool]
-    success: dict[int, dict[str, list[float]]] = {
-        size: {name: [] for name in (*METHODS, NEAREST)} for size in settings.sizes
+    task = _Task(
+        settings,
+        seed,
+        demos.queries[: settings.n_pool],
+        weights[: settings.n_pool],
+        demos.queries[settings.n_pool :],
+        eval_queries,
+    )
+    jobs = [
+        (size, i, rng.choice(settings.n_pool, size, replace=False))
+        for size in settings.sizes
+        for i in range(settings.n_sets)
+    ]
+    results = _run_jobs(task, jobs)
+    success = {
+        size: {name: [r.success[name] for r in results if r.size == size] for name in (*METHODS, NEAREST)}
+        for size in settings.sizes
     }
-    examples: dict[str, np.ndarray] = {}
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
-    try:
-        total = len(settings.sizes) * settings.n_sets * len(METHODS)
-        with progress("random obstacles", total) as advance:
-            for size in settings.sizes:
-                for i in range(settings.n_sets):
-                    rows = rng.choice(settings.n_pool, size, replace=False)
-                    copied = _nearest(pool_q[rows], pool_w[rows], test_q)
-                    success[size][NEAREST].append(float(check(test_q, copied).mean()))
-                    for name, build in _models(settings, seed + i).items():
-                        model = build()
-                        if name == FULL_MDN:
-                            assert isinstance(model, MDN)
-                            model.fit(
-                                pool_q[rows], pool_w[rows], success_check=check, eval_queries=eval_queries
-                            )
-                        else:
-                            model.fit(pool_q[rows], pool_w[rows])
-                        best = model.most_probable(test_q)
-                        success[size][name].append(float(check(test_q, best).mean()))
-                        examples[name] = check.trajectories(test_q[:8], best[:8])
-                        advance()
-    finally:
-        torch.set_num_threads(threads)
+    any_mode = {
+        size: {name: [r.any_mode[name] for r in results if r.size == size] for name in MIXTURES}
+        for size in settings.sizes
+    }
     report = Report("random-obstacles", seed, quick)
     for size in settings.sizes:
         for name in (*METHODS, NEAREST):
@@ -135,9 +192,18 @@ def run(seed: int, out: Path, quick: bool) -> Report:
                 thesis,
                 f"{spread}; {note}".strip("; "),
             )
+        for name in MIXTURES:
+            report.add(
+                f"{name}, {size} demos",
+                "solved by one of the K modes",
+                float(np.mean(any_mode[size][name])),
+                None,
+                "the most a perfect choice of the mode could reach",
+            )
     report.data = {
         "settings": asdict(settings),
         "success": {str(size): success[size] for size in settings.sizes},
+        "solved_by_one_of_the_modes": {str(size): any_mode[size] for size in settings.sizes},
         "demonstrator": {
             "modes": {MODES[k]: int((demos.modes == k - 1).sum()) for k in range(3)},
             "tasks_with_several_modes": float((demos.feasible.sum(axis=1) > 1).mean()),
@@ -148,10 +214,34 @@ def run(seed: int, out: Path, quick: bool) -> Report:
         "Demonstrations from a seeded demonstrator (vmp.datasets.obstacles), not drawn by a person as the thesis's.",
         f"Scored on {settings.n_test} held-out demonstrated tasks; the failure buffer is fed by "
         f"{settings.n_eval} other random tasks, checked every 100 steps.",
-        *_gap_notes(success),
+        *_gap_notes(success, any_mode),
     ]
-    report.figure = _figure(world, test_q[:8], examples, success)
+    last = max(results, key=lambda r: (r.size, r.index))
+    report.figure = _figure(world, task.test_q[:8], last.examples, success)
     return report
+
+
+def _run_jobs(task: _Task, jobs: list[tuple[int, int, np.ndarray]]) -> list[_SetResult]:
+    """Score every training set, in ``task.settings.workers`` processes, with a progress bar."""
+    workers = task.settings.workers or os.cpu_count() or 1
+    results: list[_SetResult] = []
+    with progress("random obstacles (training sets)", len(jobs)) as advance:
+        if workers == 1:
+            threads = torch.get_num_threads()
+            _init_worker(task)
+            try:
+                for job in jobs:
+                    results.append(_score_set(job))
+                    advance()
+            finally:
+                torch.set_num_threads(threads)
+        else:
+            context = multiprocessing.get_context("spawn")
+            with context.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(task,)) as pool:
+                for result in pool.imap_unordered(_score_set, jobs):
+                    results.append(result)
+                    advance()
+    return sorted(results, key=lambda r: (r.size, r.index))
 
 
 def _nearest(train_q: np.ndarray, train_w: np.ndarray, queries: np.ndarray) -> np.ndarray:
@@ -161,25 +251,29 @@ def _nearest(train_q: np.ndarray, train_w: np.ndarray, queries: np.ndarray) -> n
     return np.asarray(train_w[distance.argmin(axis=1)])
 
 
-def _gap_notes(success: dict[int, dict[str, list[float]]]) -> list[str]:
-    """By how much the full MDN misses the thesis's figures, and why we think so."""
+def _gap_notes(
+    success: dict[int, dict[str, list[float]]], any_mode: dict[int, dict[str, list[float]]]
+) -> list[str]:
+    """What the failure cost adds, by how much the full MDN misses the thesis, and why we think so."""
     notes = []
-    for size, thesis in THESIS[FULL_MDN].items():
-        if size in success and (ours := float(np.mean(success[size][FULL_MDN]))) < thesis:
-            best = max(METHODS[:3], key=lambda name: np.mean(success[size][name]))
-            notes.append(
-                f"{size} demos: the full MDN reaches {ours:.2f}, {thesis - ours:.2f} below the thesis's "
-                f"{thesis:.2f} (best MDN here: {best}, {np.mean(success[size][best]):.2f})."
-            )
-    if notes:
+    for size in success:
+        full, entropy = (float(np.mean(success[size][name])) for name in (FULL_MDN, "MDN NLL+entropy"))
+        reachable = float(np.mean(any_mode[size][FULL_MDN]))
+        line = (
+            f"{size} demos: the failure cost takes the most probable mode from {entropy:.2f} (NLL+entropy) "
+            f"to {full:.2f}; one of the full MDN's K modes solves {reachable:.2f} of the tasks."
+        )
+        thesis = THESIS[FULL_MDN].get(size)
+        if thesis is not None and full < thesis:
+            line += f" That is {thesis - full:.2f} below the thesis's {thesis:.2f}."
+        notes.append(line)
+    if any(float(np.mean(success[size][FULL_MDN])) < THESIS[FULL_MDN].get(size, 0.0) for size in success):
         notes.append(
-            "Why we think so: (1) the failure cost (eq. 4.18, sigma_neg = the smallest weight variance, "
-            "capped at 3 sigma) does not raise the success here, and with a larger sigma_neg it pushes the "
-            "means off the demonstrations (0.30 and 0.04 with 5 % and 20 % of the mean weight variance, "
-            "one set of 100 demos); (2) our demonstrator picks a feasible mode at random per task and aims "
-            "for the widest berth, so its paths depend on the obstacles more sharply than a person's three "
-            "stereotyped shapes (fig. 4.6 right): see the nearest-demonstration row, and about half the "
-            "MDN's failures choose a mode the task does not admit, half miss narrowly in an admitted one."
+            "Why we think we fall short: the failure buffer teaches the mixing coefficients which mode to "
+            "pick only at the evaluation tasks, and the gap to the 'one of the K modes' rows is that choice "
+            "generalising imperfectly to new tasks; and our demonstrator picks a feasible mode at random "
+            "per task and keeps the widest berth, so its paths depend on the obstacles more sharply than a "
+            "person's three stereotyped shapes (fig. 4.6 right; see the nearest-demonstration row)."
         )
     return notes
 

@@ -5,9 +5,20 @@ Adam on l = l_NLL + w_model l_model + w_neg l_neg (eq. 4.19; costs in
 :mod:`vmp.generalize.mdn_costs`, networks in :mod:`vmp.generalize.mdn_network`).
 
 The failure cost is active only when :meth:`MDN.fit` receives ``success_check`` and
-``eval_queries``: every ``failure_every`` steps the network's most probable weights (and
-``failure_samples`` draws) for the evaluation queries are checked, and the failed ones enter a
-rolling buffer of the most recent ``failure_buffer`` failures.
+``eval_queries``: every ``failure_every`` steps each component's mean (and ``failure_samples``
+draws) for the evaluation queries are checked, and the failed ones enter a rolling buffer of the
+most recent ``failure_buffer`` failures. The NLL and the failure cost are both sums over pairs in
+the thesis (eq. 4.13, 4.18); both are divided by the number of demonstrations M here, so
+w_neg = 1 keeps the thesis's ratio of the two.
+
+By default the failure cost acts on the mixing coefficients only, in a bounded form
+(:func:`~vmp.generalize.mdn_costs.failure_cost`): at the evaluation queries, components whose
+means failed lose weight to those that did not, which is the thesis's "adjust the mixing
+coefficients output to select the mode which has the highest chance" (sec. 4.4.2). On random
+obstacles (100 demonstrations, 4 training sets) the share of tasks solved by the most probable
+mode rose from 0.53 (NLL + entropy) to 0.70 this way, while letting the cost push the means as
+well gave 0.62, and eq. 4.18 as printed (log form, pushing means, capped) 0.40:
+``failure_form="log", failure_moves_means=True`` selects the latter.
 
 Standardisation (default on): queries are z-scored per task parameter (they mix units, e.g.
 positions and angles); weights are centred per component and divided by one common scale (the
@@ -38,6 +49,7 @@ from vmp.exceptions import ConfigError, NotFittedError, SerializationError, Shap
 from vmp.generalize.base import Generalizer, Mixture
 from vmp.generalize.generation import SuccessCheck
 from vmp.generalize.mdn_costs import (
+    FAILURE_FORMS,
     FailureBuffer,
     failed_candidates,
     failure_cost,
@@ -64,7 +76,7 @@ class MDNHistory:
         total: Weighted total cost l.
         nll: l_NLL, mean negative log-likelihood per pair, in standardised units.
         entropy: l_model = log K + sum_k p_k log p_k (>= 0; 0 = balanced components).
-        failure: l_neg (0 while the buffer is empty or the failure cost is off).
+        failure: l_neg / M, before its weight (0 while the buffer is empty or the cost is off).
         eval_steps: Steps at which the evaluation set was checked.
         eval_success: Share of evaluation queries whose most probable weights succeeded.
         buffer_size: Failures in the buffer after each evaluation.
@@ -99,12 +111,16 @@ class MDN(Generalizer):
         failure_weight: w_neg of eq. 4.19 (the thesis: 1); used only with a success check.
         failure_buffer: M*, failures kept (the thesis: the 3000 most recent).
         failure_every: Training steps between evaluations (the thesis: 100 in sec. 4.4.2).
-        failure_samples: Draws per evaluation query checked besides the most probable weights.
+        failure_samples: Draws per evaluation query checked besides the K component means.
+        failure_form: "probability" (bounded, default) or "log" (eq. 4.18 as printed); see
+            :func:`vmp.generalize.mdn_costs.failure_cost`.
+        failure_moves_means: Let the failure cost push the means too, not only re-weight the
+            components.
         failure_sigma: sigma_neg in the units of w; None = the thesis's rule, the smallest
             variance among the MP parameter components of the training weights.
-        failure_radius: RMS distance per MP parameter, in units of sqrt(sigma_neg), beyond which
-            a failure stops pushing a mean (caps d^2 at D * radius^2 * sigma_neg); None = eq.
-            4.18 as printed, which pushes ever harder the farther a mean has moved.
+        failure_radius: For the log form: RMS distance per MP parameter, in units of
+            sqrt(sigma_neg), beyond which a failure stops acting (caps d^2 at
+            D * radius^2 * sigma_neg); None = eq. 4.18 as printed.
         learning_rate: Adam step size (> 0).
         n_steps: Full-batch training steps (>= 1).
         log_variance_range: (low, high) clip of the log variances in standardised units.
@@ -125,9 +141,11 @@ class MDN(Generalizer):
         entropy_weight: float = 50.0,
         failure_weight: float = 1.0,
         failure_buffer: int = 3000,
-        failure_every: int = 200,
-        failure_samples: int = 1,
+        failure_every: int = 100,
+        failure_samples: int = 0,
         failure_sigma: float | None = None,
+        failure_form: str = "probability",
+        failure_moves_means: bool = False,
         failure_radius: float | None = 3.0,
         learning_rate: float = 1e-3,
         n_steps: int = 3000,
@@ -159,6 +177,9 @@ class MDN(Generalizer):
         self.failure_buffer, self.failure_every = int(failure_buffer), int(failure_every)
         self.failure_samples = int(failure_samples)
         self.failure_sigma = None if failure_sigma is None else positive("failure_sigma", failure_sigma)
+        if failure_form not in FAILURE_FORMS:
+            raise ConfigError(f"failure_form must be one of {list(FAILURE_FORMS)}, got {failure_form!r}")
+        self.failure_form, self.failure_moves_means = failure_form, bool(failure_moves_means)
         self.failure_radius = None if failure_radius is None else positive("failure_radius", failure_radius)
         self.learning_rate = positive("learning_rate", learning_rate)
         self.n_steps, self.seed, self.history_every = int(n_steps), int(seed), int(history_every)
@@ -270,6 +291,8 @@ class MDN(Generalizer):
             "failure_every": self.failure_every,
             "failure_samples": self.failure_samples,
             "failure_sigma": self.failure_sigma,
+            "failure_form": self.failure_form,
+            "failure_moves_means": self.failure_moves_means,
             "failure_radius": self.failure_radius,
             "learning_rate": self.learning_rate,
             "n_steps": self.n_steps,
@@ -316,7 +339,14 @@ class MDN(Generalizer):
             entropy = model_entropy_cost(params.log_weights)
             total = nll + self.entropy_weight * entropy if self.entropy_weight > 0 else nll
             if len(buffer) > 0:
-                failure = failure_cost(network(buffer.queries), buffer.weights, sigma_neg, cap)
+                failure = failure_cost(
+                    network(buffer.queries),
+                    buffer.weights,
+                    sigma_neg,
+                    form=self.failure_form,
+                    moves_means=self.failure_moves_means,
+                    max_squared_distance=cap,
+                ) / len(q_s)  # both sums over pairs divided by M (see the module docstring)
                 total = total + self.failure_weight * failure
             optimizer.zero_grad()
             total.backward()

@@ -6,8 +6,9 @@ All costs take the network's output in its standardised units and return scalars
   the weights of the other costs do not depend on the number of demonstrations).
 - :func:`model_entropy_cost`: eq. 4.15-4.16 plus log K, i.e. log K + sum_k p_k log p_k with
   p_k the mean of pi_k over the training queries; >= 0, and 0 exactly when the p_k are uniform.
-- :func:`failure_cost`: eq. 4.18 divided by M* and without its constant -D/2 log(2 pi sigma_neg),
-  optionally with the squared distance capped (see there).
+- :func:`failure_cost`: eq. 4.18 summed over the M* failures, as printed or in a bounded form
+  acting on the mixing coefficients only (see there). The MDN divides it by M, like the NLL, so
+  eq. 4.19's weights keep the ratio of its two sums.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import math
 import numpy as np
 import torch
 
-from vmp.exceptions import ShapeError
+from vmp.exceptions import ConfigError, ShapeError
 from vmp.generalize.base import Mixture
 from vmp.generalize.generation import SuccessCheck
 from vmp.generalize.mdn_network import MixtureParameters
@@ -51,32 +52,56 @@ def model_entropy_cost(log_weights: torch.Tensor) -> torch.Tensor:
     return math.log(log_weights.shape[1]) + (p * torch.log(p.clamp_min(_TINY))).sum()
 
 
+FAILURE_FORMS = ("probability", "log")
+
+
 def failure_cost(
     params: MixtureParameters,
     failures: torch.Tensor,
     sigma_neg: torch.Tensor,
-    max_squared_distance: float | None,
+    *,
+    form: str = "probability",
+    moves_means: bool = False,
+    max_squared_distance: float | None = None,
 ) -> torch.Tensor:
-    """Mean over the M* buffered failures of log sum_k pi_k(q_i) exp(-d_ik^2 / (2 sigma_neg)).
+    """Sum over the M* buffered failures of the failure cost of eq. 4.18.
 
-    This is eq. 4.18 (divided by M*, up to the constant -D/2 log(2 pi sigma_neg)), with
-    d_ik = ||w*_i - mu_k(q_i)||. Minimising it moves each mean away from the failures produced
-    at its query and shifts pi towards the components that are farther from them.
+    With d_ik = ||w*_i - mu_k(q_i)|| and g_ik = pi_k(q_i) exp(-d_ik^2 / (2 sigma_neg)):
 
-    Eq. 4.18 is unbounded below: its pull grows linearly with the distance (gradient d / sigma_neg),
-    so a failure the mean has already left keeps pushing it further. ``max_squared_distance``
-    caps d^2 (in the units of w), so a failure only acts on means within that radius.
+    - ``form="log"``: sum_i log sum_k g_ik, eq. 4.18 as printed (without its constant
+      -D/2 log(2 pi sigma_neg)). It is unbounded below: its pull on a mean grows linearly with
+      the distance (gradient d / sigma_neg), and it keeps pushing pi towards the farthest
+      component even when every component is far from the failure.
+      ``max_squared_distance`` caps d^2 (in the units of w) so that far failures stop acting.
+    - ``form="probability"`` (default): sum_i sum_k g_ik, the (unnormalised) density of the
+      failure under the mixture. It has the same minimisers near a failure and is bounded
+      (0 <= g_ik <= 1), so a failure no component is near any more stops acting.
+
+    With ``moves_means=False`` (default) d_ik is held constant, so the cost acts on the mixing
+    coefficients only: at the failures' queries it lowers pi of the components that produced a
+    failure. With ``moves_means=True`` it also pushes each mean away from the failures at its
+    query (the thesis's reading); on random obstacles that lowered the success rate (see
+    :class:`vmp.generalize.mdn.MDN`).
 
     Args:
         params: Network output at the M* failures' queries.
         failures: (M*, D) failed MP parameters w*_i, standardised like the training targets.
         sigma_neg: Scalar isotropic variance of Sigma_neg = sigma_neg I.
-        max_squared_distance: Cap of d^2, or None for eq. 4.18 as printed.
+        form: "probability" or "log".
+        moves_means: Let the cost's gradient reach the means.
+        max_squared_distance: Cap of d^2 for the log form, or None for eq. 4.18 as printed.
     """
+    if form not in FAILURE_FORMS:
+        raise ConfigError(f"failure form must be one of {list(FAILURE_FORMS)}, got {form!r}")
     squared = ((failures[:, None, :] - params.means) ** 2).sum(dim=2)  # (M*, K)
-    if max_squared_distance is not None:
+    if not moves_means:
+        squared = squared.detach()
+    if form == "log" and max_squared_distance is not None:
         squared = torch.clamp(squared, max=max_squared_distance)
-    return torch.logsumexp(params.log_weights - 0.5 * squared / sigma_neg, dim=1).mean()
+    log_g = params.log_weights - 0.5 * squared / sigma_neg  # (M*, K)
+    if form == "log":
+        return torch.logsumexp(log_g, dim=1).sum()
+    return torch.exp(log_g).sum()
 
 
 class FailureBuffer:
@@ -108,20 +133,23 @@ class FailureBuffer:
 def failed_candidates(
     mixture: Mixture, queries: np.ndarray, check: SuccessCheck, n_samples: int, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Check the most probable weights and ``n_samples`` draws per query; return the failures.
+    """Check every component's mean and ``n_samples`` draws per query; return the failures.
 
     Args:
         mixture: The network's mixtures at the evaluation queries, in the units of w.
         queries: (m, n_inputs) evaluation queries.
         check: The task's batched success check.
-        n_samples: Draws per query besides the most probable weights (>= 0).
-        rng: Generator of the draws.
+        n_samples: Draws per query besides the K component means (>= 0).
+        rng: Generator of the draws and of the failures' order.
 
     Returns:
-        Failed queries (f, n_inputs), their failed weights (f, D), and the share of queries
-        whose most probable weights succeeded.
+        Failed queries (f, n_inputs) and their failed weights (f, D), in random order (so a
+        buffer that keeps only the newest does not favour one component), and the share of
+        queries whose most probable weights succeeded.
     """
-    candidates_q, candidates_w = [queries], [mixture.most_probable()]
+    m, n_components, _ = mixture.means.shape
+    candidates_q = [np.tile(queries, (n_components, 1))]
+    candidates_w = [mixture.means.transpose(1, 0, 2).reshape(m * n_components, -1)]  # component-major
     if n_samples > 0:
         draws = mixture.sample(n_samples, rng)  # (m, S, D)
         candidates_q.append(np.repeat(queries, n_samples, axis=0))
@@ -130,4 +158,7 @@ def failed_candidates(
     passed = np.asarray(check(q, w), dtype=bool)
     if passed.shape != (q.shape[0],):
         raise ShapeError(f"success_check must return ({q.shape[0]},) booleans, got shape {passed.shape}")
-    return q[~passed], w[~passed], float(passed[: queries.shape[0]].mean())
+    best = np.argmax(mixture.weights, axis=1)  # the most probable mean of query i is row best_i * m + i
+    mode_passed = passed[best * m + np.arange(m)]
+    failed = rng.permutation(np.flatnonzero(~passed))
+    return q[failed], w[failed], float(mode_passed.mean())

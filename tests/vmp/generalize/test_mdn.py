@@ -56,10 +56,12 @@ def _params(means: torch.Tensor) -> MixtureParameters:
     return MixtureParameters(torch.full((m, k), -math.log(k)), means, torch.zeros(m, k, d))
 
 
-def test_failure_cost_gradient_pushes_the_mean_away_from_the_failure() -> None:
+def test_log_failure_cost_is_eq_4_18_and_pushes_the_mean_away() -> None:
     failure = torch.zeros(1, 2)
     means = torch.tensor([[[0.3, -0.1]]], requires_grad=True)  # (1, K=1, D=2), near the failure
-    failure_cost(_params(means), failure, torch.tensor(0.5), None).backward()
+    cost = failure_cost(_params(means), failure, torch.tensor(0.5), form="log", moves_means=True)
+    assert float(cost.detach()) == pytest.approx(-(0.3**2 + 0.1**2) / (2 * 0.5), rel=1e-6)  # log pi + log N
+    cost.backward()
     assert means.grad is not None
     stepped = means.detach() - 0.1 * means.grad  # one gradient-descent step
     assert float(stepped.norm()) > float(means.detach().norm())
@@ -67,11 +69,39 @@ def test_failure_cost_gradient_pushes_the_mean_away_from_the_failure() -> None:
     assert means.grad[0, 0] == pytest.approx(-means.detach()[0, 0] / 0.5)
 
 
-def test_capped_failure_cost_leaves_distant_means_alone() -> None:
+def test_capped_log_failure_cost_leaves_distant_means_alone() -> None:
     means = torch.tensor([[[3.0, 0.0]]], requires_grad=True)
-    failure_cost(_params(means), torch.zeros(1, 2), torch.tensor(0.5), max_squared_distance=4.0).backward()
+    failure_cost(
+        _params(means),
+        torch.zeros(1, 2),
+        torch.tensor(0.5),
+        form="log",
+        moves_means=True,
+        max_squared_distance=4.0,
+    ).backward()
     assert means.grad is not None
     assert torch.all(means.grad == 0)
+
+
+def test_probability_failure_cost_by_hand_and_its_gradient_reaches_only_the_mixing() -> None:
+    means = torch.tensor([[[0.0, 0.0], [1.0, 1.0]]], requires_grad=True)  # (1, K=2, D=2)
+    logits = torch.tensor([[0.4, -0.4]], requires_grad=True)
+    params = MixtureParameters(torch.log_softmax(logits, dim=1), means, torch.zeros(1, 2, 2))
+    failure = torch.tensor([[0.2, -0.1]])
+    cost = failure_cost(params, failure, torch.tensor(0.5))
+    pi = np.exp([0.4, -0.4]) / np.exp([0.4, -0.4]).sum()
+    d2 = np.array([0.2**2 + 0.1**2, 0.8**2 + 1.1**2])
+    assert float(cost.detach()) == pytest.approx(float(pi @ np.exp(-d2 / (2 * 0.5))), rel=1e-6)
+    cost.backward()
+    assert means.grad is None or torch.all(means.grad == 0)  # the means are left alone
+    assert logits.grad is not None
+    # descending the cost moves weight to the component far from the failure
+    assert float(logits.grad[0, 0]) > 0 > float(logits.grad[0, 1])
+
+
+def test_failure_cost_rejects_an_unknown_form() -> None:
+    with pytest.raises(ConfigError, match=r"failure form must be one of \['probability', 'log'\], got 'sum'"):
+        failure_cost(_params(torch.zeros(1, 1, 2)), torch.zeros(1, 2), torch.tensor(0.5), form="sum")
 
 
 def test_failure_buffer_keeps_the_most_recent() -> None:
@@ -125,11 +155,33 @@ def test_failure_cost_moves_the_means_away_from_a_planted_failure() -> None:
     grid = np.linspace(-1.0, 1.0, 20)[:, None]
     options = {"n_steps": 1000, "failure_every": 100, "seed": 0}
     plain = MDN(**options).fit(q, w).most_probable(grid)
-    pushed_model = MDN(**options).fit(q, w, success_check=check, eval_queries=grid)
+    pushed_model = MDN(**options, failure_form="log", failure_moves_means=True).fit(
+        q, w, success_check=check, eval_queries=grid
+    )
     pushed = pushed_model.most_probable(grid)
-    assert pushed[:, 0].mean() > plain[:, 0].mean() + 0.05  # measured: 0.04 -> 0.18
+    # the failures sit where the plain model's means are (w_0 near 0); the pushed means left them
+    assert np.abs(pushed[:, 0]).mean() > np.abs(plain[:, 0]).mean() + 0.3  # measured: 0.06 -> 0.70
     assert pushed_model.history.buffer_size[-1] > 0
     assert pushed_model.sigma_neg == pytest.approx(w.var(axis=0).min(), rel=1e-5)
+
+
+def test_failure_cost_hands_the_mode_to_the_component_that_succeeds() -> None:
+    q, w = two_modes(share=0.7)  # 70 % of the demonstrations at w = +1, 30 % at w = -1
+
+    def check(queries: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        return weights[:, 0] < 0  # the majority mode is planted as failure
+
+    grid = np.linspace(-0.1, 0.1, 9)[:, None]
+    options = {"n_steps": 800, "entropy_weight": 0.0, "seed": 0}
+    plain = MDN(**options).fit(q, w)
+    assert np.all(plain.most_probable(grid)[:, 0] > 0)  # NLL favours the majority
+    model = MDN(**options, failure_every=50).fit(q, w, success_check=check, eval_queries=grid)
+    assert np.all(model.most_probable(grid)[:, 0] < 0)  # now the minority mode is the mode
+    # the means still sit on the demonstrations: the mixing coefficients changed
+    mixture = model.predict(np.zeros(1))
+    assert mixture.most_probable()[0] == pytest.approx(-np.ones(3), abs=0.1)
+    assert np.abs(mixture.means[0, :, 0] - 1.0).min() < 0.1  # the majority's component is kept
+    assert model.history.eval_success[0] == 0.0 and model.history.eval_success[-1] == 1.0
 
 
 def test_branch_trunk_sees_each_object_with_the_context() -> None:
@@ -223,7 +275,7 @@ def test_bad_failure_setup_raises() -> None:
         MDN(n_steps=1, failure_weight=0.0).fit(q, w, success_check=check, eval_queries=q)
     with pytest.raises(ShapeError, match=r"eval_queries must have shape \(m, 1\)"):
         MDN(n_steps=1).fit(q, w, success_check=check, eval_queries=np.zeros((3, 2)))
-    with pytest.raises(ShapeError, match=r"success_check must return \(20,\) booleans"):
+    with pytest.raises(ShapeError, match=r"success_check must return \(30,\) booleans"):
         MDN(n_steps=3, failure_every=1).fit(q, w, success_check=lambda a, b: np.ones(2), eval_queries=q)
     with pytest.raises(ConfigError, match=r"smallest variance .* is 0"):
         MDN(n_steps=1).fit(q, np.ones_like(w), success_check=check, eval_queries=q)
