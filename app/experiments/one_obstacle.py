@@ -20,6 +20,7 @@ original MDN (NLL only) and the entropy MDN (w_model = 50), K = 3.
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -50,6 +51,9 @@ SETTINGS = ("modes", "models")
 FULL = {"repeats": 5, "steps": 3000}
 QUICK = {"repeats": 1, "steps": 400}
 LEFT, RIGHT = 1, -1
+RAW_NLL, RAW_ENTROPY = "MDN (NLL only, raw units)", "MDN (entropy, raw units)"
+#: l_model / log K on the training queries: 0 = components used evenly, 1 = one takes all.
+USAGE = "component imbalance l_model / log K (1 = collapsed to one)"
 
 
 def goals(setting: str, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -127,18 +131,30 @@ def success_check(vmp: VMP) -> SuccessCheck:
 
 
 def methods(n_steps: int, seed: int) -> dict[str, Callable[[], Generalizer]]:
-    """Fresh, unfitted models by table name."""
+    """Fresh, unfitted models by table name.
+
+    The "raw units" MDNs train on unstandardised queries and weights, as the thesis author's
+    code did; with them the NLL-only MDN shows the thesis's model collapse.
+    """
     return {
         "GPR": lambda: GaussianProcess("se", variance=0.0),
         "MDN (NLL only)": lambda: MDN(n_steps=n_steps, entropy_weight=0.0, seed=seed),
         "MDN (entropy)": lambda: MDN(n_steps=n_steps, entropy_weight=50.0, seed=seed),
+        RAW_NLL: lambda: MDN(n_steps=n_steps, entropy_weight=0.0, standardize=False, seed=seed),
+        RAW_ENTROPY: lambda: MDN(n_steps=n_steps, entropy_weight=50.0, standardize=False, seed=seed),
     }
 
 
 def evaluate(
-    model: Generalizer, vmp: VMP, setting: str, test: np.ndarray, rng: np.random.Generator
+    model: Generalizer,
+    vmp: VMP,
+    setting: str,
+    test: np.ndarray,
+    rng: np.random.Generator,
+    train: np.ndarray,
 ) -> dict[str, float]:
-    """Success rates of the mode and of 5 samples, and the share of modes the samples recover."""
+    """Success rates of the mode and of 5 samples, the share of modes the samples recover, and
+    for an MDN how unevenly it uses its components on the training queries ``train``."""
     check = success_check(vmp)
     mode_ok = check(test, model.most_probable(test))
     draws = model.sample(test, N_SAMPLES, rng)  # (m, 5, D)
@@ -158,6 +174,10 @@ def evaluate(
     else:
         middle = np.abs(test[:, 0]) < MIDDLE
         metrics[f"success rate (most probable), |goal x| < {MIDDLE}"] = float(mode_ok[middle].mean())
+    if isinstance(model, MDN):
+        usage = model.predict(train).weights.mean(axis=0)  # p_k of eq. 4.16
+        collapse = 1.0 + float(np.sum(usage * np.log(np.maximum(usage, 1e-300)))) / math.log(len(usage))
+        metrics[USAGE] = collapse
     return metrics
 
 
@@ -225,7 +245,9 @@ def run(seed: int, out: Path, quick: bool) -> Report:
                     model_seed = int(rng.integers(2**31))
                     for name, make in methods(sizes["steps"], model_seed).items():
                         model = make().fit(targets, weights)
-                        metrics = evaluate(model, vmp, setting, test, np.random.default_rng(model_seed))
+                        metrics = evaluate(
+                            model, vmp, setting, test, np.random.default_rng(model_seed), targets
+                        )
                         results.setdefault((setting, name), []).append(metrics)
                         if repeat == 0:
                             examples.setdefault(setting, {"demos": paths, "sides": sides})[name] = _example(
@@ -256,6 +278,8 @@ def run(seed: int, out: Path, quick: bool) -> Report:
         "keep one of the two modes, the entropy MDN both); the figures give no rates.",
         f"MDNs: K = 3, DenseTrunk(40, 20), {sizes['steps']} Adam steps (lr 1e-3). GPR is used as a "
         "deterministic model (variance 0): its 5 samples are its mean, as in the thesis's fig. 4.1.",
+        "'raw units': queries and weights unstandardised, as in the thesis author's code. "
+        + _collapse_note(results),
         f"Run time {time.perf_counter() - start:.0f} s.",
     ]
     report.data = {
@@ -267,6 +291,24 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     }
     report.figure = plot(examples)
     return report
+
+
+def _collapse_note(results: dict[tuple[str, str], list[dict[str, float]]]) -> str:
+    """Which MDNs collapse in the multiple-models setting, in numbers."""
+    middle = f"success rate (most probable), |goal x| < {MIDDLE}"
+    parts = []
+    for name in ("MDN (NLL only)", RAW_NLL, RAW_ENTROPY):
+        runs = results[("models", name)]
+        imbalance = np.mean([r[USAGE] for r in runs])
+        parts.append(
+            f"{name}: imbalance {imbalance:.2f}, {np.mean([r[middle] for r in runs]):.2f} between the goals"
+        )
+    return (
+        "Multiple models: "
+        + "; ".join(parts)
+        + ". An imbalance near 1 is the thesis's model collapse: one component explains both models "
+        "and averages them between the goals (fig. 4.4 right)."
+    )
 
 
 def _example(

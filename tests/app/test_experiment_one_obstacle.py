@@ -10,8 +10,11 @@ import numpy as np
 
 from app.experiments.one_obstacle import (
     LEFT,
+    RAW_ENTROPY,
+    RAW_NLL,
     RIGHT,
     SETTINGS,
+    USAGE,
     clearance,
     make_demos,
     passing_side,
@@ -41,13 +44,16 @@ def test_quick_run_writes_results_and_plot(tmp_path: Path) -> None:
     assert (tmp_path / "plot.png").stat().st_size > 0
     assert results["name"] == "one-obstacle" and results["quick"] is True
     methods = {row["method"] for row in results["rows"]}
-    for name in ("GPR", "MDN (NLL only)", "MDN (entropy)"):
+    mdns = ("MDN (NLL only)", "MDN (entropy)", RAW_NLL, RAW_ENTROPY)
+    for name in ("GPR", *mdns):
         assert {f"{name}, multiple modes", f"{name}, multiple models"} <= methods
     for row in results["rows"]:
         assert math.isfinite(row["ours"]) and 0.0 <= row["ours"] <= 1.0
     recovered = [row for row in results["rows"] if row["metric"].startswith("modes recovered")]
-    assert len(recovered) == 3 and all(row["thesis"] is not None for row in recovered)
-    assert set(results["data"]["results"]) == {
-        f"{s}/{m}" for s in SETTINGS for m in ("GPR", "MDN (NLL only)", "MDN (entropy)")
-    }
+    assert len(recovered) == 5  # the thesis reads fig. 4.1/4.4 for its three models only
+    assert sum(row["thesis"] is not None for row in recovered) == 3
+    assert set(results["data"]["results"]) == {f"{s}/{m}" for s in SETTINGS for m in ("GPR", *mdns)}
+    usage = {row["method"] for row in results["rows"] if row["metric"] == USAGE}
+    assert usage == {f"{m}, multiple {s}" for s in SETTINGS for m in mdns}  # GPR has no components
+    assert any(note.startswith("'raw units'") and "imbalance" in note for note in report.notes)
     assert any("seeded script" in note and "not drawn by a person" in note for note in report.notes)
