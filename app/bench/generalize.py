@@ -30,7 +30,7 @@ from vmp.generalize.mdn import MDN
 from vmp.generalize.mdn_network import BranchTrunk
 from vmp.generalize.moe import MixtureOfExperts
 
-N_DEMOS, N_INPUTS, N_OUTPUTS, N_EVAL = 100, 10, 40, 100
+N_DEMOS, N_INPUTS, N_OUTPUTS, N_EVAL = 100, 10, 40, 1000  # N_EVAL as the experiment
 
 
 @dataclass(frozen=True)
@@ -74,7 +74,7 @@ def obstacle_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, Su
 
     Returns:
         Training queries (100, 10), their VMP weights (100, 40: 2-D, 20 kernels per dimension,
-        line elementary), 100 evaluation queries (100, 10), and the task's success check.
+        line elementary), 1000 evaluation queries (1000, 10), and the task's success check.
     """
     rng = np.random.default_rng(seed)
     world = ObstacleWorld()
@@ -111,7 +111,7 @@ def _cases(sizes: Sizes) -> list[Case]:
         return lambda: model.fit(q, w)
 
     fitted = MDN(trunk=trunk, n_steps=sizes.mdn_steps, seed=0).fit(q, w)
-    batch = np.tile(eval_q, (10, 1))  # (1000, 10)
+    batch = eval_q  # (1000, 10)
 
     def moe(em: str) -> Callable[[], object]:
         model = MixtureOfExperts(
