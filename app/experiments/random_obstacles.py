@@ -9,23 +9,21 @@ modes: left of, right of, or close to the start-goal line), not from a person as
 
 from __future__ import annotations
 
-import multiprocessing
-import os
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from functools import partial
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 
-from app.experiments.report import Report, progress
+from app.experiments.parallel import map_jobs
+from app.experiments.report import Report
 from vmp import VMP
-from vmp.datasets.obstacles import MODES, ObstacleCheck, ObstacleWorld, make_demos
+from vmp.datasets.obstacles import MODES, ObstacleCheck, ObstacleDemos, ObstacleWorld, make_demos
 from vmp.generalize.base import Generalizer
 from vmp.generalize.mdn import MDN
 from vmp.generalize.mdn_network import BranchTrunk
@@ -72,23 +70,36 @@ QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_ste
 MIXTURES = METHODS[:3]
 
 
-def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
-    # one branch per obstacle (sec. 4.4.2), one network for all three: the obstacles are
-    # interchangeable (test success 0.67 against 0.57 with three separate branches, 100 demos)
+def full_mdn(settings: Settings, seed: int, **options: Any) -> MDN:
+    """The MDN of sec. 4.4.2: K = 3, one shared branch per obstacle; ``options`` go to MDN."""
+    # one network for all three obstacles: they are interchangeable (test success 0.67 against
+    # 0.57 with three separate branches, 100 demos)
     trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=True)
-    mdn = partial(MDN, trunk=trunk, n_steps=settings.n_steps, seed=seed)
+    return MDN(trunk=trunk, n_steps=settings.n_steps, seed=seed, **options)
+
+
+def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
     return {
-        "MDN NLL": lambda: mdn(entropy_weight=0.0),
-        "MDN NLL+entropy": mdn,
-        FULL_MDN: mdn,  # fitted with the success check (see _score_set)
+        "MDN NLL": lambda: full_mdn(settings, seed, entropy_weight=0.0),
+        "MDN NLL+entropy": lambda: full_mdn(settings, seed),
+        FULL_MDN: lambda: full_mdn(settings, seed),  # fitted with the success check (see _score_set)
         "GPR": GaussianProcess,
         "SVR": SupportVectorRegression,
     }
 
 
 @dataclass(frozen=True)
-class _Task:
-    """Everything a worker needs, sent once per process."""
+class ObstacleTask:
+    """The data every training set of a run shares.
+
+    Attributes:
+        settings: Sizes of the run.
+        seed: The run's seed (models are seeded with seed + the set's index).
+        pool_q: (n_pool, 10) queries the training sets are drawn from.
+        pool_w: (n_pool, 2 n_kernels) their VMP weights.
+        test_q: (n_test, 10) held-out demonstrated tasks.
+        eval_q: (n_eval, 10) evaluation tasks of the failure buffer.
+    """
 
     settings: Settings
     seed: int
@@ -96,6 +107,40 @@ class _Task:
     pool_w: np.ndarray
     test_q: np.ndarray
     eval_q: np.ndarray
+
+    def check(self) -> ObstacleCheck:
+        """The task's success check for the run's VMP."""
+        return ObstacleCheck(VMP(2, n_kernels=self.settings.n_kernels, elementary="linear"), ObstacleWorld())
+
+    def score(self, model: Generalizer) -> tuple[float, float, np.ndarray]:
+        """Success of the most probable weights on the test tasks, the share some component mean
+        solves, and the most probable weights (n_test, D)."""
+        check = self.check()
+        mixture = model.predict(self.test_q)
+        best = mixture.most_probable()
+        solved = [check(self.test_q, mixture.means[:, k]) for k in range(mixture.n_components)]
+        return float(check(self.test_q, best).mean()), float(np.any(solved, axis=0).mean()), best
+
+
+def prepare(
+    settings: Settings, seed: int
+) -> tuple[ObstacleTask, ObstacleDemos, np.ndarray, np.random.Generator]:
+    """Demonstrations, weights and tasks of a run, and the generator that then draws the sets."""
+    world = ObstacleWorld()
+    rng = np.random.default_rng(seed)
+    demos = make_demos(world, settings.n_pool + settings.n_test, rng)
+    eval_queries = world.sample_queries(settings.n_eval, rng)
+    vmp = VMP(2, n_kernels=settings.n_kernels, elementary="linear")
+    weights = vmp.demo_weights(demos.as_demos())  # (M, 2 N)
+    task = ObstacleTask(
+        settings,
+        seed,
+        demos.queries[: settings.n_pool],
+        weights[: settings.n_pool],
+        demos.queries[settings.n_pool :],
+        eval_queries,
+    )
+    return task, demos, weights, rng
 
 
 @dataclass(frozen=True)
@@ -107,22 +152,10 @@ class _SetResult:
     examples: dict[str, np.ndarray]  # method -> (8, n_points, 2) trajectories of the first tasks
 
 
-_TASK: _Task | None = None
-
-
-def _init_worker(task: _Task) -> None:
-    global _TASK
-    _TASK = task
-    torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
-
-
-def _score_set(job: tuple[int, int, np.ndarray]) -> _SetResult:
+def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResult:
     """Fit every method on one training set (size, index, rows of the pool) and score it."""
-    assert _TASK is not None, "worker not initialised"
     size, index, rows = job
-    task, world = _TASK, ObstacleWorld()
-    vmp = VMP(2, n_kernels=task.settings.n_kernels, elementary="linear")
-    check = ObstacleCheck(vmp, world)
+    check = task.check()
     train_q, train_w = task.pool_q[rows], task.pool_w[rows]
     success = {NEAREST: float(check(task.test_q, _nearest(train_q, train_w, task.test_q)).mean())}
     any_mode, examples = {}, {}
@@ -133,12 +166,9 @@ def _score_set(job: tuple[int, int, np.ndarray]) -> _SetResult:
             model.fit(train_q, train_w, success_check=check, eval_queries=task.eval_q)
         else:
             model.fit(train_q, train_w)
-        mixture = model.predict(task.test_q)
-        best = mixture.most_probable()
-        success[name] = float(check(task.test_q, best).mean())
+        success[name], solved, best = task.score(model)
         if name in MIXTURES:
-            solved = [check(task.test_q, mixture.means[:, k]) for k in range(mixture.n_components)]
-            any_mode[name] = float(np.any(solved, axis=0).mean())
+            any_mode[name] = solved
         examples[name] = check.trajectories(task.test_q[:8], best[:8])
     return _SetResult(size, index, success, any_mode, examples)
 
@@ -149,27 +179,15 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
     ``settings`` replaces the sizes ``quick`` selects (e.g. another number of workers).
     """
     settings = settings or (QUICK if quick else FULL)
+    task, demos, weights, rng = prepare(settings, seed)
+    check = task.check()
     world = ObstacleWorld()
-    rng = np.random.default_rng(seed)
-    demos = make_demos(world, settings.n_pool + settings.n_test, rng)
-    eval_queries = world.sample_queries(settings.n_eval, rng)
-    vmp = VMP(2, n_kernels=settings.n_kernels, elementary="linear")
-    weights = vmp.demo_weights(demos.as_demos())  # (M, 2 N)
-    check = ObstacleCheck(vmp, world)
-    task = _Task(
-        settings,
-        seed,
-        demos.queries[: settings.n_pool],
-        weights[: settings.n_pool],
-        demos.queries[settings.n_pool :],
-        eval_queries,
-    )
     jobs = [
         (size, i, rng.choice(settings.n_pool, size, replace=False))
         for size in settings.sizes
         for i in range(settings.n_sets)
     ]
-    results = _run_jobs(task, jobs)
+    results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)")
     success = {
         size: {name: [r.success[name] for r in results if r.size == size] for name in (*METHODS, NEAREST)}
         for size in settings.sizes
@@ -219,29 +237,6 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
     last = max(results, key=lambda r: (r.size, r.index))
     report.figure = _figure(world, task.test_q[:8], last.examples, success)
     return report
-
-
-def _run_jobs(task: _Task, jobs: list[tuple[int, int, np.ndarray]]) -> list[_SetResult]:
-    """Score every training set, in ``task.settings.workers`` processes, with a progress bar."""
-    workers = task.settings.workers or os.cpu_count() or 1
-    results: list[_SetResult] = []
-    with progress("random obstacles (training sets)", len(jobs)) as advance:
-        if workers == 1:
-            threads = torch.get_num_threads()
-            _init_worker(task)
-            try:
-                for job in jobs:
-                    results.append(_score_set(job))
-                    advance()
-            finally:
-                torch.set_num_threads(threads)
-        else:
-            context = multiprocessing.get_context("spawn")
-            with context.Pool(min(workers, len(jobs)), initializer=_init_worker, initargs=(task,)) as pool:
-                for result in pool.imap_unordered(_score_set, jobs):
-                    results.append(result)
-                    advance()
-    return sorted(results, key=lambda r: (r.size, r.index))
 
 
 def _nearest(train_q: np.ndarray, train_w: np.ndarray, queries: np.ndarray) -> np.ndarray:

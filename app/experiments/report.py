@@ -24,6 +24,7 @@ EXPERIMENTS: dict[str, str] = {
     "polynomial": "polynomial",
     "one-obstacle": "one_obstacle",
     "random-obstacles": "random_obstacles",
+    "failure-ablation": "failure_ablation",
     "docking": "docking",
     "hit-ball": "hit_ball",
     "compliant-wiping": "compliant_wiping",
