@@ -15,16 +15,19 @@ By default the failure cost acts on the mixing coefficients only, in a bounded f
 (:func:`~vmp.generalize.mdn_costs.failure_cost`): at the evaluation queries, components whose
 means failed lose weight to those that did not, which is the thesis's "adjust the mixing
 coefficients output to select the mode which has the highest chance" (sec. 4.4.2). On random
-obstacles (100 demonstrations, 4 training sets) the share of tasks solved by the most probable
-mode rose from 0.53 (NLL + entropy) to 0.70 this way, while letting the cost push the means as
-well gave 0.62, and eq. 4.18 as printed (log form, pushing means, capped) 0.40:
-``failure_form="log", failure_moves_means=True`` selects the latter.
+obstacles (``vmp-studio experiment failure-ablation``: 4 training sets of 100 demonstrations)
+the most probable mode solved 0.53 of the held-out tasks without the failure cost, 0.70 with
+the default, 0.60 when the bounded cost also pushes the means, 0.05 with eq. 4.18 capped at
+3 sigma_neg and 0 with eq. 4.18 as printed (its push on the means has no bound).
+``failure_form="log", failure_moves_means=True`` selects eq. 4.18.
 
 Standardisation (default on): queries are z-scored per task parameter (they mix units, e.g.
 positions and angles); weights are centred per component and divided by one common scale (the
 RMS of the centred weights), so their relative sizes - and so the isotropic Sigma_neg - are kept
 and near-constant components are not blown up. The author's code used none (it scaled the
-hit-ball weights by 100); standardising makes one learning rate fit all tasks.
+hit-ball weights by 100); standardising makes one learning rate fit all tasks. In raw units
+the NLL-only MDN of ``vmp-studio experiment one-obstacle`` collapses onto one component (the
+thesis's model collapse); standardised, it does not.
 
 Example:
     >>> mdn = MDN(n_steps=3000, seed=0).fit(Q, W, success_check=check, eval_queries=Q_eval)
