@@ -4,7 +4,7 @@ All cases use 100 demonstrations of the random-obstacles task (thesis sec. 4.4.2
 seeded demonstrator of :mod:`vmp.datasets.obstacles`: queries of 10 numbers (3 obstacle centres,
 start, goal) and 2-D VMP weights of 20 kernels per dimension (40 numbers). The full MDN is the
 one of the experiment: K = 3, one branch per obstacle, entropy cost and failure cost fed by the
-task's success check on 100 evaluation queries every 100 steps. Medians are printed beside the
+task's success check on 1000 evaluation queries every 100 steps. Medians are printed beside the
 targets; nothing is asserted.
 """
 
