@@ -30,7 +30,11 @@ from vmp.generalize.mdn_network import BranchTrunk
 from vmp.generalize.regression import GaussianProcess, SupportVectorRegression
 
 FULL_MDN = "MDN NLL+entropy+failure"
-METHODS = ("MDN NLL", "MDN NLL+entropy", FULL_MDN, "GPR", "SVR")
+#: The full MDN with a ten times heavier failure cost (w_neg = 10; the thesis: 1).
+HEAVY_FAILURE = "MDN NLL+entropy+failure, w_neg = 10"
+METHODS = ("MDN NLL", "MDN NLL+entropy", FULL_MDN, HEAVY_FAILURE, "GPR", "SVR")
+#: The MDNs fitted with the task's success check.
+WITH_FAILURES = (FULL_MDN, HEAVY_FAILURE)
 #: The thesis's success rates (sec. 4.4.2): full MDN about 82 % / 85 %, GPR and SVR below 30 %.
 THESIS: dict[str, dict[int, float]] = {FULL_MDN: {100: 0.82, 300: 0.85}}
 _BELOW = 0.30
@@ -67,7 +71,7 @@ class Settings:
 FULL = Settings()
 QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40, workers=1)
 #: Methods whose K component means are also scored one by one (the best mode selection can do).
-MIXTURES = METHODS[:3]
+MIXTURES = METHODS[:4]
 
 
 def full_mdn(settings: Settings, seed: int, **options: Any) -> MDN:
@@ -83,6 +87,7 @@ def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer
         "MDN NLL": lambda: full_mdn(settings, seed, entropy_weight=0.0),
         "MDN NLL+entropy": lambda: full_mdn(settings, seed),
         FULL_MDN: lambda: full_mdn(settings, seed),  # fitted with the success check (see _score_set)
+        HEAVY_FAILURE: lambda: full_mdn(settings, seed, failure_weight=10.0),
         "GPR": GaussianProcess,
         "SVR": SupportVectorRegression,
     }
@@ -161,7 +166,7 @@ def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResu
     any_mode, examples = {}, {}
     for name, build in _models(task.settings, task.seed + index).items():
         model = build()
-        if name == FULL_MDN:
+        if name in WITH_FAILURES:
             assert isinstance(model, MDN)
             model.fit(train_q, train_w, success_check=check, eval_queries=task.eval_q)
         else:
@@ -252,11 +257,14 @@ def _gap_notes(
     """What the failure cost adds, by how much the full MDN misses the thesis, and why we think so."""
     notes = []
     for size in success:
-        full, entropy = (float(np.mean(success[size][name])) for name in (FULL_MDN, "MDN NLL+entropy"))
+        full, heavy, entropy = (
+            float(np.mean(success[size][name])) for name in (FULL_MDN, HEAVY_FAILURE, "MDN NLL+entropy")
+        )
         reachable = float(np.mean(any_mode[size][FULL_MDN]))
         line = (
             f"{size} demos: the failure cost takes the most probable mode from {entropy:.2f} (NLL+entropy) "
-            f"to {full:.2f}; one of the full MDN's K modes solves {reachable:.2f} of the tasks."
+            f"to {full:.2f} (w_neg = 1, the thesis's) and {heavy:.2f} (w_neg = 10); one of the full MDN's "
+            f"K modes solves {reachable:.2f} of the tasks."
         )
         thesis = THESIS[FULL_MDN].get(size)
         if thesis is not None and full < thesis:
@@ -273,6 +281,16 @@ def _gap_notes(
     return notes
 
 
+_SHORT = {
+    "MDN NLL": "NLL",
+    "MDN NLL+entropy": "+entropy",
+    FULL_MDN: "+failure",
+    HEAVY_FAILURE: "+failure x10",
+    "GPR": "GPR",
+    "SVR": "SVR",
+}
+
+
 def _figure(
     world: ObstacleWorld,
     queries: np.ndarray,
@@ -283,13 +301,15 @@ def _figure(
     figure = plt.figure(figsize=(15, 6.5))
     grid = figure.add_gridspec(2, 6)
     colours = dict(
-        zip(METHODS, ("tab:orange", "tab:green", "tab:red", "tab:blue", "tab:purple"), strict=True)
+        zip(
+            METHODS,
+            ("tab:orange", "tab:green", "tab:red", "tab:brown", "tab:blue", "tab:purple"),
+            strict=True,
+        )
     )
     for row, size in enumerate(sorted(success)):
         axis = figure.add_subplot(grid[row, :2])
-        axis.boxplot(
-            [success[size][name] for name in METHODS], tick_labels=[m.replace("MDN ", "") for m in METHODS]
-        )
+        axis.boxplot([success[size][name] for name in METHODS], tick_labels=[_SHORT[m] for m in METHODS])
         if size in THESIS[FULL_MDN]:
             axis.axhline(THESIS[FULL_MDN][size], color="tab:red", ls="--", lw=1, label="thesis, full MDN")
         axis.axhline(_BELOW, color="grey", ls=":", lw=1, label="thesis, GPR/SVR below")
