@@ -63,7 +63,7 @@ def _fit_variant(task: ObstacleTask, job: tuple[str, int, np.ndarray]) -> _Resul
     if options is None:
         model.fit(train_q, train_w)
     else:
-        model.fit(train_q, train_w, success_check=task.check(), eval_queries=task.eval_q)
+        model.fit(train_q, train_w, success_check=task.check, eval_queries=task.eval_q)
     success, solved, _ = task.score(model)
     return _Result(variant, index, success, solved)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -113,14 +114,15 @@ class ObstacleTask:
     test_q: np.ndarray
     eval_q: np.ndarray
 
+    @cached_property
     def check(self) -> ObstacleCheck:
-        """The task's success check for the run's VMP."""
+        """The task's success check for the run's VMP (built once per process)."""
         return ObstacleCheck(VMP(2, n_kernels=self.settings.n_kernels, elementary="linear"), ObstacleWorld())
 
     def score(self, model: Generalizer) -> tuple[float, float, np.ndarray]:
         """Success of the most probable weights on the test tasks, the share some component mean
         solves, and the most probable weights (n_test, D)."""
-        check = self.check()
+        check = self.check
         mixture = model.predict(self.test_q)
         best = mixture.most_probable()
         solved = [check(self.test_q, mixture.means[:, k]) for k in range(mixture.n_components)]
@@ -160,7 +162,7 @@ class _SetResult:
 def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResult:
     """Fit every method on one training set (size, index, rows of the pool) and score it."""
     size, index, rows = job
-    check = task.check()
+    check = task.check
     train_q, train_w = task.pool_q[rows], task.pool_w[rows]
     success = {NEAREST: float(check(task.test_q, _nearest(train_q, train_w, task.test_q)).mean())}
     any_mode, examples = {}, {}
@@ -185,7 +187,7 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
     """
     settings = settings or (QUICK if quick else FULL)
     task, demos, weights, rng = prepare(settings, seed)
-    check = task.check()
+    check = task.check
     world = ObstacleWorld()
     jobs = [
         (size, i, rng.choice(settings.n_pool, size, replace=False))
