@@ -21,8 +21,9 @@ from sqlalchemy.ext.mutable import MutableDict, MutableList
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
-SCHEMA_VERSION = 1
-"""Version of the tables below; a database of another version is refused, not migrated."""
+SCHEMA_VERSION = 2
+"""Version of the tables below. Version 1 lacked AUTOINCREMENT (SQLite could hand a deleted row's id
+to a new row); :mod:`app.store.migrations` upgrades it, any other version is refused."""
 
 _JSON_DICT = MutableDict.as_mutable(JSON(none_as_null=True))  # None is SQL NULL, not "null"
 _JSON_LIST = MutableList.as_mutable(JSON(none_as_null=True))
@@ -53,6 +54,9 @@ class UTCDateTime(TypeDecorator[datetime]):
         return None if value is None else value.replace(tzinfo=timezone.utc)
 
 
+_NEVER_REUSE_IDS = {"sqlite_autoincrement": True}  # ids of deleted rows are never handed out again
+
+
 class Base(DeclarativeBase):
     """Declarative base of all studio tables."""
 
@@ -78,6 +82,7 @@ class Skill(Base):
     """
 
     __tablename__ = "skills"
+    __table_args__ = _NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(unique=True)
@@ -115,6 +120,7 @@ class Demonstration(Base):
     """
 
     __tablename__ = "demonstrations"
+    __table_args__ = _NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(primary_key=True)
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), index=True)
@@ -137,7 +143,7 @@ class ViaPoint(Base):
     """
 
     __tablename__ = "via_points"
-    __table_args__ = (UniqueConstraint("skill_id", "phase"),)
+    __table_args__ = (UniqueConstraint("skill_id", "phase"), _NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), index=True)
@@ -156,12 +162,13 @@ class ViaPoint(Base):
 class ViaPointRevision(Base):
     """The full via-point list of a skill after one change, for undo and redo.
 
-    ``points`` holds one dict per via-point with the :class:`ViaPoint` columns except ids and
-    timestamps (phase, position, orientation, sigmas, mode, source).
+    ``points`` holds one dict per via-point with its ``id`` and the :class:`ViaPoint` columns
+    except timestamps (phase, position, orientation, sigmas, mode, source), so undo and redo
+    restore every point under its own id. Revisions written by schema version 1 have no ``id``.
     """
 
     __tablename__ = "via_point_revisions"
-    __table_args__ = (UniqueConstraint("skill_id", "number"),)
+    __table_args__ = (UniqueConstraint("skill_id", "number"), _NEVER_REUSE_IDS)
 
     id: Mapped[int] = mapped_column(primary_key=True)
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"))
@@ -180,6 +187,7 @@ class Generalizer(Base):
     """
 
     __tablename__ = "generalizers"
+    __table_args__ = _NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(primary_key=True)
     name: Mapped[str] = mapped_column(unique=True)
@@ -206,6 +214,7 @@ class Execution(Base):
     """
 
     __tablename__ = "executions"
+    __table_args__ = _NEVER_REUSE_IDS
 
     id: Mapped[int] = mapped_column(primary_key=True)
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"), index=True)

@@ -1,0 +1,151 @@
+"""What opening a store checks and repairs: the file lock, damage, old schemas, interrupted work."""
+
+from __future__ import annotations
+
+import sqlite3
+from pathlib import Path
+
+import numpy as np
+import pytest
+from sqlalchemy import select
+from sqlalchemy.dialects import sqlite
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.schema import CreateIndex, CreateTable
+
+from app.store import (
+    INTERRUPTED,
+    INTERRUPTED_EXECUTION,
+    Base,
+    Execution,
+    Generalizer,
+    Skill,
+    Store,
+    StoreError,
+    ViaPoint,
+    lock_path,
+    to_npy,
+)
+
+
+def new_skill(store: Store, name: str) -> int:
+    with store.transaction() as session:
+        skill = Skill(name=name, kind="position", config={"n_dims": 2})
+        session.add(skill)
+        session.flush()
+        return skill.id
+
+
+def test_a_second_store_on_the_same_file_is_refused_until_the_first_closes(tmp_path: Path) -> None:
+    path = tmp_path / "studio.sqlite3"
+    first = Store(path)
+    with pytest.raises(StoreError, match="in use by another VMP Studio server") as refused:
+        Store(path)
+    assert str(lock_path(path)) in str(refused.value) and "--db" in str(refused.value)
+    first.close()
+    with Store(path) as second:
+        assert new_skill(second, "after") == 1
+
+
+def test_ids_of_deleted_rows_are_never_reused(tmp_path: Path) -> None:
+    with Store(tmp_path / "s.sqlite3") as store:
+        first, second = new_skill(store, "a"), new_skill(store, "b")
+        with store.transaction() as session:
+            session.delete(session.get(Skill, second))
+        assert (first, second, new_skill(store, "c")) == (1, 2, 3)
+
+
+def write_version_1(path: Path) -> None:
+    """A database as schema version 1 wrote it: the same tables without AUTOINCREMENT."""
+    with sqlite3.connect(path) as connection:
+        for table in Base.metadata.sorted_tables:
+            ddl = str(CreateTable(table).compile(dialect=sqlite.dialect()))
+            connection.execute(ddl.replace(" AUTOINCREMENT", ""))
+            for index in table.indexes:
+                connection.execute(str(CreateIndex(index).compile(dialect=sqlite.dialect())))
+        connection.execute("INSERT INTO schema_info VALUES ('version', '1')")
+        for skill_id, name in ((1, "kept"), (2, "deleted")):
+            connection.execute(
+                "INSERT INTO skills (id, name, kind, config, revision, created_at, updated_at) "
+                "VALUES (?, ?, 'position', '{}', 0, '2026-01-01', '2026-01-01')",
+                (skill_id, name),
+            )
+        connection.execute(
+            "INSERT INTO via_points (skill_id, phase, position, position_sigma, orientation_sigma, mode, "
+            "source, created_at) VALUES (1, 0.5, '[0.1, 0.2]', 0, 0, 'auto', 'api', '2026-01-01')"
+        )
+        connection.execute("DELETE FROM skills WHERE id = 2")
+    connection.close()
+
+
+def test_a_version_1_database_is_upgraded_keeping_rows_and_ids(tmp_path: Path) -> None:
+    path = tmp_path / "v1.sqlite3"
+    write_version_1(path)
+    with Store(path) as store:
+        with store.read() as session:
+            assert [(s.id, s.name) for s in session.scalars(select(Skill))] == [(1, "kept")]
+            assert [(p.skill_id, p.phase, p.position) for p in session.scalars(select(ViaPoint))] == [
+                (1, 0.5, [0.1, 0.2])
+            ]
+        # Ids deleted under version 1 left no trace, but from now on none is handed out again.
+        assert new_skill(store, "new") == 2
+        with store.transaction() as session:
+            session.delete(session.get(Skill, 2))
+        assert new_skill(store, "newer") == 3
+        with store.transaction() as session:
+            session.delete(session.get(Skill, 1))  # the foreign keys point at the new tables
+        with store.read() as session:
+            assert session.scalars(select(ViaPoint)).all() == []
+
+
+def test_a_damaged_file_is_refused_naming_it(tmp_path: Path) -> None:
+    path = tmp_path / "damaged.sqlite3"
+    with Store(path) as store, store.transaction() as session:
+        for index in range(300):
+            skill = Skill(name=f"skill-{index:04d}", kind="position", config={"n": index})
+            session.add(skill)
+    with sqlite3.connect(path) as connection:
+        page_size, pages = (
+            connection.execute(f"PRAGMA {name}").fetchone()[0] for name in ("page_size", "page_count")
+        )
+    connection.close()
+    assert pages > 4
+    with path.open("r+b") as file:  # scribble over every page after the schema's
+        file.seek(2 * page_size)
+        file.write(np.random.default_rng(0).integers(0, 256, (pages - 2) * page_size, np.uint8).tobytes())
+    with pytest.raises(StoreError, match=f"the database {path} is damaged|cannot open the database {path}"):
+        Store(path)
+    Store(tmp_path / "other.sqlite3").close()  # the refused store released its lock and connections
+
+
+def test_work_left_running_by_a_stopped_server_is_marked_failed(tmp_path: Path) -> None:
+    path = tmp_path / "s.sqlite3"
+    with Store(path) as store, store.transaction() as session:
+        skill = Skill(name="reach", kind="position", config={})
+        skill.generalizers.append(Generalizer(name="g", kind="gpr", parameter_names=["x"], config={}))
+        skill.generalizers[0].status = "training"
+        skill.generalizers.append(Generalizer(name="done", kind="gpr", parameter_names=["x"], config={}))
+        skill.generalizers[1].status = "trained"
+        skill.executions.append(Execution(kind="play", outcome="running", details={"speed": 1.0}))
+        session.add(skill)
+    with Store(path) as store, store.read() as session:
+        statuses = {g.name: (g.status, g.error) for g in session.scalars(select(Generalizer))}
+        assert statuses == {"g": ("failed", INTERRUPTED), "done": ("trained", None)}
+        execution = session.scalars(select(Execution)).one()
+        assert execution.outcome == "failure" and execution.finished_at is not None
+        assert execution.details == {"speed": 1.0, "error": INTERRUPTED_EXECUTION}
+
+
+def test_a_full_disk_fails_the_write_and_keeps_every_acknowledged_one(tmp_path: Path) -> None:
+    acknowledged = []
+    with Store(tmp_path / "s.sqlite3", max_bytes=256 * 1024) as store:
+        with pytest.raises(OperationalError, match="database or disk is full"):
+            for index in range(1000):
+                with store.transaction() as session:
+                    skill = Skill(name=f"s{index}", kind="position", config={})
+                    session.add(skill)
+                    session.flush()
+                    skill.params = {"blob": to_npy(np.zeros(1000)).hex()}
+                acknowledged.append(f"s{index}")
+        assert len(acknowledged) > 5
+    with Store(tmp_path / "s.sqlite3") as store, store.read() as session:
+        assert session.scalars(select(Skill.name).order_by(Skill.id)).all() == acknowledged
