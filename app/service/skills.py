@@ -36,6 +36,9 @@ from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, f
 from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
 
+#: A via-point's id (None: not stored yet) and its values.
+Keyed = tuple[int | None, ViaPointRecord]
+
 #: Largest demonstration accepted, in samples.
 MAX_DEMO_STEPS = 100_000
 
@@ -268,8 +271,8 @@ class Skills:
     def add_via_point(self, skill_id: int, record: ViaPointRecord) -> dict[str, Any]:
         """Add (or replace at the same phase) a via-point; re-plans and stores it."""
 
-        def change(records: list[ViaPointRecord]) -> list[ViaPointRecord]:
-            return [r for r in records if r.phase != record.phase] + [record]
+        def change(points: list[Keyed]) -> list[Keyed]:
+            return [(i, r) for i, r in points if r.phase != record.phase] + [(None, record)]
 
         rows = self._change(skill_id, change)
         return next(_via_point_view(row) for row in rows if row.phase == record.phase)
@@ -278,26 +281,27 @@ class Skills:
         """Change fields of a stored via-point (phase, position, orientation, tolerances, mode)."""
         holder: dict[str, float] = {}
 
-        def change(records: list[ViaPointRecord], ids: list[int]) -> list[ViaPointRecord]:
-            if via_point_id not in ids:
+        def change(points: list[Keyed]) -> list[Keyed]:
+            stored = dict(points)
+            if via_point_id not in stored:
                 raise NotFoundError(f"skill {skill_id} has no via-point with id {via_point_id}")
-            index = ids.index(via_point_id)
-            moved = records[index].moved(**changes)
+            moved = stored[via_point_id].moved(**changes)
             holder["phase"] = moved.phase
-            return [r for i, r in enumerate(records) if i != index and r.phase != moved.phase] + [moved]
+            kept = [(i, r) for i, r in points if i != via_point_id and r.phase != moved.phase]
+            return [*kept, (via_point_id, moved)]
 
-        rows = self._change(skill_id, change, with_ids=True)
+        rows = self._change(skill_id, change)
         return next(_via_point_view(row) for row in rows if row.phase == holder["phase"])
 
     def delete_via_point(self, skill_id: int, via_point_id: int) -> None:
         """Delete a stored via-point; the skill re-plans without it."""
 
-        def change(records: list[ViaPointRecord], ids: list[int]) -> list[ViaPointRecord]:
-            if via_point_id not in ids:
+        def change(points: list[Keyed]) -> list[Keyed]:
+            if via_point_id not in dict(points):
                 raise NotFoundError(f"skill {skill_id} has no via-point with id {via_point_id}")
-            return [r for i, r in zip(ids, records, strict=True) if i != via_point_id]
+            return [(i, r) for i, r in points if i != via_point_id]
 
-        self._change(skill_id, change, with_ids=True)
+        self._change(skill_id, change)
 
     def undo(self, skill_id: int) -> list[dict[str, Any]]:
         """Return the via-points to the state before the last change (ConflictError if none)."""
@@ -366,17 +370,14 @@ class Skills:
             self._models.pop(-skill_id, None)
 
     # ------------------------------------------------------------------ internals
-    def _change(
-        self, skill_id: int, change: Callable[..., list[ViaPointRecord]], with_ids: bool = False
-    ) -> list[ViaPoint]:
-        """Apply ``change`` to the via-point list in one transaction, as a new revision."""
+    def _change(self, skill_id: int, change: Callable[[list[Keyed]], list[Keyed]]) -> list[ViaPoint]:
+        """Apply ``change`` to the (id, record) list in one transaction, as a new revision."""
         with self._lock:
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
-                records = [_record(row) for row in skill.via_points]
-                ids = [row.id for row in skill.via_points]
-                new = change(records, ids) if with_ids else change(records)
-                rows, model = self._replace(session, skill, new)
+                rows, model = self._replace(
+                    session, skill, change([(r.id, _record(r)) for r in skill.via_points])
+                )
                 session.execute(
                     delete(ViaPointRevision).where(
                         ViaPointRevision.skill_id == skill_id, ViaPointRevision.number > skill.revision
@@ -385,7 +386,7 @@ class Skills:
                 skill.revision += 1
                 session.add(
                     ViaPointRevision(
-                        skill_id=skill_id, number=skill.revision, points=[r.to_dict() for r in new]
+                        skill_id=skill_id, number=skill.revision, points=[_via_point_view(r) for r in rows]
                     )
                 )
             self._cache(skill_id, model)
@@ -407,21 +408,45 @@ class Skills:
             del self._trajectories[key]
 
     def _replace(
-        self, session: Session, skill: Skill, records: list[ViaPointRecord]
+        self, session: Session, skill: Skill, points: Sequence[Keyed]
     ) -> tuple[list[ViaPoint], Model | None]:
-        """Validate ``records`` on a fresh model, then make them the skill's stored via-points."""
+        """Validate ``points`` on a fresh model, then make them the skill's stored via-points.
+
+        Ids stay with their via-point for its whole life: a point with the id of a stored row
+        updates that row in place, one whose row is gone (undo of a deletion) is stored again
+        under its old id, one without id (None) gets a new id, and stored rows not named are
+        deleted.
+
+        Returns:
+            The stored rows of ``points``, in their order, and the model with them (None when
+            the skill is not fitted).
+        """
         config = SkillConfig.from_dict(skill.config)
-        for record in records:
+        for _, record in points:
             check_record(config, record)
         model = None
         if skill.params is not None:
             model = model_from_params(config, skill.params)
-            apply_via_points(model, sorted(records, key=lambda r: -r.phase))
-        for row in list(skill.via_points):
-            session.delete(row)
+            apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
+        stored = {row.id: row for row in skill.via_points}
+        named = {i for i, _ in points if i is not None}
+        for row in stored.values():
+            if row.id not in named:
+                session.delete(row)
+        # (skill, phase) is unique row by row: park moved rows on free phases (< 0) first.
+        for i, record in points:
+            if i in stored and stored[i].phase != record.phase:
+                stored[i].phase = -float(i)
         session.flush()
-        rows = [ViaPoint(skill_id=skill.id, **r.to_dict()) for r in records]
-        session.add_all(rows)
+        rows = []
+        for i, record in points:
+            row = stored.get(i) if i is not None else None
+            if row is None:
+                row = ViaPoint(id=i, skill_id=skill.id)
+                session.add(row)
+            for name, value in record.to_dict().items():
+                setattr(row, name, value)
+            rows.append(row)
         session.flush()
         session.refresh(skill)
         return rows, model
@@ -433,7 +458,7 @@ class Skills:
                 target = skill.revision + step
                 if target < 0:
                     raise ConflictError("nothing to undo")
-                points: list[dict[str, Any]] = []
+                points: list[Keyed] = []
                 if target > 0:
                     revision = session.scalar(
                         select(ViaPointRevision).where(
@@ -442,8 +467,9 @@ class Skills:
                     )
                     if revision is None:
                         raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
-                    points = list(revision.points)
-                rows, model = self._replace(session, skill, [ViaPointRecord.from_dict(p) for p in points])
+                    # Revisions of schema version 1 hold no ids: those points get new ones.
+                    points = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in revision.points]
+                rows, model = self._replace(session, skill, points)
                 skill.revision = target
                 views = [_via_point_view(row) for row in sorted(rows, key=lambda r: -r.phase)]
             self._cache(skill_id, model)
