@@ -16,6 +16,7 @@ from fastapi import FastAPI, Request, Response
 from fastapi.staticfiles import StaticFiles
 
 from app.api import install_error_handlers, router
+from app.api.limits import BodyLimit
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.settings import Settings
@@ -38,7 +39,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # bounds how long a drag or a request waits for it.
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
-        store = Store(settings.db)
+        store = Store(settings.db, max_bytes=settings.db_max_bytes)
         studio = Studio(store, scene=settings.scene, realtime=settings.realtime, simulate=settings.simulate)
         front = None
         try:
@@ -77,6 +78,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         response.headers["Server-Timing"] = f"app;dur={1e3 * (time.perf_counter() - start):.3f}"
         return response
 
+    app.add_middleware(
+        BodyLimit, max_body_bytes=settings.max_body_bytes, max_upload_bytes=settings.max_upload_bytes
+    )  # outermost: no other layer sees an oversized body
     install_error_handlers(app)
     app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")

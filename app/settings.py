@@ -37,7 +37,12 @@ class Settings(BaseModel):
         train_examples: Train the seeded hit-ball generalizer (a background job of ~10-30 s).
         realtime: Pace the simulation to the wall clock.
         simulate: Run the live simulation.
-        max_upload_bytes: Largest demonstration upload accepted.
+        max_body_bytes: Largest JSON request body in bytes (every route; 413 above it).
+        max_upload_bytes: Largest request body of another content type in bytes (demonstration
+            file uploads; 413 above it).
+        db_max_bytes: Largest size of the store's file in bytes (None: what the disk allows);
+            a write beyond it is answered 507, like one on a full disk.
+        expose_viser: Allow a 3D-studio host off loopback (it has no authentication).
     """
 
     host: str = "127.0.0.1"
@@ -51,13 +56,22 @@ class Settings(BaseModel):
     train_examples: bool = True
     realtime: bool = True
     simulate: bool = True
+    max_body_bytes: int = Field(8 * 1024 * 1024, ge=1)
     max_upload_bytes: int = Field(8 * 1024 * 1024, ge=1)
+    db_max_bytes: int | None = Field(None, ge=64 * 1024)
+    expose_viser: bool = False
 
     @model_validator(mode="after")
-    def _token_off_loopback(self) -> Settings:
+    def _off_loopback_needs_consent(self) -> Settings:
         if not is_loopback(self.host) and not self.token:
             raise ValueError(
                 f"--host {self.host} is reachable from other machines: pass --token SECRET, "
                 "and every REST call must then send 'Authorization: Bearer SECRET'"
+            )
+        if self.viser_port is not None and not is_loopback(self.viser_host) and not self.expose_viser:
+            raise ValueError(
+                f"--viser-host {self.viser_host} is reachable from other machines, and the 3D studio "
+                "has no authentication (anyone who reaches it can edit skills): keep it on loopback and "
+                "use an SSH tunnel, or pass --expose-viser to accept that"
             )
         return self
