@@ -2,15 +2,44 @@
 
 from __future__ import annotations
 
+import os
+from collections.abc import Mapping
 from importlib import import_module
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
-app = typer.Typer(help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.")
+from app.experiments.report import EXPERIMENTS
 
-BENCHMARKS = ("engine", "generalize", "sim", "studio")
+app = typer.Typer(
+    help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.",
+    rich_markup_mode="markdown",
+)
+
+#: Benchmark name -> what it measures (each is ``app.bench.<name>.run``).
+BENCHMARKS: dict[str, str] = {
+    "engine": "fit, generate, condition and sample: our VMP against ProMP/DMP peers and the numpy floor",
+    "generalize": "MDN training time and query latency, LOO-EM against plain EM",
+    "sim": "real-time factor of the two-arm humanoid under task-space IK, and rollout rate",
+    "studio": "drag-to-redraw time, REST generate latency and throughput, memory of a live studio",
+}
+
+#: Environment variable holding the REST bearer token (read when neither option gives one).
+TOKEN_ENV = "VMP_STUDIO_TOKEN"
+
+
+def choices(summaries: Mapping[str, str]) -> str:
+    """A markdown list of ``name: summary`` lines (just the name where the summary is empty)."""
+    return "\n".join(
+        f"* {name}: {summary}" if summary else f"* {name}" for name, summary in summaries.items()
+    )
+
+
+def experiment_summaries() -> dict[str, str]:
+    """Every experiment's name and one-line summary."""
+    # MERGE: EXPERIMENTS' values become Experiment(module, summary); drop the getattr then.
+    return {name: getattr(value, "summary", "") for name, value in EXPERIMENTS.items()}
 
 
 @app.callback()
@@ -18,27 +47,29 @@ def _root() -> None:
     """Teach, correct and generalise movement primitives."""
 
 
-@app.command()
+@app.command(epilog="Benchmarks:\n\n" + choices(BENCHMARKS))
 def bench(
-    name: Annotated[str, typer.Argument(help=f"Benchmark to run: {', '.join(BENCHMARKS)}.")] = "engine",
+    name: Annotated[
+        str, typer.Argument(metavar="BENCHMARK", help="Benchmark to run (listed below).")
+    ] = "engine",
     repeats: Annotated[int, typer.Option(min=3, help="Timed repetitions per case (medians).")] = 15,
     quick: Annotated[bool, typer.Option(help="Small sizes, for a smoke test.")] = False,
 ) -> None:
     """Time the engine against peers and baselines measured in the same run; prints medians and ratios."""
     if name not in BENCHMARKS:
-        raise typer.BadParameter(f"unknown benchmark {name!r}; choose one of {list(BENCHMARKS)}")
+        raise typer.BadParameter(f"unknown benchmark {name!r}; choose one of {sorted(BENCHMARKS)}")
     import_module(f"app.bench.{name}").run(repeats=repeats, quick=quick)
 
 
-@app.command()
+@app.command(epilog="Experiments:\n\n" + choices(experiment_summaries()))
 def experiment(
-    name: Annotated[str, typer.Argument(help="Experiment to run.")],
+    name: Annotated[str, typer.Argument(metavar="EXPERIMENT", help="Experiment to run (listed below).")],
     seed: Annotated[int, typer.Option(help="Seed of the demonstration generators and learners.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Directory for results.json and plot.png.")] = None,
     quick: Annotated[bool, typer.Option(help="A small version (used by the tests).")] = False,
 ) -> None:
     """Reproduce one of the thesis's experiments; prints a table beside the thesis's figures."""
-    from app.experiments.report import EXPERIMENTS, run_experiment
+    from app.experiments.report import run_experiment
 
     if name not in EXPERIMENTS:
         raise typer.BadParameter(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
@@ -47,21 +78,41 @@ def experiment(
 
 @app.command()
 def serve(
-    host: Annotated[str, typer.Option(help="REST host; off loopback it needs --token.")] = "127.0.0.1",
+    host: Annotated[str, typer.Option(help="REST host; off loopback it needs a token.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="REST port (landing page, /docs, /api).")] = 8000,
     viser_host: Annotated[
         str,
-        typer.Option(help="3D studio host. viser has no authentication: keep loopback, use an SSH tunnel."),
+        typer.Option(
+            help="3D studio host. viser has no authentication: keep loopback and use an SSH tunnel; "
+            "any other host needs --expose-viser."
+        ),
     ] = "127.0.0.1",
     viser_port: Annotated[int, typer.Option(help="3D studio port.")] = 8080,
+    expose_viser: Annotated[
+        bool,
+        typer.Option(
+            "--expose-viser",
+            help="Allow --viser-host off loopback: anyone who reaches that port can edit skills.",
+        ),
+    ] = False,
     db: Annotated[
         Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
     ] = None,
     scene: Annotated[
-        str, typer.Option(help="Scene at start: a name in scenes/humanoid or an MJCF path.")
+        str, typer.Option(help="Scene at start: a name in the bundled humanoid scenes or an MJCF path.")
     ] = "reach",
+    token_file: Annotated[
+        Path | None,
+        typer.Option(
+            help=f"File holding the bearer token every REST call must send (first line). Without it "
+            f"and --token, the token is read from the environment variable {TOKEN_ENV}, if set."
+        ),
+    ] = None,
     token: Annotated[
-        str | None, typer.Option(envvar="VMP_STUDIO_TOKEN", help="Bearer token of every REST call.")
+        str | None,
+        typer.Option(
+            help="Deprecated: the token shows in the process list; use --token-file or the environment."
+        ),
     ] = None,
     seed: Annotated[bool, typer.Option(help="Seed an empty store with the example skills.")] = True,
     train_examples: Annotated[
@@ -71,26 +122,70 @@ def serve(
     """Run the studio: REST API, 3D studio (viser) and the live MuJoCo simulation, in one process."""
     import logging
 
-    import uvicorn
     from pydantic import ValidationError
 
-    from app.main import create_app
     from app.settings import Settings
+    from app.store import Store, StoreError
 
+    secret = read_token(token, token_file, os.environ)
     options = {"host": host, "port": port, "viser_host": viser_host, "viser_port": viser_port, "scene": scene}
-    options.update({"token": token, "seed_examples": seed, "train_examples": train_examples})
+    options.update({"token": secret, "seed_examples": seed, "train_examples": train_examples})
+    options["expose_viser"] = expose_viser
     if db is not None:
         options["db"] = db
     try:
         settings = Settings(**options)
     except ValidationError as error:
         raise typer.BadParameter("; ".join(e["msg"] for e in error.errors())) from error
+    try:  # before the slow imports: a file in use or damaged is reported at once (the app checks again)
+        Store(settings.db, max_bytes=settings.db_max_bytes).close()
+    except StoreError as error:
+        typer.secho(f"cannot start: {error}", err=True, fg="red")
+        raise typer.Exit(1) from error
+    import uvicorn
+
+    from app.main import create_app
+
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if expose_viser:
+        typer.secho(
+            f"WARNING: the 3D studio listens on {viser_host}:{viser_port} without authentication; "
+            "anyone who can reach it can view and edit every skill",
+            err=True,
+            fg="yellow",
+        )
     typer.echo(
         f"VMP Studio: http://{host}:{port}  (API docs /docs), 3D studio http://{viser_host}:{viser_port}"
     )
     typer.echo(f"skill store: {settings.db}")
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+
+
+def read_token(flag: str | None, path: Path | None, environ: Mapping[str, str]) -> str | None:
+    """The REST token from ``--token`` (deprecated, with a warning), ``--token-file`` or the environment.
+
+    Raises:
+        typer.BadParameter: If both options are given, or the file is unreadable or empty.
+    """
+    if flag is not None and path is not None:
+        raise typer.BadParameter("give the token once: --token-file or --token, not both")
+    if flag is not None:
+        typer.secho(
+            f"WARNING: --token is deprecated: other users see it in the process list; "
+            f"use --token-file PATH or the environment variable {TOKEN_ENV}",
+            err=True,
+            fg="yellow",
+        )
+        return flag
+    if path is None:
+        return environ.get(TOKEN_ENV) or None
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as error:
+        raise typer.BadParameter(f"cannot read the token file {path}: {error.strerror}") from error
+    if not lines or not lines[0].strip():
+        raise typer.BadParameter(f"the token file {path} is empty: put the token on its first line")
+    return lines[0].strip()
 
 
 def main() -> None:

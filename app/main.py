@@ -20,7 +20,7 @@ from app.api.limits import BodyLimit
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.settings import Settings
-from app.store import Store
+from app.store import Store, StoreError
 
 logger = logging.getLogger(__name__)
 
@@ -35,11 +35,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        try:
+            store = Store(settings.db, max_bytes=settings.db_max_bytes)
+        except StoreError as error:  # in use by another server, damaged, of another program
+            logger.error("cannot start: %s", error)
+            raise
         # The simulation thread holds the GIL between ticks; a 1 ms switch interval (default 5 ms)
         # bounds how long a drag or a request waits for it.
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
-        store = Store(settings.db, max_bytes=settings.db_max_bytes)
         studio = Studio(store, scene=settings.scene, realtime=settings.realtime, simulate=settings.simulate)
         front = None
         try:

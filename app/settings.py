@@ -65,8 +65,9 @@ class Settings(BaseModel):
     def _off_loopback_needs_consent(self) -> Settings:
         if not is_loopback(self.host) and not self.token:
             raise ValueError(
-                f"--host {self.host} is reachable from other machines: pass --token SECRET, "
-                "and every REST call must then send 'Authorization: Bearer SECRET'"
+                f"--host {self.host} is reachable from other machines: give a token with --token-file "
+                "PATH (or the environment variable VMP_STUDIO_TOKEN), and every REST call must then "
+                "send 'Authorization: Bearer <token>'"
             )
         if self.viser_port is not None and not is_loopback(self.viser_host) and not self.expose_viser:
             raise ValueError(

@@ -63,3 +63,16 @@ def test_skills_and_via_points_survive_sigkill_and_ctrl_c_frees_both_ports(tmp_p
 def test_a_host_off_loopback_needs_a_token(tmp_path):
     with pytest.raises(RuntimeError, match="--token"):
         start_server(tmp_path / "s.db", "--no-seed", "--host", "0.0.0.0", timeout=30)
+
+
+def test_a_second_server_on_the_same_database_exits_with_the_reason(tmp_path):
+    db = tmp_path / "studio.sqlite3"
+    first = start_server(db, "--no-seed", "--expose-viser", "--viser-host", "0.0.0.0")
+    try:
+        assert "WARNING: the 3D studio listens on 0.0.0.0" in first.log.read_text()
+        with pytest.raises(RuntimeError, match="exited with 1:") as refused:
+            start_server(db, "--no-seed", timeout=60)
+        assert f"the database {db} is in use by another VMP Studio server" in str(refused.value)
+        assert httpx.get(f"{first.url}/api/skills").status_code == 200  # the first one serves on
+    finally:
+        assert first.stop() == 0

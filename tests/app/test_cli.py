@@ -1,0 +1,69 @@
+"""The command line: help that lists what can be run, where the token comes from, exposing viser."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import typer
+from pydantic import ValidationError
+from typer.testing import CliRunner
+
+from app.cli import BENCHMARKS, TOKEN_ENV, app, read_token
+from app.experiments.report import EXPERIMENTS
+from app.settings import Settings
+
+runner = CliRunner()
+
+
+def help_text(*command: str) -> str:
+    result = runner.invoke(app, [*command, "--help"], env={"COLUMNS": "200", "NO_COLOR": "1"})
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
+def test_experiment_help_lists_every_experiment_one_per_line() -> None:
+    lines = help_text("experiment").splitlines()
+    for name in EXPERIMENTS:
+        assert sum(line.strip().lstrip("•* ").split(":")[0] == name for line in lines) == 1, name
+
+
+def test_bench_help_lists_every_benchmark_with_its_summary() -> None:
+    text = help_text("bench")
+    for name, summary in BENCHMARKS.items():
+        assert f"{name}: {summary}" in text
+
+
+def test_serve_help_says_where_the_token_comes_from() -> None:
+    text = " ".join(help_text("serve").split())
+    assert "--token-file" in text and TOKEN_ENV in text and "--expose-viser" in text
+    assert "Deprecated" in text
+
+
+def test_the_token_comes_from_a_file_the_environment_or_the_deprecated_flag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    secret = tmp_path / "token"
+    secret.write_text("s3cret-from-file\n")
+    assert read_token(None, secret, {TOKEN_ENV: "from-env"}) == "s3cret-from-file"
+    assert read_token(None, None, {TOKEN_ENV: "from-env"}) == "from-env"
+    assert read_token(None, None, {}) is None
+    assert capsys.readouterr().err == ""
+    assert read_token("on-the-command-line", None, {}) == "on-the-command-line"
+    assert "--token is deprecated" in capsys.readouterr().err
+    with pytest.raises(typer.BadParameter, match="not both"):
+        read_token("x", secret, {})
+    (tmp_path / "empty").write_text("\n")
+    with pytest.raises(typer.BadParameter, match=f"the token file {tmp_path / 'empty'} is empty"):
+        read_token(None, tmp_path / "empty", {})
+    with pytest.raises(typer.BadParameter, match="cannot read the token file"):
+        read_token(None, tmp_path / "missing", {})
+
+
+def test_a_viser_host_off_loopback_needs_the_opt_in(tmp_path: Path) -> None:
+    with pytest.raises(ValidationError, match="--expose-viser"):
+        Settings(viser_host="0.0.0.0", db=tmp_path / "s.db")
+    assert Settings(viser_host="0.0.0.0", expose_viser=True, db=tmp_path / "s.db").expose_viser
+    assert Settings(viser_host="0.0.0.0", viser_port=None, db=tmp_path / "s.db").viser_port is None
+    result = runner.invoke(app, ["serve", "--viser-host", "0.0.0.0", "--db", str(tmp_path / "s.db")])
+    assert result.exit_code == 2 and "--expose-viser" in result.output
