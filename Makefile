@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH := torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: studio test lint format bench clean
+.PHONY: studio test lint format bench wheel-check clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,10 @@ lint: $(STAMP)
 format: $(STAMP)
 	$(BIN)/ruff format .
 	$(BIN)/ruff check --fix .
+
+# The wheel, installed without -e into a fresh venv, serves the landing page, skills and a scene.
+wheel-check: $(STAMP)
+	$(BIN)/python scripts/check_wheel.py
 
 bench: $(STAMP)
 	$(BIN)/vmp-studio bench engine

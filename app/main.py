@@ -9,7 +9,6 @@ import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
 from contextlib import asynccontextmanager, contextmanager
-from pathlib import Path
 
 import uvicorn
 from fastapi import FastAPI, Request, Response
@@ -17,6 +16,7 @@ from fastapi.staticfiles import StaticFiles
 
 from app.api import install_error_handlers, router
 from app.api.limits import BodyLimit
+from app.resources import STATIC
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.settings import Settings
@@ -26,7 +26,6 @@ logger = logging.getLogger(__name__)
 
 #: Interpreter switch interval [s] while the studio runs.
 SWITCH_INTERVAL = 0.001
-STATIC = Path(__file__).resolve().parent.parent / "static"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:

@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from app.resources import SCENES
 from vmp.exceptions import VmpError
 
 if sys.version_info >= (3, 11):
@@ -131,11 +132,8 @@ def load_robot_config(path: str | Path) -> RobotConfig:
 
 
 def scenes_dir() -> Path:
-    """Returns the bundled ``scenes/`` folder: the first one found above this file."""
-    for parent in Path(__file__).resolve().parents:
-        if (parent / "scenes").is_dir():
-            return parent / "scenes"
-    raise SceneError(f"no 'scenes' folder found above {Path(__file__).resolve().parent}")
+    """Returns the bundled ``scenes/`` folder (package data, see :mod:`app.resources`)."""
+    return SCENES
 
 
 def resolve_scene(scene: str | Path) -> Path:

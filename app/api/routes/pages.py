@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import ipaddress
-from pathlib import Path
 from typing import Any
 
 from fastapi import APIRouter, Request, Response
@@ -11,9 +10,7 @@ from fastapi.responses import FileResponse
 
 from app.api.deps import SettingsDep, StudioDep
 from app.api.schemas import Health, StudioInfo
-
-#: The landing page's folder (``static/`` at the repository's root, mounted at /static).
-STATIC = Path(__file__).resolve().parents[3] / "static"
+from app.resources import STATIC
 
 router = APIRouter(include_in_schema=False)
 info_router = APIRouter(tags=["studio"])
