@@ -1,4 +1,6 @@
-"""schemathesis against /openapi.json of a running `vmp-studio serve`: no request gets a 5xx."""
+"""schemathesis against /openapi.json of a running `vmp-studio serve`: no request gets a 5xx, and
+every response matches the schema the document declares for its status (422s included: request
+validation errors and the engine's refusals have one documented shape each)."""
 
 from __future__ import annotations
 
@@ -17,7 +19,7 @@ def test_no_operation_answers_with_a_server_error(tmp_path):
             "run",
             f"{server.url}/openapi.json",
             "--checks",
-            "not_a_server_error",
+            "not_a_server_error,response_schema_conformance",
             "--max-examples",
             "20",
             "--phases",
