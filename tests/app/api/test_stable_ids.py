@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sqlite3
+
 from fastapi.testclient import TestClient
 
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok
@@ -49,3 +51,16 @@ def test_ids_of_deleted_skills_and_via_points_are_never_reused(client: TestClien
     other = create_skill(client, "other")
     assert client.delete(f"/api/skills/{other['id']}").status_code == 204
     assert create_skill(client, "newer")["id"] > other["id"]
+
+
+def test_undo_to_a_revision_written_without_ids_restores_the_points_under_new_ids(client: TestClient) -> None:
+    skill = fitted_position_skill(client)
+    url = f"/api/skills/{skill['id']}/via-points"
+    first = ok(client.post(url, json={"phase": 0.25, "position": [0.5, 0.5]}), 201)
+    second = ok(client.post(url, json={"phase": 0.75, "position": [0.2, 0.8]}), 201)
+    with sqlite3.connect(client.app.state.settings.db) as connection:  # as schema version 1 wrote it
+        connection.execute("UPDATE via_point_revisions SET points = json_remove(points, '$[0].id')")
+    connection.close()
+    (restored,) = ok(client.post(f"{url}/undo"))
+    assert (restored["phase"], restored["position"]) == (0.25, [0.5, 0.5])
+    assert restored["id"] > second["id"] > first["id"]
