@@ -118,6 +118,8 @@ class Store:
             self._prepare_schema()
         except SQLAlchemyError as exc:
             self.close()
+            if "malformed" in str(exc):  # a damaged page met before quick_check could report it
+                raise StoreError(self._damaged("database disk image is malformed")) from exc
             raise StoreError(f"cannot open the database {self.path}: {exc}") from exc
         except BaseException:
             self.close()
@@ -128,10 +130,15 @@ class Store:
         with self._engine.connect() as connection:
             problems = [row[0] for row in connection.execute(text("PRAGMA quick_check"))]
         if problems != ["ok"]:
-            raise StoreError(
-                f"the database {self.path} is damaged (PRAGMA quick_check: {'; '.join(problems[:5])}); "
-                "restore it from a backup, or start with another --db file"
-            )
+            found = "; ".join(" ".join(str(problem).split()) for problem in problems[:5])  # one line
+            raise StoreError(self._damaged(f"PRAGMA quick_check: {found}"))
+
+    def _damaged(self, finding: str) -> str:
+        """The message refusing a damaged file, with what was found."""
+        return (
+            f"the database {self.path} is damaged ({finding}); restore it from a backup, or start "
+            "with another --db file"
+        )
 
     def _prepare_schema(self) -> None:
         """Creates, or checks and upgrades, the tables, then fails what a stopped server left running."""

@@ -97,22 +97,22 @@ def test_a_version_1_database_is_upgraded_keeping_rows_and_ids(tmp_path: Path) -
             assert session.scalars(select(ViaPoint)).all() == []
 
 
-def test_a_damaged_file_is_refused_naming_it(tmp_path: Path) -> None:
+@pytest.mark.parametrize("page", ["schema", "last"])
+def test_a_damaged_file_is_refused_naming_it(tmp_path: Path, page: str) -> None:
     path = tmp_path / "damaged.sqlite3"
     with Store(path) as store, store.transaction() as session:
         for index in range(300):
-            skill = Skill(name=f"skill-{index:04d}", kind="position", config={"n": index})
-            session.add(skill)
+            session.add(Skill(name=f"skill-{index:04d}", kind="position", config={"n": index}))
     with sqlite3.connect(path) as connection:
         page_size, pages = (
             connection.execute(f"PRAGMA {name}").fetchone()[0] for name in ("page_size", "page_count")
         )
     connection.close()
-    assert pages > 4
-    with path.open("r+b") as file:  # scribble over every page after the schema's
-        file.seek(2 * page_size)
-        file.write(np.random.default_rng(0).integers(0, 256, (pages - 2) * page_size, np.uint8).tobytes())
-    with pytest.raises(StoreError, match=f"the database {path} is damaged|cannot open the database {path}"):
+    assert pages > 10
+    with path.open("r+b") as file:  # scribble over one page: of the schema's tables, or a late one
+        file.seek((2 if page == "schema" else pages - 2) * page_size)
+        file.write(np.random.default_rng(0).integers(0, 256, page_size, np.uint8).tobytes())
+    with pytest.raises(StoreError, match=f"the database {path} is damaged .*restore it from a backup"):
         Store(path)
     Store(tmp_path / "other.sqlite3").close()  # the refused store released its lock and connections
 
