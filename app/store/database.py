@@ -1,14 +1,16 @@
 """The studio's SQLite database: opening, schema check and sessions.
 
-One :class:`Store` per database file, and one per machine: opening takes an exclusive OS lock on
-``<file>.lock`` for the store's life (released by :meth:`Store.close` and by the OS when the
+One :class:`Store` per database file at a time: opening takes an exclusive OS lock on
+``<file>.lock`` for the store's life (released by :meth:`Store.close`, and by the OS when the
 process dies), so a second server on the same file is refused instead of serving stale caches.
-Opening also checks the file (``PRAGMA quick_check``), upgrades an older schema and marks work
-that a stopped server left running as failed (:mod:`app.store.recovery`). Writers go through :meth:`Store.transaction`, which
-serializes them with a lock (SQLite allows one writer at a time) and starts each with
-``BEGIN IMMEDIATE``, so a write never fails half-way because another connection wrote first.
-Readers use :meth:`Store.read`; in WAL mode they neither block nor wait for the writer and see
-the database as of their first query.
+Opening also checks the file (``PRAGMA quick_check``), upgrades an older schema
+(:mod:`app.store.migrations`) and marks work that a stopped server left running as failed
+(:mod:`app.store.recovery`).
+
+Writers go through :meth:`Store.transaction`, which serializes them with a lock (SQLite allows
+one writer at a time) and starts each with ``BEGIN IMMEDIATE``, so a write never fails half-way
+because another connection wrote first. Readers use :meth:`Store.read`; in WAL mode they neither
+block nor wait for the writer and see the database as of their first query.
 """
 
 from __future__ import annotations
