@@ -67,7 +67,7 @@ class BodyLimit:
             await _answer(send, 413, _too_large(limit))
             return
         refused: list[BodyRefused] = []
-        started = False
+        started = answered = False  # the app began a response; the refusal was sent
         count = 0
 
         async def counting_receive() -> Message:
@@ -84,12 +84,16 @@ class BodyLimit:
                     raise refused[0]
             return message
 
+        async def answer_refusal() -> None:
+            nonlocal answered
+            answered = True
+            await _answer(send, refused[0].status_code, refused[0].detail)
+
         async def guarded_send(message: Message) -> None:
             nonlocal started
-            if refused:  # whatever the app made of the exception, the client gets the refusal
-                if message["type"] == "http.response.start" and not started:
-                    started = True
-                    await _answer(send, refused[0].status_code, refused[0].detail)
+            if refused and not started:  # whatever the app made of the refusal, the client gets it
+                if message["type"] == "http.response.start" and not answered:
+                    await answer_refusal()
                 return
             started = started or message["type"] == "http.response.start"
             await send(message)
@@ -99,7 +103,8 @@ class BodyLimit:
         except Exception:
             if not refused or started:
                 raise
-            await _answer(send, refused[0].status_code, refused[0].detail)
+            if not answered:
+                await answer_refusal()
 
 
 def _too_large(limit: int) -> str:
