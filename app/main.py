@@ -9,23 +9,23 @@ import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
 from contextlib import asynccontextmanager, contextmanager
-from pathlib import Path
 
 import uvicorn
 from fastapi import FastAPI, Request, Response
 from fastapi.staticfiles import StaticFiles
 
 from app.api import install_error_handlers, router
+from app.api.limits import BodyLimit
+from app.resources import STATIC
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.settings import Settings
-from app.store import Store
+from app.store import Store, StoreError
 
 logger = logging.getLogger(__name__)
 
 #: Interpreter switch interval [s] while the studio runs.
 SWITCH_INTERVAL = 0.001
-STATIC = Path(__file__).resolve().parent.parent / "static"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -34,11 +34,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        try:
+            store = Store(settings.db, max_bytes=settings.db_max_bytes)
+        except StoreError as error:  # in use by another server, damaged, of another program
+            logger.error("cannot start: %s", error)
+            raise
         # The simulation thread holds the GIL between ticks; a 1 ms switch interval (default 5 ms)
         # bounds how long a drag or a request waits for it.
         switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(SWITCH_INTERVAL)
-        store = Store(settings.db)
         studio = Studio(store, scene=settings.scene, realtime=settings.realtime, simulate=settings.simulate)
         front = None
         try:
@@ -77,6 +81,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         response.headers["Server-Timing"] = f"app;dur={1e3 * (time.perf_counter() - start):.3f}"
         return response
 
+    app.add_middleware(
+        BodyLimit, max_body_bytes=settings.max_body_bytes, max_upload_bytes=settings.max_upload_bytes
+    )  # outermost: no other layer sees an oversized body
     install_error_handlers(app)
     app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC), name="static")
