@@ -3,7 +3,7 @@
 Shows the engine on its own: five seeded 2-D demonstrations, a minimum-jerk VMP learned from
 them, a new goal, one via-point inside the learned band (inserted by conditioning) and one far
 outside (inserted through the elementary trajectory), and how exactly each is met.
-Run: ``python examples/00_fit_and_viapoints.py``.
+Run: ``python examples/00_fit_and_viapoints.py``; ``main()`` returns the errors it prints.
 """
 
 from __future__ import annotations
@@ -25,7 +25,13 @@ def demonstrations(seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     return demos
 
 
-def main() -> None:
+def main() -> dict[str, float]:
+    """Fit, move the goal, insert both via-points and print how exactly each is met.
+
+    Returns:
+        Largest error [same units as the demos] at each via-point ("x=0.5", "x=0.25") and at
+        the new goal ("goal").
+    """
     vmp = VMP(2, n_kernels=20, elementary="minjerk").fit(demonstrations())
     x = np.linspace(1.0, 0.0, 11)
     print(f"learned from {vmp.n_demos} demos, duration {vmp.duration:.2f} s")
@@ -34,13 +40,16 @@ def main() -> None:
     vmp.set_goal([1.5, 0.0])
     inside = ViaPoint(0.5, vmp.sample([0.5], 1, rng=1)[0, 0])
     outside = ViaPoint(0.25, [2.5, 3.0])
+    errors = {}
     for point in (inside, outside):
         mode = vmp.add_via_point(point)
-        error = np.abs(vmp.mean([point.x])[0] - point.y).max()
-        print(f"via-point at x={point.x}: inserted by {mode}, error {error:.1e}")
-    print(f"goal error {np.abs(vmp.mean([0.0])[0] - vmp.goal).max():.1e}")
+        errors[f"x={point.x}"] = float(np.abs(vmp.mean([point.x])[0] - point.y).max())
+        print(f"via-point at x={point.x}: inserted by {mode}, error {errors[f'x={point.x}']:.1e}")
+    errors["goal"] = float(np.abs(vmp.mean([0.0])[0] - vmp.goal).max())
+    print(f"goal error {errors['goal']:.1e}")
     print("std at the via-points:", np.round(vmp.std([0.5, 0.25]), 9).tolist())
     print("adapted mean:\n", np.round(vmp.mean(x), 3))
+    return errors
 
 
 if __name__ == "__main__":

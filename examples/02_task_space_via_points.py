@@ -5,10 +5,12 @@ degrees. A pose via-point in the middle turns the bar upright to fit through a v
 (orientation only: the path stays the demonstrated one); then, half way through the motion,
 the target moves and the rest of the position trajectory is re-planned from the hand's
 current position and velocity (sec. 3.3.4) without a jump.
-Run: ``python examples/02_task_space_via_points.py``.
+Run: ``python examples/02_task_space_via_points.py``; ``main()`` returns what it prints.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -36,7 +38,25 @@ def demonstrations(seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
     return demos
 
 
-def main() -> None:
+@dataclass(frozen=True)
+class Outcome:
+    """What the example measures.
+
+    Attributes:
+        turn: Rotation [rad] of the bar at x = 0.5 from the identity (the via-point asks pi / 2).
+        position_jump: Largest jump [m] of the position where the re-plan starts.
+        velocity_jump: Largest jump [m/s] of the velocity there.
+        target_error: Largest distance [m] of the re-planned path from the moved target.
+    """
+
+    turn: float
+    position_jump: float
+    velocity_jump: float
+    target_error: float
+
+
+def main() -> Outcome:
+    """Turn the bar upright mid-way, then re-plan half way to a moved target; print and return the errors."""
     skill = TaskSpaceVMP(n_kernels=20).fit(demonstrations())
     x = np.linspace(1.0, 0.0, 101)
     upright = wxyz(Rotation.from_rotvec([np.pi / 2, 0.0, 0.0]))
@@ -55,7 +75,9 @@ def main() -> None:
     jump = np.abs(position.mean([x_now])[0] - y_now).max()
     velocity_jump = np.abs(position.velocity([x_now])[0] - v_now).max()
     print(f"re-planned at x = {x_now}: position jump {jump:.1e} m, velocity jump {velocity_jump:.1e} m/s")
-    print(f"moved target met within {np.abs(position.mean([0.2])[0] - target.y).max():.1e} m")
+    target_error = float(np.abs(position.mean([0.2])[0] - target.y).max())
+    print(f"moved target met within {target_error:.1e} m")
+    return Outcome(float(turned), float(jump), float(velocity_jump), target_error)
 
 
 if __name__ == "__main__":

@@ -65,7 +65,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from app.sim.force_control import (
     CompliantWiping,
     Push,
@@ -186,7 +186,7 @@ def _series(log: WipingLog, every: int = 5) -> dict[str, list[float | None]]:
     }
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     push = _push(settings)
@@ -199,7 +199,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small networks and one window per step: one thread is fastest
     try:
-        with progress("compliant-wiping", sum(steps) + 2) as advance:
+        with progress_bar("compliant-wiping", sum(steps) + 2, progress) as advance:
 
             def tick(_: StepRecord) -> None:
                 advance()

@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.datasets.docking import DockingCheck, DockingWorld, make_demos
 from vmp.generalize import Generalizer, success_by_samples, try_samples
@@ -71,7 +71,7 @@ def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer
     }
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     world = DockingWorld()
@@ -87,7 +87,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
     try:
-        with progress("docking", settings.n_sets * len(METHODS)) as advance:
+        with progress_bar("docking", settings.n_sets * len(METHODS), progress) as advance:
             for i in range(settings.n_sets):
                 rows = rng.choice(settings.n_pool, settings.n_train, replace=False)
                 for name, build in _models(settings, seed + i).items():

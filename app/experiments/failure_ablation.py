@@ -29,7 +29,7 @@ import numpy as np
 from app.experiments import random_obstacles
 from app.experiments.parallel import map_jobs
 from app.experiments.random_obstacles import ObstacleTask, full_mdn, prepare
-from app.experiments.report import Report
+from app.experiments.report import ProgressCallback, Report
 
 #: name -> MDN options of the failure cost (None = trained without it).
 VARIANTS: dict[str, dict[str, Any] | None] = {
@@ -68,14 +68,14 @@ def _fit_variant(task: ObstacleTask, job: tuple[str, int, np.ndarray]) -> _Resul
     return _Result(variant, index, success, solved)
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the ablation; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     task, _, _, rng = prepare(settings, seed)
     (size,) = settings.sizes
     sets = [rng.choice(settings.n_pool, size, replace=False) for _ in range(settings.n_sets)]
     jobs = [(variant, i, rows) for i, rows in enumerate(sets) for variant in VARIANTS]
-    results = map_jobs(_fit_variant, task, jobs, settings.workers, "failure-cost ablation (fits)")
+    results = map_jobs(_fit_variant, task, jobs, settings.workers, "failure-cost ablation (fits)", progress)
     success = {v: [r.success for r in results if r.variant == v] for v in VARIANTS}
     solved = {v: [r.solved_by_a_mode for r in results if r.variant == v] for v in VARIANTS}
     report = Report("failure-ablation", seed, quick)

@@ -30,7 +30,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from vmp.generalize import Generalizer
 from vmp.generalize.mdn import MDN
@@ -115,7 +115,7 @@ def _success(distances: np.ndarray, radius: float) -> np.ndarray:
     return np.cumsum(distances < radius, axis=1).astype(bool).mean(axis=0)
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     setup = HitBallSetup()
@@ -126,7 +126,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     weights = sim.vmp.demo_weights(demos)  # (n_demos, 2 N)
     m, s = settings.n_test, settings.max_samples
     n_eval = len(MODELS) * m + len(METHODS) * m * s
-    with progress("hit-ball rollouts", n_demos + n_eval) as advance:
+    with progress_bar("hit-ball rollouts", n_demos + n_eval, progress) as advance:
         stops = rollout_many(weights, setup, settings.workers, advance)
         train_q, train_w = stops[: settings.n_train], weights[: settings.n_train]
         test_q = stops[settings.n_train :]

@@ -31,7 +31,7 @@ import numpy as np
 import torch
 from matplotlib.figure import Figure
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp.generalize.moe import MixtureOfExperts
 
 THESIS_ERROR = {"em": 2.6, "loo": 0.7}
@@ -102,7 +102,7 @@ def separates(model: MixtureOfExperts, x: np.ndarray) -> bool:
     return bool(len(set(left)) == 1 and len(set(right)) == 1 and left[0] != right[0])
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run EM and LOO-EM from the same random associations; report their mean errors."""
     torch.set_num_threads(1)
     setup = QUICK if quick else FULL
@@ -112,7 +112,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     rounds: dict[str, list[int]] = {"em": [], "loo": []}
     shown: dict[str, MixtureOfExperts] = {}
     started = time.perf_counter()
-    with progress("fig. 4.2: EM vs LOO-EM", 2 * setup.n_runs) as advance:
+    with progress_bar("fig. 4.2: EM vs LOO-EM", 2 * setup.n_runs, progress) as advance:
         for r in range(setup.n_runs):
             for em in ("em", "loo"):
                 model = train(setup, em, seed * 1000 + r, x)

@@ -35,7 +35,7 @@ import torch
 from matplotlib.patches import Circle
 from sklearn.exceptions import ConvergenceWarning
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.generation import SuccessCheck
@@ -221,7 +221,7 @@ def plot(examples: dict[str, dict]) -> plt.Figure:
     return figure
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run both settings; ``quick`` = 1 repeat and 400 MDN steps (instead of 5 and 3000)."""
     sizes = QUICK if quick else FULL
     threads = torch.get_num_threads()
@@ -232,7 +232,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     start = time.perf_counter()
     try:
         total = sizes["repeats"] * len(SETTINGS) * len(names)
-        with progress("one-obstacle fits", total) as advance, warnings.catch_warnings():
+        with progress_bar("one-obstacle fits", total, progress) as advance, warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # GP length scale at a bound
             for repeat in range(sizes["repeats"]):
                 for setting in SETTINGS:

@@ -14,7 +14,7 @@ from typing import Any, TypeVar
 
 import torch
 
-from app.experiments.report import progress
+from app.experiments.report import ProgressCallback, progress_bar
 
 Job = TypeVar("Job")
 Result = TypeVar("Result")
@@ -40,6 +40,7 @@ def map_jobs(
     jobs: Sequence[Job],
     workers: int,
     description: str,
+    progress: ProgressCallback | None = None,
 ) -> list[Result]:
     """``[function(shared, job) for job in jobs]``, in ``workers`` processes, with a progress bar.
 
@@ -49,10 +50,11 @@ def map_jobs(
         jobs: The jobs, each pickled to a worker.
         workers: Processes; 0 = one per CPU, 1 = in this process (torch set to one thread).
         description: The progress bar's label.
+        progress: Also told the fraction of jobs done; what it raises stops the jobs.
     """
     count = workers or os.cpu_count() or 1
     results: list[Result] = []
-    with progress(description, len(jobs)) as advance:
+    with progress_bar(description, len(jobs), progress) as advance:
         if count == 1 or len(jobs) <= 1:
             threads = torch.get_num_threads()
             _init_worker(function, shared)

@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from sklearn.exceptions import ConvergenceWarning
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.mdn import MDN
@@ -130,7 +130,7 @@ def plot(errors: dict[str, list[float]], example: dict[str, np.ndarray]) -> plt.
     return figure
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the polynomial test; ``quick`` = 2 runs and 300 MDN steps (instead of 60 and 2000)."""
     n_runs = QUICK_RUNS if quick else FULL_RUNS
     n_steps = QUICK_STEPS if quick else FULL_STEPS
@@ -140,7 +140,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     example: dict[str, np.ndarray] = {}
     start = time.perf_counter()
     try:
-        with progress("polynomial runs", n_runs) as advance, warnings.catch_warnings():
+        with progress_bar("polynomial runs", n_runs, progress) as advance, warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # GP bounds hit on noise-free data
             for index in range(n_runs):
                 rng = np.random.default_rng([seed, index])

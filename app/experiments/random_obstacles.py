@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from app.experiments.parallel import map_jobs
-from app.experiments.report import Report
+from app.experiments.report import ProgressCallback, Report
 from vmp import VMP
 from vmp.datasets.obstacles import MODES, ObstacleCheck, ObstacleDemos, ObstacleWorld, make_demos
 from vmp.generalize.base import Generalizer
@@ -180,7 +180,13 @@ def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResu
     return _SetResult(size, index, success, any_mode, examples)
 
 
-def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> Report:
+def run(
+    seed: int,
+    out: Path,
+    quick: bool,
+    progress: ProgressCallback | None = None,
+    settings: Settings | None = None,
+) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png.
 
     ``settings`` replaces the sizes ``quick`` selects (e.g. another number of workers).
@@ -194,7 +200,7 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
         for size in settings.sizes
         for i in range(settings.n_sets)
     ]
-    results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)")
+    results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)", progress)
     success = {
         size: {name: [r.success[name] for r in results if r.size == size] for name in (*METHODS, NEAREST)}
         for size in settings.sizes

@@ -1,33 +1,71 @@
 """What every experiment shares: a progress bar, a results table beside the thesis, JSON, a plot.
 
-An experiment module exposes ``run(seed: int, out: Path, quick: bool) -> Report``; the CLI finds
-it through :data:`EXPERIMENTS`, calls it and then :func:`write`.
+An experiment module exposes ``run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None)
+-> Report``; the CLI and the service find it through :data:`EXPERIMENTS` and call
+:func:`run_experiment`, which runs it and then :func:`write`.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from importlib import import_module
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
+from matplotlib.figure import Figure
 from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-# name -> module under app.experiments that defines run(seed, out, quick) -> Report
-EXPERIMENTS: dict[str, str] = {
-    "loo-em": "loo_em",
-    "polynomial": "polynomial",
-    "one-obstacle": "one_obstacle",
-    "random-obstacles": "random_obstacles",
-    "failure-ablation": "failure_ablation",
-    "docking": "docking",
-    "hit-ball": "hit_ball",
-    "compliant-wiping": "compliant_wiping",
+#: Called with the fraction of an experiment done, in (0, 1], increasing; an exception it raises
+#: (e.g. a cancelled job) stops the experiment and propagates to the caller.
+ProgressCallback = Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A registered experiment.
+
+    Attributes:
+        module: Module under ``app.experiments`` that defines ``run(seed, out, quick, progress)``.
+        summary: One line: the thesis figure it reproduces and what it compares.
+    """
+
+    module: str
+    summary: str
+
+
+#: Every experiment by its command-line name.
+EXPERIMENTS: dict[str, Experiment] = {
+    "loo-em": Experiment(
+        "loo_em", "fig. 4.2: LOO-EM vs EM, a mixture of two MLP experts on a two-branch mapping"
+    ),
+    "polynomial": Experiment(
+        "polynomial", "fig. 4.5: KR, LWR, GPR, SVR and MDNs from polynomial coefficients to VMP weights"
+    ),
+    "one-obstacle": Experiment(
+        "one_obstacle",
+        "fig. 4.1/4.4: GPR vs NLL-only and entropy MDNs past one obstacle, multiple modes and models",
+    ),
+    "random-obstacles": Experiment(
+        "random_obstacles", "fig. 4.6: MDN with entropy and failure costs vs GPR/SVR among three random discs"
+    ),
+    "failure-ablation": Experiment(
+        "failure_ablation", "sec. 4.3.4: which form of the failure cost helps on random obstacles"
+    ),
+    "docking": Experiment(
+        "docking", "fig. 4.7: docking success against the number of samples, NLL vs entropy MDN"
+    ),
+    "hit-ball": Experiment(
+        "hit_ball", "fig. 4.9: hit a ball to a target in MuJoCo, MDN vs GPR/SVR/uniform by samples"
+    ),
+    "compliant-wiping": Experiment(
+        "compliant_wiping",
+        "fig. 5.13-5.14: compliant wiping recovers from a push with two force models, not one",
+    ),
 }
 
 
@@ -60,15 +98,35 @@ class Report:
     rows: list[Row] = field(default_factory=list)
     data: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
-    figure: Any = None  # a matplotlib Figure, written as plot.png
+    figure: Figure | None = None  # written as plot.png
 
     def add(self, method: str, metric: str, ours: float, thesis: float | None = None, note: str = "") -> None:
         self.rows.append(Row(method, metric, float(ours), thesis, note))
 
 
+class Advance(Protocol):
+    """Marks ``n`` more steps of a progress bar done."""
+
+    def __call__(self, n: int = 1) -> None: ...
+
+
 @contextmanager
-def progress(description: str, total: int) -> Iterator[Any]:
-    """A rich progress bar; yields a callable ``advance(n=1)``."""
+def progress_bar(
+    description: str, total: int, report_to: ProgressCallback | None = None
+) -> Iterator[Advance]:
+    """A rich progress bar on the terminal that also reports its fraction done to ``report_to``.
+
+    Args:
+        description: The bar's label.
+        total: Steps of the work (>= 1).
+        report_to: Called with ``done / total`` after every advance; what it raises propagates.
+
+    Yields:
+        ``advance(n)``: n more steps done.
+    """
+    if total < 1:
+        raise ValueError(f"a progress bar needs total >= 1 steps, got {total}")
+    done = 0
     with Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -77,7 +135,15 @@ def progress(description: str, total: int) -> Iterator[Any]:
         transient=False,
     ) as bar:
         task = bar.add_task(description, total=total)
-        yield lambda n=1: bar.advance(task, n)
+
+        def advance(n: int = 1) -> None:
+            nonlocal done
+            done += n
+            bar.advance(task, n)
+            if report_to is not None:
+                report_to(min(1.0, done / total))
+
+        yield advance
 
 
 def write(report: Report, out: Path, console: Console | None = None) -> Path:
@@ -107,11 +173,22 @@ def write(report: Report, out: Path, console: Console | None = None) -> Path:
     return out / "results.json"
 
 
-def run_experiment(name: str, seed: int, out: Path, quick: bool) -> Report:
-    """Run the registered experiment ``name`` and write its outputs."""
+def run_experiment(
+    name: str, seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None
+) -> Report:
+    """Run the registered experiment ``name`` and write its outputs to ``out``.
+
+    Args:
+        name: A key of :data:`EXPERIMENTS`.
+        seed: Seed of the demonstration generators and learners.
+        out: Directory for results.json and plot.png.
+        quick: The small version (seconds instead of minutes).
+        progress: Called with the fraction done while it runs, ending at 1.0; an exception it
+            raises stops the run before anything is written.
+    """
     if name not in EXPERIMENTS:
         raise KeyError(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
-    module = import_module(f"app.experiments.{EXPERIMENTS[name]}")
-    report: Report = module.run(seed=seed, out=out, quick=quick)
+    module = import_module(f"app.experiments.{EXPERIMENTS[name].module}")
+    report: Report = module.run(seed=seed, out=out, quick=quick, progress=progress)
     write(report, out)
     return report

@@ -16,7 +16,7 @@ from app.experiments.report import EXPERIMENTS, write
 
 
 def test_quick_run_recovers_with_two_models_and_not_with_one(tmp_path: Path) -> None:
-    assert EXPERIMENTS["compliant-wiping"] == "compliant_wiping"
+    assert EXPERIMENTS["compliant-wiping"].module == "compliant_wiping"
     report = compliant_wiping.run(seed=0, out=tmp_path, quick=True)
     write(report, tmp_path)
     payload = json.loads((tmp_path / "results.json").read_text())

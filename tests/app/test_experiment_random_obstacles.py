@@ -30,6 +30,6 @@ def test_quick_run_writes_table_json_and_plot(tmp_path: Path) -> None:
 
 def test_the_result_does_not_depend_on_the_number_of_worker_processes(tmp_path: Path) -> None:
     small = replace(QUICK, sizes=(20,), n_steps=20)
-    alone = run(0, tmp_path, True, small)
-    spread = run(0, tmp_path, True, replace(small, workers=2))
+    alone = run(0, tmp_path, True, settings=small)
+    spread = run(0, tmp_path, True, settings=replace(small, workers=2))
     assert alone.data["success"] == spread.data["success"]
