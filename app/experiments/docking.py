@@ -34,6 +34,8 @@ METHODS = ("MDN NLL", "MDN NLL+entropy", "GPR")
 THESIS_MODE = {"MDN NLL+entropy": 0.29}
 #: Success with 10 samples in the thesis author's code (50 training demonstrations).
 AUTHOR_TEN = {"MDN NLL": 0.57, "MDN NLL+entropy": 0.66, "GPR": 0.16}
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,7 @@ class Settings:
 
 
 FULL = Settings()
-QUICK = Settings(n_train=30, n_test=10, n_sets=1, n_pool=40, max_samples=3, n_steps=60)
+QUICK = Settings(n_train=30, n_test=20, n_sets=1, n_pool=40, max_samples=3, n_steps=300)
 
 
 def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
@@ -99,6 +101,7 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                     advance()
     finally:
         torch.set_num_threads(threads)
+    straight = float(check(test_q, np.zeros((len(test_q), weights.shape[1]))).mean())
     report = Report("docking", seed, quick)
     for name in METHODS:
         spread = f"+- {np.std(mode[name]):.3f} over {settings.n_sets} sets"
@@ -108,8 +111,10 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
             thesis = AUTHOR_TEN.get(name) if s == 10 else None
             note = "thesis column: author's code, 50 demos" if thesis is not None else ""
             report.add(name, f"success rate ({s} samples)", float(mean_curve[s - 1]), thesis, note)
+    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
     report.data = {
         "settings": asdict(settings),
+        "straight_line_success": straight,
         "success_mode": mode,
         "success_by_samples": curves,
         "demonstrator": {

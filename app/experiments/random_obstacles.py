@@ -41,6 +41,8 @@ THESIS: dict[str, dict[int, float]] = {FULL_MDN: {100: 0.82, 300: 0.85}}
 _BELOW = 0.30
 #: Reference: copy the weights of the nearest training task (standardised query distance).
 NEAREST = "nearest demonstration"
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 
 
 @dataclass(frozen=True)
@@ -209,6 +211,7 @@ def run(
         size: {name: [r.any_mode[name] for r in results if r.size == size] for name in MIXTURES}
         for size in settings.sizes
     }
+    straight = float(check(task.test_q, np.zeros((len(task.test_q), weights.shape[1]))).mean())
     report = Report("random-obstacles", seed, quick)
     for size in settings.sizes:
         for name in (*METHODS, NEAREST):
@@ -231,8 +234,10 @@ def run(
                 None,
                 "the most a perfect choice of the mode could reach",
             )
+    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
     report.data = {
         "settings": asdict(settings),
+        "straight_line_success": straight,
         "success": {str(size): success[size] for size in settings.sizes},
         "solved_by_one_of_the_modes": {str(size): any_mode[size] for size in settings.sizes},
         "demonstrator": {

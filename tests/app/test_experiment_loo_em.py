@@ -1,34 +1,38 @@
-"""`vmp-studio experiment loo-em --quick`: runs, prints its table, writes results.json and plot.png."""
+"""`vmp-studio experiment loo-em --quick` (fig. 4.2): LOO-EM finds the association plain EM misses.
+
+Measured (seed 0, quick: 3 runs, 16 points): per run, EM's mean absolute error 0.360 / 0.656 /
+0.301 against LOO-EM's 0.116 / 0.197 / 0.112 from the same initial association; EM stops after
+2 / 2 / 1 rounds with its random association (each MLP expert fits whatever it is given),
+LOO-EM takes 5 / 5 / 4 and separates the two branches in runs 0 and 2; EM never does.
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
+import matplotlib.image
 import pytest
 import torch
 
 from app.experiments.report import run_experiment
 
 
-def test_loo_em_quick_writes_the_reported_fields(tmp_path: Path) -> None:
+def test_loo_em_beats_em_from_the_same_initial_associations(tmp_path: Path) -> None:
     threads = torch.get_num_threads()
     try:
         report = run_experiment("loo-em", seed=0, out=tmp_path, quick=True)
     finally:
         torch.set_num_threads(threads)
-    results = json.loads((tmp_path / "results.json").read_text())
-    assert (tmp_path / "plot.png").stat().st_size > 10_000
-    assert results["name"] == "loo-em" and results["quick"] is True and results["seed"] == 0
-    rows = {(row["method"], row["metric"]): row for row in results["rows"]}
-    assert len(rows) == len(report.rows) == 7
-    em, loo = rows[("EM (4.3-4.4)", "mean abs error")], rows[("LOO-EM (4.5)", "mean abs error")]
-    assert (em["thesis"], loo["thesis"]) == (2.6, 0.7)
-    data = results["data"]
-    assert data["setup"]["n_runs"] == 3
-    assert len(data["errors"]["em"]) == len(data["errors"]["loo"]) == 3
-    assert em["ours"] == pytest.approx(sum(data["errors"]["em"]) / 3) == data["mean_error"]["em"]
-    # measured (seed 0, quick): EM 0.431, LOO-EM 0.111, all 3 LOO-EM runs separate the branches
-    assert loo["ours"] < em["ours"]
-    assert rows[("EM / LOO-EM", "error ratio")]["ours"] > 1.0
-    assert all(set(row) == {"method", "metric", "ours", "thesis", "note"} for row in results["rows"])
+    data = json.loads((tmp_path / "results.json").read_text())["data"]
+    errors, separates, rounds = data["errors"], data["separates"], data["iterations"]
+    assert len(errors["em"]) == len(errors["loo"]) == data["setup"]["n_runs"] == 3
+    # paired by run: the same data and the same random initial association
+    assert all(loo < 0.5 * em for em, loo in zip(errors["em"], errors["loo"], strict=True))
+    assert not any(separates["em"]) and sum(separates["loo"]) >= 2
+    assert max(rounds["em"]) < min(rounds["loo"])  # plain EM keeps its first association
+    rows = {(row.method, row.metric): row.ours for row in report.rows}
+    assert rows[("EM (4.3-4.4)", "mean abs error")] == pytest.approx(sum(errors["em"]) / 3)
+    assert rows[("EM / LOO-EM", "error ratio")] == pytest.approx(sum(errors["em"]) / sum(errors["loo"]))
+    assert matplotlib.image.imread(tmp_path / "plot.png").ndim == 3
+    assert report.figure is not None and len(report.figure.axes) == 4

@@ -1,30 +1,36 @@
-"""The polynomial experiment (fig. 4.5) in its quick form: outputs and their fields."""
+"""The polynomial experiment (fig. 4.5) in its quick form: what each method makes of a linear map.
+
+Measured (quick: 2 runs, 300 MDN steps), seed 0 / seed 1: the VMP fit of the true weights
+3.75e-5 / 3.73e-5 (the floor); GPR-dot and LWR with linear local models reach it to 0.1 %
+(the mapping is exactly linear, appendix A); MDN (entropy) 0.074 / 0.068, KR 0.18 / 0.17,
+LWR (constant) 0.26 / 0.27; SVR 0.078 / 0.094 is too close to the MDN to order at this size.
+"""
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-from app.experiments.polynomial import FIGURE_METHODS, QUICK_RUNS, QUICK_STEPS
+import matplotlib.image
+import pytest
+
+from app.experiments.polynomial import FIGURE_METHODS, QUICK_RUNS
 from app.experiments.report import run_experiment
 
+FLOOR = "VMP fit of the true weights"
 
-def test_quick_run_writes_results_and_plot(tmp_path: Path) -> None:
+
+def test_linear_methods_reach_the_vmp_floor_and_the_mdn_beats_kr_and_lwr(tmp_path: Path) -> None:
     report = run_experiment("polynomial", 0, tmp_path, True)
     results = json.loads((tmp_path / "results.json").read_text())
-    assert (tmp_path / "plot.png").stat().st_size > 0
-    assert results["name"] == "polynomial" and results["seed"] == 0 and results["quick"] is True
-    assert results["data"]["n_runs"] == QUICK_RUNS and results["data"]["mdn_steps"] == QUICK_STEPS
-    rows = {row["method"]: row for row in results["rows"]}
-    for method in (*FIGURE_METHODS, "MDN (NLL only)", "VMP fit of the true weights"):
-        row = rows[method]
-        assert row["metric"] == "mean trajectory RMSE" and row["thesis"] is None
-        assert math.isfinite(row["ours"]) and row["ours"] >= 0
-        assert len(results["data"]["errors_per_run"][method]) == QUICK_RUNS
-    rank = rows["MDN (entropy) among the fig. 4.5 methods"]
-    assert rank["thesis"] == 2.0 and 1 <= rank["ours"] <= len(FIGURE_METHODS)
-    # the VMP represents a polynomial far better than any learned mapping predicts it
-    assert rows["VMP fit of the true weights"]["ours"] < 1e-3
-    assert rows["GPR-dot"]["ours"] < rows["KR"]["ours"]  # appendix A: the DPK fits a linear map
-    assert any("without numbers" in note for note in report.notes)
+    per_run = results["data"]["errors_per_run"]
+    error = {name: sum(values) / QUICK_RUNS for name, values in per_run.items()}
+    assert all(len(values) == QUICK_RUNS for values in per_run.values())
+    # the VMP represents a quintic almost exactly: every learned error is measured against this
+    assert error[FLOOR] < 1e-4
+    for linear in ("GPR-dot", "LWR (linear)"):
+        assert error[linear] == pytest.approx(error[FLOOR], rel=1e-2)
+    assert error["MDN (entropy)"] < 0.5 * min(error["KR"], error["LWR"])
+    rank = {row.method: row.ours for row in report.rows}["MDN (entropy) among the fig. 4.5 methods"]
+    assert rank == 1 + sum(error[name] < error["MDN (entropy)"] for name in FIGURE_METHODS)
+    assert matplotlib.image.imread(tmp_path / "plot.png").ndim == 3
