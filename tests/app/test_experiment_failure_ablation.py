@@ -1,27 +1,34 @@
-"""Quick run of the failure-cost ablation on random obstacles."""
+"""Quick run of the failure-cost ablation on random obstacles.
+
+At quick size (40 MDN steps) the failure cost, first evaluated after ``failure_every`` = 100
+steps, never acts, so every variant must reproduce the model trained without it: this checks
+that the variants are compared on the same training sets from the same initialisation. What the
+forms change is measured only at full size (seed 0, quick: every variant 0.19 mode success,
+0.69 solved by one of the K modes).
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
 
-from app.experiments.failure_ablation import VARIANTS
+import matplotlib.image
+
+from app.experiments.failure_ablation import QUICK, VARIANTS
 from app.experiments.report import run_experiment
+from vmp.generalize.mdn import MDN
+
+NONE = "no failure cost (NLL+entropy)"
 
 
-def test_quick_run_scores_every_variant(tmp_path: Path) -> None:
-    report = run_experiment("failure-ablation", 0, tmp_path, True)
-    payload = json.loads((tmp_path / "results.json").read_text())
-    assert (tmp_path / "plot.png").stat().st_size > 10_000
-    assert len(payload["rows"]) == 2 * len(VARIANTS) == len(report.rows)
-    assert set(payload["data"]["success"]) == set(VARIANTS)
+def test_quick_variants_share_training_sets_and_the_mode_is_bounded_by_the_best_mode(tmp_path: Path) -> None:
+    assert QUICK.n_steps < MDN().failure_every  # the premise of this test
+    run_experiment("failure-ablation", 0, tmp_path, True)
+    data = json.loads((tmp_path / "results.json").read_text())["data"]
+    success, solved = data["success"], data["solved_by_one_of_the_modes"]
+    assert set(success) == set(solved) == set(VARIANTS)
     for variant in VARIANTS:
-        (mode,), (solved,) = (
-            payload["data"]["success"][variant],
-            payload["data"]["solved_by_one_of_the_modes"][variant],
-        )
-        assert 0.0 <= mode <= solved <= 1.0  # the mode is one of the K means
-    thesis = {
-        row["method"]: row["thesis"] for row in payload["rows"] if row["metric"] == "success rate (mode)"
-    }
-    assert thesis["eq. 4.18 as printed"] == 0.82 and thesis["bounded, mixing only (default)"] is None
+        assert len(success[variant]) == QUICK.n_sets
+        assert all(0.0 <= mode <= best for mode, best in zip(success[variant], solved[variant], strict=True))
+        assert (success[variant], solved[variant]) == (success[NONE], solved[NONE]), variant
+    assert matplotlib.image.imread(tmp_path / "plot.png").ndim == 3

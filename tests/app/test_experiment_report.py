@@ -32,10 +32,10 @@ def test_unknown_experiment_names_the_choices(tmp_path: Path) -> None:
 
 def test_progress_increases_to_one_and_the_same_seed_gives_the_same_rows(tmp_path: Path) -> None:
     fractions: list[float] = []
-    run_experiment("docking", 0, tmp_path / "a", True, progress=fractions.append)
-    run_experiment("docking", 0, tmp_path / "b", True)
-    # one call per fitted model: 1 training set x 3 methods at quick size
-    assert fractions == pytest.approx([1 / 3, 2 / 3, 1.0])
+    run_experiment("failure-ablation", 0, tmp_path / "a", True, progress=fractions.append)
+    run_experiment("failure-ablation", 0, tmp_path / "b", True)
+    # one call per fitted model: 1 training set x 5 variants at quick size
+    assert fractions == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0])
     assert all(a < b for a, b in itertools.pairwise(fractions))
     first, second = (json.loads((tmp_path / run / "results.json").read_text()) for run in "ab")
     assert first["rows"] == second["rows"] and first["data"] == second["data"]
@@ -49,8 +49,8 @@ def test_an_exception_from_progress_stops_the_run_and_writes_nothing(tmp_path: P
         raise Cancelled
 
     with pytest.raises(Cancelled):
-        run_experiment("docking", 0, tmp_path, True, progress=cancel)
-    assert calls == [pytest.approx(1 / 3)]  # no model is fitted after the first report
+        run_experiment("failure-ablation", 0, tmp_path, True, progress=cancel)
+    assert calls == [0.2]  # no model is fitted after the first report
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
 
 
