@@ -76,7 +76,7 @@ class Settings:
 
 
 FULL = Settings()
-QUICK = Settings(n_train=10, n_test=4, max_samples=2, n_steps=60)
+QUICK = Settings(n_train=10, n_test=4, max_samples=2, n_steps=300)
 
 
 def quintic_demos(
@@ -180,6 +180,11 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         "setup": asdict(setup),
         "success_by_samples": curves,
         "success_mode": {name: (mode_distance[i] < RADIUS).tolist() for i, name in enumerate(MODELS)},
+        "mode_stops": {name: mode_stops[i].tolist() for i, name in enumerate(MODELS)},
+        "mean_distance": {
+            "mode": {name: float(mode_distance[i].mean()) for i, name in enumerate(MODELS)},
+            "first_sample": {name: float(sample_distance[i, :, 0].mean()) for i, name in enumerate(METHODS)},
+        },
         "mdn_above_all_baselines": ordered,
         "demonstrations": {
             "end_velocity": velocities.tolist(),

@@ -1,4 +1,4 @@
-"""Smoke test of the engine benchmark: the quick run completes and prints the table."""
+"""The engine benchmark's quick run: every printed ratio and verdict follows from the printed medians."""
 
 from __future__ import annotations
 
@@ -41,7 +41,19 @@ def test_quick_run_prints_the_table(
         match = re.search(pattern, out, flags=re.MULTILINE)
         assert match, f"row {row.case!r} missing or malformed in\n{out}"
         ours, other, ratio = (float(value) for value in match.groups()[:3])
-        assert ours > 0 and other > 0 and ratio > 0
-        assert (match[5] == "-") == (row.target is None)
+        # the printed figures are the measured medians, to the 3 digits printed
+        assert ours == pytest.approx(medians[row.ours], rel=6e-3)
+        assert other == pytest.approx(medians[row.other], rel=6e-3)
+        exact = (
+            medians[row.ours] / medians[row.other] if row.floor else medians[row.other] / medians[row.ours]
+        )
+        printed = ours / other if row.floor else other / ours  # slow-down to the floor, speed-up to a peer
+        assert ratio == pytest.approx(exact, rel=6e-3), row.case
+        assert ratio == pytest.approx(printed, rel=1.6e-2), row.case  # three rounded figures
+        if row.target is None:
+            assert match[5] == "-"
+        else:
+            met = exact <= row.target if row.floor else exact >= row.target
+            assert match[5] == ("yes" if met else "no"), row.case
     assert "shared and noisy" in out
     assert "DMP cannot take intermediate via-points" in out

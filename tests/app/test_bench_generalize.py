@@ -1,24 +1,43 @@
-"""Smoke test of the generalization benchmark: the quick run completes and prints the table."""
+"""The generalization benchmark's quick run: the printed figures are the measured medians."""
 
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
 from app.bench.generalize import EM_LABEL, LOO_LABEL, QUICK, _cases, run
 
+NUMBER = r"\d+(?:\.\d*)?(?:e[+-]?\d+)?"
+REPEATS = 3
 
-def test_quick_run_prints_the_table(
+
+def test_quick_run_prints_the_measured_medians_and_their_ratio(
     capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     monkeypatch.setenv("COLUMNS", "200")  # a wide console: every row stays on one line
-    medians = run(repeats=3, quick=True)
+    medians = run(repeats=REPEATS, quick=True)
     out = capsys.readouterr().out
-    labels = [case.label for case in _cases(QUICK)]
-    assert set(medians) == set(labels) and {EM_LABEL, LOO_LABEL} <= set(labels)
+    cases = _cases(QUICK)
+    assert set(medians) == {case.label for case in cases} and {EM_LABEL, LOO_LABEL} <= set(medians)
     assert all(math.isfinite(ms) and ms > 0 for ms in medians.values())
-    for label in labels:
-        assert label in out
-    assert "< 60 s" in out and "< 1 ms" in out
-    assert "LOO-EM / plain EM training time" in out
+    for case in cases:
+        # label, median with unit, repeats, target, met
+        pattern = (
+            rf"^\s*{re.escape(case.label)}\s+({NUMBER}) (s|ms)\s+(\d+)\s+(-|< \S+ (?:s|ms))\s+(yes|no|-)\s*$"
+        )
+        match = re.search(pattern, out, flags=re.MULTILINE)
+        assert match, f"row {case.label!r} missing or malformed in\n{out}"
+        assert match[2] == case.unit
+        value = medians[case.label] / (1e3 if case.unit == "s" else 1.0)
+        assert float(match[1]) == pytest.approx(value, rel=6e-3), case.label
+        count = REPEATS if case.max_repeats is None else min(REPEATS, case.max_repeats)
+        assert int(match[3]) == count, case.label
+        if case.target is None:
+            assert (match[4], match[5]) == ("-", "-")
+        else:
+            assert match[5] == ("yes" if value < case.target else "no"), case.label
+    ratio = re.search(rf"LOO-EM / plain EM training time: ({NUMBER})x", out)
+    assert ratio, out
+    assert float(ratio[1]) == pytest.approx(medians[LOO_LABEL] / medians[EM_LABEL], rel=6e-3)

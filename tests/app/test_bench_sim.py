@@ -1,4 +1,4 @@
-"""Smoke test of the simulation benchmark: the quick run completes and prints the table."""
+"""The simulation benchmark's quick run: the printed figures and verdicts are the measured medians."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from app.bench.sim import CASES, run
+from app.bench.sim import CASES, TARGET, run
 
 NUMBER = r"\d+(?:\.\d*)?"
 
@@ -27,10 +27,12 @@ def test_quick_run_prints_the_table(
     assert all(math.isfinite(value) and value > 0 for value in medians.values())
     for name, label in CASES.items():
         unit = "rollouts/s" if name.startswith("rollouts") else "x real time"
-        target = r"-\s+-" if name.startswith("rollouts") else r">= 10x real time\s+(?:yes|no)"
+        target = r"-\s+(-)" if name.startswith("rollouts") else rf">= {TARGET:g}x real time\s+(yes|no)"
         pattern = rf"^\s*{re.escape(label)}\s+({NUMBER}) ?{re.escape(unit)}\s+\d+\s+{target}\s*$"
         match = re.search(pattern, out, flags=re.MULTILINE)
         assert match, f"row {label!r} missing or malformed in\n{out}"
         assert float(match[1]) == pytest.approx(medians[name], rel=0.01)
+        if not name.startswith("rollouts"):
+            assert match[2] == ("yes" if medians[name] >= TARGET else "no"), label
     assert "control rate 100 Hz" in out
     assert "MuJoCo timestep 2 ms" in out
