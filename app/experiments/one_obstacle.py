@@ -52,6 +52,8 @@ FULL = {"repeats": 5, "steps": 3000}
 QUICK = {"repeats": 1, "steps": 400}
 LEFT, RIGHT = 1, -1
 RAW_NLL, RAW_ENTROPY = "MDN (NLL only, raw units)", "MDN (entropy, raw units)"
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 #: l_model / log K on the training queries: 0 = components used evenly, 1 = one takes all.
 USAGE = "component imbalance l_model / log K (1 = collapsed to one)"
 
@@ -229,6 +231,7 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     names = list(methods(1, 0))
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
     examples: dict[str, dict] = {}
+    straight: dict[str, list[float]] = {setting: [] for setting in SETTINGS}
     start = time.perf_counter()
     try:
         total = sizes["repeats"] * len(SETTINGS) * len(names)
@@ -243,6 +246,8 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                     weights = vmp.demo_weights([(t, p) for p in paths])  # (n, 40)
                     test = goals(setting, N_TEST, rng)
                     model_seed = int(rng.integers(2**31))
+                    line = np.zeros((len(test), weights.shape[1]))  # zero shape weights
+                    straight[setting].append(float(success_check(vmp)(test, line).mean()))
                     for name, make in methods(sizes["steps"], model_seed).items():
                         model = make().fit(targets, weights)
                         metrics = evaluate(
@@ -282,7 +287,16 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         + _collapse_note(results),
         f"Run time {time.perf_counter() - start:.0f} s.",
     ]
+    for setting in SETTINGS:
+        report.add(
+            f"{STRAIGHT}, multiple {setting}",
+            "success rate",
+            float(np.mean(straight[setting])),
+            None,
+            "no learning: what the models must beat",
+        )
     report.data = {
+        "straight_line_success": {setting: float(np.mean(values)) for setting, values in straight.items()},
         "results": {f"{setting}/{name}": runs for (setting, name), runs in results.items()},
         "repeats": sizes["repeats"],
         "mdn_steps": sizes["steps"],

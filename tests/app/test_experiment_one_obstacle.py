@@ -4,7 +4,9 @@ Measured (quick: one demo set per setting, 400 MDN steps), seed 0 / seed 1: mode
 5 samples, GPR 0.07 / 0.08, MDN (entropy) 0.84 / 0.94, raw units NLL only 0.37 / 0.32 and
 entropy 0.67 / 0.58; component imbalance of the raw NLL-only MDN 0.998 / 0.998 (collapsed), of
 the entropy MDNs below 0.001; most probable success between the goal groups of the multiple
-models, GPR 0.50 / 0.53, raw NLL only 0.17 / 0.41, MDN (entropy) 1.00 / 1.00.
+models, GPR 0.50 / 0.53, raw NLL only 0.17 / 0.41, MDN (entropy) 1.00 / 1.00. Seed 0: the
+straight line (zero shape weights) reaches 0.00 of the goals of the multiple modes and 0.44 of
+the multiple models; the trained models' most probable weights 0.14-1.00 and 0.90-1.00.
 """
 
 from __future__ import annotations
@@ -65,6 +67,12 @@ def test_entropy_keeps_both_modes_and_both_models_where_gpr_and_nll_lose_one(tmp
                 assert rate(name, setting, RECOVERED) <= any_of_5
         # GPR is deterministic (variance 0): its samples are its mean
         assert rate("GPR", setting, MODE) == rate("GPR", setting, EACH) == rate("GPR", setting, ANY)
+    # every trained model beats the straight line, which runs into the obstacle for goals ahead
+    line = results["data"]["straight_line_success"]
+    assert line["modes"] == 0.0 and 0.0 < line["models"] < 1.0
+    for setting in SETTINGS:
+        for name in ("GPR", "MDN (NLL only)", "MDN (entropy)", RAW_NLL, RAW_ENTROPY):
+            assert rate(name, setting, MODE) > line[setting] + 0.1, (setting, name)
     # multiple modes: a deterministic model passes each query on one side, the entropy MDN samples
     # both (seed 0: GPR 0.07, entropy MDN 0.84; raw units: entropy 0.67, NLL only 0.37)
     assert rate("GPR", "modes", RECOVERED) <= 0.5 < rate("MDN (entropy)", "modes", RECOVERED)
