@@ -141,7 +141,7 @@ def progress_bar(
             done += n
             bar.advance(task, n)
             if report_to is not None:
-                report_to(min(1.0, done / total))
+                report_to(done / total)
 
         yield advance
 

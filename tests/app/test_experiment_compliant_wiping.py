@@ -5,8 +5,8 @@ limp (stiffness 0); with one model the stiffness stays at zero after the push, t
 off the board (normal-force RMS error 7.99 N for F_d = 8 N over the last 2 s, i.e. no contact)
 and the hand is 215 mm RMS from the stroke; with two models the stiffness is back above 90%
 0.68 s after the push's end, one alarm only, 8.1 mm RMS tracking (normal stiff wiping: 8.2 mm)
-and 0.91 N force error. Seeds 0-7 gave the same picture (recovery 0.68-0.87 s with two models,
-none with one). About 11 s of CPU time on one core.
+and 0.91 N force error. An earlier measurement over seeds 0-7 found the same picture (recovery
+0.68-0.87 s with two models, none with one). About 11 s of CPU time on one core.
 """
 
 from __future__ import annotations
