@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import torch
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.datasets.docking import DockingCheck, DockingWorld, make_demos
 from vmp.generalize import Generalizer, success_by_samples, try_samples
@@ -34,6 +34,8 @@ METHODS = ("MDN NLL", "MDN NLL+entropy", "GPR")
 THESIS_MODE = {"MDN NLL+entropy": 0.29}
 #: Success with 10 samples in the thesis author's code (50 training demonstrations).
 AUTHOR_TEN = {"MDN NLL": 0.57, "MDN NLL+entropy": 0.66, "GPR": 0.16}
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,7 @@ class Settings:
 
 
 FULL = Settings()
-QUICK = Settings(n_train=30, n_test=10, n_sets=1, n_pool=40, max_samples=3, n_steps=60)
+QUICK = Settings(n_train=30, n_test=20, n_sets=1, n_pool=40, max_samples=3, n_steps=300)
 
 
 def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
@@ -71,7 +73,7 @@ def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer
     }
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     world = DockingWorld()
@@ -87,7 +89,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
     try:
-        with progress("docking", settings.n_sets * len(METHODS)) as advance:
+        with progress_bar("docking", settings.n_sets * len(METHODS), progress) as advance:
             for i in range(settings.n_sets):
                 rows = rng.choice(settings.n_pool, settings.n_train, replace=False)
                 for name, build in _models(settings, seed + i).items():
@@ -99,6 +101,7 @@ def run(seed: int, out: Path, quick: bool) -> Report:
                     advance()
     finally:
         torch.set_num_threads(threads)
+    straight = float(check(test_q, np.zeros((len(test_q), weights.shape[1]))).mean())
     report = Report("docking", seed, quick)
     for name in METHODS:
         spread = f"+- {np.std(mode[name]):.3f} over {settings.n_sets} sets"
@@ -108,8 +111,10 @@ def run(seed: int, out: Path, quick: bool) -> Report:
             thesis = AUTHOR_TEN.get(name) if s == 10 else None
             note = "thesis column: author's code, 50 demos" if thesis is not None else ""
             report.add(name, f"success rate ({s} samples)", float(mean_curve[s - 1]), thesis, note)
+    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
     report.data = {
         "settings": asdict(settings),
+        "straight_line_success": straight,
         "success_mode": mode,
         "success_by_samples": curves,
         "demonstrator": {

@@ -35,7 +35,7 @@ import torch
 from matplotlib.patches import Circle
 from sklearn.exceptions import ConvergenceWarning
 
-from app.experiments.report import Report, progress
+from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.generation import SuccessCheck
@@ -52,6 +52,8 @@ FULL = {"repeats": 5, "steps": 3000}
 QUICK = {"repeats": 1, "steps": 400}
 LEFT, RIGHT = 1, -1
 RAW_NLL, RAW_ENTROPY = "MDN (NLL only, raw units)", "MDN (entropy, raw units)"
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 #: l_model / log K on the training queries: 0 = components used evenly, 1 = one takes all.
 USAGE = "component imbalance l_model / log K (1 = collapsed to one)"
 
@@ -221,7 +223,7 @@ def plot(examples: dict[str, dict]) -> plt.Figure:
     return figure
 
 
-def run(seed: int, out: Path, quick: bool) -> Report:
+def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run both settings; ``quick`` = 1 repeat and 400 MDN steps (instead of 5 and 3000)."""
     sizes = QUICK if quick else FULL
     threads = torch.get_num_threads()
@@ -229,10 +231,11 @@ def run(seed: int, out: Path, quick: bool) -> Report:
     names = list(methods(1, 0))
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
     examples: dict[str, dict] = {}
+    straight: dict[str, list[float]] = {setting: [] for setting in SETTINGS}
     start = time.perf_counter()
     try:
         total = sizes["repeats"] * len(SETTINGS) * len(names)
-        with progress("one-obstacle fits", total) as advance, warnings.catch_warnings():
+        with progress_bar("one-obstacle fits", total, progress) as advance, warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # GP length scale at a bound
             for repeat in range(sizes["repeats"]):
                 for setting in SETTINGS:
@@ -243,6 +246,8 @@ def run(seed: int, out: Path, quick: bool) -> Report:
                     weights = vmp.demo_weights([(t, p) for p in paths])  # (n, 40)
                     test = goals(setting, N_TEST, rng)
                     model_seed = int(rng.integers(2**31))
+                    line = np.zeros((len(test), weights.shape[1]))  # zero shape weights
+                    straight[setting].append(float(success_check(vmp)(test, line).mean()))
                     for name, make in methods(sizes["steps"], model_seed).items():
                         model = make().fit(targets, weights)
                         metrics = evaluate(
@@ -282,7 +287,16 @@ def run(seed: int, out: Path, quick: bool) -> Report:
         + _collapse_note(results),
         f"Run time {time.perf_counter() - start:.0f} s.",
     ]
+    for setting in SETTINGS:
+        report.add(
+            f"{STRAIGHT}, multiple {setting}",
+            "success rate",
+            float(np.mean(straight[setting])),
+            None,
+            "no learning: what the models must beat",
+        )
     report.data = {
+        "straight_line_success": {setting: float(np.mean(values)) for setting, values in straight.items()},
         "results": {f"{setting}/{name}": runs for (setting, name), runs in results.items()},
         "repeats": sizes["repeats"],
         "mdn_steps": sizes["steps"],

@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from app.experiments.parallel import map_jobs
-from app.experiments.report import Report
+from app.experiments.report import ProgressCallback, Report
 from vmp import VMP
 from vmp.datasets.obstacles import MODES, ObstacleCheck, ObstacleDemos, ObstacleWorld, make_demos
 from vmp.generalize.base import Generalizer
@@ -41,6 +41,8 @@ THESIS: dict[str, dict[int, float]] = {FULL_MDN: {100: 0.82, 300: 0.85}}
 _BELOW = 0.30
 #: Reference: copy the weights of the nearest training task (standardised query distance).
 NEAREST = "nearest demonstration"
+#: Reference without learning: zero shape weights, the elementary trajectory's straight line.
+STRAIGHT = "straight line (zero weights)"
 
 
 @dataclass(frozen=True)
@@ -180,7 +182,13 @@ def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResu
     return _SetResult(size, index, success, any_mode, examples)
 
 
-def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> Report:
+def run(
+    seed: int,
+    out: Path,
+    quick: bool,
+    progress: ProgressCallback | None = None,
+    settings: Settings | None = None,
+) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png.
 
     ``settings`` replaces the sizes ``quick`` selects (e.g. another number of workers).
@@ -194,7 +202,7 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
         for size in settings.sizes
         for i in range(settings.n_sets)
     ]
-    results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)")
+    results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)", progress)
     success = {
         size: {name: [r.success[name] for r in results if r.size == size] for name in (*METHODS, NEAREST)}
         for size in settings.sizes
@@ -203,6 +211,7 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
         size: {name: [r.any_mode[name] for r in results if r.size == size] for name in MIXTURES}
         for size in settings.sizes
     }
+    straight = float(check(task.test_q, np.zeros((len(task.test_q), weights.shape[1]))).mean())
     report = Report("random-obstacles", seed, quick)
     for size in settings.sizes:
         for name in (*METHODS, NEAREST):
@@ -225,8 +234,10 @@ def run(seed: int, out: Path, quick: bool, settings: Settings | None = None) -> 
                 None,
                 "the most a perfect choice of the mode could reach",
             )
+    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
     report.data = {
         "settings": asdict(settings),
+        "straight_line_success": straight,
         "success": {str(size): success[size] for size in settings.sizes},
         "solved_by_one_of_the_modes": {str(size): any_mode[size] for size in settings.sizes},
         "demonstrator": {
