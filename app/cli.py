@@ -38,8 +38,7 @@ def choices(summaries: Mapping[str, str]) -> str:
 
 def experiment_summaries() -> dict[str, str]:
     """Every experiment's name and one-line summary."""
-    # MERGE: EXPERIMENTS' values become Experiment(module, summary); drop the getattr then.
-    return {name: getattr(value, "summary", "") for name, value in EXPERIMENTS.items()}
+    return {name: experiment.summary for name, experiment in EXPERIMENTS.items()}
 
 
 @app.callback()
