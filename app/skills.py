@@ -11,21 +11,32 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
-from typing import Any
+from typing import Any, Literal, get_args
 
 import numpy as np
 
-from vmp._validate import SeedLike
+from app.limits import check_via_point
 from vmp.demos import Demonstration
 from vmp.exceptions import ConfigError, ShapeError, ViaPointError
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 from vmp.viapoint import ViaPoint, check_mode
 from vmp.vmp import VMP
 
-KINDS = ("taskspace", "position")
-ELEMENTARY = ("linear", "minjerk", "optimized")
-SOURCES = ("drag", "correction", "api", "seed", "teach")
+#: Skill kinds, elementary trajectories and sources of via-points and demonstrations (the one
+#: definition; the REST schemas build their ``Literal``s from these).
+SkillKind = Literal["taskspace", "position"]
+ElementaryKind = Literal["linear", "minjerk", "optimized"]
+Source = Literal["drag", "correction", "api", "seed", "teach"]
+DemoSource = Literal["api", "teach", "bundled"]
+KINDS: tuple[SkillKind, ...] = get_args(SkillKind)
+ELEMENTARY: tuple[ElementaryKind, ...] = get_args(ElementaryKind)
+SOURCES: tuple[Source, ...] = get_args(Source)
+DEMO_SOURCES: tuple[DemoSource, ...] = get_args(DemoSource)
 Model = TaskSpaceVMP | VMP
+#: A skill config as stored or requested: field name -> value.
+SkillConfigDict = dict[str, str | int | float]
+#: A new value of a via-point field (see :meth:`ViaPointRecord.moved`).
+ViaPointChange = float | str | tuple[float, ...] | None
 
 
 @dataclass(frozen=True)
@@ -74,14 +85,14 @@ class SkillConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SkillConfig:
+    def from_dict(cls, data: SkillConfigDict) -> SkillConfig:
         """Validated config from a stored or requested dict (unknown keys are rejected)."""
         unknown = set(data) - set(cls.__dataclass_fields__)
         if unknown:
             raise ConfigError(
                 f"unknown skill config keys {sorted(unknown)}; allowed: {sorted(cls.__dataclass_fields__)}"
             )
-        return cls(**data)
+        return cls(**data)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -150,9 +161,9 @@ class ViaPointRecord:
         names = ("phase", "position", "orientation", "position_sigma", "orientation_sigma", "mode", "source")
         return cls(**{name: data[name] for name in names if name in data})
 
-    def moved(self, **changes: Any) -> ViaPointRecord:
+    def moved(self, **changes: ViaPointChange) -> ViaPointRecord:
         """A copy with some fields changed (validated again)."""
-        return replace(self, **changes)
+        return replace(self, **changes)  # type: ignore[arg-type]
 
 
 def check_record(config: SkillConfig, record: ViaPointRecord) -> None:
@@ -163,6 +174,8 @@ def check_record(config: SkillConfig, record: ViaPointRecord) -> None:
         )
     if record.orientation is not None and config.kind != "taskspace":
         raise ViaPointError(f"an orientation via-point needs a taskspace skill, this one is {config.kind!r}")
+    sigmas = {"position_sigma": record.position_sigma, "orientation_sigma": record.orientation_sigma}
+    check_via_point(record.position, sigmas)
 
 
 def new_model(config: SkillConfig) -> Model:
@@ -262,29 +275,3 @@ def end_points(model: Model) -> list[tuple[float, np.ndarray]]:
         ]
     return [(point.x, np.asarray(point.y)) for point, _ in sorted(model.via_points, key=lambda e: -e[0].x)]
 
-
-def trajectory(
-    model: Model, n_steps: int = 100, n_samples: int = 0, seed: SeedLike = 0, velocity: bool = False
-) -> dict[str, Any]:
-    """The model's trajectory at ``n_steps`` phases from 1 to 0, as lists (JSON-ready).
-
-    Returns:
-        "phase" (n,), "time" (n,) in [s], "mean" (n, d) (poses for task-space models: d = 7),
-        "std" (n, d') (task space: position in [m] and orientation in [rad], d' = 6),
-        "samples" (n_samples, n, d), and "velocity" (n, d') in [unit/s] if asked.
-    """
-    if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
-        raise ConfigError(f"n_steps must be an integer in [2, 10000], got {n_steps!r}")
-    if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
-        raise ConfigError(f"n_samples must be an integer in [0, 100], got {n_samples!r}")
-    x = np.linspace(1.0, 0.0, n_steps)
-    result: dict[str, Any] = {
-        "phase": x.tolist(),
-        "time": ((1.0 - x) * model.duration).tolist(),
-        "mean": model.mean(x).tolist(),
-        "std": model.std(x).tolist(),
-        "samples": model.sample(x, n_samples, seed).tolist() if n_samples else [],
-    }
-    if velocity:
-        result["velocity"] = model.velocity(x).tolist()
-    return result

@@ -130,6 +130,57 @@ def _throughput(url: str, skill_id: int, seconds: float, threads: int = 4) -> fl
     return sum(counts) / seconds
 
 
+def _mixed_skill(client: httpx.Client, name: str) -> int:
+    """A fitted 2-D position skill for the mixed load (one per client thread)."""
+    t = np.linspace(0.0, 1.0, 50)
+    demo = {"name": "demo", "times": t.tolist(), "values": np.column_stack([t, np.sin(np.pi * t)]).tolist()}
+    config = {"kind": "position", "n_dims": 2, "n_kernels": 10, "elementary": "minjerk"}
+    skill = client.post("/api/skills", json={"name": name, "config": config}).raise_for_status().json()
+    client.post(f"/api/skills/{skill['id']}/demonstrations", json={"demonstrations": [demo]}).raise_for_status()
+    client.post(f"/api/skills/{skill['id']}/fit").raise_for_status()
+    return int(skill["id"])
+
+
+def mixed_load(url: str, shared_skill: int, threads: int = 8, requests: int = 200) -> np.ndarray:
+    """Latencies in [ms] of ``threads`` clients sending ``requests`` mixed requests each at once.
+
+    Each client owns a position skill: per round of 4 it generates on the shared skill (100
+    steps, 5 samples, its own seed), adds or moves a via-point on its own skill, generates on
+    its own skill and reads its via-points.
+    """
+    latencies: list[list[float]] = [[] for _ in range(threads)]
+    with httpx.Client(base_url=url, timeout=60) as client:
+        own = [_mixed_skill(client, f"load {i} {time.monotonic_ns()}") for i in range(threads)]
+    barrier = threading.Barrier(threads)
+
+    def work(i: int) -> None:
+        skill = own[i]
+        with httpx.Client(base_url=url, timeout=60) as client:
+            barrier.wait()
+            for k in range(requests):
+                step = k % 4
+                start = time.perf_counter()
+                if step == 0:
+                    body = {"n_steps": 100, "n_samples": 5, "seed": i * requests + k}
+                    response = client.post(f"/api/skills/{shared_skill}/generate", json=body)
+                elif step == 1:
+                    point = {"phase": 0.5, "position": [0.5, 1.0 + 0.01 * (k % 17)]}
+                    response = client.post(f"/api/skills/{skill}/via-points", json=point)
+                elif step == 2:
+                    response = client.post(f"/api/skills/{skill}/generate", json={"n_steps": 100})
+                else:
+                    response = client.get(f"/api/skills/{skill}/via-points")
+                latencies[i].append(1e3 * (time.perf_counter() - start))
+                response.raise_for_status()
+
+    pool = [threading.Thread(target=work, args=(i,)) for i in range(threads)]
+    for thread in pool:
+        thread.start()
+    for thread in pool:
+        thread.join()
+    return np.concatenate([np.array(t) for t in latencies])
+
+
 def _measure(app: Any, url: str, n: int, seconds: float) -> dict[str, float]:
     skill_id = app.state.studio.sim.skill_id
     drag = _drag_ms(app, n)

@@ -11,19 +11,22 @@ from __future__ import annotations
 
 import tempfile
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
+import numpy.typing as npt
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.errors import ConflictError, NotFoundError
-from app.jobs import Job, Jobs
+from app.jobs import Jobs, JobView, Report
+from app.limits import MAX_TRAINING_PAIRS, check_generalizer_config
 from app.service.events import Events
 from app.service.skills import Skills, check_name
+from app.service.views import GeneralizerView, Mode, QueryResult, frozen_array
 from app.sim.tasks import TASKS, Outcome, task
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
@@ -31,7 +34,13 @@ from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.generalize.base import Generalizer
 from vmp.generalize.registry import KINDS, generalizer_class
-from vmp.vmp import VMP
+
+
+class SuccessCheck(Protocol):
+    """A task of :mod:`app.sim.tasks`: runs skill weights for a query and checks success."""
+
+    def run(self, weights: np.ndarray, query: np.ndarray) -> Outcome: ...
+
 
 #: Training pairs file inside a stored state directory.
 TRAINING_FILE = "training.npz"
@@ -48,20 +57,20 @@ class Generalizers:
     """
 
     def __init__(self, store: Store, events: Events, jobs: Jobs, skills: Skills) -> None:
-        self.store, self.events, self.jobs, self.skills = store, events, jobs, skills
+        self._store, self._events, self._jobs, self._skills = store, events, jobs, skills
         self._models: dict[int, Generalizer] = {}
-        self._tasks: dict[str, Any] = {}
+        self._tasks: dict[str, SuccessCheck] = {}
         self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ records
-    def all(self) -> list[dict[str, Any]]:
+    def all(self) -> list[GeneralizerView]:
         """Every generalizer, by id."""
-        with self.store.read() as session:
+        with self._store.read() as session:
             return [_view(row) for row in session.scalars(select(GeneralizerRow).order_by(GeneralizerRow.id))]
 
-    def get(self, generalizer_id: int) -> dict[str, Any]:
+    def get(self, generalizer_id: int) -> GeneralizerView:
         """One generalizer's summary (status and progress while it trains)."""
-        with self.store.read() as session:
+        with self._store.read() as session:
             return _view(_row(session, generalizer_id))
 
     def create(
@@ -73,13 +82,14 @@ class Generalizers:
         config: dict[str, Any] | None = None,
         task_name: str | None = None,
         weight_scale: float = 1.0,
-    ) -> dict[str, Any]:
+    ) -> GeneralizerView:
         """A new, untrained generalizer for ``skill_id``'s weights.
 
         Args:
             kind: One of :data:`vmp.generalize.registry.KINDS`.
             parameter_names: Names of the task parameters (the query's entries).
-            config: Keyword arguments of the model's constructor (e.g. ``n_components``).
+            config: Keyword arguments of the model's constructor (e.g. ``n_components``); every
+                numeric one within :data:`app.limits.GENERALIZER_BOUNDS`.
             task_name: A task of :data:`app.sim.tasks.TASKS` for replays, or None.
             weight_scale: Factor from the skill's weights to the model's training units.
         """
@@ -93,10 +103,11 @@ class Generalizers:
         if not (np.isfinite(weight_scale) and weight_scale > 0):
             raise ConfigError(f"weight_scale must be a finite number > 0, got {weight_scale!r}")
         config = dict(config or {})
+        check_generalizer_config(kind, config)
         _build(kind, config)  # validates the constructor arguments
-        self.skills.get(skill_id)
+        self._skills.get(skill_id)
         try:
-            with self.store.transaction() as session:
+            with self._store.transaction() as session:
                 row = GeneralizerRow(
                     name=check_name(name),
                     skill_id=skill_id,
@@ -109,36 +120,39 @@ class Generalizers:
                 view = _view(row)
         except IntegrityError as error:
             raise ConflictError(f"a generalizer named {name!r} exists already") from error
-        self.events.publish("generalizer", {"id": view["id"]})
+        self._events.publish("generalizer", {"id": view.id})
         return view
 
     def delete(self, generalizer_id: int) -> None:
         """Delete a generalizer and its trained state."""
-        with self.store.transaction() as session:
+        with self._store.transaction() as session:
             row = _row(session, generalizer_id)
             if row.status == "training":
                 raise ConflictError(f"generalizer {generalizer_id} is training; wait for the job to end")
             session.delete(row)
         with self._lock:
             self._models.pop(generalizer_id, None)
-        self.events.publish("generalizer", {"id": generalizer_id, "deleted": True})
+        self._events.publish("generalizer", {"id": generalizer_id, "deleted": True})
 
     # ------------------------------------------------------------------ training
     def train(
         self,
         generalizer_id: int,
-        queries: Any,
-        weights: Any = None,
+        queries: npt.ArrayLike,
+        weights: npt.ArrayLike | None = None,
         demonstration_ids: Sequence[int] | None = None,
-    ) -> Job:
-        """Start training on (queries, weights) pairs; returns the job to poll.
+    ) -> JobView:
+        """Start training on (queries, weights) pairs; returns the job to poll (and cancel).
+
+        The job reports progress per optimizer step (MDN) and can be cancelled: the
+        generalizer then keeps its previous state ("trained" or "untrained").
 
         Args:
             queries: (n, n_parameters) task parameters.
             weights: (n, n_weights) skill weights, or None to regress them from the skill's
                 demonstrations ``demonstration_ids`` (one per query, in order).
         """
-        with self.store.read() as session:
+        with self._store.read() as session:
             row = _row(session, generalizer_id)
             names, skill_id, status = list(row.parameter_names), row.skill_id, row.status
         if skill_id is None:
@@ -151,10 +165,10 @@ class Generalizers:
         w = self._training_weights(skill_id, weights, demonstration_ids)
         if len(w) != len(q):
             raise ShapeError(f"{len(q)} queries but {len(w)} weight vectors; give one per query")
-        if len(q) < 2:
-            raise ShapeError(f"training needs at least 2 pairs, got {len(q)}")
+        if not 2 <= len(q) <= MAX_TRAINING_PAIRS:
+            raise ShapeError(f"training needs 2 to {MAX_TRAINING_PAIRS} pairs, got {len(q)}")
         self._set(generalizer_id, status="training", progress=0.0, error=None)
-        return self.jobs.start(
+        return self._jobs.start(
             "train",
             f"generalizer {generalizer_id}",
             lambda report: self._train(generalizer_id, q, w, report),
@@ -162,11 +176,9 @@ class Generalizers:
         )
 
     def _training_weights(
-        self, skill_id: int, weights: Any, demonstration_ids: Sequence[int] | None
+        self, skill_id: int, weights: npt.ArrayLike | None, demonstration_ids: Sequence[int] | None
     ) -> np.ndarray:
-        model = self.skills.model(skill_id)
-        if not isinstance(model, VMP):
-            raise ConflictError("generalizers are trained on position skills (their VMP weights)")
+        model = self._skills.position_vmp(skill_id)
         n_weights = model.n_dims * model.config.n_kernels
         if weights is not None:
             w = finite_array("weights", weights, ndim=2)
@@ -175,23 +187,27 @@ class Generalizers:
             return w
         if not demonstration_ids:
             raise ShapeError("give either weights or demonstration_ids")
-        demos = {d["id"]: i for i, d in enumerate(self.skills.demonstrations(skill_id))}
+        demos = {d.id: i for i, d in enumerate(self._skills.demonstrations(skill_id))}
         missing = [i for i in demonstration_ids if i not in demos]
         if missing:
             raise NotFoundError(f"skill {skill_id} has no demonstrations with ids {missing}")
-        arrays = self.skills.demo_arrays(skill_id)
+        arrays = self._skills.demo_arrays(skill_id)
         return model.demo_weights([arrays[demos[i]] for i in demonstration_ids])
 
     def _train(
-        self, generalizer_id: int, q: np.ndarray, w: np.ndarray, report: Callable[[float], None]
-    ) -> dict[str, Any]:
-        with self.store.read() as session:
+        self, generalizer_id: int, q: np.ndarray, w: np.ndarray, report: Report
+    ) -> dict[str, int]:
+        with self._store.read() as session:
             row = _row(session, generalizer_id)
             kind, config = row.kind, dict(row.config)
         model = _build(kind, dict(config["model"]))
-        if hasattr(model, "on_progress"):
+        if kind == "mdn":
+            from vmp.generalize.mdn import MDN  # torch only for an MDN
+
+            assert isinstance(model, MDN)
             model.on_progress = lambda done, total: self._progress(generalizer_id, done / total, report)
         model.fit(q, config["weight_scale"] * w)
+        report(1.0)  # a cancellation asked during a fit without progress reports stops here
         with tempfile.TemporaryDirectory() as directory:
             path = Path(directory)
             model.save(path / "model")
@@ -202,14 +218,19 @@ class Generalizers:
             self._models[generalizer_id] = model
         return {"n_pairs": len(q)}
 
-    def _progress(self, generalizer_id: int, fraction: float, report: Callable[[float], None]) -> None:
+    def _progress(self, generalizer_id: int, fraction: float, report: Report) -> None:
         report(fraction)
         self._set(generalizer_id, progress=fraction, publish=False)
 
-    def _ended(self, generalizer_id: int, job: Job) -> None:
+    def _ended(self, generalizer_id: int, job: JobView) -> None:
         if job.status == "failed":
             self._set(generalizer_id, status="failed", error=job.error)
-        self.events.publish(
+        elif job.status == "cancelled":
+            with self._store.read() as session:
+                trained = _row(session, generalizer_id).state is not None
+            status = "trained" if trained else "untrained"
+            self._set(generalizer_id, status=status, progress=1.0 if trained else 0.0, error="training cancelled")
+        self._events.publish(
             "notify", {"title": f"Training {job.status}", "body": job.error or "", "level": "info"}
         )
 
@@ -219,7 +240,7 @@ class Generalizers:
         with self._lock:
             if generalizer_id in self._models:
                 return self._models[generalizer_id]
-            with self.store.read() as session:
+            with self._store.read() as session:
                 row = _row(session, generalizer_id)
                 if row.state is None:
                     raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
@@ -231,62 +252,51 @@ class Generalizers:
             return model
 
     def query(
-        self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0, n_steps: int = 100
-    ) -> dict[str, Any]:
-        """The mixture for one query, each mode as skill weights and its mean path.
-
-        Returns:
-            "modes": per component, sorted by weight: "weight", "weights" (skill weights),
-            "variances" (model units) and "path" (n_steps, d) mean values; "most_probable"
-            (index into modes); "samples": n_samples paths (n_steps, d).
-        """
+        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0, n_steps: int = 100
+    ) -> QueryResult:
+        """The mixture for one query: its modes by weight (skill weights, variances in model
+        units, (n_steps, d) mean path), the most probable one's index (0) and sampled paths."""
         info = self.get(generalizer_id)
         q = _query(info, query, n_samples)
         if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
             raise ConfigError(f"n_steps must be an integer in [2, 10000], got {n_steps!r}")
-        scale = info["config"]["weight_scale"]
+        scale = info.weight_scale
         mixture = self.model(generalizer_id).predict(q[None])
-        skill = self._skill_vmp(info["skill_id"])
+        skill_id = self._skill_id(info)
         x = np.linspace(1.0, 0.0, n_steps)
         order = np.argsort(-mixture.weights[0])
         means = mixture.means[0, order] / scale
-        paths = skill.mean_for_weights(means, x)
-        modes = [
-            {
-                "weight": float(mixture.weights[0, k]),
-                "weights": means[i].tolist(),
-                "variances": mixture.variances[0, k].tolist(),
-                "path": paths[i].tolist(),
-            }
+        paths = self._skills.mean_for_weights(skill_id, means, x)
+        modes = tuple(
+            Mode(
+                float(mixture.weights[0, k]),
+                frozen_array(means[i]),
+                frozen_array(mixture.variances[0, k]),
+                frozen_array(paths[i]),
+            )
             for i, k in enumerate(order)
-        ]
-        samples: list[Any] = []
+        )
+        samples = np.zeros((0, *paths.shape[1:]))
         if n_samples:
             drawn = mixture.sample(n_samples, seed)[0] / scale
-            samples = skill.mean_for_weights(drawn, x).tolist()
-        return {
-            "query": q.tolist(),
-            "modes": modes,
-            "most_probable": 0,
-            "samples": samples,
-            "phase": x.tolist(),
-        }
+            samples = self._skills.mean_for_weights(skill_id, drawn, x)
+        return QueryResult(frozen_array(q), modes, 0, frozen_array(samples), frozen_array(x))
 
     def replay(
-        self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0
-    ) -> tuple[dict[str, Any], Outcome]:
+        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0
+    ) -> tuple[Outcome, int, np.ndarray]:
         """Run the most probable mode (``n_samples`` = 0) or samples in turn until one succeeds.
 
         Returns:
-            A JSON-ready summary ("success", "tries", "details", "weights") and the last outcome
-            (with its frames, for the viewer).
+            The last try's outcome (with its frames), the number of tries and the
+            (n_weights,) skill weights of the last try.
         """
         info = self.get(generalizer_id)
-        task_name = info["config"]["task"]
+        task_name = info.task
         if task_name is None:
             raise ConflictError(f"generalizer {generalizer_id} has no task, so a replay has no success check")
         q = _query(info, query, n_samples)
-        scale = info["config"]["weight_scale"]
+        scale = info.weight_scale
         model = self.model(generalizer_id)
         if n_samples:
             candidates = np.atleast_2d(model.sample(q, n_samples, seed)) / scale
@@ -301,34 +311,27 @@ class Generalizers:
             outcomes.append(runner.run(weights, q))
             if outcomes[-1].success:
                 break
-        outcome = outcomes[-1]
-        summary = {
-            "success": outcome.success,
-            "tries": len(outcomes),
-            "details": outcome.details,
-            "weights": candidates[len(outcomes) - 1].tolist(),
-        }
-        return summary, outcome
+        return outcomes[-1], len(outcomes), candidates[len(outcomes) - 1]
 
-    def _skill_vmp(self, skill_id: int) -> VMP:
-        model = self.skills.model(skill_id)
-        if not isinstance(model, VMP):
-            raise ConflictError("generalizers work on position skills (their VMP weights)")
-        return model
+    @staticmethod
+    def _skill_id(info: GeneralizerView) -> int:
+        if info.skill_id is None:
+            raise ConflictError(f"generalizer {info.id} belongs to no skill (it was deleted)")
+        return info.skill_id
 
     def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> None:
-        with self.store.transaction() as session:
+        with self._store.transaction() as session:
             row = _row(session, generalizer_id)
             for name, value in values.items():
                 setattr(row, name, value)
         if publish:
-            self.events.publish("generalizer", {"id": generalizer_id})
+            self._events.publish("generalizer", {"id": generalizer_id})
 
 
-def _query(info: dict[str, Any], query: Any, n_samples: int) -> np.ndarray:
+def _query(info: GeneralizerView, query: npt.ArrayLike, n_samples: int) -> np.ndarray:
     """The validated (n_parameters,) query of generalizer ``info``; checks n_samples in [0, 100]."""
     q = finite_array("query", query, ndim=1)
-    names = info["parameter_names"]
+    names = list(info.parameter_names)
     if len(q) != len(names):
         raise ShapeError(f"query must have {len(names)} numbers ({names}), got {len(q)}")
     if not isinstance(n_samples, int) or not 0 <= n_samples <= 100:
@@ -350,17 +353,17 @@ def _row(session: Session, generalizer_id: int) -> GeneralizerRow:
     return row
 
 
-def _view(row: GeneralizerRow) -> dict[str, Any]:
-    return {
-        "id": row.id,
-        "name": row.name,
-        "skill_id": row.skill_id,
-        "kind": row.kind,
-        "parameter_names": list(row.parameter_names),
-        "config": dict(row.config),
-        "status": row.status,
-        "progress": row.progress,
-        "error": row.error,
-        "metrics": dict(row.metrics or {}),
-        "trained": row.state is not None,
-    }
+def _view(row: GeneralizerRow) -> GeneralizerView:
+    return GeneralizerView(
+        id=row.id,
+        name=row.name,
+        skill_id=row.skill_id,
+        kind=row.kind,
+        parameter_names=tuple(row.parameter_names),
+        config=dict(row.config),
+        status=row.status,
+        progress=row.progress,
+        error=row.error,
+        metrics=dict(row.metrics or {}),
+        trained=row.state is not None,
+    )

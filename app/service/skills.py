@@ -3,41 +3,87 @@
 :class:`Skills` holds skills, demonstrations and via-points: every change is one store
 transaction, validated on a fresh engine model before anything is written, so a rejected
 request changes nothing. Each change publishes an event (``topic, payload``) that the 3D
-studio listens to, so the browser and the API can never disagree. Fitted models are cached per
-skill; the cache is replaced only after a successful commit.
+studio listens to, so the browser and the API can never disagree. Methods return frozen views
+(:mod:`app.service.views`), never store rows or shared engine objects.
+
+Models: each fitted skill has one immutable snapshot (the model with its via-points), replaced
+after every successful commit. Evaluations run outside the service's locks: a lock of the
+snapshot only (engine models cache lazily) and a short one around the cache lookups, so a long
+generate on one skill never holds up another skill. Trajectories are cached in a byte-bounded
+LRU (:data:`TRAJECTORY_CACHE_BYTES`).
 """
 
 from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Sequence
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 import numpy as np
+import numpy.typing as npt
 from sqlalchemy import delete, func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from app.errors import ConflictError, NotFoundError
+from app.limits import MAX_DEMO_STEPS, check_demonstration, check_output_size
+from app.service.cache import ByteLRU
 from app.service.events import Events
+from app.service.previews import DragPreviews
+from app.service.views import (
+    DemonstrationData,
+    DemonstrationView,
+    SkillView,
+    Trajectory,
+    ViaPointView,
+    frozen_array,
+)
 from app.sim.scene import SceneError, load_robot_config, resolve_scene
 from app.skills import (
+    DEMO_SOURCES,
     Model,
     SkillConfig,
+    SkillConfigDict,
+    ViaPointChange,
     ViaPointRecord,
     apply_via_points,
     check_record,
     copy_model,
+    end_points,
     fit_model,
     model_from_params,
-    trajectory,
 )
 from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, from_npy, to_npy
 from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
+from vmp.phase import LinearPhase
+from vmp.vmp import VMP
 
-#: Largest demonstration accepted, in samples.
-MAX_DEMO_STEPS = 100_000
+#: Most phases of one generated trajectory.
+MAX_STEPS = 10_000
+#: Most sampled trajectories of one request.
+MAX_SAMPLES = 100
+#: Derivatives a generate may add: per unit phase (dy/dx) or per second (dy/dt).
+VelocityDomain = Literal["phase", "time"]
+VELOCITY_DOMAINS: tuple[VelocityDomain, ...] = ("phase", "time")
+#: Bytes of generated trajectories kept for repeated requests.
+TRAJECTORY_CACHE_BYTES = 64 * 2**20
+
+#: Cache key of a trajectory: skill id, model generation, n_steps, n_samples, seed, velocity.
+TrajectoryKey = tuple[int, int, int, int, int, VelocityDomain | None]
+
+
+@dataclass(frozen=True)
+class _Snapshot:
+    """A skill's model as of one generation; never changed once published.
+
+    ``lock``: engine models fill caches lazily, so evaluations of one snapshot go one at a time.
+    """
+
+    model: Model
+    generation: int
+    lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
 
 
 def _record(row: ViaPoint) -> ViaPointRecord:
@@ -52,26 +98,26 @@ def _record(row: ViaPoint) -> ViaPointRecord:
     )
 
 
-def _via_point_view(row: ViaPoint) -> dict[str, Any]:
-    return {"id": row.id, **_record(row).to_dict()}
+def _via_point_view(row: ViaPoint) -> ViaPointView:
+    return ViaPointView.of(row.id, _record(row))
 
 
-def _skill_view(skill: Skill, n_demos: int, n_via_points: int) -> dict[str, Any]:
-    return {
-        "id": skill.id,
-        "name": skill.name,
-        "kind": skill.kind,
-        "scene": skill.scene,
-        "arm": skill.arm,
-        "config": dict(skill.config),
-        "fitted": skill.params is not None,
-        "duration": None if skill.params is None else _duration(skill),
-        "n_demonstrations": n_demos,
-        "n_via_points": n_via_points,
-        "revision": skill.revision,
-        "created_at": skill.created_at.isoformat(),
-        "updated_at": skill.updated_at.isoformat(),
-    }
+def _skill_view(skill: Skill, n_demos: int, n_via_points: int) -> SkillView:
+    return SkillView(
+        id=skill.id,
+        name=skill.name,
+        kind=skill.kind,
+        scene=skill.scene,
+        arm=skill.arm,
+        config=SkillConfig.from_dict(skill.config),
+        fitted=skill.params is not None,
+        duration=None if skill.params is None else _duration(skill),
+        n_demonstrations=n_demos,
+        n_via_points=n_via_points,
+        revision=skill.revision,
+        created_at=skill.created_at.isoformat(),
+        updated_at=skill.updated_at.isoformat(),
+    )
 
 
 def _duration(skill: Skill) -> float:
@@ -81,9 +127,14 @@ def _duration(skill: Skill) -> float:
 
 
 def demo_arrays(
-    times: Any, values: Any, value_dims: int, name: str = "demonstration"
+    times: npt.ArrayLike, values: npt.ArrayLike, value_dims: int, name: str = "demonstration"
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Validated (n,) time stamps in [s] and (n, value_dims) values of one demonstration."""
+    """Validated (n,) time stamps in [s] and (n, value_dims) values of one demonstration.
+
+    Raises:
+        ShapeError: Wrong shapes, times not increasing, or values out of the limits of
+            :mod:`app.limits` (the message names the value and the range).
+    """
     t = finite_array(f"{name} times", times, ndim=1)
     y = finite_array(f"{name} values", values, ndim=2)
     if y.shape[1] != value_dims:
@@ -94,7 +145,26 @@ def demo_arrays(
         raise ShapeError(f"{name} must have 2 to {MAX_DEMO_STEPS} samples, got {len(t)}")
     if np.any(np.diff(t) <= 0):
         raise ShapeError(f"{name} times must increase strictly")
+    check_demonstration(name, t, y)
     return t, y
+
+
+def trajectory(
+    model: Model, kind: str, n_steps: int, n_samples: int, seed: int, velocity: VelocityDomain | None
+) -> Trajectory:
+    """``model``'s trajectory at ``n_steps`` phases from 1 to 0 (sizes checked by the caller)."""
+    x = np.linspace(1.0, 0.0, n_steps)
+    mean = model.mean(x)
+    samples = model.sample(x, n_samples, seed) if n_samples else np.zeros((0, *mean.shape))
+    return Trajectory(
+        kind=kind,
+        phase=frozen_array(x),
+        time=frozen_array(LinearPhase(model.duration).time(x)),
+        mean=frozen_array(mean),
+        std=frozen_array(model.std(x)),
+        samples=frozen_array(samples),
+        velocity=None if velocity is None else frozen_array(model.velocity(x, time=velocity == "time")),
+    )
 
 
 class Skills:
@@ -106,29 +176,32 @@ class Skills:
     """
 
     def __init__(self, store: Store, events: Events) -> None:
-        self.store, self.events = store, events
-        self._models: dict[int, Model] = {}
+        self.store, self._events = store, events
+        self._models: dict[int, _Snapshot] = {}
+        self._generations: dict[int, int] = {}  # bumped by every change of a skill's model
         self._configs: dict[int, SkillConfig] = {}
-        # Trajectories of the current models, by (skill id, n_steps, n_samples, seed, velocity):
-        # a model's outputs do not change until its next change, which clears its entries.
-        self._trajectories: dict[tuple[int, int, int, int, bool], dict[str, Any]] = {}
-        self._lock = threading.RLock()
+        self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(
+            TRAJECTORY_CACHE_BYTES, lambda t: t.nbytes
+        )
+        self._previews = DragPreviews()
+        self._cache_lock = threading.Lock()  # the dicts above; held for lookups only
+        self._lock = threading.RLock()  # orders changes of via-points with their cache updates
 
     # ------------------------------------------------------------------ skills
-    def all(self) -> list[dict[str, Any]]:
+    def all(self) -> list[SkillView]:
         """Every skill, by id."""
         with self.store.read() as session:
             skills = session.scalars(select(Skill).order_by(Skill.id)).all()
             return [self._view(session, skill) for skill in skills]
 
-    def get(self, skill_id: int) -> dict[str, Any]:
+    def get(self, skill_id: int) -> SkillView:
         """One skill's summary."""
         with self.store.read() as session:
             return self._view(session, self._skill(session, skill_id))
 
     def create(
-        self, name: str, config: dict[str, Any], scene: str | None = None, arm: str | None = None
-    ) -> dict[str, Any]:
+        self, name: str, config: SkillConfigDict, scene: str | None = None, arm: str | None = None
+    ) -> SkillView:
         """A new, unfitted skill. Raises ConflictError if the name is taken."""
         checked = SkillConfig.from_dict(config)
         name = check_name(name)
@@ -143,16 +216,16 @@ class Skills:
                 view = self._view(session, skill)
         except IntegrityError as error:
             raise ConflictError(f"a skill named {name!r} exists already") from error
-        self.events.publish("skills", {"id": view["id"]})
+        self._events.publish("skills", {"id": view.id})
         return view
 
     def update(
         self, skill_id: int, name: str | None = None, scene: str | None = None, arm: str | None = None
-    ) -> dict[str, Any]:
+    ) -> SkillView:
         """Rename a skill or move it to another scene or arm."""
         if scene is not None or arm is not None:
             current = self.get(skill_id)
-            check_place(scene or current["scene"], arm or current["arm"])
+            check_place(scene or current.scene, arm or current.arm)
         try:
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
@@ -166,68 +239,66 @@ class Skills:
                 view = self._view(session, skill)
         except IntegrityError as error:
             raise ConflictError(f"a skill named {name!r} exists already") from error
-        self.events.publish("skills", {"id": skill_id})
-        self.events.publish("skill", {"id": skill_id})
+        self._events.publish("skills", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id})
         return view
 
     def delete(self, skill_id: int) -> None:
         """Delete a skill with its demonstrations, via-points, generalizers and executions."""
         with self.store.transaction() as session:
             session.delete(self._skill(session, skill_id))
-        with self._lock:
+        with self._cache_lock:
             self._models.pop(skill_id, None)
             self._configs.pop(skill_id, None)
-            self._forget_trajectories(skill_id)
-        self.events.publish("skills", {"id": skill_id, "deleted": True})
+            self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
+        self._previews.invalidate(skill_id)
+        self._trajectories.discard(lambda key: key[0] != skill_id)
+        self._events.publish("skills", {"id": skill_id, "deleted": True})
 
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(
-        self, skill_id: int, demos: Sequence[tuple[str, Any, Any]], source: str = "api"
-    ) -> list[dict[str, Any]]:
+        self, skill_id: int, demos: Sequence[tuple[str, npt.ArrayLike, npt.ArrayLike]], source: str = "api"
+    ) -> list[DemonstrationView]:
         """Store ``(name, times (n,) [s], values (n, d))`` demonstrations, all or none."""
+        if source not in DEMO_SOURCES:
+            raise ConfigError(f"a demonstration's source must be one of {list(DEMO_SOURCES)}, got {source!r}")
         if not demos:
             raise ShapeError("no demonstrations given")
+        dims = self.config(skill_id).value_dims
+        checked = [
+            (check_name(name), *demo_arrays(times, values, dims, f"demonstration {i} ({name!r})"))
+            for i, (name, times, values) in enumerate(demos)
+        ]  # before the transaction: validation never holds the store's write lock
         with self.store.transaction() as session:
-            skill = self._skill(session, skill_id)
-            dims = SkillConfig.from_dict(skill.config).value_dims
-            rows = []
-            for i, (name, times, values) in enumerate(demos):
-                t, y = demo_arrays(times, values, dims, f"demonstration {i} ({name!r})")
-                rows.append(
-                    Demonstration(
-                        skill_id=skill_id,
-                        name=check_name(name),
-                        source=source,
-                        times=to_npy(t),
-                        values=to_npy(y),
-                    )
-                )
+            self._skill(session, skill_id)
+            rows = [
+                Demonstration(skill_id=skill_id, name=name, source=source, times=to_npy(t), values=to_npy(y))
+                for name, t, y in checked
+            ]
             session.add_all(rows)
             session.flush()
             views = [self._demo_view(row) for row in rows]
-        self.events.publish("skill", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id})
         return views
 
-    def demonstrations(self, skill_id: int) -> list[dict[str, Any]]:
+    def demonstrations(self, skill_id: int) -> list[DemonstrationView]:
         """Summaries of a skill's demonstrations."""
         with self.store.read() as session:
             return [self._demo_view(row) for row in self._skill(session, skill_id).demonstrations]
 
-    def demonstration(self, skill_id: int, demo_id: int) -> dict[str, Any]:
-        """One demonstration with its arrays as lists."""
+    def demonstration(self, skill_id: int, demo_id: int) -> DemonstrationData:
+        """One demonstration with its arrays."""
         with self.store.read() as session:
             row = self._demo(session, skill_id, demo_id)
-            return {
-                **self._demo_view(row),
-                "times": from_npy(row.times).tolist(),
-                "values": from_npy(row.values).tolist(),
-            }
+            return DemonstrationData(
+                self._demo_view(row), frozen_array(from_npy(row.times)), frozen_array(from_npy(row.values))
+            )
 
     def delete_demonstration(self, skill_id: int, demo_id: int) -> None:
         """Delete one demonstration (the fitted model stays until the next fit)."""
         with self.store.transaction() as session:
             session.delete(self._demo(session, skill_id, demo_id))
-        self.events.publish("skill", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id})
 
     def demo_arrays(self, skill_id: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every demonstration of a skill as (times, values)."""
@@ -236,36 +307,37 @@ class Skills:
                 (from_npy(r.times), from_npy(r.values)) for r in self._skill(session, skill_id).demonstrations
             ]
 
-    def fit(self, skill_id: int) -> dict[str, Any]:
+    def fit(self, skill_id: int) -> SkillView:
         """(Re)learn a skill from all its demonstrations, keeping its via-points.
 
         Raises:
             ConflictError: The skill has no demonstrations.
             ViaPointError: A stored via-point cannot be met by the new model (nothing changes).
         """
-        with self.store.transaction() as session:
-            skill = self._skill(session, skill_id)
-            if not skill.demonstrations:
-                raise ConflictError(f"skill {skill_id} has no demonstrations to fit; upload some first")
-            config = SkillConfig.from_dict(skill.config)
-            demos = [(from_npy(r.times), from_npy(r.values)) for r in skill.demonstrations]
-            base = fit_model(config, demos)
-            model = copy_model(base)
-            apply_via_points(model, [_record(row) for row in skill.via_points])
-            skill.params = base.to_dict()
-            session.flush()
-            view = self._view(session, skill)
-        self._cache(skill_id, model)
-        self.events.publish("skill", {"id": skill_id, "fitted": True})
+        with self._lock:
+            with self.store.transaction() as session:
+                skill = self._skill(session, skill_id)
+                if not skill.demonstrations:
+                    raise ConflictError(f"skill {skill_id} has no demonstrations to fit; upload some first")
+                config = SkillConfig.from_dict(skill.config)
+                demos = [(from_npy(r.times), from_npy(r.values)) for r in skill.demonstrations]
+                base = fit_model(config, demos)
+                model = copy_model(base)
+                apply_via_points(model, [_record(row) for row in skill.via_points])
+                skill.params = base.to_dict()
+                session.flush()
+                view = self._view(session, skill)
+            self._cache(skill_id, model)
+        self._events.publish("skill", {"id": skill_id, "fitted": True})
         return view
 
     # ------------------------------------------------------------------ via-points
-    def via_points(self, skill_id: int) -> list[dict[str, Any]]:
+    def via_points(self, skill_id: int) -> list[ViaPointView]:
         """A skill's stored via-points, from phase 1 to 0."""
         with self.store.read() as session:
             return [_via_point_view(row) for row in self._skill(session, skill_id).via_points]
 
-    def add_via_point(self, skill_id: int, record: ViaPointRecord) -> dict[str, Any]:
+    def add_via_point(self, skill_id: int, record: ViaPointRecord) -> ViaPointView:
         """Add (or replace at the same phase) a via-point; re-plans and stores it."""
 
         def change(records: list[ViaPointRecord]) -> list[ViaPointRecord]:
@@ -274,7 +346,7 @@ class Skills:
         rows = self._change(skill_id, change)
         return next(_via_point_view(row) for row in rows if row.phase == record.phase)
 
-    def update_via_point(self, skill_id: int, via_point_id: int, **changes: Any) -> dict[str, Any]:
+    def update_via_point(self, skill_id: int, via_point_id: int, **changes: ViaPointChange) -> ViaPointView:
         """Change fields of a stored via-point (phase, position, orientation, tolerances, mode)."""
         holder: dict[str, float] = {}
 
@@ -299,71 +371,131 @@ class Skills:
 
         self._change(skill_id, change, with_ids=True)
 
-    def undo(self, skill_id: int) -> list[dict[str, Any]]:
+    def undo(self, skill_id: int) -> list[ViaPointView]:
         """Return the via-points to the state before the last change (ConflictError if none)."""
         return self._step_revision(skill_id, -1)
 
-    def redo(self, skill_id: int) -> list[dict[str, Any]]:
+    def redo(self, skill_id: int) -> list[ViaPointView]:
         """Re-apply the change undone last (ConflictError if none)."""
         return self._step_revision(skill_id, +1)
 
     # ------------------------------------------------------------------ models
     def model(self, skill_id: int) -> Model:
-        """The skill's current model with its via-points (shared: do not change it; copy it)."""
-        with self._lock:
-            if skill_id in self._models:
-                return self._models[skill_id]
-            with self.store.read() as session:
-                skill = self._skill(session, skill_id)
-                if skill.params is None:
-                    raise ConflictError(f"skill {skill_id} ({skill.name!r}) is not fitted yet; fit it first")
-                model = model_from_params(SkillConfig.from_dict(skill.config), skill.params)
-                apply_via_points(model, [_record(row) for row in skill.via_points])
-            self._models[skill_id] = model
-            return model
+        """A private copy of the skill's current model with its via-points (free to change)."""
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            return copy_model(snapshot.model)
+
+    def mean(self, skill_id: int, phases: npt.ArrayLike) -> np.ndarray:
+        """(n, d) mean of the skill at ``phases`` (poses for a task-space skill)."""
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            return snapshot.model.mean(np.atleast_1d(np.asarray(phases, dtype=float)))
+
+    def end_points(self, skill_id: int) -> list[tuple[float, np.ndarray]]:
+        """Every constrained phase of the skill (start and goal included) as (phase, value)."""
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            return end_points(snapshot.model)
+
+    def mean_for_weights(self, skill_id: int, weights: npt.ArrayLike, phases: np.ndarray) -> np.ndarray:
+        """(m, n, n_dims) means at (n,) ``phases`` of a position skill run with (m, n_weights) ``weights``."""
+        snapshot = self._snapshot(skill_id)
+        if not isinstance(snapshot.model, VMP):
+            raise ConflictError("generalizers work on position skills (their VMP weights)")
+        with snapshot.lock:
+            return snapshot.model.mean_for_weights(weights, phases)
+
+    def position_vmp(self, skill_id: int) -> VMP:
+        """A copy of a position skill's VMP (ConflictError for a task-space skill)."""
+        model = self.model(skill_id)
+        if not isinstance(model, VMP):
+            raise ConflictError("generalizers work on position skills (their VMP weights)")
+        return model
 
     def config(self, skill_id: int) -> SkillConfig:
         """The skill's configuration (fixed at creation, so cached)."""
-        with self._lock:
-            if skill_id not in self._configs:
-                with self.store.read() as session:
-                    self._configs[skill_id] = SkillConfig.from_dict(self._skill(session, skill_id).config)
-            return self._configs[skill_id]
+        with self._cache_lock:
+            config = self._configs.get(skill_id)
+        if config is None:
+            with self.store.read() as session:
+                config = SkillConfig.from_dict(self._skill(session, skill_id).config)
+            with self._cache_lock:
+                self._configs[skill_id] = config
+        return config
 
     def generate(
-        self, skill_id: int, n_steps: int = 100, n_samples: int = 0, seed: int = 0, velocity: bool = False
-    ) -> dict[str, Any]:
-        """The skill's trajectory (see :func:`app.skills.trajectory`); cached until the skill changes."""
-        key = (skill_id, n_steps, n_samples, seed, velocity)
-        with self._lock:
-            if key not in self._trajectories:
-                if len(self._trajectories) > 256:
-                    self._trajectories.clear()
-                self._trajectories[key] = trajectory(self.model(skill_id), n_steps, n_samples, seed, velocity)
-            return dict(self._trajectories[key])  # a new dict: callers may add keys
+        self,
+        skill_id: int,
+        n_steps: int = 100,
+        n_samples: int = 0,
+        seed: int = 0,
+        velocity: VelocityDomain | None = None,
+    ) -> Trajectory:
+        """The skill's trajectory at ``n_steps`` phases from 1 to 0; cached until the skill changes.
+
+        Args:
+            n_steps: Phases, in [2, 10000]. n_samples: Sampled trajectories, in [0, 100].
+            velocity: None, or the mean velocity per unit phase ("phase") or per second ("time").
+
+        Raises:
+            ConfigError: Out-of-range sizes, or more than :data:`MAX_OUTPUT_NUMBERS` numbers.
+            ConflictError: The skill is not fitted.
+        """
+        if not isinstance(n_steps, int) or not 2 <= n_steps <= MAX_STEPS:
+            raise ConfigError(f"n_steps must be an integer in [2, {MAX_STEPS}], got {n_steps!r}")
+        if not isinstance(n_samples, int) or not 0 <= n_samples <= MAX_SAMPLES:
+            raise ConfigError(f"n_samples must be an integer in [0, {MAX_SAMPLES}], got {n_samples!r}")
+        if velocity not in (None, *VELOCITY_DOMAINS):
+            raise ConfigError(f"velocity must be one of {list(VELOCITY_DOMAINS)} or None, got {velocity!r}")
+        check_output_size(n_steps, n_samples, self.config(skill_id).value_dims)
+        snapshot = self._snapshot(skill_id)
+        key = (skill_id, snapshot.generation, n_steps, n_samples, seed, velocity)
+        cached = self._trajectories.get(key)
+        if cached is not None:
+            return cached
+        with snapshot.lock:  # this skill's model only: other skills go on meanwhile
+            result = trajectory(snapshot.model, self.config(skill_id).kind, n_steps, n_samples, seed, velocity)
+        self._trajectories.put(key, result)
+        return result
 
     def preview(self, skill_id: int, record: ViaPointRecord, n_steps: int = 100) -> np.ndarray:
         """Mean (n_steps, d) with ``record`` added, without storing it (live drag re-planning).
 
-        Uses one scratch copy of the model per skill, so a drag's updates cost one re-plan each.
+        Uses one private scratch copy per dragged skill (:class:`DragPreviews`), so a drag's
+        updates cost one re-plan each; it is dropped when the skill changes.
         """
         check_record(self.config(skill_id), record)
-        with self._lock:
-            key = -skill_id
-            if key not in self._models:
-                self._models[key] = copy_model(self.model(skill_id))
-            scratch = self._models[key]
-            try:
-                apply_via_points(scratch, [record])
-            except Exception:
-                del self._models[key]
-                raise
-            return scratch.mean(np.linspace(1.0, 0.0, n_steps))
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            return self._previews.mean(
+                skill_id, snapshot.generation, snapshot.model, record, np.linspace(1.0, 0.0, n_steps)
+            )
 
     def end_preview(self, skill_id: int) -> None:
         """Drop the scratch copy of a drag."""
-        with self._lock:
-            self._models.pop(-skill_id, None)
+        self._previews.invalidate(skill_id)
+
+    def _snapshot(self, skill_id: int) -> _Snapshot:
+        """The skill's current model snapshot, loaded from the store on first use."""
+        with self._cache_lock:
+            snapshot = self._models.get(skill_id)
+            generation = self._generations.get(skill_id, 0)
+        if snapshot is not None:
+            return snapshot
+        with self.store.read() as session:
+            skill = self._skill(session, skill_id)
+            if skill.params is None:
+                raise ConflictError(f"skill {skill_id} ({skill.name!r}) is not fitted yet; fit it first")
+            config, params = SkillConfig.from_dict(skill.config), skill.params
+            records = [_record(row) for row in skill.via_points]
+        model = model_from_params(config, params)
+        apply_via_points(model, records)
+        snapshot = _Snapshot(model, generation)
+        with self._cache_lock:
+            if self._generations.get(skill_id, 0) != generation:
+                return snapshot  # changed meanwhile: use it once, cache only the newer one
+            return self._models.setdefault(skill_id, snapshot)
 
     # ------------------------------------------------------------------ internals
     def _change(
@@ -389,22 +521,19 @@ class Skills:
                     )
                 )
             self._cache(skill_id, model)
-        self.events.publish("skill", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id})
         return rows
 
     def _cache(self, skill_id: int, model: Model | None) -> None:
-        """After a commit: the skill's new model (None: not fitted), and no drag scratch copy."""
-        with self._lock:
-            self._models.pop(-skill_id, None)
-            self._forget_trajectories(skill_id)
+        """After a commit: the skill's new model (None: not fitted); drops its previews and trajectories."""
+        with self._cache_lock:
+            generation = self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
             if model is None:
                 self._models.pop(skill_id, None)
             else:
-                self._models[skill_id] = model
-
-    def _forget_trajectories(self, skill_id: int) -> None:
-        for key in [k for k in self._trajectories if k[0] == skill_id]:
-            del self._trajectories[key]
+                self._models[skill_id] = _Snapshot(model, generation)
+        self._previews.invalidate(skill_id)
+        self._trajectories.discard(lambda key: key[0] != skill_id)
 
     def _replace(
         self, session: Session, skill: Skill, records: list[ViaPointRecord]
@@ -426,7 +555,7 @@ class Skills:
         session.refresh(skill)
         return rows, model
 
-    def _step_revision(self, skill_id: int, step: int) -> list[dict[str, Any]]:
+    def _step_revision(self, skill_id: int, step: int) -> list[ViaPointView]:
         with self._lock:
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
@@ -447,7 +576,7 @@ class Skills:
                 skill.revision = target
                 views = [_via_point_view(row) for row in sorted(rows, key=lambda r: -r.phase)]
             self._cache(skill_id, model)
-        self.events.publish("skill", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id})
         return views
 
     @staticmethod
@@ -465,19 +594,19 @@ class Skills:
         return row
 
     @staticmethod
-    def _demo_view(row: Demonstration) -> dict[str, Any]:
+    def _demo_view(row: Demonstration) -> DemonstrationView:
         times = from_npy(row.times)
-        return {
-            "id": row.id,
-            "name": row.name,
-            "source": row.source,
-            "n_steps": len(times),
-            "duration": float(times[-1] - times[0]),
-            "created_at": row.created_at.isoformat(),
-        }
+        return DemonstrationView(
+            id=row.id,
+            name=row.name,
+            source=row.source,
+            n_steps=len(times),
+            duration=float(times[-1] - times[0]),
+            created_at=row.created_at.isoformat(),
+        )
 
     @staticmethod
-    def _view(session: Session, skill: Skill) -> dict[str, Any]:
+    def _view(session: Session, skill: Skill) -> SkillView:
         n_demos = session.scalar(select(func.count()).where(Demonstration.skill_id == skill.id)) or 0
         n_points = session.scalar(select(func.count()).where(ViaPoint.skill_id == skill.id)) or 0
         return _skill_view(skill, n_demos, n_points)
