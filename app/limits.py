@@ -77,7 +77,9 @@ def check_demonstration(name: str, times: np.ndarray, values: np.ndarray) -> Non
         raise ShapeError(f"{name} must have at most {MAX_DEMO_STEPS} samples, got {len(times)}")
     worst = float(np.max(np.abs(times))) if len(times) else 0.0
     if worst > MAX_ABS_TIME:
-        raise ShapeError(f"{name} times must lie within [-{MAX_ABS_TIME:g}, {MAX_ABS_TIME:g}] s, got {worst:g}")
+        raise ShapeError(
+            f"{name} times must lie within [-{MAX_ABS_TIME:g}, {MAX_ABS_TIME:g}] s, got {worst:g}"
+        )
     if len(times) >= 2:
         step = float(np.min(np.diff(times)))
         if step < MIN_TIME_STEP:
@@ -133,4 +135,6 @@ def check_generalizer_config(kind: str, config: Mapping[str, object], where: str
                 raise ConfigError(f"{path} of a {kind!r} generalizer is not a known numeric setting")
             low, high = GENERALIZER_BOUNDS[name]
             if not (math.isfinite(number) and low <= number <= high):
-                raise ConfigError(f"{path} of a {kind!r} generalizer must lie in [{low:g}, {high:g}], got {number!r}")
+                raise ConfigError(
+                    f"{path} of a {kind!r} generalizer must lie in [{low:g}, {high:g}], got {number!r}"
+                )

@@ -39,18 +39,18 @@ def seed_examples(studio: Studio, train: bool = True) -> bool:
             (f"{label} {i + 1}", t, poses)
             for i, (t, poses) in enumerate(zip(arrays[f"{name}_times"], arrays[f"{name}_poses"], strict=True))
         ]
-        studio.skills.add_demonstrations(skill["id"], demos, source="bundled")
-        studio.skills.fit(skill["id"])
+        studio.skills.add_demonstrations(skill.id, demos, source="bundled")
+        studio.skills.fit(skill.id)
     setup = HitBallSetup()
     config = {"kind": "position", "n_dims": 2, "n_kernels": setup.n_kernels, "elementary": "linear"}
     skill = studio.skills.create("hit ball", config, scene="hit_ball", arm=setup.arm)
     paths = zip(arrays["hit_ball_times"], arrays["hit_ball_paths"], strict=True)
     demos = [(f"hit {i + 1}", t, path) for i, (t, path) in enumerate(paths)]
-    views = studio.skills.add_demonstrations(skill["id"], demos, source="bundled")
-    studio.skills.fit(skill["id"])
+    views = studio.skills.add_demonstrations(skill.id, demos, source="bundled")
+    studio.skills.fit(skill.id)
     generalizer = studio.generalizers.create(
         "hit ball: where the ball stops",
-        skill["id"],
+        skill.id,
         "mdn",
         ["stop_x", "stop_y"],
         HIT_BALL_MDN,
@@ -59,7 +59,7 @@ def seed_examples(studio: Studio, train: bool = True) -> bool:
     )
     if train:
         studio.generalizers.train(
-            generalizer["id"], arrays["hit_ball_stops"], demonstration_ids=[v["id"] for v in views]
+            generalizer.id, arrays["hit_ball_stops"], demonstration_ids=[v.id for v in views]
         )
     logger.info("seeded the store with 3 example skills and the hit-ball generalizer")
     return True
@@ -70,6 +70,6 @@ def select_default(studio: Studio) -> None:
     if studio.sim is None:
         return
     for skill in studio.skills.all():
-        if skill["kind"] == "taskspace" and skill["fitted"]:
-            studio.select(skill["id"])
+        if skill.kind == "taskspace" and skill.fitted:
+            studio.select(skill.id)
             return

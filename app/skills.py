@@ -274,4 +274,3 @@ def end_points(model: Model) -> list[tuple[float, np.ndarray]]:
             for i, p in enumerate(points)
         ]
     return [(point.x, np.asarray(point.y)) for point, _ in sorted(model.via_points, key=lambda e: -e[0].x)]
-

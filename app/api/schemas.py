@@ -1,15 +1,36 @@
-"""Request and response bodies of the REST API (shapes and types; the service checks values).
+"""Request and response bodies of the REST API (shapes, types and the limits of :mod:`app.limits`).
 
 Every float a client sends is finite (``NaN``/``Infinity`` in a JSON text are rejected with 422);
-phases lie in [0, 1]. Unknown fields in a request are rejected, so a typo never goes unnoticed.
-Responses mirror the service's JSON-ready dicts.
+phases lie in [0, 1]; sizes, tolerances and coordinates lie within the studio's limits (the
+service checks them again). Unknown fields in a request are rejected, so a typo never goes
+unnoticed. Responses are read from the service's views (``from_attributes``); views holding
+arrays are converted by the ``of`` class methods here, the one place that does it.
 """
 
 from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
+import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator, model_validator
+
+from app.api.errors import finite_json
+from app.experiments.report import EXPERIMENTS
+from app.io.demos import DemonstrationIn, DemonstrationsIn
+from app.jobs import STATUSES, JobView
+from app.limits import (
+    GENERALIZER_BOUNDS,
+    MAX_ABS_POSITION,
+    MAX_OUTPUT_NUMBERS,
+    MAX_SIGMA,
+    MAX_TRAINING_PAIRS,
+)
+from app.service.skills import MAX_SAMPLES, MAX_STEPS, VelocityDomain
+from app.service.views import DemonstrationData, QueryResult, ReplayResult
+from app.sim.tasks import TASKS
+from app.skills import ElementaryKind, SkillKind, Source
+from vmp.generalize.registry import KINDS
+from vmp.viapoint import INSERTION_MODES
 
 #: Largest id SQLite stores (a larger one would overflow before the lookup).
 MAX_ID = 2**63 - 1
@@ -20,21 +41,34 @@ Id = Annotated[int, Field(ge=1, le=MAX_ID)]
 Phase = Annotated[
     float, Field(ge=0.0, le=1.0, allow_inf_nan=False, description="Phase x: 1 = start, 0 = goal")
 ]
-Sigma = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Sigma = Annotated[
+    float, Field(ge=0.0, le=MAX_SIGMA, allow_inf_nan=False, description="Tolerance (m or rad), 0 = hard")
+]
 Name = Annotated[str, Field(min_length=1, max_length=100, pattern=r"\S", description="Not blank")]
 #: A bundled scene's or an arm's name (the API never takes a file path: it would read the server's disk).
 Identifier = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)]
 Seed = Annotated[int, Field(ge=0, le=MAX_SEED, description="Seed of the random draws")]
-NSamples = Annotated[int, Field(ge=0, le=100, description="Number of sampled trajectories")]
-NSteps = Annotated[int, Field(ge=2, le=10_000, description="Number of phases from 1 to 0")]
+NSamples = Annotated[int, Field(ge=0, le=MAX_SAMPLES, description="Number of sampled trajectories")]
+NSteps = Annotated[int, Field(ge=2, le=MAX_STEPS, description="Number of phases from 1 to 0")]
 Quaternion = tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat]
 Position3 = tuple[FiniteFloat, FiniteFloat, FiniteFloat]
+#: A via-point coordinate in [m] (or the skill's units).
+Coordinate = Annotated[float, Field(ge=-MAX_ABS_POSITION, le=MAX_ABS_POSITION, allow_inf_nan=False)]
 Matrix = list[list[FiniteFloat]]
 
-SkillKind = Literal["taskspace", "position"]
-Elementary = Literal["linear", "minjerk", "optimized"]
-Mode = Literal["auto", "elementary", "conditioning"]
-Source = Literal["api", "drag", "correction", "teach", "seed"]
+Mode = Literal[INSERTION_MODES]  # type: ignore[valid-type]
+GeneralizerKind = Literal[tuple(KINDS)]  # type: ignore[valid-type]
+TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
+ExperimentName = Literal[tuple(EXPERIMENTS)]  # type: ignore[valid-type]
+JobStatus = Literal[STATUSES]  # type: ignore[valid-type]
+
+__all__ = ["DemonstrationIn", "DemonstrationsIn"]  # the JSON format of demonstration files
+
+
+class OutBody(BaseModel):
+    """Base of response bodies: read from the service's views."""
+
+    model_config = ConfigDict(from_attributes=True)
 
 
 class RequestBody(BaseModel):
@@ -75,7 +109,7 @@ class SkillConfigIn(RequestBody):
     kind: SkillKind
     n_dims: int | None = Field(default=None, ge=1, le=32, description="Position dimensions (3 for taskspace)")
     n_kernels: int | None = Field(default=None, ge=2, le=200)
-    elementary: Elementary | None = None
+    elementary: ElementaryKind | None = None
     duration: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="[s] before fitting")
     regularization: float | None = Field(default=None, ge=0, allow_inf_nan=False)
 
@@ -93,13 +127,22 @@ class SkillUpdate(RequestBody):
     arm: Identifier | None = Field(default=None, description="right or left")
 
 
-class SkillOut(BaseModel):
+class SkillConfigOut(OutBody):
+    kind: SkillKind
+    n_dims: int
+    n_kernels: int
+    elementary: ElementaryKind
+    duration: float = Field(description="[s] before fitting")
+    regularization: float
+
+
+class SkillOut(OutBody):
     id: int
     name: str
-    kind: str
+    kind: SkillKind
     scene: str | None
     arm: str | None
-    config: dict[str, Any]
+    config: SkillConfigOut
     fitted: bool
     duration: float | None
     n_demonstrations: int
@@ -109,7 +152,7 @@ class SkillOut(BaseModel):
     updated_at: str
 
 
-class ExecutionOut(BaseModel):
+class ExecutionOut(OutBody):
     id: int
     kind: str
     outcome: str
@@ -119,17 +162,7 @@ class ExecutionOut(BaseModel):
 
 
 # ---------------------------------------------------------------------- demonstrations
-class DemonstrationIn(RequestBody):
-    name: Name
-    times: list[FiniteFloat] = Field(description="(n,) time stamps in [s], strictly increasing")
-    values: Matrix = Field(description="(n, d) values: d = 7 (pose) for taskspace, else n_dims")
-
-
-class DemonstrationsIn(RequestBody):
-    demonstrations: list[DemonstrationIn] = Field(min_length=1, max_length=1000)
-
-
-class DemonstrationOut(BaseModel):
+class DemonstrationOut(OutBody):
     id: int
     name: str
     source: str
@@ -142,11 +175,17 @@ class DemonstrationDetail(DemonstrationOut):
     times: list[float]
     values: list[list[float]]
 
+    @classmethod
+    def of(cls, data: DemonstrationData) -> DemonstrationDetail:
+        """The body of a demonstration with its arrays."""
+        summary = DemonstrationOut.model_validate(data.summary).model_dump()
+        return cls(**summary, times=data.times.tolist(), values=data.values.tolist())
+
 
 # ---------------------------------------------------------------------- via-points
 class ViaPointIn(RequestBody):
     phase: Phase
-    position: list[FiniteFloat] | None = Field(default=None, min_length=1, max_length=32)
+    position: list[Coordinate] | None = Field(default=None, min_length=1, max_length=32)
     orientation: Quaternion | None = Field(default=None, description="Unit quaternion (w, x, y, z)")
     position_sigma: Sigma = 0.0
     orientation_sigma: Sigma = 0.0
@@ -158,7 +197,7 @@ class ViaPointUpdate(RequestBody):
     """Fields to change; ``position`` or ``orientation`` may be set to null to free them."""
 
     phase: Phase | None = None
-    position: list[FiniteFloat] | None = Field(default=None, min_length=1, max_length=32)
+    position: list[Coordinate] | None = Field(default=None, min_length=1, max_length=32)
     orientation: Quaternion | None = None
     position_sigma: Sigma | None = None
     orientation_sigma: Sigma | None = None
@@ -178,26 +217,36 @@ class ViaPointUpdate(RequestBody):
         return self
 
 
-class ViaPointOut(BaseModel):
+class ViaPointOut(OutBody):
     id: int
     phase: float
     position: list[float] | None
     orientation: list[float] | None
     position_sigma: float
     orientation_sigma: float
-    mode: str
-    source: str
+    mode: Mode
+    source: Source
 
 
 # ---------------------------------------------------------------------- trajectories
 class GenerateIn(RequestBody):
+    """A trajectory request (its size is bounded: see the schema's description)."""
+
     n_steps: NSteps = 100
     n_samples: NSamples = 0
     seed: Seed = 0
     velocity: bool = False
-    domain: Literal["phase", "time"] = Field(
+    domain: VelocityDomain = Field(
         default="phase",
         description='Derivative of "velocity": per unit phase (dy/dx, "phase") or per second ("time")',
+    )
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "description": f"At most n_steps * (n_samples + 1) * d = {MAX_OUTPUT_NUMBERS} numbers per request "
+            "(d = 7 for a taskspace skill, else n_dims); larger requests are refused with 422."
+        },
     )
 
 
@@ -216,20 +265,24 @@ class TrajectoryOut(BaseModel):
 class GeneralizerCreate(RequestBody):
     name: Name
     skill_id: Id
-    kind: str = Field(description="gpr, lwr, kernel_regression, svr, moe or mdn")
+    kind: GeneralizerKind
     parameter_names: list[Annotated[str, Field(min_length=1, max_length=100)]] = Field(
         min_length=1, max_length=100
     )
-    config: dict[str, Any] | None = Field(default=None, description="Keyword arguments of the model")
-    task: str | None = Field(default=None, description="Task whose success check a replay runs (hit_ball)")
+    config: dict[str, Any] | None = Field(
+        default=None,
+        description="Keyword arguments of the model; numeric ones within these bounds: "
+        + ", ".join(f"{name} [{low:g}, {high:g}]" for name, (low, high) in GENERALIZER_BOUNDS.items()),
+    )
+    task: TaskName | None = Field(default=None, description="Task whose success check a replay runs")
     weight_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
 
 
-class GeneralizerOut(BaseModel):
+class GeneralizerOut(OutBody):
     id: int
     name: str
     skill_id: int | None
-    kind: str
+    kind: GeneralizerKind
     parameter_names: list[str]
     config: dict[str, Any]
     status: str
@@ -240,9 +293,13 @@ class GeneralizerOut(BaseModel):
 
 
 class TrainIn(RequestBody):
-    queries: Matrix = Field(min_length=1, description="(n, n_parameters) task parameters")
+    queries: Matrix = Field(
+        min_length=1, max_length=MAX_TRAINING_PAIRS, description="(n, n_parameters) task parameters"
+    )
     weights: Matrix | None = Field(
-        default=None, description="(n, n_weights) skill weights, one row per query"
+        default=None,
+        max_length=MAX_TRAINING_PAIRS,
+        description="(n, n_weights) skill weights, one row per query",
     )
     demonstration_ids: list[Id] | None = Field(
         default=None, description="Instead of weights: the skill's demonstrations, one per query"
@@ -270,6 +327,26 @@ class QueryOut(BaseModel):
     samples: list[list[list[float]]]
     phase: list[float]
 
+    @classmethod
+    def of(cls, result: QueryResult) -> QueryOut:
+        """The body of a query's result."""
+        modes = [
+            ModeOut(
+                weight=m.weight,
+                weights=m.weights.tolist(),
+                variances=m.variances.tolist(),
+                path=m.path.tolist(),
+            )
+            for m in result.modes
+        ]
+        return cls(
+            query=result.query.tolist(),
+            modes=modes,
+            most_probable=result.most_probable,
+            samples=result.samples.tolist(),
+            phase=result.phase.tolist(),
+        )
+
 
 class ReplayIn(RequestBody):
     query: list[FiniteFloat] = Field(min_length=1, max_length=100)
@@ -284,17 +361,33 @@ class ReplayOut(BaseModel):
     weights: list[float]
     execution_id: int
 
+    @classmethod
+    def of(cls, result: ReplayResult) -> ReplayOut:
+        """The body of a replay's result (without its frames)."""
+        return cls(
+            success=result.success,
+            tries=result.tries,
+            details=result.details,
+            weights=np.asarray(result.weights).tolist(),
+            execution_id=result.execution_id,
+        )
 
-class JobOut(BaseModel):
+
+class JobOut(OutBody):
     id: int
     kind: str
     name: str
-    status: Literal["running", "done", "failed"]
+    status: JobStatus
     progress: float
     result: Any = None
     error: str | None
     started: float
     finished: float | None
+
+    @classmethod
+    def of(cls, view: JobView) -> JobOut:
+        """The body of a job (non-finite numbers in its result as null)."""
+        return cls.model_validate(view).model_copy(update={"result": finite_json(view.result)})
 
 
 # ---------------------------------------------------------------------- simulation

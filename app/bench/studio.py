@@ -87,8 +87,7 @@ def viser_clients(port: int, n: int) -> Iterator[Any]:
 def _drag_ms(app: Any, n: int) -> np.ndarray:
     front, studio = app.state.front, app.state.studio
     skill_id = studio.sim.skill_id
-    model = studio.skills.model(skill_id)
-    pose = model.mean([0.5])[0]
+    pose = studio.skills.mean(skill_id, [0.5])[0]
     front.drag_latencies.clear()
     for k in range(n):
         offset = 0.05 * np.sin(2 * np.pi * k / n)
@@ -136,7 +135,9 @@ def _mixed_skill(client: httpx.Client, name: str) -> int:
     demo = {"name": "demo", "times": t.tolist(), "values": np.column_stack([t, np.sin(np.pi * t)]).tolist()}
     config = {"kind": "position", "n_dims": 2, "n_kernels": 10, "elementary": "minjerk"}
     skill = client.post("/api/skills", json={"name": name, "config": config}).raise_for_status().json()
-    client.post(f"/api/skills/{skill['id']}/demonstrations", json={"demonstrations": [demo]}).raise_for_status()
+    client.post(
+        f"/api/skills/{skill['id']}/demonstrations", json={"demonstrations": [demo]}
+    ).raise_for_status()
     client.post(f"/api/skills/{skill['id']}/fit").raise_for_status()
     return int(skill["id"])
 

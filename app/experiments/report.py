@@ -7,7 +7,7 @@ it through :data:`EXPERIMENTS`, calls it and then :func:`write`.
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from importlib import import_module
@@ -107,11 +107,15 @@ def write(report: Report, out: Path, console: Console | None = None) -> Path:
     return out / "results.json"
 
 
-def run_experiment(name: str, seed: int, out: Path, quick: bool) -> Report:
-    """Run the registered experiment ``name`` and write its outputs."""
+def run_experiment(
+    name: str, seed: int, out: Path, quick: bool, progress: Callable[[float], None] | None = None
+) -> Report:
+    """Run the registered experiment ``name`` and write its outputs; ``progress(fraction)`` is told."""
     if name not in EXPERIMENTS:
         raise KeyError(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
     module = import_module(f"app.experiments.{EXPERIMENTS[name]}")
     report: Report = module.run(seed=seed, out=out, quick=quick)
     write(report, out)
+    if progress is not None:
+        progress(1.0)
     return report

@@ -9,7 +9,8 @@ Formats:
   (shape, dtype) is checked against :data:`MAX_NPZ_BYTES` before anything is read, and a member
   must hold exactly the bytes its header declares.
 
-Errors are :class:`DemoFileError` (a ShapeError, so HTTP 422) naming the file, the line or the
+An upload's ``multipart/form-data`` body is unpacked by :func:`multipart_file`. Errors are
+:class:`DemoFileError` (a ShapeError, so HTTP 422) naming the file, the line or the
 member, and the limit; a JSON file that does not match the format raises pydantic's
 ValidationError (locations inside the file).
 """
@@ -20,15 +21,17 @@ import csv
 import io
 import math
 import zipfile
-from collections.abc import Sequence
+from collections.abc import AsyncGenerator, Sequence
 from pathlib import PurePath
 from typing import IO, Annotated
 
 import numpy as np
 from numpy.lib import format as npy_format
-from pydantic import BaseModel, ConfigDict, Field, FiniteFloat
+from pydantic import BaseModel, ConfigDict, Field
+from starlette.datastructures import Headers, UploadFile
+from starlette.formparsers import MultiPartException, MultiPartParser
 
-from app.limits import MAX_DEMO_STEPS
+from app.limits import MAX_ABS_TIME, MAX_ABS_VALUE, MAX_DEMO_STEPS, MAX_DURATION, MIN_TIME_STEP
 from vmp.exceptions import ShapeError
 
 #: File types that hold demonstrations.
@@ -38,6 +41,11 @@ FORMATS = (".json", ".csv", ".npz")
 MAX_NPZ_BYTES = MAX_DEMO_STEPS * 40 * 8
 #: Array names of an ``.npz`` file: (times, values) pairs, tried in order.
 NPZ_KEYS = (("times", "values"), ("t", "y"))
+
+
+#: A time stamp in [s] and a value (m, rad or the skill's units), within the studio's limits.
+Time = Annotated[float, Field(ge=-MAX_ABS_TIME, le=MAX_ABS_TIME, allow_inf_nan=False)]
+Value = Annotated[float, Field(ge=-MAX_ABS_VALUE, le=MAX_ABS_VALUE, allow_inf_nan=False)]
 
 
 class DemoFileError(ShapeError):
@@ -50,8 +58,14 @@ class DemonstrationIn(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     name: Annotated[str, Field(min_length=1, max_length=100, pattern=r"\S", description="Not blank")]
-    times: list[FiniteFloat] = Field(description="(n,) time stamps in [s], strictly increasing")
-    values: list[list[FiniteFloat]] = Field(description="(n, d) values: d = 7 (pose) for taskspace, else n_dims")
+    times: list[Time] = Field(
+        max_length=MAX_DEMO_STEPS,
+        description=f"(n,) time stamps in [s], strictly increasing, steps >= {MIN_TIME_STEP:g} s, "
+        f"lasting at most {MAX_DURATION:g} s",
+    )
+    values: list[list[Value]] = Field(
+        max_length=MAX_DEMO_STEPS, description="(n, d) values: d = 7 (pose) for taskspace, else n_dims"
+    )
 
 
 class DemonstrationsIn(BaseModel):
@@ -221,3 +235,26 @@ def _matrix(rows: Sequence[Sequence[float]]) -> np.ndarray:
         raise ShapeError(f"values row {bad} has {len(rows[bad])} numbers, row 0 has {first}")
     return np.asarray(rows, dtype=float).reshape(len(rows), -1)
 
+
+async def multipart_file(headers: Headers, body: bytes, limit: int) -> tuple[str, bytes]:
+    """The file name and bytes of the part named ``file`` of a ``multipart/form-data`` ``body``.
+
+    Raises:
+        DemoFileError: A malformed body, or no part named ``file``.
+    """
+
+    async def chunks() -> AsyncGenerator[bytes, None]:
+        yield body
+
+    parser = MultiPartParser(headers, chunks(), max_files=1, max_fields=10, max_part_size=limit)
+    try:
+        form = await parser.parse()
+    except MultiPartException as error:
+        raise DemoFileError(f"malformed multipart body: {error.message}") from error
+    try:
+        part = form.get("file")
+        if not isinstance(part, UploadFile):
+            raise DemoFileError("the multipart body has no file part named 'file'")
+        return part.filename or "", await part.read()
+    finally:
+        await form.close()

@@ -1,8 +1,11 @@
 """The one service layer: the only code that changes the studio's state.
 
 REST routes (:mod:`app.api`) and the viser front end (:mod:`app.studio`) both call one
-:class:`Studio`; it publishes every change on :attr:`Studio.events`, so every browser tab and
-every API client sees the same skills and the same simulation.
+:class:`Studio` and get frozen views back (:mod:`app.service.views`). It composes the services
+(:attr:`Studio.skills`, :attr:`Studio.generalizers`, the simulation) and keeps the store, the
+jobs and the event bus to itself; it publishes every change to its subscribers
+(:meth:`Studio.subscribe`), so every browser tab and every API client sees the same skills and
+the same simulation.
 """
 
 from __future__ import annotations
@@ -16,25 +19,24 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+import numpy.typing as npt
 from sqlalchemy import select
 
 from app.errors import ConflictError, NotFoundError
-from app.jobs import Job, Jobs
+from app.experiments.report import EXPERIMENTS
+from app.jobs import Jobs, JobView, Report
 from app.service.events import Events, Listener
 from app.service.generalizers import Generalizers
 from app.service.simulation import Simulation
 from app.service.skills import Skills
-from app.sim.tasks import Outcome
+from app.service.views import DemonstrationView, ExecutionView, ReplayResult, ViaPointView
 from app.skills import ViaPointRecord, copy_model
 from app.store import Execution, Store
 from vmp.taskspace import TaskSpaceVMP
 
-__all__ = ["Events", "Listener", "Studio"]
+__all__ = ["Listener", "Studio"]
 
 logger = logging.getLogger(__name__)
-
-#: Experiments the studio can start (names of ``vmp-studio experiment``).
-EXPERIMENT_NAMES = ("loo-em", "polynomial", "one-obstacle", "random-obstacles", "docking", "hit-ball")
 
 
 class Studio:
@@ -50,18 +52,26 @@ class Studio:
     def __init__(
         self, store: Store, scene: str | Path = "reach", realtime: bool = True, simulate: bool = True
     ) -> None:
-        self.store = store
-        self.events = Events()
-        self.jobs = Jobs()
-        self.skills = Skills(store, self.events)
-        self.generalizers = Generalizers(store, self.events, self.jobs, self.skills)
+        self._store = store
+        self._events = Events()
+        self._jobs = Jobs()
+        self.skills = Skills(store, self._events)
+        self.generalizers = Generalizers(store, self._events, self._jobs, self.skills)
         self.sim = Simulation(scene, realtime=realtime) if simulate else None
         self._execution: int | None = None
         self._lock = threading.RLock()
-        self.last_replay: Outcome | None = None
         if self.sim is not None:
             self.sim.on_state(self._on_sim_state)
-        self.events.subscribe(self._on_event)
+        self._events.subscribe(self._on_event)
+
+    # ------------------------------------------------------------------ events
+    def subscribe(self, listener: Listener) -> None:
+        """Call ``listener(topic, payload)`` after every change (see :data:`Listener`)."""
+        self._events.subscribe(listener)
+
+    def unsubscribe(self, listener: Listener) -> None:
+        """Stop calling ``listener``."""
+        self._events.unsubscribe(listener)
 
     # ------------------------------------------------------------------ simulation
     def simulation(self) -> Simulation:
@@ -74,14 +84,14 @@ class Studio:
         """Make a task-space skill the one the simulation plays (loading its scene)."""
         info = self.skills.get(skill_id)
         sim = self.simulation()
-        if info["kind"] != "taskspace":
-            sim.ensure_scene(info["scene"])
+        if info.kind != "taskspace":
+            sim.ensure_scene(info.scene)
             sim.activate(skill_id, None, None, None)
         else:
             model = self.skills.model(skill_id)
             assert isinstance(model, TaskSpaceVMP)
-            sim.activate(skill_id, copy_model(model), info["arm"], info["scene"])  # type: ignore[arg-type]
-        self.events.publish("sim", {"skill_id": skill_id})
+            sim.activate(skill_id, copy_model(model), info.arm, info.scene)  # type: ignore[arg-type]
+        self._events.publish("sim", {"skill_id": skill_id})
         return self.sim_state()
 
     def sim_state(self) -> dict[str, Any]:
@@ -110,9 +120,9 @@ class Studio:
             raise NotFoundError(f"unknown simulation command {command!r}; known: {sorted(handlers)}")
         if command in ("play", "resume") and sim.skill_id is not None:
             info = self.skills.get(sim.skill_id)
-            if info["kind"] != "taskspace":
+            if info.kind != "taskspace":
                 raise ConflictError(
-                    f"skill {info['name']!r} is a {info['kind']} skill: replay it through its generalizer"
+                    f"skill {info.name!r} is a {info.kind} skill: replay it through its generalizer"
                 )
         handlers[command](**args)
         if command in ("play", "resume"):
@@ -125,16 +135,16 @@ class Studio:
         """Run a chapter-5 task (docking, board wiping, bimanual, compliant wiping) in the sim."""
         self._end_execution("stopped")
         self.simulation().start_task(name)
-        self.events.publish("sim", {"task": name})
+        self._events.publish("sim", {"task": name})
         return self.sim_state()
 
     def stop_task(self) -> dict[str, Any]:
         """End the running task; the simulation returns to the skills."""
         self.simulation().stop_task()
-        self.events.publish("sim", {"task": None})
+        self._events.publish("sim", {"task": None})
         return self.sim_state()
 
-    def accept_correction(self, tolerance: float = 0.0) -> dict[str, Any]:
+    def accept_correction(self, tolerance: float = 0.0) -> ViaPointView:
         """Store the held hand pose as a via-point at the current phase (source "correction").
 
         The skill is re-planned through it and the runner keeps its phase, so Resume continues
@@ -165,7 +175,7 @@ class Studio:
         self.simulation().start_recording()
         return self.sim_state()
 
-    def stop_teaching(self, name: str | None = None) -> dict[str, Any]:
+    def stop_teaching(self, name: str | None = None) -> DemonstrationView:
         """Stop recording and store the recording as a demonstration (source "teach")."""
         sim = self.simulation()
         if sim.skill_id is None:
@@ -175,42 +185,50 @@ class Studio:
         return self.skills.add_demonstrations(sim.skill_id, [(label, times, poses)], source="teach")[0]
 
     # ------------------------------------------------------------------ generalizers
-    def replay(self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0) -> dict[str, Any]:
-        """Replay a generalized motion in the task's simulation and store the execution."""
+    def replay(
+        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0
+    ) -> ReplayResult:
+        """Replay a generalized motion in the task's simulation and store the execution.
+
+        Returns:
+            The outcome, with the frames of the last try for a viewer to animate.
+        """
         info = self.generalizers.get(generalizer_id)
-        summary, outcome = self.generalizers.replay(generalizer_id, query, n_samples, seed)
-        self.last_replay = outcome
-        with self.store.transaction() as session:
+        outcome, tries, weights = self.generalizers.replay(generalizer_id, query, n_samples, seed)
+        summary = {"success": outcome.success, "tries": tries, "details": outcome.details}
+        with self._store.transaction() as session:
             row = Execution(
-                skill_id=info["skill_id"],
+                skill_id=info.skill_id,
                 kind="samples" if n_samples else "replay",
-                outcome="success" if summary["success"] else "failure",
-                details={**summary, "generalizer_id": generalizer_id},
+                outcome="success" if outcome.success else "failure",
+                details={**summary, "weights": weights.tolist(), "generalizer_id": generalizer_id},
                 finished_at=datetime.now(UTC),
             )
             session.add(row)
             session.flush()
-            summary["execution_id"] = row.id
-        self.events.publish("replay", {"generalizer_id": generalizer_id, **summary})
-        return summary
+            result = ReplayResult.of(outcome, tries, weights, row.id)
+        self._events.publish(
+            "replay", {"generalizer_id": generalizer_id, **summary, "execution_id": result.execution_id}
+        )
+        return result
 
     # ------------------------------------------------------------------ executions
-    def executions(self, skill_id: int) -> list[dict[str, Any]]:
+    def executions(self, skill_id: int) -> list[ExecutionView]:
         """A skill's executions, oldest first."""
         self.skills.get(skill_id)
-        with self.store.read() as session:
+        with self._store.read() as session:
             rows = session.scalars(
                 select(Execution).where(Execution.skill_id == skill_id).order_by(Execution.id)
             )
             return [
-                {
-                    "id": r.id,
-                    "kind": r.kind,
-                    "outcome": r.outcome,
-                    "details": dict(r.details or {}),
-                    "started_at": r.started_at.isoformat(),
-                    "finished_at": None if r.finished_at is None else r.finished_at.isoformat(),
-                }
+                ExecutionView(
+                    id=r.id,
+                    kind=r.kind,
+                    outcome=r.outcome,
+                    details=dict(r.details or {}),
+                    started_at=r.started_at.isoformat(),
+                    finished_at=None if r.finished_at is None else r.finished_at.isoformat(),
+                )
                 for r in rows
             ]
 
@@ -219,7 +237,7 @@ class Studio:
         with self._lock:
             if self._execution is not None or sim.skill_id is None:
                 return
-            with self.store.transaction() as session:
+            with self._store.transaction() as session:
                 row = Execution(
                     skill_id=sim.skill_id, kind=kind, outcome="running", details={"scene": sim.scene_name}
                 )
@@ -232,7 +250,7 @@ class Studio:
             execution, self._execution = self._execution, None
             if execution is None:
                 return
-            with self.store.transaction() as session:
+            with self._store.transaction() as session:
                 row = session.get(Execution, execution)
                 if row is not None:
                     row.outcome, row.finished_at = outcome, datetime.now(UTC)
@@ -250,7 +268,7 @@ class Studio:
             return
         if topic == "skills" and payload.get("deleted"):
             self.sim.activate(None, None, None, None)
-            self.events.publish("sim", {"skill_id": None})
+            self._events.publish("sim", {"skill_id": None})
             return
         if topic != "skill":
             return
@@ -261,24 +279,41 @@ class Studio:
         if isinstance(model, TaskSpaceVMP):
             self.sim.replan(payload["id"], copy_model(model))  # type: ignore[arg-type]
 
-    # ------------------------------------------------------------------ experiments
-    def start_experiment(self, name: str, seed: int = 0, quick: bool = True, out: Path | None = None) -> Job:
-        """Run ``vmp-studio experiment NAME`` as a job; its result is the report's JSON."""
-        if name not in EXPERIMENT_NAMES:
-            raise NotFoundError(f"unknown experiment {name!r}; known: {list(EXPERIMENT_NAMES)}")
+    # ------------------------------------------------------------------ experiments and jobs
+    def start_experiment(
+        self, name: str, seed: int = 0, quick: bool = True, out: Path | None = None
+    ) -> JobView:
+        """Run ``vmp-studio experiment NAME`` (a name of :data:`EXPERIMENTS`) as a job.
+
+        The job's progress is the experiment's; its result is the report's JSON and ``out``.
+        """
+        if name not in EXPERIMENTS:
+            raise NotFoundError(f"unknown experiment {name!r}; known: {list(EXPERIMENTS)}")
 
         directory = out if out is not None else Path(tempfile.mkdtemp(prefix=f"vmp-{name}-"))
 
-        def work(report: Any) -> Any:
+        def work(report: Report) -> dict[str, Any]:
             from app.experiments.report import run_experiment
 
-            run_experiment(name, seed=seed, out=directory, quick=quick)
+            run_experiment(name, seed=seed, out=directory, quick=quick, progress=report)
             return {"out": str(directory), **json.loads((directory / "results.json").read_text())}
 
-        return self.jobs.start("experiment", name, work)
+        return self._jobs.start("experiment", name, work)
+
+    def job(self, job_id: int) -> JobView:
+        """One job (NotFoundError if there is none)."""
+        return self._jobs.get(job_id)
+
+    def jobs(self) -> list[JobView]:
+        """Every job of this process, oldest first."""
+        return self._jobs.all()
+
+    def cancel_job(self, job_id: int) -> JobView:
+        """Cancel a job: a queued one at once, a running one at its next progress report."""
+        return self._jobs.cancel(job_id)
 
     def close(self) -> None:
-        """Stop the simulation and wait briefly for jobs."""
+        """Stop the simulation, cancel the jobs and wait briefly for the running ones."""
         if self.sim is not None:
             self.sim.close()
-        self.jobs.join(timeout=1.0)
+        self._jobs.close(timeout=1.0)

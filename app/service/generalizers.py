@@ -194,9 +194,7 @@ class Generalizers:
         arrays = self._skills.demo_arrays(skill_id)
         return model.demo_weights([arrays[demos[i]] for i in demonstration_ids])
 
-    def _train(
-        self, generalizer_id: int, q: np.ndarray, w: np.ndarray, report: Report
-    ) -> dict[str, int]:
+    def _train(self, generalizer_id: int, q: np.ndarray, w: np.ndarray, report: Report) -> dict[str, int]:
         with self._store.read() as session:
             row = _row(session, generalizer_id)
             kind, config = row.kind, dict(row.config)
@@ -229,7 +227,9 @@ class Generalizers:
             with self._store.read() as session:
                 trained = _row(session, generalizer_id).state is not None
             status = "trained" if trained else "untrained"
-            self._set(generalizer_id, status=status, progress=1.0 if trained else 0.0, error="training cancelled")
+            self._set(
+                generalizer_id, status=status, progress=1.0 if trained else 0.0, error="training cancelled"
+            )
         self._events.publish(
             "notify", {"title": f"Training {job.status}", "body": job.error or "", "level": "info"}
         )

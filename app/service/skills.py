@@ -455,7 +455,9 @@ class Skills:
         if cached is not None:
             return cached
         with snapshot.lock:  # this skill's model only: other skills go on meanwhile
-            result = trajectory(snapshot.model, self.config(skill_id).kind, n_steps, n_samples, seed, velocity)
+            result = trajectory(
+                snapshot.model, self.config(skill_id).kind, n_steps, n_samples, seed, velocity
+            )
         self._trajectories.put(key, result)
         return result
 

@@ -5,19 +5,18 @@ columns, a 2-D position skill (the hit-ball hand path) lies at :data:`PATH_HEIGH
 drawn as it is, and other dimensions are not drawn in 3D (only plotted). :func:`skill_drawing`
 collects the mean, the +-2 std band, samples and the draggable handles: start (phase 1), goal
 (phase 0) and one per stored via-point in between, named ``via_0``, ``via_1``, ... from phase 1
-to 0 (indices, not database ids: a change rewrites every via-point row, so ids never survive).
+to 0 (indices, not database ids, so a node keeps its name while the points around it change).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from app.service.skills import Skills
-from app.skills import end_points
+from app.service.views import ViaPointView
 
 #: Height in [m] of the path of a 2-D position skill (the hit-ball hand height; table at 0.75 m).
 PATH_HEIGHT = 0.805
@@ -78,14 +77,14 @@ class Handle:
         phase: Its phase (1 = start, 0 = goal).
         position: (3,) world position.
         wxyz: (4,) orientation (identity for position skills).
-        record: The stored via-point at this phase (with its "id"), or None.
+        record: The stored via-point at this phase, or None.
     """
 
     key: str
     phase: float
     position: np.ndarray
     wxyz: np.ndarray
-    record: dict[str, Any] | None = None
+    record: ViaPointView | None = None
 
 
 @dataclass(frozen=True)
@@ -103,7 +102,7 @@ class SkillDrawing:
     band: np.ndarray | None
     samples: list[np.ndarray] = field(default_factory=list)
     handles: list[Handle] = field(default_factory=list)
-    via_points: list[dict[str, Any]] = field(default_factory=list)
+    via_points: list[ViaPointView] = field(default_factory=list)
 
     def index(self, phase: float) -> int:
         """Index of the drawn step nearest to ``phase``."""
@@ -113,21 +112,20 @@ class SkillDrawing:
 def skill_drawing(skills: Skills, skill_id: int, n_steps: int = N_STEPS, n_samples: int = 0) -> SkillDrawing:
     """The drawing of a fitted skill (ConflictError from the service if it is not fitted)."""
     info = skills.get(skill_id)
-    kind, n_dims = info["kind"], int(info["config"].get("n_dims", 3))
+    kind, n_dims = info.kind, info.config.n_dims
     trajectory = skills.generate(skill_id, n_steps=n_steps, n_samples=n_samples, seed=0)
-    phase = np.asarray(trajectory["phase"])
-    values = np.asarray(trajectory["mean"])
+    phase, values = trajectory.phase, trajectory.mean
     records = skills.via_points(skill_id)
     mean = to_points(values, kind) if drawable(kind, n_dims) else None
     band = samples = None
     handles: list[Handle] = []
     if mean is not None:
-        band = band_points(mean, np.asarray(trajectory["std"]))
-        samples = [to_points(s, kind) for s in trajectory["samples"]]
+        band = band_points(mean, trajectory.std)
+        samples = [to_points(s, kind) for s in trajectory.samples]
         stored = {
-            float(x): np.asarray(v, dtype=float) for x, v in end_points(skills.model(skill_id))
+            float(x): np.asarray(v, dtype=float) for x, v in skills.end_points(skill_id)
         }  # every constrained phase, free parts filled from the mean
-        by_phase = {float(r["phase"]): r for r in records}
+        by_phase = {float(r.phase): r for r in records}
 
         def handle(key: str, x: float, fallback: np.ndarray) -> Handle:
             value = stored.get(x, fallback)
@@ -137,22 +135,22 @@ def skill_drawing(skills: Skills, skill_id: int, n_steps: int = N_STEPS, n_sampl
             return Handle(key, x, point[0], np.array(wxyz, dtype=float), by_phase.get(x))
 
         handles.append(handle("start", 1.0, values[0]))
-        inner = sorted((r for r in records if 0.0 < r["phase"] < 1.0), key=lambda r: -r["phase"])
+        inner = sorted((r for r in records if 0.0 < r.phase < 1.0), key=lambda r: -r.phase)
         for k, record in enumerate(inner):
-            x = float(record["phase"])
+            x = float(record.phase)
             handles.append(handle(f"via_{k}", x, values[int(np.argmin(np.abs(phase - x)))]))
         handles.append(handle("goal", 0.0, values[-1]))
     return SkillDrawing(
         skill_id=skill_id,
-        name=info["name"],
+        name=info.name,
         kind=kind,
         n_dims=n_dims,
-        duration=float(info["duration"] or 0.0),
+        duration=float(info.duration or 0.0),
         phase=phase,
         values=values,
         mean=mean,
         band=band,
         samples=[s for s in samples or [] if s is not None],
         handles=handles,
-        via_points=sorted(records, key=lambda r: -r["phase"]),
+        via_points=sorted(records, key=lambda r: -r.phase),
     )

@@ -118,7 +118,7 @@ class FrontEnd(SkillActions, SimActions):
             self._on_scene(studio.sim.scene)
             studio.sim.on_scene(self._on_scene)
             studio.sim.on_snapshot(self._on_snapshot)
-        studio.events.subscribe(self._on_event)
+        studio.subscribe(self._on_event)
         self.skill_panel.set_skills(studio.skills.all())
         active = None if studio.sim is None else studio.sim.skill_id
         self.notifier.guard(self.show_skill, active)
@@ -142,7 +142,7 @@ class FrontEnd(SkillActions, SimActions):
         if hasattr(self, "generalize"):
             self.generalize.join(timeout=5.0)
         self.worker.close()
-        self.studio.events.unsubscribe(self._on_event)
+        self.studio.unsubscribe(self._on_event)
         if self.studio.sim is not None:
             for listener in (self._on_snapshot, self._on_scene):
                 self.studio.sim.remove_listener(listener)

@@ -11,12 +11,15 @@ worker thread, then play its frames through the scene view and notify the outcom
 from __future__ import annotations
 
 import threading
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 import viser
 
 from app.errors import ConflictError
+from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.tasks import TASKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
 
@@ -36,11 +39,11 @@ class GeneralizeView:
 
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui, self.scene = front, front.server.gui, front.server.scene
-        self.generalizers: dict[str, dict[str, Any]] = {}
+        self.generalizers: dict[str, GeneralizerView] = {}
         self.modes: list[viser.SplineCatmullRomHandle] = []
         self.labels: list[viser.LabelHandle] = []
-        self.last_query: dict[str, Any] | None = None
-        self.last_summary: dict[str, Any] | None = None
+        self.last_query: QueryResult | None = None
+        self.last_replay: ReplayResult | None = None
         self._thread: threading.Thread | None = None
         self.folder = gui.add_folder("Generalize", order=40, visible=False)
         with self.folder:
@@ -78,16 +81,16 @@ class GeneralizeView:
         info = self.generalizers.get(self.dropdown.value)
         if info is None:
             raise ConflictError("this skill has no trained generalizer")
-        return int(info["id"])
+        return info.id
 
     def refresh(self, skill_id: int | None) -> None:
         """Show the folder and the marker if ``skill_id`` has trained generalizers."""
         trained = [
             g
             for g in (self.front.studio.generalizers.all() if skill_id is not None else [])
-            if g["skill_id"] == skill_id and g["trained"]
+            if g.skill_id == skill_id and g.trained
         ]
-        self.generalizers = {f"{g['name']} (#{g['id']})": g for g in trained}
+        self.generalizers = {f"{g.name} (#{g.id})": g for g in trained}
         with self.front.quiet():
             self.dropdown.options = tuple(self.generalizers) or (NONE,)
         shown = bool(trained)
@@ -103,25 +106,25 @@ class GeneralizeView:
             target = [float(v) for v in np.asarray(event.target.position)[:2]]
             self.front.worker.submit(self.front.notifier.guard, self.query, None, target)
 
-    def query(self, generalizer_id: int | None = None, target: Any = None) -> dict[str, Any]:
+    def query(self, generalizer_id: int | None = None, target: npt.ArrayLike | None = None) -> QueryResult:
         """Query the mixture at ``target`` (default: the marker) and draw its modes."""
         gid = self.generalizer_id() if generalizer_id is None else generalizer_id
-        q = self.target if target is None else [float(v) for v in target]
+        q = self.target if target is None else [float(v) for v in np.asarray(target, dtype=float)]
         result = self.front.studio.generalizers.query(gid, q, n_steps=100)
         if target is not None and len(q) == 2:
             self.marker.position = (q[0], q[1], TABLE_HEIGHT)
         self.last_query = result
-        self.draw_modes(result["modes"])
-        weights = ", ".join(f"{m['weight']:.0%}" for m in result["modes"])
+        self.draw_modes(result.modes)
+        weights = ", ".join(f"{m.weight:.0%}" for m in result.modes)
         self.info.content = f"Target ({q[0]:.2f}, {q[1]:.2f}) m · modes {weights}"
         return result
 
-    def draw_modes(self, modes: list[dict[str, Any]]) -> None:
+    def draw_modes(self, modes: Sequence[Mode]) -> None:
         """One path per mode, in its own colour, labelled with its weight."""
         with self.front.server.atomic():
             self.clear_modes()
             for k, mode in enumerate(modes):
-                points = to_points(np.asarray(mode["path"]), "position")
+                points = to_points(mode.path, "position")
                 if points is None:
                     continue
                 colour = MODE_COLOURS[k % len(MODE_COLOURS)]
@@ -129,14 +132,14 @@ class GeneralizeView:
                     self.scene.add_spline_catmull_rom(
                         f"/generalize/mode_{k}",
                         points,
-                        thickness=0.006 + 0.006 * mode["weight"],
+                        thickness=0.006 + 0.006 * mode.weight,
                         color=colour,
                     )
                 )
                 middle = points[len(points) // 2] + np.array([0.0, 0.0, 0.05])
                 self.labels.append(
                     self.scene.add_label(
-                        f"/generalize/labels/mode_{k}", f"mode {k + 1}: {mode['weight']:.0%}", position=middle
+                        f"/generalize/labels/mode_{k}", f"mode {k + 1}: {mode.weight:.0%}", position=middle
                     )
                 )
 
@@ -148,13 +151,13 @@ class GeneralizeView:
 
     # ------------------------------------------------------------------ replays
     def replay(
-        self, generalizer_id: int | None = None, target: Any = None, n_samples: int = 0
+        self, generalizer_id: int | None = None, target: npt.ArrayLike | None = None, n_samples: int = 0
     ) -> threading.Thread:
         """Start a replay (most probable mode, or up to ``n_samples`` samples) in a thread."""
         if self.busy:
             raise ConflictError("a replay is running; wait for it to end")
         gid = self.generalizer_id() if generalizer_id is None else generalizer_id
-        q = self.target if target is None else [float(v) for v in target]
+        q = self.target if target is None else [float(v) for v in np.asarray(target, dtype=float)]
         thread = threading.Thread(
             target=self._replay, args=(gid, q, n_samples), name="vmp-front-replay", daemon=True
         )
@@ -172,14 +175,12 @@ class GeneralizeView:
         front = self.front
         try:
             info = front.studio.generalizers.get(generalizer_id)
-            summary = front.studio.replay(generalizer_id, q, n_samples=n_samples)
-            outcome = front.studio.last_replay
-            task = TASKS.get(info["config"].get("task") or "")
-            if outcome is not None:
-                front.play_frames(outcome.frames, None if task is None else task.scene)
-            self.last_summary = summary
-            success, tries = bool(summary["success"]), int(summary["tries"])
-            distance = summary["details"].get("distance")
+            result = front.studio.replay(generalizer_id, q, n_samples=n_samples)
+            task = TASKS.get(info.task or "")
+            front.play_frames(list(result.frames), None if task is None else task.scene)
+            self.last_replay = result
+            success, tries = result.success, result.tries
+            distance = result.details.get("distance")
             body = "" if distance is None else f"The ball stopped {distance:.3f} m from the target."
             if n_samples:
                 title = f"{'succeeded' if success else 'failed'} after {tries} tries"

@@ -8,13 +8,15 @@ errors shown as notifications). Values the server assigns while redrawing are se
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
 import viser.uplot
 
 from app.errors import ConflictError
+from app.service.views import SkillView, ViaPointView
+from app.skills import ViaPointChange
 from app.studio.drawing import SkillDrawing
 
 if TYPE_CHECKING:
@@ -44,10 +46,10 @@ class SkillPanel:
         )
         self.samples.on_update(front.callback(lambda: front.set_show_samples(self.samples.value)))
 
-    def set_skills(self, skills: list[dict[str, Any]]) -> None:
+    def set_skills(self, skills: list[SkillView]) -> None:
         """Offer these skills (the service's list)."""
-        self._ids = {s["name"]: s["id"] for s in skills}
-        self._names = {s["id"]: s["name"] for s in skills}
+        self._ids = {s.name: s.id for s in skills}
+        self._names = {s.id: s.name for s in skills}
         with self.front.quiet():
             self.dropdown.options = (NONE, *self._ids)
 
@@ -63,7 +65,7 @@ class SkillPanel:
             if self.plot is not None:
                 self.plot.visible = False
             return
-        n_points = sum(1 for r in drawing.via_points if 0.0 < r["phase"] < 1.0)
+        n_points = sum(1 for r in drawing.via_points if 0.0 < r.phase < 1.0)
         self.info.content = (
             f"**{drawing.name}** · {drawing.kind} · {drawing.duration:.2f} s · {n_points} via-point(s)"
             + ("" if drawing.mean is not None else " · not drawn in 3D")
@@ -105,10 +107,10 @@ class ViaPointPanel:
 
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui = front, front.server.gui
-        self.records: list[dict[str, Any]] = []
-        self.selected: dict[str, Any] | None = None
+        self.records: list[ViaPointView] = []
+        self.selected: ViaPointView | None = None
         self._want_phase: float | None = None
-        self._labels: dict[str, dict[str, Any]] = {}
+        self._labels: dict[str, ViaPointView] = {}
         with gui.add_folder("Via-points", order=10):
             self.dropdown = gui.add_dropdown("Via-point", (NONE,), initial_value=NONE)
             self.phase = gui.add_slider("Via-point phase", 0.0, 1.0, 0.01, 0.5, disabled=True)
@@ -134,45 +136,43 @@ class ViaPointPanel:
         self.undo.on_click(front.callback(front.undo))
         self.redo.on_click(front.callback(front.redo))
 
-    def show(self, records: list[dict[str, Any]]) -> None:
+    def show(self, records: list[ViaPointView]) -> None:
         """List ``records`` (stored via-points, phase 1 -> 0), keeping the selection by phase."""
         self.records = list(records)
-        self._labels = {
-            f"{i + 1}: phase {r['phase']:.3f} · {r['source']}": r for i, r in enumerate(self.records)
-        }
+        self._labels = {f"{i + 1}: phase {r.phase:.3f} · {r.source}": r for i, r in enumerate(self.records)}
         pick = None
         if self.records:
-            want = self._want_phase if self._want_phase is not None else self.records[0]["phase"]
-            pick = min(self.records, key=lambda r: abs(r["phase"] - want))
+            want = self._want_phase if self._want_phase is not None else self.records[0].phase
+            pick = min(self.records, key=lambda r: abs(r.phase - want))
         with self.front.quiet():
             self.dropdown.options = (NONE, *self._labels) if not self._labels else tuple(self._labels)
         self._pick(pick)
 
-    def _pick(self, record: dict[str, Any] | None) -> None:
+    def _pick(self, record: ViaPointView | None) -> None:
         self.selected = record
         disabled = record is None
         with self.front.quiet():
             if record is not None:
-                self._want_phase = float(record["phase"])
+                self._want_phase = float(record.phase)
                 quiet = self.front.quiet
                 quiet.assign(self.dropdown, next(k for k, r in self._labels.items() if r is record))
-                quiet.assign(self.phase, float(record["phase"]))
-                quiet.assign(self.tolerance, float(record["position_sigma"]))
-                quiet.assign(self.mode, record["mode"])
+                quiet.assign(self.phase, float(record.phase))
+                quiet.assign(self.tolerance, float(record.position_sigma))
+                quiet.assign(self.mode, record.mode)
             for control in (self.phase, self.tolerance, self.mode, self.delete):
                 control.disabled = disabled
 
     def _selected_id(self) -> int:
         if self.selected is None:
             raise ConflictError("select a via-point first")
-        return int(self.selected["id"])
+        return int(self.selected.id)
 
-    def _change(self, **changes: Any) -> None:
+    def _change(self, **changes: ViaPointChange) -> None:
         via_point_id = self._selected_id()
         if "phase" in changes:
-            self._want_phase = float(changes["phase"])
+            self._want_phase = float(changes["phase"])  # type: ignore[arg-type]
         self.front.update_via_point(via_point_id, **changes)
 
     def phases(self) -> np.ndarray:
         """Phases of the listed via-points."""
-        return np.array([r["phase"] for r in self.records], dtype=float)
+        return np.array([r.phase for r in self.records], dtype=float)

@@ -56,7 +56,7 @@ class SimActions:
         """Store the held hand pose as a via-point; hides the hand gizmo."""
         view = self.studio.accept_correction(tolerance)
         self.correction.hide_hand()
-        self.notifier.notify("Correction accepted", f"Via-point at phase {view['phase']:.3f}", "success")
+        self.notifier.notify("Correction accepted", f"Via-point at phase {view.phase:.3f}", "success")
         return view
 
     def resume(self) -> dict[str, Any]:
@@ -78,15 +78,13 @@ class SimActions:
             demo = self.studio.stop_teaching()
         finally:
             self.correction.hide_hand()
-        self.notifier.notify("Demonstration recorded", f"{demo['n_steps']} samples, {demo['duration']:.1f} s")
+        self.notifier.notify("Demonstration recorded", f"{demo.n_steps} samples, {demo.duration:.1f} s")
         return demo
 
     def fit_from_demos(self) -> dict[str, Any]:
         """Re-fit the selected skill from all its demonstrations."""
         view = self.studio.skills.fit(_selected(self.skill_id))
-        self.notifier.notify(
-            "Fitted", f"{view['name']}: {view['n_demonstrations']} demonstration(s)", "success"
-        )
+        self.notifier.notify("Fitted", f"{view.name}: {view.n_demonstrations} demonstration(s)", "success")
         return view
 
     def play_frames(self, frames: list[tuple[float, np.ndarray]], scene: str | None = None) -> None:

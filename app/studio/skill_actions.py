@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import threading
 import time
-from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from app.errors import ConflictError, NotFoundError
 from app.service import Studio
-from app.skills import ViaPointRecord
+from app.service.views import ViaPointView
+from app.skills import ViaPointChange, ViaPointRecord
 from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
 from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
@@ -107,11 +108,11 @@ class SkillActions:
         self,
         skill_id: int,
         phase: float,
-        position: Any,
-        wxyz: Any,
+        position: npt.ArrayLike,
+        wxyz: npt.ArrayLike,
         phase_name: str,
         received: float | None = None,
-    ) -> dict[str, Any] | None:
+    ) -> ViaPointView | None:
         """A gizmo drag event: "update" re-plans the drawn mean live, "end" stores a via-point.
 
         "update" previews a position-only via-point (only positions are drawn) and moves the
@@ -140,11 +141,11 @@ class SkillActions:
             handle = next((h for h in drawing.handles if h.phase == phase), None)
         else:
             info = self.studio.skills.get(skill_id)
-            kind, n_dims = info["kind"], int(info["config"].get("n_dims", 3))
+            kind, n_dims = info.kind, info.config.n_dims
         base = None if handle is None else handle.record
         value = drag_value(kind, n_dims, position)
-        sigma = 0.0 if base is None else float(base["position_sigma"])
-        mode = "auto" if base is None else str(base["mode"])
+        sigma = 0.0 if base is None else base.position_sigma
+        mode = "auto" if base is None else base.mode
         if phase_name == "update":  # positions only: the drawn mean does not depend on orientations
             record = ViaPointRecord(phase, value, None, sigma, mode=mode, source="drag")
             mean = self.studio.skills.preview(skill_id, record, N_STEPS)
@@ -158,9 +159,9 @@ class SkillActions:
         orientation = None  # kept free unless it was constrained or the gizmo was turned
         if kind == "taskspace":
             turned = handle is None or abs(float(np.dot(handle.wxyz, np.asarray(wxyz, float)))) < 1 - 1e-6
-            if turned or (base is not None and base["orientation"] is not None):
+            if turned or (base is not None and base.orientation is not None):
                 orientation = tuple(float(v) for v in wxyz)
-        turn = 0.0 if base is None else float(base["orientation_sigma"])
+        turn = 0.0 if base is None else base.orientation_sigma
         record = ViaPointRecord(phase, value, orientation, sigma, turn, mode, source="drag")
         try:
             return self.studio.skills.add_via_point(skill_id, record)
@@ -176,17 +177,17 @@ class SkillActions:
             raise ConflictError("select a skill first")
         return self.skill_id
 
-    def add_via_point(self, phase: float) -> dict[str, Any]:
+    def add_via_point(self, phase: float) -> ViaPointView:
         """A via-point at ``phase`` on the mean's position there."""
         skill_id = self._need_skill()
-        taskspace = self.studio.skills.get(skill_id)["kind"] == "taskspace"
-        value = np.asarray(self.studio.skills.model(skill_id).mean([float(phase)])[0], dtype=float)
+        taskspace = self.studio.skills.get(skill_id).kind == "taskspace"
+        value = self.studio.skills.mean(skill_id, [float(phase)])[0]
         position = tuple(float(v) for v in (value[:3] if taskspace else value))
         return self.studio.skills.add_via_point(
             skill_id, ViaPointRecord(float(phase), position, source="drag")
         )
 
-    def update_via_point(self, via_point_id: int, **changes: Any) -> dict[str, Any]:
+    def update_via_point(self, via_point_id: int, **changes: ViaPointChange) -> ViaPointView:
         """Change a stored via-point (phase, position_sigma, mode, ...)."""
         return self.studio.skills.update_via_point(self._need_skill(), via_point_id, **changes)
 
@@ -194,10 +195,10 @@ class SkillActions:
         """Delete a stored via-point."""
         self.studio.skills.delete_via_point(self._need_skill(), via_point_id)
 
-    def undo(self) -> list[dict[str, Any]]:
+    def undo(self) -> list[ViaPointView]:
         """Undo the last via-point change."""
         return self.studio.skills.undo(self._need_skill())
 
-    def redo(self) -> list[dict[str, Any]]:
+    def redo(self) -> list[ViaPointView]:
         """Redo the last undone via-point change."""
         return self.studio.skills.redo(self._need_skill())

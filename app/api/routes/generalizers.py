@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, Path, Response
 
@@ -21,6 +21,7 @@ from app.api.schemas import (
     ReplayOut,
     TrainIn,
 )
+from app.service.views import GeneralizerView
 
 router = APIRouter(prefix="/generalizers", tags=["generalizers"], responses={**NOT_FOUND, **CONFLICT})
 
@@ -28,13 +29,13 @@ GeneralizerId = Annotated[int, Path(ge=1, le=MAX_ID, description="Generalizer id
 
 
 @router.get("", response_model=list[GeneralizerOut], summary="List the generalizers")
-def list_generalizers(studio: StudioDep) -> Any:
-    return finite_json(studio.generalizers.all())
+def list_generalizers(studio: StudioDep) -> list[GeneralizerOut]:
+    return [_generalizer(g) for g in studio.generalizers.all()]
 
 
 @router.post("", response_model=GeneralizerOut, status_code=201, summary="Create an untrained generalizer")
-def create_generalizer(body: GeneralizerCreate, studio: StudioDep) -> Any:
-    return studio.generalizers.create(
+def create_generalizer(body: GeneralizerCreate, studio: StudioDep) -> GeneralizerOut:
+    view = studio.generalizers.create(
         body.name,
         body.skill_id,
         body.kind,
@@ -43,11 +44,12 @@ def create_generalizer(body: GeneralizerCreate, studio: StudioDep) -> Any:
         task_name=body.task,
         weight_scale=body.weight_scale,
     )
+    return _generalizer(view)
 
 
 @router.get("/{generalizer_id}", response_model=GeneralizerOut, summary="One generalizer (status, progress)")
-def get_generalizer(generalizer_id: GeneralizerId, studio: StudioDep) -> Any:
-    return finite_json(studio.generalizers.get(generalizer_id))
+def get_generalizer(generalizer_id: GeneralizerId, studio: StudioDep) -> GeneralizerOut:
+    return _generalizer(studio.generalizers.get(generalizer_id))
 
 
 @router.delete("/{generalizer_id}", status_code=204, summary="Delete a generalizer and its trained state")
@@ -62,9 +64,10 @@ def delete_generalizer(generalizer_id: GeneralizerId, studio: StudioDep) -> Resp
     status_code=202,
     summary="Start training; poll the job at /api/jobs/{job_id}",
 )
-def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: StudioDep) -> Any:
-    job = studio.generalizers.train(generalizer_id, body.queries, body.weights, body.demonstration_ids)
-    return finite_json(job.to_dict())
+def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: StudioDep) -> JobOut:
+    return JobOut.of(
+        studio.generalizers.train(generalizer_id, body.queries, body.weights, body.demonstration_ids)
+    )
 
 
 @router.post(
@@ -72,8 +75,10 @@ def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: Stud
     response_model=QueryOut,
     summary="The mixture over the skill's weights for one query, with each mode's path",
 )
-def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: StudioDep) -> Any:
-    return studio.generalizers.query(generalizer_id, body.query, body.n_samples, body.seed, body.n_steps)
+def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: StudioDep) -> QueryOut:
+    return QueryOut.of(
+        studio.generalizers.query(generalizer_id, body.query, body.n_samples, body.seed, body.n_steps)
+    )
 
 
 @router.post(
@@ -81,5 +86,11 @@ def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: Stud
     response_model=ReplayOut,
     summary="Run the generalized motion in the generalizer's task and store the execution",
 )
-def replay_generalizer(generalizer_id: GeneralizerId, body: ReplayIn, studio: StudioDep) -> Any:
-    return finite_json(studio.replay(generalizer_id, body.query, body.n_samples, body.seed))
+def replay_generalizer(generalizer_id: GeneralizerId, body: ReplayIn, studio: StudioDep) -> ReplayOut:
+    replay = ReplayOut.of(studio.replay(generalizer_id, body.query, body.n_samples, body.seed))
+    return replay.model_copy(update={"details": finite_json(replay.details)})
+
+
+def _generalizer(view: GeneralizerView) -> GeneralizerOut:
+    out = GeneralizerOut.model_validate(view)
+    return out.model_copy(update={"metrics": finite_json(out.metrics), "config": finite_json(out.config)})

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import Annotated
 
 from fastapi import APIRouter, Path, Response
 
 from app.api.deps import StudioDep
 from app.api.routes.skills import SkillId
 from app.api.schemas import CONFLICT, MAX_ID, NOT_FOUND, ViaPointIn, ViaPointOut, ViaPointUpdate
+from app.service.views import ViaPointView
 from app.skills import ViaPointRecord
 
 router = APIRouter(
@@ -19,7 +20,7 @@ ViaPointId = Annotated[int, Path(ge=1, le=MAX_ID, description="Via-point id")]
 
 
 @router.get("", response_model=list[ViaPointOut], summary="A skill's via-points, from phase 1 to 0")
-def list_via_points(skill_id: SkillId, studio: StudioDep) -> Any:
+def list_via_points(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return studio.skills.via_points(skill_id)
 
 
@@ -29,7 +30,7 @@ def list_via_points(skill_id: SkillId, studio: StudioDep) -> Any:
     status_code=201,
     summary="Add a via-point (replacing the one at the same phase)",
 )
-def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> Any:
+def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> ViaPointView:
     record = ViaPointRecord(
         phase=body.phase,
         position=None if body.position is None else tuple(body.position),
@@ -45,7 +46,7 @@ def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> Any
 @router.patch("/{via_point_id}", response_model=ViaPointOut, summary="Change fields of a via-point")
 def update_via_point(
     skill_id: SkillId, via_point_id: ViaPointId, body: ViaPointUpdate, studio: StudioDep
-) -> Any:
+) -> ViaPointView:
     changes = body.model_dump(exclude_unset=True)
     if changes.get("position") is not None:
         changes["position"] = tuple(changes["position"])
@@ -59,10 +60,10 @@ def delete_via_point(skill_id: SkillId, via_point_id: ViaPointId, studio: Studio
 
 
 @router.post("/undo", response_model=list[ViaPointOut], summary="Undo the last via-point change")
-def undo(skill_id: SkillId, studio: StudioDep) -> Any:
+def undo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return studio.skills.undo(skill_id)
 
 
 @router.post("/redo", response_model=list[ViaPointOut], summary="Redo the change undone last")
-def redo(skill_id: SkillId, studio: StudioDep) -> Any:
+def redo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return studio.skills.redo(skill_id)

@@ -122,6 +122,6 @@ def wait_job(client: TestClient, job_id: int, timeout: float = 60.0) -> dict[str
     def ended() -> dict[str, Any] | None:
         job = ok(client.get(f"/api/jobs/{job_id}"))
         assert 0.0 <= job["progress"] <= 1.0
-        return job if job["status"] != "running" else None
+        return job if job["status"] not in ("queued", "running") else None
 
     return wait_for(ended, timeout, f"job {job_id}", every=0.1)

@@ -37,6 +37,7 @@ ROUTES = {
     ("post", "/api/generalizers/{generalizer_id}/replay"),
     ("get", "/api/jobs"),
     ("get", "/api/jobs/{job_id}"),
+    ("post", "/api/jobs/{job_id}/cancel"),
     ("get", "/api/sim"),
     *(
         ("post", f"/api/sim/{name}")

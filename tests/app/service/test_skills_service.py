@@ -20,36 +20,37 @@ def demo(n: int = 80, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
 
 @pytest.fixture
 def studio(tmp_path):
-    studio = Studio(Store(tmp_path / "s.db"), simulate=False)
+    store = Store(tmp_path / "s.db")
+    studio = Studio(store, simulate=False)
     yield studio
     studio.close()
-    studio.store.close()
+    store.close()
 
 
 @pytest.fixture
 def skill(studio):
     view = studio.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
-    studio.skills.add_demonstrations(view["id"], [("a", *demo()), ("b", *demo(offset=0.1))])
-    studio.skills.fit(view["id"])
-    return view["id"]
+    studio.skills.add_demonstrations(view.id, [("a", *demo()), ("b", *demo(offset=0.1))])
+    studio.skills.fit(view.id)
+    return view.id
 
 
 def state(studio: Studio, skill_id: int) -> tuple:
     return (
-        studio.skills.get(skill_id)["revision"],
+        studio.skills.get(skill_id).revision,
         studio.skills.via_points(skill_id),
-        studio.skills.generate(skill_id, 11),
+        studio.skills.generate(skill_id, 11).mean.tolist(),
     )
 
 
 def test_fit_learns_the_demos_mean_and_generate_passes_through_a_via_point(studio, skill):
-    mean = np.array(studio.skills.generate(skill, 101)["mean"])
+    mean = np.array(studio.skills.generate(skill, 101).mean)
     expected = 0.5 * (demo()[1] + demo(offset=0.1)[1])
     assert np.abs(mean[[0, -1]] - expected[[0, -1]]).max() < 1e-9
     studio.skills.add_via_point(skill, ViaPointRecord(0.5, position=(0.4, 2.0, 0.3)))
     result = studio.skills.generate(skill, 101, n_samples=3, seed=1)
-    assert np.allclose(np.array(result["mean"])[50], [0.4, 2.0, 0.3], atol=1e-9)
-    assert np.allclose(np.array(result["samples"])[:, 50], [0.4, 2.0, 0.3], atol=1e-9)  # hard: every sample
+    assert np.allclose(result.mean[50], [0.4, 2.0, 0.3], atol=1e-9)
+    assert np.allclose(result.samples[:, 50], [0.4, 2.0, 0.3], atol=1e-9)  # hard: every sample
 
 
 def test_rejected_requests_change_nothing(studio, skill):
@@ -71,14 +72,14 @@ def test_rejected_requests_change_nothing(studio, skill):
         studio.skills.create("other", {"kind": "position", "colour": "red"})
     assert state(studio, skill) == before
     assert len(studio.skills.demonstrations(skill)) == 2
-    assert [s["name"] for s in studio.skills.all()] == ["curve"]
+    assert [s.name for s in studio.skills.all()] == ["curve"]
 
 
 def test_undo_and_redo_walk_the_revisions(studio, skill):
     first = studio.skills.add_via_point(skill, ViaPointRecord(0.7, position=(0.1, 0.1, 0.1)))
     studio.skills.add_via_point(skill, ViaPointRecord(0.3, position=(0.2, 0.2, 0.2)))
-    studio.skills.update_via_point(skill, first["id"], phase=0.6)
-    phases = lambda: [p["phase"] for p in studio.skills.via_points(skill)]  # noqa: E731
+    studio.skills.update_via_point(skill, first.id, phase=0.6)
+    phases = lambda: [p.phase for p in studio.skills.via_points(skill)]  # noqa: E731
     assert phases() == [0.6, 0.3]
     studio.skills.undo(skill)
     assert phases() == [0.7, 0.3]
@@ -89,9 +90,9 @@ def test_undo_and_redo_walk_the_revisions(studio, skill):
         studio.skills.undo(skill)
     studio.skills.redo(skill)
     assert phases() == [0.7]
-    mean = np.array(studio.skills.generate(skill, 11)["mean"])
+    mean = np.array(studio.skills.generate(skill, 11).mean)
     assert np.allclose(mean[3], [0.1, 0.1, 0.1], atol=1e-9)  # the model follows the revision
-    studio.skills.delete_via_point(skill, studio.skills.via_points(skill)[0]["id"])  # drops the redo tail
+    studio.skills.delete_via_point(skill, studio.skills.via_points(skill)[0].id)  # drops the redo tail
     with pytest.raises(ConflictError, match="nothing to redo"):
         studio.skills.redo(skill)
 
@@ -108,27 +109,29 @@ def test_preview_replans_without_storing(studio, skill):
 
 def test_changes_are_published_and_survive_a_restart(tmp_path):
     events: list[tuple[str, dict]] = []
-    studio = Studio(Store(tmp_path / "s.db"), simulate=False)
-    studio.events.subscribe(lambda topic, payload: events.append((topic, payload)))
-    skill = studio.skills.create("s", {"kind": "position", "n_dims": 3, "n_kernels": 8})["id"]
+    store = Store(tmp_path / "s.db")
+    studio = Studio(store, simulate=False)
+    studio.subscribe(lambda topic, payload: events.append((topic, payload)))
+    skill = studio.skills.create("s", {"kind": "position", "n_dims": 3, "n_kernels": 8}).id
     studio.skills.add_demonstrations(skill, [("a", *demo())])
     studio.skills.fit(skill)
     studio.skills.add_via_point(skill, ViaPointRecord(0.4, position=(0.3, 0.3, 0.3), position_sigma=0.01))
-    expected = studio.skills.generate(skill, 21, n_samples=2, seed=3)
+    expected = studio.skills.generate(skill, 21, n_samples=2, seed=3).samples
     studio.close()
-    studio.store.close()
+    store.close()
     assert ("skills", {"id": skill}) in events and ("skill", {"id": skill}) in events
-    again = Studio(Store(tmp_path / "s.db"), simulate=False)
+    store = Store(tmp_path / "s.db")
+    again = Studio(store, simulate=False)
     try:
-        assert again.skills.generate(skill, 21, n_samples=2, seed=3) == expected
-        assert again.skills.via_points(skill)[0]["position_sigma"] == 0.01
+        np.testing.assert_array_equal(again.skills.generate(skill, 21, n_samples=2, seed=3).samples, expected)
+        assert again.skills.via_points(skill)[0].position_sigma == 0.01
     finally:
         again.close()
-        again.store.close()
+        store.close()
 
 
 def test_fit_without_demos_and_generate_before_fit_are_conflicts(studio):
-    skill = studio.skills.create("empty", {"kind": "taskspace"})["id"]
+    skill = studio.skills.create("empty", {"kind": "taskspace"}).id
     with pytest.raises(ConflictError, match="no demonstrations"):
         studio.skills.fit(skill)
     with pytest.raises(ConflictError, match="not fitted"):

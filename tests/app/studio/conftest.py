@@ -6,12 +6,13 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
 import numpy as np
 import pytest
 
 from app.service import Studio
+from app.service.views import SkillView
 from app.sim.controller import site_pose
 from app.sim.scene import Scene
 from app.store import Store
@@ -57,14 +58,14 @@ def studio(tmp_path: Path) -> Iterator[Studio]:
 
 
 @pytest.fixture
-def skill(studio: Studio) -> dict[str, Any]:
+def skill(studio: Studio) -> SkillView:
     """A fitted, selected task-space skill "reach" (right arm) made through the service."""
     view = studio.skills.create("reach", {"kind": "taskspace"}, scene="reach", arm="right")
     t, poses = reach_demo()
-    studio.skills.add_demonstrations(view["id"], [("demo", t, poses)])
-    studio.skills.fit(view["id"])
-    studio.select(view["id"])
-    return studio.skills.get(view["id"])
+    studio.skills.add_demonstrations(view.id, [("demo", t, poses)])
+    studio.skills.fit(view.id)
+    studio.select(view.id)
+    return studio.skills.get(view.id)
 
 
 @pytest.fixture
@@ -74,7 +75,7 @@ def threads_before(studio: Studio) -> set[str]:
 
 
 @pytest.fixture
-def front(studio: Studio, skill: dict[str, Any], threads_before: set[str]) -> Iterator[FrontEnd]:
+def front(studio: Studio, skill: SkillView, threads_before: set[str]) -> Iterator[FrontEnd]:
     """The front end of ``studio`` on a free port, showing ``skill``."""
     front = FrontEnd(studio, port=0, replay_speed=100.0)
     try:

@@ -13,6 +13,8 @@ from app.sim.rollout import HitBallSetup
 from app.studio.drawing import PATH_HEIGHT, TABLE_HEIGHT
 from app.studio.front import FrontEnd
 
+from .conftest import wait_until
+
 
 @pytest.fixture
 def hit_ball(studio: Studio) -> dict[str, Any]:
@@ -23,19 +25,19 @@ def hit_ball(studio: Studio) -> dict[str, Any]:
     with np.load(EXAMPLES, allow_pickle=False) as data:
         times, paths, stops = data["hit_ball_times"], data["hit_ball_paths"], data["hit_ball_stops"]
     demos = [(f"hit {i}", t, p) for i, (t, p) in enumerate(zip(times[:20], paths[:20], strict=True))]
-    views = studio.skills.add_demonstrations(skill["id"], demos)
-    studio.skills.fit(skill["id"])
+    views = studio.skills.add_demonstrations(skill.id, demos)
+    studio.skills.fit(skill.id)
     generalizer = studio.generalizers.create(
         "stops",
-        skill["id"],
+        skill.id,
         "kernel_regression",
         ["stop_x", "stop_y"],
         task_name="hit_ball",
         weight_scale=100.0,
     )
-    studio.generalizers.train(generalizer["id"], stops[:20], demonstration_ids=[v["id"] for v in views])
-    studio.jobs.join(timeout=30.0)
-    assert studio.generalizers.get(generalizer["id"])["trained"]
+    job = studio.generalizers.train(generalizer.id, stops[:20], demonstration_ids=[v.id for v in views])
+    wait_until(lambda: studio.job(job.id).status == "done", timeout=30.0, message="training done")
+    assert studio.generalizers.get(generalizer.id).trained
     return {"skill": skill, "generalizer": generalizer, "stop": stops[0]}
 
 
@@ -43,13 +45,13 @@ def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[st
     front = FrontEnd(studio, port=0, replay_speed=200.0)
     try:
         assert not front.generalize.folder.visible
-        front.select_skill(hit_ball["skill"]["id"])
+        front.select_skill(hit_ball["skill"].id)
         assert front.generalize.folder.visible and front.generalize.marker.visible
         assert front.generalize.marker.name == "/generalize/target"
         assert front.generalize.marker.position[2] == pytest.approx(TABLE_HEIGHT)
 
         result = front.generalize.query(None, hit_ball["stop"])
-        assert len(result["modes"]) == len(front.generalize.modes) >= 1
+        assert len(result.modes) == len(front.generalize.modes) >= 1
         assert front.generalize.modes[0].name == "/generalize/mode_0"
         np.testing.assert_allclose(np.asarray(front.generalize.modes[0].points)[:, 2], PATH_HEIGHT, atol=1e-6)
         assert front.generalize.labels[0].text.startswith("mode 1: ")
@@ -58,7 +60,8 @@ def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[st
         front.generalize.replay(None, hit_ball["stop"]).join(timeout=30.0)
         title, body, _ = front.notifier.history[-1]
         assert title in ("success", "failure") and "m from the target" in body
-        assert front.generalize.last_summary is not None and front.generalize.last_summary["tries"] == 1
+        replayed = front.generalize.last_replay
+        assert replayed is not None and replayed.tries == 1 and len(replayed.frames) > 30  # what it animated
 
         front.generalize.replay(None, hit_ball["stop"], n_samples=3).join(timeout=30.0)
         assert " after " in front.notifier.history[-1][0] and "tries" in front.notifier.history[-1][0]
