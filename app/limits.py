@@ -82,7 +82,7 @@ def check_demonstration(name: str, times: np.ndarray, values: np.ndarray) -> Non
         )
     if len(times) >= 2:
         step = float(np.min(np.diff(times)))
-        if step < MIN_TIME_STEP:
+        if 0 < step < MIN_TIME_STEP:
             raise ShapeError(
                 f"{name} times must increase by at least {MIN_TIME_STEP:g} s per sample, got a step of {step:g} s"
             )

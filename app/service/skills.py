@@ -143,9 +143,9 @@ def demo_arrays(
         raise ShapeError(f"{name} has {len(t)} time stamps but {len(y)} rows of values")
     if not 2 <= len(t) <= MAX_DEMO_STEPS:
         raise ShapeError(f"{name} must have 2 to {MAX_DEMO_STEPS} samples, got {len(t)}")
+    check_demonstration(name, t, y)  # before any arithmetic on the values
     if np.any(np.diff(t) <= 0):
         raise ShapeError(f"{name} times must increase strictly")
-    check_demonstration(name, t, y)
     return t, y
 
 
@@ -173,16 +173,15 @@ class Skills:
     Args:
         store: The open store.
         events: Where changes are published.
+        cache_bytes: Budget of the cache of generated trajectories in [bytes].
     """
 
-    def __init__(self, store: Store, events: Events) -> None:
+    def __init__(self, store: Store, events: Events, cache_bytes: int = TRAJECTORY_CACHE_BYTES) -> None:
         self.store, self._events = store, events
         self._models: dict[int, _Snapshot] = {}
         self._generations: dict[int, int] = {}  # bumped by every change of a skill's model
         self._configs: dict[int, SkillConfig] = {}
-        self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(
-            TRAJECTORY_CACHE_BYTES, lambda t: t.nbytes
-        )
+        self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(cache_bytes, lambda t: t.nbytes)
         self._previews = DragPreviews()
         self._cache_lock = threading.Lock()  # the dicts above; held for lookups only
         self._lock = threading.RLock()  # orders changes of via-points with their cache updates
@@ -473,6 +472,11 @@ class Skills:
             return self._previews.mean(
                 skill_id, snapshot.generation, snapshot.model, record, np.linspace(1.0, 0.0, n_steps)
             )
+
+    @property
+    def cached_bytes(self) -> int:
+        """Bytes of generated trajectories cached now (at most ``cache_bytes``)."""
+        return self._trajectories.bytes
 
     def end_preview(self, skill_id: int) -> None:
         """Drop the scratch copy of a drag."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import zipfile
 from collections.abc import Iterator
 from typing import Any
 
@@ -12,6 +13,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from app.io.demos import MAX_NPZ_BYTES
 from tests.app.api.conftest import MakeClient, create_skill, ok, position_demo, stored
 
 
@@ -245,4 +247,90 @@ def test_oversized_bodies_are_413(make_client: MakeClient) -> None:
     demo = position_demo(n=100)
     response = client.post(f"/api/skills/{skill['id']}/demonstrations", json={"demonstrations": [demo]})
     assert response.status_code == 413  # the JSON route has the same limit
+    assert stored(client, skill["id"]) == before
+
+
+def npy_member(shape: tuple[int, ...], payload: bytes, dtype: str = "<f8") -> bytes:
+    """A .npy file whose header declares ``shape`` of ``dtype``, followed by ``payload``."""
+    buffer = io.BytesIO()
+    header = {"descr": dtype, "fortran_order": False, "shape": shape}
+    np.lib.format.write_array_header_1_0(buffer, header)
+    return buffer.getvalue() + payload
+
+
+def npz_of(members: dict[str, bytes]) -> bytes:
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as archive:
+        for name, data in members.items():
+            archive.writestr(name, data)
+    return buffer.getvalue()
+
+
+def test_an_npz_header_declaring_7_tib_is_422_before_any_allocation(client: TestClient) -> None:
+    skill = create_skill(client)
+    before = stored(client, skill["id"])
+    times = npy_member((2,), np.array([0.0, 1.0]).tobytes())
+    huge = npy_member((10**12,), b"")  # 8e12 bytes declared, nothing held
+    data = npz_of({"times.npy": times, "values.npy": huge})
+    assert len(data) < 500  # a few hundred bytes ask numpy for 7 TiB
+    response = upload(client, skill["id"], "tiny.npz", data)
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert "'tiny.npz', member 'values.npy'" in detail and "(1000000000000,)" in detail
+    assert f"at most {MAX_NPZ_BYTES} bytes" in detail
+    assert stored(client, skill["id"]) == before
+
+
+@pytest.mark.parametrize(
+    ("shape", "payload", "held"),
+    [
+        ((5, 2), np.zeros(3 * 2).tobytes(), "holds 48 bytes"),
+        ((5, 2), np.zeros(7 * 2).tobytes(), "more than that"),
+    ],
+    ids=["declares more than it holds", "declares less than it holds"],
+)
+def test_an_npz_member_whose_header_lies_is_422(
+    client: TestClient, shape: tuple, payload: bytes, held: str
+) -> None:
+    skill = create_skill(client)
+    times = npy_member((5,), np.linspace(0, 1, 5).tobytes())
+    data = npz_of({"times.npy": times, "values.npy": npy_member(shape, payload)})
+    response = upload(client, skill["id"], "lies.npz", data)
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert "'lies.npz', member 'values.npy' declares shape (5, 2) of float64 = 80 bytes but" in detail
+    assert held in detail and f"limit {MAX_NPZ_BYTES} bytes" in detail
+    assert ok(client.get(f"/api/skills/{skill['id']}/demonstrations")) == []
+
+
+def test_an_npz_of_objects_is_refused_from_its_header(client: TestClient) -> None:
+    skill = create_skill(client)
+    times = npy_member((2,), np.array([0.0, 1.0]).tobytes())
+    data = npz_of({"times.npy": times, "values.npy": npy_member((2, 2), b"", dtype="|O")})
+    detail = ok(upload(client, skill["id"], "o.npz", data), 422)["detail"]
+    assert "member 'values.npy' must hold real numbers, it holds object" in detail
+
+
+@pytest.mark.parametrize(
+    ("times", "values", "message"),
+    [
+        ([-1e308, 1e308], [[0, 0], [1, 1]], "less than or equal to 1000000"),
+        ([0.0, 1.0], [[-1e308, 0], [1e308, 1]], "greater than or equal to -1000000"),
+        ([0.0, 5e-324], [[0, 0], [1, 1]], "at least 1e-06 s per sample, got a step of 4.94066e-324 s"),
+        ([0.0, 7200.0], [[0, 0], [1, 1]], "may last at most 3600 s, it lasts 7200 s"),
+    ],
+    ids=["times +-1e308", "values +-1e308", "step 5e-324 s", "two hours"],
+)
+def test_extreme_demonstrations_are_refused_at_the_door(
+    client: TestClient, times: list[float], values: list[list[float]], message: str
+) -> None:
+    skill = create_skill(client)
+    before = stored(client, skill["id"])
+    body = {"demonstrations": [{"name": "extreme", "times": times, "values": values}]}
+    response = client.post(f"/api/skills/{skill['id']}/demonstrations", json=body)
+    assert response.status_code == 422, response.text
+    assert message in json.dumps(response.json()["detail"])
+    rows = [[t, *v] for t, v in zip(times, values, strict=True)]  # the same through a file upload
+    response = upload(client, skill["id"], "extreme.csv", csv_bytes(rows))
+    assert response.status_code == 422 and "demonstration 0 ('extreme')" in response.json()["detail"]
     assert stored(client, skill["id"]) == before

@@ -150,3 +150,36 @@ def test_unknown_ids_are_404(client: TestClient, method: str, path: str) -> None
     )
     response = client.request(method.upper(), path, json=body if method == "post" else None)
     assert response.status_code == 404, response.text
+
+
+@pytest.mark.parametrize(
+    ("kind", "config", "message"),
+    [
+        (
+            "mdn",
+            {"n_steps": 10**12},
+            "config.n_steps of a 'mdn' generalizer must lie in [1, 20000], got 1000000000000",
+        ),
+        (
+            "mdn",
+            {"trunk": {"type": "dense", "hidden": 10**6}},
+            "config.trunk.hidden of a 'mdn' generalizer must lie in [1, 512]",
+        ),
+        ("moe", {"n_experts": 500}, "config.n_experts of a 'moe' generalizer must lie in [1, 20], got 500"),
+        ("gpr", {"n_restarts": 10**9}, "config.n_restarts of a 'gpr' generalizer must lie in [0, 20]"),
+        ("lwr", {"n_centres": 10**7}, "config.n_centres of a 'lwr' generalizer must lie in [1, 1000]"),
+        ("svr", {"C": 1e300}, "config.C of a 'svr' generalizer must lie in [0, 1e+06]"),
+        (
+            "kernel_regression",
+            {"colour": 3},
+            "config.colour of a 'kernel_regression' generalizer is not a known",
+        ),
+    ],
+    ids=["mdn steps", "mdn hidden", "moe experts", "gpr restarts", "lwr centres", "svr C", "unknown"],
+)
+def test_generalizer_configs_are_bounded(client: TestClient, kind: str, config: dict, message: str) -> None:
+    skill = fitted_position_skill(client)
+    body = {"name": "g", "skill_id": skill["id"], "kind": kind, "parameter_names": ["q"], "config": config}
+    response = client.post("/api/generalizers", json=body)
+    assert response.status_code == 422 and message in response.json()["detail"], response.text
+    assert ok(client.get("/api/generalizers")) == []

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from app.limits import MAX_OUTPUT_NUMBERS
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok, position_demo, stored
 
 
@@ -161,3 +162,20 @@ def test_bad_generate_requests_are_422(client: TestClient, body: dict) -> None:
 def test_executions_start_empty(client: TestClient) -> None:
     skill = create_skill(client)
     assert ok(client.get(f"/api/skills/{skill['id']}/executions")) == []
+
+
+def test_a_generate_above_the_output_ceiling_is_422_naming_the_product(client: TestClient) -> None:
+    skill = fitted_position_skill(client)
+    url = f"/api/skills/{skill['id']}/generate"
+    response = client.post(url, json={"n_steps": 10_000, "n_samples": 100, "seed": 1})
+    assert response.status_code == 422, response.text
+    detail = response.json()["detail"]
+    assert "n_steps * (n_samples + 1) * dims = 10000 * 101 * 2 = 2020000 numbers" in detail
+    assert f"at most {MAX_OUTPUT_NUMBERS}" in detail
+    assert np.shape(ok(client.post(url, json={"n_steps": 10_000, "n_samples": 3}))["samples"]) == (
+        3,
+        10_000,
+        2,
+    )
+    schema = ok(client.get("/openapi.json"))["components"]["schemas"]["GenerateIn"]
+    assert str(MAX_OUTPUT_NUMBERS) in schema["description"]

@@ -168,3 +168,23 @@ def test_via_points_of_an_unfitted_skill_are_stored_and_applied_at_fit(client: T
     ok(client.post(f"/api/skills/{skill['id']}/demonstrations", json={"demonstrations": [demo]}), 201)
     ok(client.post(f"/api/skills/{skill['id']}/fit"))
     np.testing.assert_allclose(mean_at(client, skill["id"], 0.5), [0.3, 1.7], atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("body", "message"),
+    [
+        ({"phase": 0.5, "position": [0.5, 0.5], "position_sigma": 1e308}, "less than or equal to 1000"),
+        ({"phase": 0.5, "position": [1e308, 0.5]}, "less than or equal to 1000"),
+        ({"phase": 0.5, "position": [0.5, -2000.0]}, "greater than or equal to -1000"),
+        ({"phase": 1.5, "position": [0.5, 0.5]}, "less than or equal to 1"),
+    ],
+    ids=["sigma 1e308", "position 1e308", "position -2 km", "phase 1.5"],
+)
+def test_extreme_via_points_are_refused_at_the_door(client: TestClient, body: dict, message: str) -> None:
+    skill = fitted_position_skill(client)
+    before = stored(client, skill["id"])
+    response = client.post(f"/api/skills/{skill['id']}/via-points", json=body)
+    assert response.status_code == 422 and message in str(response.json()["detail"]), response.text
+    assert stored(client, skill["id"]) == before
+    generated = ok(client.post(f"/api/skills/{skill['id']}/generate", json={"n_steps": 5}))
+    assert len(generated["mean"]) == 5  # the skill still works
