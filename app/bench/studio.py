@@ -8,6 +8,8 @@ file). It measures
   skill) to the re-planned mean line handed to viser for sending (``FrontEnd.drag_latencies``);
 - generate: ``POST /api/skills/{id}/generate`` (100 steps, mean and std of 7-D poses) over
   loopback with a keep-alive client: latency p50/p99, then throughput with 4 client threads;
+- mixed: 8 client threads sending 200 requests each at once (generate, via-point edits, reads;
+  :func:`mixed_load`): latency p50/p99 under concurrency;
 - memory: resident set size of this process (the serve process: API, viser, sim, engine);
 
 first with no 3D client, then with 8 websocket clients connected to viser from another process
@@ -18,6 +20,7 @@ is asserted.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import tempfile
 import threading
 import time
@@ -38,7 +41,9 @@ from websockets.sync.client import ClientConnection, connect
 from app.main import free_port, serve_in_thread
 from app.settings import Settings
 
-DRAG_TARGET_MS, GENERATE_TARGET_MS = 5.0, 2.0
+DRAG_TARGET_MS, GENERATE_TARGET_MS, MIXED_TARGET_MS = 5.0, 2.0, 50.0
+#: Client threads of the mixed load.
+MIXED_THREADS = 8
 
 
 def _read_clients(port: int, n: int, received: Any, stop: Any) -> None:
@@ -182,11 +187,14 @@ def mixed_load(url: str, shared_skill: int, threads: int = 8, requests: int = 20
     return np.concatenate([np.array(t) for t in latencies])
 
 
-def _measure(app: Any, url: str, n: int, seconds: float) -> dict[str, float]:
+def _measure(app: Any, url: str, n: int, seconds: float, requests: int) -> dict[str, float]:
     skill_id = app.state.studio.sim.skill_id
     drag = _drag_ms(app, n)
     generate, server = _generate_ms(url, skill_id, n)
+    mixed = mixed_load(url, skill_id, MIXED_THREADS, requests)
     return {
+        f"mixed p50 ms ({MIXED_THREADS} threads)": float(np.median(mixed)),
+        f"mixed p99 ms ({MIXED_THREADS} threads)": float(np.percentile(mixed, 99)),
         "drag p50 ms": float(np.median(drag)),
         "drag p99 ms": float(np.percentile(drag, 99)),
         "generate p50 ms (server)": float(np.median(server)),
@@ -201,15 +209,16 @@ def _measure(app: Any, url: str, n: int, seconds: float) -> dict[str, float]:
 def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
     """Measure with 0 and 8 viser clients and print the table; returns the figures."""
     n, seconds = (30, 0.5) if quick else (max(200, 20 * repeats), 3.0)
+    requests = 20 if quick else 200
     results: dict[str, dict[str, float]] = {}
     with tempfile.TemporaryDirectory() as directory:
         db = Path(directory) / "bench.sqlite3"
         settings = Settings(port=free_port(), viser_port=free_port(), db=db, train_examples=False)
         with serve_in_thread(settings) as (app, url):
-            results["0 clients"] = _measure(app, url, n, seconds)
+            results["0 clients"] = _measure(app, url, n, seconds, requests)
             with viser_clients(app.state.front.port, 8) as received:
                 start, before = time.perf_counter(), received.value
-                results["8 clients"] = _measure(app, url, n, seconds)
+                results["8 clients"] = _measure(app, url, n, seconds, requests)
                 rate = (received.value - before) / 8 / (time.perf_counter() - start) / 1024
     results["0 clients"]["viser KiB/s per client"] = float("nan")
     results["8 clients"]["viser KiB/s per client"] = rate
@@ -217,6 +226,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         "drag p99 ms": f"< {DRAG_TARGET_MS:g}",
         "generate p50 ms (server)": f"< {GENERATE_TARGET_MS:g}",
         "generate p50 ms (client, loopback)": f"< {GENERATE_TARGET_MS:g}",
+        f"mixed p99 ms ({MIXED_THREADS} threads)": f"< {MIXED_TARGET_MS:g}",
     }
     table = Table(title="vmp-studio bench studio (one serve process, loopback)", box=box.SIMPLE)
     for column in ("figure", *results, "target"):
@@ -225,8 +235,13 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         table.add_row(figure, *(f"{r[figure]:.3g}" for r in results.values()), targets.get(figure, "-"))
     Console().print(table)
     Console().print(
+        f"load average (1, 5, 15 min) at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}"
+    )
+    Console().print(
         f"{n} drag events and {n} sequential generate calls per column; drag = server-side, from the "
         "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "
-        "client = observed by an httpx keep-alive client over loopback."
+        "client = observed by an httpx keep-alive client over loopback; mixed: "
+        f"{MIXED_THREADS} client threads x {requests} requests at once (generate with samples on the "
+        "shared skill, via-point edits, generate and via-point reads on each thread's own skill)."
     )
     return results

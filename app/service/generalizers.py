@@ -235,7 +235,7 @@ class Generalizers:
         )
 
     # ------------------------------------------------------------------ queries
-    def model(self, generalizer_id: int) -> Generalizer:
+    def _model(self, generalizer_id: int) -> Generalizer:
         """The trained engine model (loaded once from the store)."""
         with self._lock:
             if generalizer_id in self._models:
@@ -261,7 +261,7 @@ class Generalizers:
         if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
             raise ConfigError(f"n_steps must be an integer in [2, 10000], got {n_steps!r}")
         scale = info.weight_scale
-        mixture = self.model(generalizer_id).predict(q[None])
+        mixture = self._model(generalizer_id).predict(q[None])
         skill_id = self._skill_id(info)
         x = np.linspace(1.0, 0.0, n_steps)
         order = np.argsort(-mixture.weights[0])
@@ -297,7 +297,7 @@ class Generalizers:
             raise ConflictError(f"generalizer {generalizer_id} has no task, so a replay has no success check")
         q = _query(info, query, n_samples)
         scale = info.weight_scale
-        model = self.model(generalizer_id)
+        model = self._model(generalizer_id)
         if n_samples:
             candidates = np.atleast_2d(model.sample(q, n_samples, seed)) / scale
         else:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import threading
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -149,20 +149,17 @@ def demo_arrays(
     return t, y
 
 
-def trajectory(
-    model: Model, kind: str, n_steps: int, n_samples: int, seed: int, velocity: VelocityDomain | None
-) -> Trajectory:
-    """``model``'s trajectory at ``n_steps`` phases from 1 to 0 (sizes checked by the caller)."""
+def trajectory(model: Model, kind: str, n_steps: int, velocity: VelocityDomain | None) -> Trajectory:
+    """``model``'s mean trajectory at ``n_steps`` phases from 1 to 0, without samples."""
     x = np.linspace(1.0, 0.0, n_steps)
     mean = model.mean(x)
-    samples = model.sample(x, n_samples, seed) if n_samples else np.zeros((0, *mean.shape))
     return Trajectory(
         kind=kind,
         phase=frozen_array(x),
         time=frozen_array(LinearPhase(model.duration).time(x)),
         mean=frozen_array(mean),
         std=frozen_array(model.std(x)),
-        samples=frozen_array(samples),
+        samples=frozen_array(np.zeros((0, *mean.shape))),
         velocity=None if velocity is None else frozen_array(model.velocity(x, time=velocity == "time")),
     )
 
@@ -181,6 +178,7 @@ class Skills:
         self._models: dict[int, _Snapshot] = {}
         self._generations: dict[int, int] = {}  # bumped by every change of a skill's model
         self._configs: dict[int, SkillConfig] = {}
+        self._via_point_views: dict[int, tuple[int, tuple[ViaPointView, ...]]] = {}  # by generation
         self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(cache_bytes, lambda t: t.nbytes)
         self._previews = DragPreviews()
         self._cache_lock = threading.Lock()  # the dicts above; held for lookups only
@@ -249,6 +247,7 @@ class Skills:
         with self._cache_lock:
             self._models.pop(skill_id, None)
             self._configs.pop(skill_id, None)
+            self._via_point_views.pop(skill_id, None)
             self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
         self._previews.invalidate(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
@@ -332,9 +331,18 @@ class Skills:
 
     # ------------------------------------------------------------------ via-points
     def via_points(self, skill_id: int) -> list[ViaPointView]:
-        """A skill's stored via-points, from phase 1 to 0."""
+        """A skill's stored via-points, from phase 1 to 0 (read once per change of the skill)."""
+        with self._cache_lock:
+            generation = self._generations.get(skill_id, 0)
+            cached = self._via_point_views.get(skill_id)
+        if cached is not None and cached[0] == generation:
+            return list(cached[1])
         with self.store.read() as session:
-            return [_via_point_view(row) for row in self._skill(session, skill_id).via_points]
+            views = [_via_point_view(row) for row in self._skill(session, skill_id).via_points]
+        with self._cache_lock:
+            if self._generations.get(skill_id, 0) == generation:
+                self._via_point_views[skill_id] = (generation, tuple(views))
+        return views
 
     def add_via_point(self, skill_id: int, record: ViaPointRecord) -> ViaPointView:
         """Add (or replace at the same phase) a via-point; re-plans and stores it."""
@@ -449,15 +457,21 @@ class Skills:
             raise ConfigError(f"velocity must be one of {list(VELOCITY_DOMAINS)} or None, got {velocity!r}")
         check_output_size(n_steps, n_samples, self.config(skill_id).value_dims)
         snapshot = self._snapshot(skill_id)
+        base_key = (skill_id, snapshot.generation, n_steps, 0, 0, velocity)
+        base = self._trajectories.get(base_key)
+        if base is None:  # mean, std and velocity: the same for every seed
+            with snapshot.lock:  # this skill's model only: other skills go on meanwhile
+                base = trajectory(snapshot.model, self.config(skill_id).kind, n_steps, velocity)
+            self._trajectories.put(base_key, base)
+        if n_samples == 0:
+            return base
         key = (skill_id, snapshot.generation, n_steps, n_samples, seed, velocity)
-        cached = self._trajectories.get(key)
-        if cached is not None:
-            return cached
-        with snapshot.lock:  # this skill's model only: other skills go on meanwhile
-            result = trajectory(
-                snapshot.model, self.config(skill_id).kind, n_steps, n_samples, seed, velocity
-            )
-        self._trajectories.put(key, result)
+        result = self._trajectories.get(key)
+        if result is None:
+            with snapshot.lock:
+                samples = snapshot.model.sample(base.phase, n_samples, seed)
+            result = replace(base, samples=frozen_array(samples))
+            self._trajectories.put(key, result)
         return result
 
     def preview(self, skill_id: int, record: ViaPointRecord, n_steps: int = 100) -> np.ndarray:
