@@ -15,7 +15,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
-from app.limits import check_via_point
+from app.limits import MAX_DURATION, check_via_point
 from vmp.demos import Demonstration
 from vmp.exceptions import ConfigError, ShapeError, ViaPointError
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
@@ -70,8 +70,8 @@ class SkillConfig:
             raise ConfigError(f"n_kernels must be an integer in [2, 200], got {self.n_kernels!r}")
         if self.elementary not in ELEMENTARY:
             raise ConfigError(f"elementary must be one of {list(ELEMENTARY)}, got {self.elementary!r}")
-        if not (math.isfinite(self.duration) and self.duration > 0):
-            raise ConfigError(f"duration must be a finite number > 0 s, got {self.duration!r}")
+        if not (math.isfinite(self.duration) and 0 < self.duration <= MAX_DURATION):
+            raise ConfigError(f"duration must be in (0, {MAX_DURATION:g}] s, got {self.duration!r}")
         if not (math.isfinite(self.regularization) and self.regularization >= 0):
             raise ConfigError(f"regularization must be a finite number >= 0, got {self.regularization!r}")
 

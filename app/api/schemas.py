@@ -21,6 +21,7 @@ from app.jobs import STATUSES, JobView
 from app.limits import (
     GENERALIZER_BOUNDS,
     MAX_ABS_POSITION,
+    MAX_DURATION,
     MAX_OUTPUT_NUMBERS,
     MAX_SIGMA,
     MAX_TRAINING_PAIRS,
@@ -28,7 +29,7 @@ from app.limits import (
 from app.service.skills import MAX_SAMPLES, MAX_STEPS, VelocityDomain
 from app.service.views import DemonstrationData, QueryResult, ReplayResult
 from app.sim.tasks import TASKS
-from app.skills import ElementaryKind, SkillKind, Source
+from app.skills import DemoSource, ElementaryKind, SkillKind, Source
 from vmp.generalize.registry import KINDS
 from vmp.viapoint import INSERTION_MODES
 
@@ -110,7 +111,9 @@ class SkillConfigIn(RequestBody):
     n_dims: int | None = Field(default=None, ge=1, le=32, description="Position dimensions (3 for taskspace)")
     n_kernels: int | None = Field(default=None, ge=2, le=200)
     elementary: ElementaryKind | None = None
-    duration: float | None = Field(default=None, gt=0, allow_inf_nan=False, description="[s] before fitting")
+    duration: float | None = Field(
+        default=None, gt=0, le=MAX_DURATION, allow_inf_nan=False, description="[s] before fitting"
+    )
     regularization: float | None = Field(default=None, ge=0, allow_inf_nan=False)
 
 
@@ -165,7 +168,7 @@ class ExecutionOut(OutBody):
 class DemonstrationOut(OutBody):
     id: int
     name: str
-    source: str
+    source: DemoSource
     n_steps: int
     duration: float
     created_at: str
