@@ -93,6 +93,35 @@ def serve(
     uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
 
 
+@app.command("import-demos")
+def import_demos(
+    skill: Annotated[int, typer.Argument(help="Id of the skill that gets the demonstrations.")],
+    file: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="A .json, .csv or .npz file.")],
+    db: Annotated[
+        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
+    ] = None,
+) -> None:
+    """Add the demonstrations of a file to a skill (all or none), read as the upload route reads it."""
+    from pydantic import ValidationError
+
+    from app.errors import NotFoundError
+    from app.io.demos import decode
+    from app.service.events import Events
+    from app.service.skills import Skills
+    from app.store import Store, default_path
+    from vmp.exceptions import VmpError
+
+    store = Store(db or default_path())
+    try:
+        views = Skills(store, Events()).add_demonstrations(skill, decode(file.name, file.read_bytes()))
+    except (VmpError, NotFoundError, ValidationError) as error:
+        raise typer.BadParameter(str(error)) from error
+    finally:
+        store.close()
+    for view in views:
+        typer.echo(f"demonstration {view.id} {view.name!r}: {view.n_steps} samples, {view.duration:g} s")
+
+
 def main() -> None:
     """Console-script entry point."""
     app()
