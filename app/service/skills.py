@@ -308,18 +308,29 @@ class Skills:
     def fit(self, skill_id: int) -> SkillView:
         """(Re)learn a skill from all its demonstrations, keeping its via-points.
 
+        The regression runs outside every lock; if the demonstrations change meanwhile, the fit
+        is refused (ConflictError) rather than stored for a set it did not see.
+
         Raises:
-            ConflictError: The skill has no demonstrations.
+            ConflictError: The skill has no demonstrations, or they changed during the fit.
             ViaPointError: A stored via-point cannot be met by the new model (nothing changes).
         """
+        with self.store.read() as session:
+            skill = self._skill(session, skill_id)
+            rows = list(skill.demonstrations)
+            if not rows:
+                raise ConflictError(f"skill {skill_id} has no demonstrations to fit; upload some first")
+            config = SkillConfig.from_dict(skill.config)
+            seen = [r.id for r in rows]
+            demos = [(from_npy(r.times), from_npy(r.values)) for r in rows]
+        base = fit_model(config, demos)
         with self._lock:
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
-                if not skill.demonstrations:
-                    raise ConflictError(f"skill {skill_id} has no demonstrations to fit; upload some first")
-                config = SkillConfig.from_dict(skill.config)
-                demos = [(from_npy(r.times), from_npy(r.values)) for r in skill.demonstrations]
-                base = fit_model(config, demos)
+                if [r.id for r in skill.demonstrations] != seen:
+                    raise ConflictError(
+                        f"the demonstrations of skill {skill_id} changed during the fit; fit again"
+                    )
                 model = copy_model(base)
                 apply_via_points(model, [_record(row) for row in skill.via_points])
                 skill.params = base.to_dict()
