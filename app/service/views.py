@@ -227,7 +227,7 @@ class ReplayResult:
             dict(outcome.details),
             frozen_array(weights),
             execution_id,
-            tuple(outcome.frames),
+            tuple((time, frozen_array(poses)) for time, poses in outcome.frames),
         )
 
 
