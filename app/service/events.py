@@ -11,7 +11,8 @@ logger = logging.getLogger(__name__)
 
 #: Event listener: ``listener(topic, payload)``. Topics: "skills" (the list changed), "skill"
 #: ({"id": ...}: a skill's model or via-points changed), "sim" (the scene or the active skill
-#: changed), "generalizer" ({"id": ...}), "notify" ({"title", "body", "level"}).
+#: changed), "generalizer" ({"id": ...}), "replay" ({"generalizer_id", "success", "tries", "details",
+#: "execution_id"}), "notify" ({"title", "body", "level"}).
 Listener = Callable[[str, dict[str, Any]], None]
 
 
