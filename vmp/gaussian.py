@@ -63,7 +63,11 @@ def condition(
     # cond(innovation) * eps; each further pass multiplies it by that factor again.
     for _ in range(2):
         post_mean = post_mean + gain @ (value - observation @ post_mean - noise @ (inv @ residual))
-    post_cov = cov - gain @ cross.T
+    # Joseph form, expanded: (I - K O) cov (I - K O)^T + K R K^T. Unlike cov - K O cov, it stays
+    # positive semi-definite, and its round-off at the observations is of second order in the
+    # error of K, which matters when the innovation is ill-conditioned.
+    spread = gain @ cross.T  # (n, n)
+    post_cov = cov - spread - spread.T + gain @ innovation @ gain.T
     post_cov = 0.5 * (post_cov + post_cov.T)
     return post_mean, post_cov
 

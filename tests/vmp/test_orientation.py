@@ -217,7 +217,8 @@ def test_conditioning_meets_the_via_point_together_with_elementary_ones() -> Non
     target = quat.multiply(model.mean([0.55])[0], quat.exp(before_std))
     assert model.add_via_point(ViaPoint(0.55, target), mode="conditioning") == "conditioning"
     assert distance(model.mean([0.55])[0], target) < 1e-9  # measured ~1e-16
-    np.testing.assert_allclose(model.std([0.55]), 0.0, atol=1e-9)  # measured 0
+    # variance at round-off (measured 1e-17, i.e. std 3e-9): the std is its square root
+    np.testing.assert_allclose(model.std([0.55]), 0.0, atol=1e-7)
     assert distance(model.sample([0.55], 30, rng=5), target).max() < 1e-8  # measured 3e-11
     elementary = ViaPoint(0.3, quat.exp([0.2, 0.3, 0.4]))  # about 80 degrees off the mean
     model.add_via_point(elementary)
