@@ -14,6 +14,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from vmp import PoseViaPoint, TaskSpaceVMP, ViaPoint
+from vmp.elementary import minimum_jerk
 
 
 def wxyz(rotation: Rotation) -> np.ndarray:
@@ -30,7 +31,7 @@ def demonstrations(seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
         s = t / 2.0
         lift = 0.15 + 0.02 * rng.standard_normal()
         position = np.stack([0.6 * s - 0.3, 0.4 + 0.0 * s, 0.9 + lift * np.sin(np.pi * s)], axis=1)
-        angle = np.deg2rad(45.0 + 5.0 * rng.standard_normal()) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        angle = np.deg2rad(45.0 + 5.0 * rng.standard_normal()) * minimum_jerk(s)
         orientation = wxyz(Rotation.from_rotvec(angle[:, None] * np.array([1.0, 0.0, 0.0])))
         demos.append((t, np.hstack([position, orientation])))
     return demos

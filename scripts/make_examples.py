@@ -16,14 +16,10 @@ from app.experiments.hit_ball import FULL, quintic_demos
 from app.sim.controller import site_pose
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from app.sim.scene import Scene
+from vmp.elementary import minimum_jerk
 
 OUT = Path(__file__).resolve().parent.parent / "app" / "data" / "examples.npz"
 N_STEPS = 150
-
-
-def minimum_jerk(s: np.ndarray) -> np.ndarray:
-    """Minimum-jerk time law on s in [0, 1]."""
-    return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
 def arc(start: np.ndarray, goal: np.ndarray, lift: float, sideways: float, s: np.ndarray) -> np.ndarray:

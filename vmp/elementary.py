@@ -17,6 +17,10 @@ Three kinds, as in the thesis, plus the zero trajectory that turns a VMP into a 
 * :class:`OptimizedElementary` - the A-norm trajectory optimisation (eq. 3.13-3.15) solved as
   one KKT system on a phase grid.
 * :class:`ZeroElementary` - h = 0 (a VMP trained and used with h = 0 is a ProMP).
+
+Also here: :func:`minimum_jerk`, the rest-to-rest progress 10 s^3 - 15 s^4 + 6 s^5 and its
+derivatives, the one place the polynomial is written for the engine, the studio and the data
+generators.
 """
 
 from __future__ import annotations
@@ -26,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import scipy.interpolate
 import scipy.sparse
 import scipy.sparse.linalg
@@ -304,6 +309,39 @@ class OptimizedElementary(_Segmented):
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         values = self._spline(x, nu=order) if order else self._spline(x)
         return values[:, : self._n_inputs], values[:, self._n_inputs :]
+
+
+_MINIMUM_JERK = (
+    np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0]),
+    np.array([0.0, 0.0, 30.0, -60.0, 30.0]),
+    np.array([0.0, 60.0, -180.0, 120.0]),
+    np.array([60.0, -360.0, 360.0]),
+)
+
+
+def minimum_jerk(s: npt.ArrayLike, order: int = 0) -> np.ndarray:
+    """Minimum-jerk rest-to-rest progress p(s) = 10 s^3 - 15 s^4 + 6 s^5, or its derivatives.
+
+    ``s`` is clipped to [0, 1]: p is 0 before the start and 1 after the end, its derivatives 0
+    there (rest). p(0) = 0, p(1) = 1, p' and p'' vanish at both ends.
+
+    Args:
+        s: Progress parameter, any shape (e.g. t / duration).
+        order: 0 for p, 1, 2 or 3 for the derivative d^order p / ds^order.
+
+    Returns:
+        Array of the shape of ``s``.
+
+    Raises:
+        ConfigError: ``order`` is not 0, 1, 2 or 3.
+    """
+    if order not in (0, 1, 2, 3):
+        raise ConfigError(f"minimum_jerk order must be 0, 1, 2 or 3, got {order!r}")
+    raw = np.asarray(s, dtype=float)
+    inside = (raw >= 0.0) & (raw <= 1.0)
+    u = np.clip(raw, 0.0, 1.0)
+    value = np.polynomial.polynomial.polyval(u, _MINIMUM_JERK[order])
+    return np.asarray(value if order == 0 else np.where(inside, value, 0.0), dtype=float)
 
 
 def check_kind(kind: str) -> str:

@@ -22,6 +22,7 @@ from rich.progress import Progress
 from rich.table import Table
 
 from vmp import VMP, ViaPoint
+from vmp.elementary import minimum_jerk
 
 N_DIMS = 7
 N_KERNELS = 20
@@ -83,7 +84,7 @@ def make_demos(sizes: Sizes, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray
         n_steps = int(rng.integers(sizes.n_steps // 2, sizes.n_steps + 1))
         t = np.linspace(0.0, rng.uniform(1.5, 2.5), n_steps)
         s = (t / t[-1])[:, None]
-        reach = 10 * s**3 - 15 * s**4 + 6 * s**5
+        reach = minimum_jerk(s)
         height = rng.normal(0.0, 0.2, (2, 1, N_DIMS))
         centre = rng.uniform(0.25, 0.75, (2, 1, N_DIMS))
         width = rng.uniform(0.1, 0.25, (2, 1, N_DIMS))

@@ -30,6 +30,7 @@ from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from app.sim.runner import SkillRunner, Snapshot
 from app.sim.scene import Scene
 from vmp import quaternion as quat
+from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
 
 ARMS = ("left", "right")
@@ -62,7 +63,7 @@ def reaching_skills(scene: Scene, seed: int = 0) -> dict[str, TaskSpaceVMP]:
     """Per arm, a 1 s skill from the hand's home pose 10 cm forward and down, pitched 0.3 rad."""
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, 1.0, 101)
-    progress = 10 * t**3 - 15 * t**4 + 6 * t**5
+    progress = minimum_jerk(t)
     skills = {}
     for arm in ARMS:
         home = site_pose(scene, arm)

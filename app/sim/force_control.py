@@ -108,6 +108,7 @@ from app.sim.wiping_task import (
 from vmp import quaternion as quat
 from vmp.control import AbnormalScore, ForceCoupling, Mode, StiffnessSchedule
 from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture, sliding_windows
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError
 
 Predictor = ForcePredictiveModel | PredictiveMixture
@@ -565,7 +566,7 @@ class CompliantWiping:
             else:
                 grab = self._grabs.setdefault(i, data.xipos[body].copy())
                 s = min((self.time - push.start) / (push.ramp * push.duration), 1.0)
-                hand = grab + np.asarray(push.displacement) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+                hand = grab + np.asarray(push.displacement) * minimum_jerk(s)
                 velocity = np.zeros(6)
                 mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
                 force = push.stiffness * (hand - data.xipos[body]) - push.damping * velocity[3:]

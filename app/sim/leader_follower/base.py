@@ -55,12 +55,6 @@ def pose_error(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
     return float(np.linalg.norm(a[:3] - b[:3])), float(quat.geodesic_distance(a[3:], b[3:]))
 
 
-def minjerk(s: npt.ArrayLike) -> np.ndarray:
-    """Minimum-jerk progress 10 s^3 - 15 s^4 + 6 s^5 of s clipped to [0, 1]."""
-    progress = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
-    return np.asarray(progress**3 * (10.0 - 15.0 * progress + 6.0 * progress**2))
-
-
 def leader_twist(leader: np.ndarray, local_twist: np.ndarray) -> np.ndarray:
     """(6,) world twist of a follower moving with ``local_twist`` (6,) in a still leader's frame."""
     matrix = quat.to_matrix(leader[3:])

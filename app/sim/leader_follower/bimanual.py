@@ -15,12 +15,12 @@ from app.sim.leader_follower.base import (
     PoseSmoother,
     check_pose,
     leader_twist,
-    minjerk,
     pose_error,
 )
 from app.sim.scene import Scene
 from vmp._validate import positive, vector
 from vmp.ccmp import CCDemonstration, CoordinateChangeMP, to_leader_frame, to_world
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError, ViaPointError
 from vmp.phase import LinearPhase
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
@@ -38,7 +38,7 @@ def carry_skill(
     start = check_pose("start pose", start)
     shift = vector("shift", shift, 3)
     t = np.linspace(0.0, positive("duration", duration), 100)
-    position = start[:3] + minjerk(t / duration)[:, None] * shift
+    position = start[:3] + minimum_jerk(t / duration)[:, None] * shift
     poses = np.hstack([position, np.tile(start[3:], (len(t), 1))])
     return TaskSpaceVMP(n_kernels).fit([(t, poses)])
 

@@ -12,7 +12,6 @@ from app.sim.leader_follower.base import (
     LeaderFollowerTask,
     check_pose,
     leader_twist,
-    minjerk,
     quat_of,
 )
 from app.sim.scene import Scene, SceneError
@@ -21,6 +20,7 @@ from vmp._validate import positive, vector
 from vmp.basis import CosineExponentialBasis
 from vmp.ccmp import CoordinateChangeMP, to_leader_frame, to_world
 from vmp.datasets.wiping import wiping_demo
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError
 from vmp.periodic import PeriodicVMP
 from vmp.wiping import decompose
@@ -254,11 +254,11 @@ class WipingTask(LeaderFollowerTask):
         goal = self._site_local(face)
         lifted = goal[:3] + np.array([0.0, 0.0, self.lift + self.press])
         split = 0.75 * self.approach_time
-        s = float(minjerk(t / split))
+        s = float(minimum_jerk(t / split))
         if t < split:
             position = self._start_local[:3] + s * (lifted - self._start_local[:3])
         else:
-            position = lifted + float(minjerk((t - split) / (self.approach_time - split))) * (
+            position = lifted + float(minimum_jerk((t - split) / (self.approach_time - split))) * (
                 goal[:3] - lifted
             )
         return np.concatenate([position, quat.normalize(quat.slerp(self._start_local[3:], goal[3:], s))])

@@ -15,7 +15,6 @@ from app.sim.leader_follower.base import (
     PoseSmoother,
     check_pose,
     leader_twist,
-    minjerk,
     pose_error,
     quat_of,
 )
@@ -23,6 +22,7 @@ from app.sim.scene import Scene
 from vmp import quaternion as quat
 from vmp._validate import positive
 from vmp.ccmp import CCDemonstration, CoordinateChangeMP, to_leader_frame, to_world
+from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
 
 #: Position [m] of the default docking target in front of the right shoulder, at table height
@@ -73,7 +73,7 @@ def docking_demo(
     t = np.linspace(0.0, duration, max(round(duration * rate) + 1, 10))
     split = 0.65 * duration
     pre_dock = target[:3] - distance * quat.to_matrix(target[3:])[:, 2]
-    first, second = minjerk(t / split), minjerk((t - split) / (duration - split))
+    first, second = minimum_jerk(t / split), minimum_jerk((t - split) / (duration - split))
     position = np.where(
         (t <= split)[:, None],
         hand[:3] + first[:, None] * (pre_dock - hand[:3]),
