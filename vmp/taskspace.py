@@ -194,6 +194,55 @@ class TaskSpaceVMP:
                 raise
         return used
 
+    def replan(
+        self,
+        x_now: float,
+        position_now: npt.ArrayLike,
+        velocity_now: npt.ArrayLike | None,
+        points: Sequence[PoseViaPoint],
+        mode: str = "auto",
+    ) -> None:
+        """Online re-planning from the measured state through new via-points (sec. 3.3.4).
+
+        The position part continues from ``position_now`` (and ``velocity_now``) at ``x_now``
+        (:meth:`vmp.vmp.VMP.replan`: no jump in position at ``x_now``, and none in velocity for
+        the "minjerk" and "optimized" elementary trajectories) and passes exactly through the
+        position of every point; the orientation part of a point is inserted into the
+        orientation VMP. Either everything is applied or, on an error, nothing changes.
+
+        Args:
+            x_now: Current phase in (0, 1].
+            position_now: (3,) measured position [m].
+            velocity_now: (3,) measured linear velocity [m/s] in the skill's nominal time, or
+                None (re-plan from rest in phase terms: only the position is matched).
+            points: New via-points, each with x < ``x_now``.
+            mode: Insertion mode of the new via-points ("auto", "elementary", "conditioning").
+
+        Raises:
+            ViaPointError: A point is not a PoseViaPoint or not ahead of ``x_now``, ``x_now`` is
+                0, or a point cannot be met.
+        """
+        x_now = float(phases("x_now", x_now)[0])
+        for point in points:
+            if not isinstance(point, PoseViaPoint):
+                raise ViaPointError(f"points must be PoseViaPoints, got {type(point).__name__}")
+            if point.x >= x_now:
+                raise ViaPointError(
+                    f"a re-planned via-point must lie ahead of x_now={x_now}, got x={point.x}"
+                )
+        saved = self.to_dict()
+        try:
+            positions = [p for p in (point.position_point() for point in points) if p is not None]
+            self.position.replan(x_now, position_now, velocity_now, positions, mode)
+            for point in points:
+                orientation = point.orientation_point()
+                if orientation is not None:
+                    self.orientation.add_via_point(orientation, mode)
+        except Exception:
+            restored = TaskSpaceVMP.from_dict(saved)
+            self.position, self.orientation = restored.position, restored.orientation
+            raise
+
     def remove_via_point(self, x: float) -> PoseViaPoint:
         """Remove and return the via-point of either or both parts at phase ``x``."""
         x = float(phases("x", x)[0])

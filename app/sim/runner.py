@@ -339,18 +339,11 @@ class SkillRunner:
             raise ViaPointError("there is no skill to add an online via-point to")
         if point.x >= self._x:
             raise ViaPointError(f"an online via-point must lie ahead of x={self._x}, got x={point.x}")
-        if point.position is not None:
-            velocity, scene, site = np.zeros(6), self.scene, mujoco.mjtObj.mjOBJ_SITE
-            if self._state == "playing" and self._rate_scale > 0.0:
-                mujoco.mj_objectVelocity(scene.model, scene.data, site, scene.arm(self.arm).site, velocity, 0)
-                velocity /= self._rate_scale  # in nominal time, the VMP's own time scale
-            hand = site_pose(self.scene, self.arm)[:3]
-            position = point.position_point()
-            assert position is not None
-            self.skill.position.replan(self._x, hand, velocity[3:], [position])
-        orientation = point.orientation_point()
-        if orientation is not None:
-            self.skill.orientation.add_via_point(orientation)
+        velocity, scene, site = np.zeros(6), self.scene, mujoco.mjtObj.mjOBJ_SITE
+        if self._state == "playing" and self._rate_scale > 0.0:
+            mujoco.mj_objectVelocity(scene.model, scene.data, site, scene.arm(self.arm).site, velocity, 0)
+            velocity /= self._rate_scale  # in nominal time, the VMP's own time scale
+        self.skill.replan(self._x, site_pose(self.scene, self.arm)[:3], velocity[3:], [point])
 
     def _do_reset(self) -> None:
         self.scene.reset_home()

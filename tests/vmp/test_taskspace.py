@@ -150,3 +150,48 @@ def test_bad_inputs_raise() -> None:
         model.set_goal_pose([0.0, 0.0, 0.0, 1.0])
     with pytest.raises(ViaPointError, match=r"no pose via-point at phase 0\.5"):
         model.remove_via_point(0.5)
+
+
+def test_replan_starts_at_the_measured_state_and_passes_the_new_point(model: TaskSpaceVMP) -> None:
+    x_now = 0.6
+    here = model.mean([x_now])[0, :3] + np.array([0.02, -0.01, 0.03])  # measured off the plan
+    velocity = np.array([0.1, 0.0, -0.05])
+    target = PoseViaPoint(0.3, position=[0.7, 0.1, 0.4], orientation=quat.exp([0.0, 0.2, 0.1]))
+    model.replan(x_now, here, velocity, [target])
+    np.testing.assert_allclose(model.mean([x_now])[0, :3], here, atol=1e-9)  # no jump at x_now
+    np.testing.assert_allclose(model.velocity([x_now])[0, :3], velocity, atol=1e-8)
+    np.testing.assert_allclose(model.mean([0.3])[0, :3], target.position, atol=1e-9)
+    assert orientation_error(model, np.array([0.3]), np.asarray(target.orientation)) < 1e-6
+
+
+def test_replan_twice_replaces_the_earlier_state(model: TaskSpaceVMP) -> None:
+    model.replan(0.8, model.mean([0.8])[0, :3], None, [PoseViaPoint(0.5, position=[0.6, 0.0, 0.3])])
+    later = model.mean([0.4])[0, :3] + 0.01
+    model.replan(0.4, later, None, [PoseViaPoint(0.2, position=[0.8, -0.1, 0.4])])
+    np.testing.assert_allclose(model.mean([0.4])[0, :3], later, atol=1e-9)
+    np.testing.assert_allclose(model.mean([0.2])[0, :3], [0.8, -0.1, 0.4], atol=1e-9)
+
+
+def test_rejected_replan_changes_nothing(model: TaskSpaceVMP) -> None:
+    before = model.mean(X)
+    with pytest.raises(ViaPointError, match=r"ahead of x_now=0.5, got x=0.7"):
+        model.replan(
+            0.5,
+            [0.5, 0.0, 0.2],
+            None,
+            [PoseViaPoint(0.2, position=[0.6, 0.0, 0.3]), PoseViaPoint(0.7, position=[0.0, 0.0, 0.0])],
+        )
+    with pytest.raises(ViaPointError, match="must be PoseViaPoints, got tuple"):
+        model.replan(0.5, [0.5, 0.0, 0.2], None, [(0.2, [0.6, 0.0, 0.3])])  # type: ignore[list-item]
+    np.testing.assert_array_equal(model.mean(X), before)
+
+
+def test_replan_rolls_back_the_position_when_the_orientation_fails(model: TaskSpaceVMP) -> None:
+    model.orientation = TaskSpaceVMP(n_kernels=20).fit(pose_demos(1)).orientation  # no variance
+    before = model.mean(X)
+    point = PoseViaPoint(0.3, position=[0.7, 0.1, 0.4], orientation=quat.exp([0.0, 0.2, 0.1]))
+    with pytest.raises(ViaPointError, match="no variance"):
+        model.replan(0.6, [0.5, 0.0, 0.2], None, [point], mode="conditioning")
+    np.testing.assert_array_equal(model.mean(X), before)
+    model.replan(0.6, [0.5, 0.0, 0.2], None, [PoseViaPoint(0.3, position=[0.7, 0.1, 0.4])], "conditioning")
+    np.testing.assert_allclose(model.mean([0.3])[0, :3], [0.7, 0.1, 0.4], atol=1e-6)

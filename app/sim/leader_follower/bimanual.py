@@ -143,14 +143,9 @@ class BimanualTask(LeaderFollowerTask):
                 raise ViaPointError(
                     f"a via-point must lie ahead of the current phase {self._x:.3f}, got {point.x}"
                 )
-            position = point.position_point()
-            if position is not None:
-                here = self.skill.mean([self._x])[0, :3]
-                velocity = self.skill.velocity([self._x])[0, :3] if self._mode == "playing" else np.zeros(3)
-                self.skill.position.replan(self._x, here, velocity, [position])
-            orientation = point.orientation_point()
-            if orientation is not None:
-                self.skill.orientation.add_via_point(orientation)
+            here = self.skill.mean([self._x])[0, :3]
+            velocity = self.skill.velocity([self._x])[0, :3] if self._mode == "playing" else np.zeros(3)
+            self.skill.replan(self._x, here, velocity, [point])
 
     def set_leader_skill(self, skill: TaskSpaceVMP) -> None:
         """Play ``skill`` from its start (the leader first moves onto its start pose)."""
