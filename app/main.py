@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import socket
-import sys
 import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
@@ -23,8 +22,6 @@ from app.store import Store
 
 logger = logging.getLogger(__name__)
 
-#: Interpreter switch interval [s] while the studio runs.
-SWITCH_INTERVAL = 0.001
 STATIC = Path(__file__).resolve().parent.parent / "static"
 
 
@@ -34,10 +31,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
-        # The simulation thread holds the GIL between ticks; a 1 ms switch interval (default 5 ms)
-        # bounds how long a drag or a request waits for it.
-        switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(SWITCH_INTERVAL)
         store = Store(settings.db)
         studio = Studio(store, scene=settings.scene, realtime=settings.realtime, simulate=settings.simulate)
         front = None
@@ -57,7 +50,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 front.stop()
             studio.close()
             store.close()
-            sys.setswitchinterval(switch_interval)
 
     app = FastAPI(
         title="VMP Studio",

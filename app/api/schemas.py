@@ -11,6 +11,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator, model_validator
 
+from app.sim.live_tasks import LiveTaskName
+
 #: Largest id SQLite stores (a larger one would overflow before the lookup).
 MAX_ID = 2**63 - 1
 #: Largest random seed accepted.
@@ -299,21 +301,30 @@ class JobOut(BaseModel):
 
 # ---------------------------------------------------------------------- simulation
 class SimState(BaseModel):
+    """What the simulation does now (the service's :class:`app.service.simulation.SimState`)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
     scene: str
     skill_id: int | None
-    task: str | None = Field(None, description="The chapter-5 task running instead of a skill, if any")
-    task_state: dict[str, Any] | None = Field(None, description="The running task's last state")
-    arm: str | None = None
-    state: str | None = None
-    phase: float | None = None
-    time: float | None = None
-    hand_pose: list[float] | None = None
-    resets: int | None = None
+    task: LiveTaskName | None = Field(
+        None, description="The chapter-5 task running instead of a skill, if any"
+    )
+    arm: str | None = Field(None, description="The skill runner's arm (None while a task runs)")
+    state: str = Field(description="Stage: idle, playing, paused, holding, finished, reset, or a task's")
+    phase: float = Field(description="Phase of the motion (a periodic task: the stroke angle in rad)")
+    time: float = Field(description="Simulation time [s]")
+    hand_pose: list[float] | None = Field(
+        None, description="Runner's hand pose [x, y, z in m, qw, qx, qy, qz]"
+    )
+    leader_pose: list[float] | None = Field(None, description="A task's leader pose, same layout")
+    readout: dict[str, float] = Field(default_factory=dict, description="The controller's figures by name")
+    resets: int = Field(0, description="Automatic resets to home")
     recording: bool = False
 
 
 class TaskStartIn(RequestBody):
-    name: Literal["docking", "board-wiping", "bimanual", "compliant-wiping"]
+    name: LiveTaskName
 
 
 class LeaderPoseIn(RequestBody):

@@ -1,18 +1,23 @@
-"""The simulation benchmark: real-time factor of the humanoid under task-space IK, and rollout rate.
+"""The simulation benchmark: real-time factors of the humanoid under task-space IK, rollout rate,
+and the start of the compliant-wiping task.
 
 The humanoid of the reach scene plays a two-arm skill (each hand a 1 s task-space VMP reaching
 10 cm forward and 10 cm down, then holding its goal) with one differential-IK QP for both hands
 per control tick at 100 Hz, MuJoCo stepping at the model's timestep in between. It is timed
-(a) as a plain synchronous loop over the motion planned at once (as
-:func:`~app.sim.controller.execute` does) and (b) through a :class:`~app.sim.runner.SkillRunner`
-stepped with ``step_for`` (no realtime sleeping; it queries the skill at every tick), without
-snapshots and with snapshots at 30 Hz to a subscriber, and with the right arm alone (the runner's
-own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 worker processes. Medians are
-printed beside the target; nothing is asserted.
+(0) as MuJoCo alone (the same physics steps, no control), (a) as a plain synchronous loop over
+the motion planned at once (as :func:`~app.sim.controller.execute` does) and (b) through a
+:class:`~app.sim.runner.SkillRunner` stepped by a :class:`~app.sim.loop.SimulationLoop` with
+``run_for`` (no realtime sleeping; it reads the skill at every tick from its phase table),
+without snapshots and with snapshots at 30 Hz to a subscriber, and with the right arm alone (the
+runner's own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 worker processes;
+(d) times ``Simulation.start_task("compliant-wiping")`` in a process where the force model is not
+trained yet, and the wait until it is. Medians are printed beside the targets, the real-time
+factors also as ratios to MuJoCo alone (measured in the same run); nothing is asserted.
 """
 
 from __future__ import annotations
 
+import math
 import statistics
 import time
 from collections.abc import Callable, Mapping
@@ -25,16 +30,22 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from app.service.simulation import Simulation
+from app.sim import compliant_task
 from app.sim.controller import Target, TaskSpaceController, site_pose
+from app.sim.loop import SimulationLoop, Snapshot
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
-from app.sim.runner import SkillRunner, Snapshot
+from app.sim.runner import SkillRunner
 from app.sim.scene import Scene
+from app.sim.skill_table import SkillTable
 from vmp import quaternion as quat
 from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
 
 ARMS = ("left", "right")
 SCENE, CONTROL_DT, SNAPSHOT_HZ, TARGET = "reach", 0.01, 30.0, 10.0
+#: Most seconds ``POST /api/sim/task/start`` may take for compliant wiping.
+TASK_START_TARGET = 1.0
 
 
 @dataclass(frozen=True)
@@ -50,6 +61,7 @@ class Sizes:
 FULL = Sizes(sim_seconds=2.0, n_rollouts=48, rollout_repeats=3, max_roll=12.0)
 QUICK = Sizes(sim_seconds=0.3, n_rollouts=4, rollout_repeats=1, max_roll=1.0)
 CASES = {
+    "mujoco": "(0) MuJoCo alone, same steps",
     "direct": "(a) two-arm skill + IK, direct loop",
     "runner": "(b) two-arm skill + IK, SkillRunner, no snapshots",
     "snapshots": f"(b) two-arm skill + IK, SkillRunner, {SNAPSHOT_HZ:g} Hz snapshots",
@@ -80,6 +92,16 @@ def reaching_skills(scene: Scene, seed: int = 0) -> dict[str, TaskSpaceVMP]:
     return skills
 
 
+def _mujoco(scene: Scene, seconds: float) -> float:
+    """Steps MuJoCo alone for ``seconds`` of sim time from home; returns the wall time in [s]."""
+    scene.reset_home()
+    substeps = max(1, round(CONTROL_DT / scene.model.opt.timestep))
+    start = time.perf_counter()
+    for _ in range(round(seconds / CONTROL_DT)):
+        mujoco.mj_step(scene.model, scene.data, substeps)
+    return time.perf_counter() - start
+
+
 def _direct(scene: Scene, skills: dict[str, TaskSpaceVMP], seconds: float) -> float:
     """Plays both skills from home for ``seconds`` of sim time; returns the wall time in [s]."""
     scene.reset_home()
@@ -103,13 +125,14 @@ class _BothHands:
     """The runner's controller for both hands: adds the left skill at the runner's phase."""
 
     def __init__(self, runner: SkillRunner, left: TaskSpaceVMP) -> None:
-        self.runner, self.left = runner, left
+        self.runner, self.left = runner, SkillTable(left)
         self.controller = TaskSpaceController(runner.scene, ARMS, ik_dt=runner.control_dt)
 
     def command(self, targets: Mapping[str, Target], velocities: Mapping[str, npt.ArrayLike]) -> np.ndarray:
         """One QP for both hands: the runner's right-hand target plus the left skill's pose."""
-        x, pose = self.runner.phase, self.left.mean([self.runner.phase])[0]
-        twist = self.left.velocity([x])[0] if self.runner.state == "playing" else np.zeros(6)
+        x = self.runner.phase
+        pose = self.left.pose(x)
+        twist = self.left.velocity(x) if self.runner.state == "playing" else np.zeros(6)
         both = {**targets, "left": (pose[:3], pose[3:])}
         return self.controller.command(both, {**velocities, "left": twist})
 
@@ -117,25 +140,46 @@ class _BothHands:
 def _runner(
     scene: Scene, skills: dict[str, TaskSpaceVMP], seconds: float, hz: float | None, both: bool = True
 ) -> float:
-    """Like :func:`_direct` through a SkillRunner, snapshots at ``hz`` (None: only the first).
+    """Like :func:`_direct` through a SkillRunner in a SimulationLoop, snapshots at ``hz`` (None:
+    only the first).
 
     With ``both`` the left hand joins the runner's QP (see :class:`_BothHands`), else the right
-    hand plays alone; returns the wall time in [s] of ``step_for(seconds)``.
+    hand plays alone; returns the wall time in [s] of ``run_for(seconds)``.
     """
     scene.reset_home()
-    runner = SkillRunner(scene, skills["right"], "right", CONTROL_DT, False, hz or 1e-9)
+    runner = SkillRunner(scene, skills["right"], "right", CONTROL_DT)
     if both:
         runner.controller = _BothHands(runner, skills["left"])  # type: ignore[assignment]
+    loop = SimulationLoop(runner, realtime=False, snapshot_hz=hz or 1e-9)
     received: list[Snapshot] = []
-    runner.subscribe(received.append)
+    loop.subscribe(received.append)
     runner.play()
     start = time.perf_counter()
-    runner.step_for(seconds)
+    loop.run_for(seconds)
     wall = time.perf_counter() - start
     expected = 1 if hz is None else round(seconds * hz)
-    if abs(len(received) - expected) > 1 or runner.resets:
-        raise RuntimeError(f"{len(received)} snapshots (expected {expected}), {runner.resets} resets")
+    if abs(len(received) - expected) > 1 or loop.resets:
+        raise RuntimeError(f"{len(received)} snapshots (expected {expected}), {loop.resets} resets")
     return wall
+
+
+def task_start_seconds(wait: bool = True) -> tuple[float, float]:
+    """Seconds to start the compliant-wiping task with no force model trained in this process
+    (what ``POST /api/sim/task/start`` waits for), and seconds until the model is attached
+    (NaN without ``wait``)."""
+    compliant_task._trainings.clear()
+    sim = Simulation(SCENE, realtime=True)
+    try:
+        start = time.perf_counter()
+        sim.start_task("compliant-wiping")
+        started = time.perf_counter() - start
+        if not wait:
+            return started, math.nan
+        while sim.state().readout["model_ready"] != 1.0:
+            time.sleep(0.05)
+        return started, time.perf_counter() - start
+    finally:
+        sim.close()
 
 
 def hit_weights(n: int, seed: int = 0) -> np.ndarray:
@@ -170,6 +214,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     scene = Scene.load(SCENE)
     skills, seconds = reaching_skills(scene), sizes.sim_seconds
     timers: dict[str, Callable[[], float]] = {
+        "mujoco": lambda: _mujoco(scene, seconds),
         "direct": lambda: _direct(scene, skills, seconds),
         "runner": lambda: _runner(scene, skills, seconds, None),
         "snapshots": lambda: _runner(scene, skills, seconds, SNAPSHOT_HZ),
@@ -189,6 +234,8 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         for workers in (1, 2):
             batches = [_rollout_seconds(weights, setup, workers) for _ in range(n_batches)]
             medians[f"rollouts {workers}"] = sizes.n_rollouts / statistics.median(batches)
+    with console.status("starting the compliant-wiping task (force model not trained yet)"):
+        medians["task start"], ready = task_start_seconds(wait=not quick)
 
     table = Table(title=f"simulation benchmark (humanoid, scene {SCENE!r})", box=box.SIMPLE_HEAVY)
     table.add_column("case", no_wrap=True)
@@ -199,9 +246,25 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
             table.add_row(label, f"{medians[name]:#.3g} rollouts/s", str(n_batches), "-", "-")
             continue
         met = "yes" if medians[name] >= TARGET else "no"
+        ratio = medians[name] / medians["mujoco"]
         table.add_row(
-            label, f"{medians[name]:#.3g}x real time", str(repeats), f">= {TARGET:g}x real time", met
+            label,
+            f"{medians[name]:#.3g}x real time ({ratio:.2f} of MuJoCo alone)",
+            str(repeats),
+            f">= {TARGET:g}x real time" if name != "mujoco" else "-",
+            met if name != "mujoco" else "-",
         )
+    met = "yes" if medians["task start"] < TASK_START_TARGET else "no"
+    table.add_row(
+        "(d) start compliant wiping, model untrained",
+        f"{medians['task start']:.3f} s",
+        "1",
+        f"< {TASK_START_TARGET:g} s",
+        met,
+    )
+    if not quick:
+        medians["model ready"] = ready
+        table.add_row("(d) ... until the force model adapts", f"{ready:.1f} s", "1", "-", "-")
     console.print(table)
     notes = [
         f"control rate {1 / CONTROL_DT:g} Hz (one mink QP for both hands per tick), MuJoCo timestep "

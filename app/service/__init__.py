@@ -11,7 +11,6 @@ import json
 import logging
 import tempfile
 import threading
-from collections.abc import Callable
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -22,8 +21,9 @@ from app.errors import ConflictError, NotFoundError
 from app.jobs import Job, Jobs
 from app.service.events import Events, Listener
 from app.service.generalizers import Generalizers
-from app.service.simulation import Simulation
+from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills
+from app.sim.live_tasks import LiveTaskName
 from app.sim.tasks import Outcome
 from app.skills import ViaPointRecord, copy_model
 from app.store import Execution, Store
@@ -60,7 +60,7 @@ class Studio:
         self._lock = threading.RLock()
         self.last_replay: Outcome | None = None
         if self.sim is not None:
-            self.sim.on_state(self._on_sim_state)
+            self.sim.set_run_listener(self)
         self.events.subscribe(self._on_event)
 
     # ------------------------------------------------------------------ simulation
@@ -70,69 +70,34 @@ class Studio:
             raise ConflictError("this studio runs without a simulation")
         return self.sim
 
-    def select(self, skill_id: int) -> dict[str, Any]:
-        """Make a task-space skill the one the simulation plays (loading its scene)."""
+    def select(self, skill_id: int) -> SimState:
+        """Make a skill the one the simulation plays (loading its scene); a skill of another
+        kind is shown in its scene but cannot be played there (replay it instead)."""
         info = self.skills.get(skill_id)
         sim = self.simulation()
         if info["kind"] != "taskspace":
-            sim.ensure_scene(info["scene"])
-            sim.activate(skill_id, None, None, None)
+            reason = f"skill {info['name']!r} is a {info['kind']} skill: replay it through its generalizer"
+            sim.activate(skill_id, None, scene=info["scene"], unplayable=reason)
         else:
             model = self.skills.model(skill_id)
             assert isinstance(model, TaskSpaceVMP)
             sim.activate(skill_id, copy_model(model), info["arm"], info["scene"])  # type: ignore[arg-type]
         self.events.publish("sim", {"skill_id": skill_id})
-        return self.sim_state()
+        return sim.state()
 
-    def sim_state(self) -> dict[str, Any]:
-        """What the simulation does now."""
-        return self.simulation().state()
-
-    def sim_command(self, command: str, **args: Any) -> dict[str, Any]:
-        """play, pause, stop, resume, seek (phase), speed (factor), correct (position,
-        orientation) or reset; returns the new state."""
-        sim = self.simulation()
-        handlers: dict[str, Callable[..., None]] = {
-            "play": sim.play,
-            "pause": sim.pause,
-            "stop": sim.stop,
-            "resume": sim.resume,
-            "seek": sim.seek,
-            "speed": sim.set_speed,
-            "correct": sim.correct,
-            "reset": sim.reset,
-        }
-        if sim.task_name is not None:
-            raise ConflictError(
-                f"the task {sim.task_name!r} is running; stop it first (POST /api/sim/task/stop)"
-            )
-        if command not in handlers:
-            raise NotFoundError(f"unknown simulation command {command!r}; known: {sorted(handlers)}")
-        if command in ("play", "resume") and sim.skill_id is not None:
-            info = self.skills.get(sim.skill_id)
-            if info["kind"] != "taskspace":
-                raise ConflictError(
-                    f"skill {info['name']!r} is a {info['kind']} skill: replay it through its generalizer"
-                )
-        handlers[command](**args)
-        if command in ("play", "resume"):
-            self._start_execution("play")
-        elif command in ("stop", "reset"):
-            self._end_execution("stopped")
-        return self.sim_state()
-
-    def start_task(self, name: str) -> dict[str, Any]:
+    def start_task(self, name: LiveTaskName) -> SimState:
         """Run a chapter-5 task (docking, board wiping, bimanual, compliant wiping) in the sim."""
-        self._end_execution("stopped")
-        self.simulation().start_task(name)
+        sim = self.simulation()
+        sim.start_task(name)
         self.events.publish("sim", {"task": name})
-        return self.sim_state()
+        return sim.state()
 
-    def stop_task(self) -> dict[str, Any]:
+    def stop_task(self) -> SimState:
         """End the running task; the simulation returns to the skills."""
-        self.simulation().stop_task()
+        sim = self.simulation()
+        sim.stop_task()
         self.events.publish("sim", {"task": None})
-        return self.sim_state()
+        return sim.state()
 
     def accept_correction(self, tolerance: float = 0.0) -> dict[str, Any]:
         """Store the held hand pose as a via-point at the current phase (source "correction").
@@ -141,38 +106,36 @@ class Studio:
         along the new motion.
         """
         sim = self.simulation()
-        if sim.skill_id is None or sim.task_name is not None:
+        phase, pose = sim.held_pose()
+        skill_id = sim.skill_id
+        if skill_id is None:
             raise ConflictError("no skill is active in the simulation")
-        state = sim.state()
-        if state["state"] != "holding":
-            raise ConflictError(
-                f"stop the robot first: accept needs the state 'holding', it is {state['state']!r}"
-            )
-        pose = sim.hand_pose()
         record = ViaPointRecord(
-            phase=state["phase"],
+            phase=phase,
             position=tuple(pose[:3]),
             orientation=tuple(pose[3:]),
             position_sigma=tolerance,
             source="correction",
         )
-        return self.skills.add_via_point(sim.skill_id, record)
+        return self.skills.add_via_point(skill_id, record)
 
-    def start_teaching(self, skill_id: int) -> dict[str, Any]:
+    def start_teaching(self, skill_id: int) -> SimState:
         """Start recording the hand while the user drags it (selecting the skill if needed)."""
-        if self.simulation().skill_id != skill_id:
+        sim = self.simulation()
+        if sim.skill_id != skill_id:
             self.select(skill_id)
-        self.simulation().start_recording()
-        return self.sim_state()
+        sim.start_recording()
+        return sim.state()
 
     def stop_teaching(self, name: str | None = None) -> dict[str, Any]:
         """Stop recording and store the recording as a demonstration (source "teach")."""
         sim = self.simulation()
-        if sim.skill_id is None:
+        skill_id = sim.skill_id
+        if skill_id is None:
             raise ConflictError("no skill is active in the simulation")
         times, poses = sim.stop_recording()
         label = name or f"taught {datetime.now(UTC):%Y-%m-%d %H:%M:%S}"
-        return self.skills.add_demonstrations(sim.skill_id, [(label, times, poses)], source="teach")[0]
+        return self.skills.add_demonstrations(skill_id, [(label, times, poses)], source="teach")[0]
 
     # ------------------------------------------------------------------ generalizers
     def replay(self, generalizer_id: int, query: Any, n_samples: int = 0, seed: int = 0) -> dict[str, Any]:
@@ -214,20 +177,19 @@ class Studio:
                 for r in rows
             ]
 
-    def _start_execution(self, kind: str) -> None:
-        sim = self.simulation()
+    def run_started(self, skill_id: int, scene: str) -> None:
+        """Store a running execution of ``skill_id`` (the simulation's :class:`RunListener`)."""
         with self._lock:
-            if self._execution is not None or sim.skill_id is None:
+            if self._execution is not None:
                 return
             with self.store.transaction() as session:
-                row = Execution(
-                    skill_id=sim.skill_id, kind=kind, outcome="running", details={"scene": sim.scene_name}
-                )
+                row = Execution(skill_id=skill_id, kind="play", outcome="running", details={"scene": scene})
                 session.add(row)
                 session.flush()
                 self._execution = row.id
 
-    def _end_execution(self, outcome: str) -> None:
+    def run_ended(self, outcome: RunOutcome, resets: int) -> None:
+        """Store how the running execution ended."""
         with self._lock:
             execution, self._execution = self._execution, None
             if execution is None:
@@ -236,20 +198,14 @@ class Studio:
                 row = session.get(Execution, execution)
                 if row is not None:
                     row.outcome, row.finished_at = outcome, datetime.now(UTC)
-                    row.details = {**(row.details or {}), "resets": self.simulation().runner.resets}
-
-    def _on_sim_state(self, old: str, new: str) -> None:
-        if new == "finished":
-            self._end_execution("success")
-        elif new == "reset" and old == "playing":
-            self._end_execution("failure")  # an automatic reset while playing: the sim went unstable
+                    row.details = {**(row.details or {}), "resets": resets}
 
     def _on_event(self, topic: str, payload: dict[str, Any]) -> None:
         """Keep the simulation on the re-planned model of the active skill (none once deleted)."""
         if self.sim is None or payload.get("id") != self.sim.skill_id:
             return
         if topic == "skills" and payload.get("deleted"):
-            self.sim.activate(None, None, None, None)
+            self.sim.activate(None, None)
             self.events.publish("sim", {"skill_id": None})
             return
         if topic != "skill":

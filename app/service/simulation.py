@@ -1,8 +1,14 @@
-"""The live simulation: one MuJoCo scene and the runner that plays the active skill in it.
+"""The live simulation: one MuJoCo scene, one loop, and the controller it steps.
 
-Selecting a skill of another scene loads that scene and a new runner. Every command goes
-through the runner's command queue (never touching ``mjData`` from a route or a GUI callback).
-While recording (teach by dragging), the hand's poses are collected at the snapshot rate.
+A :class:`Simulation` owns one :class:`~app.sim.loop.SimulationLoop` stepping either the
+:class:`~app.sim.runner.SkillRunner` (playing the active skill) or a chapter-5 task of
+:data:`~app.sim.live_tasks.LIVE_TASKS`. Its typed methods (play, pause, stop, seek, correct,
+push, leader pose, ...) are what REST routes and the 3D studio call; each runs on the loop's
+thread through ``loop.call`` (never touching ``mjData`` from a route or a GUI callback), and
+:meth:`Simulation.state` returns a frozen :class:`SimState`. Selecting a skill of another scene
+loads that scene and a new loop. Runs of the skill (play until finished, stopped or reset) are
+reported to a :class:`RunListener`; while recording (teach by dragging), the hand's poses are
+collected at the snapshot rate.
 """
 
 from __future__ import annotations
@@ -10,215 +16,336 @@ from __future__ import annotations
 import logging
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from types import MappingProxyType
+from typing import Literal, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from app.errors import ConflictError, NotFoundError
-from app.sim.compliant_task import CompliantWipingTask
-from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
-from app.sim.runner import SkillRunner, Snapshot
+from app.sim.live_tasks import (
+    LIVE_TASK_NAMES,
+    LIVE_TASKS,
+    LeaderControl,
+    LeaderRelease,
+    LeaderViaPoints,
+    LiveTaskName,
+)
+from app.sim.loop import Controller, SimulationLoop, Snapshot, SnapshotListener
+from app.sim.runner import SkillRunner
 from app.sim.scene import Scene
-from app.sim.task_loop import TaskLoop, jsonable
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 
 logger = logging.getLogger(__name__)
 
-#: The chapter-5 tasks the live simulation can run instead of a skill, by name.
-TASKS: dict[str, Any] = {
-    "docking": DockingTask,
-    "board-wiping": WipingTask,
-    "bimanual": BimanualTask,
-    "compliant-wiping": CompliantWipingTask,
-}
-
 #: Called with the new scene after a scene change (the 3D view rebuilds its nodes).
 SceneListener = Callable[[Scene], None]
+#: Called with (old, new) when the controller's stage changes (seen at the snapshot rate).
+StageListener = Callable[[str, str], None]
+#: How a run of the skill ended.
+RunOutcome = Literal["success", "failure", "stopped"]
+
+
+class RunListener(Protocol):
+    """Told when a run of the active skill starts and ends (the studio stores executions)."""
+
+    def run_started(self, skill_id: int, scene: str) -> None:
+        """Play or resume started a run of skill ``skill_id`` in ``scene``."""
+
+    def run_ended(self, outcome: RunOutcome, resets: int) -> None:
+        """The run ended: reached the goal, failed (an automatic reset) or was stopped."""
+
+
+@dataclass(frozen=True)
+class SimState:
+    """What the simulation does now.
+
+    Attributes:
+        scene: Scene name.
+        skill_id: The active skill (None while a task runs or before a selection).
+        task: The chapter-5 task running instead of a skill, if any.
+        arm: The skill runner's arm (None while a task runs).
+        state: Stage of the controller (runner: "idle", "playing", "paused", "holding",
+            "finished", "reset"; a task's own stages).
+        phase: Phase of the controller's motion.
+        time: Simulation time [s].
+        hand_pose: (7,) the runner's measured hand pose (None while a task runs).
+        leader_pose: (7,) a task's leader pose (None for the runner).
+        readout: Figures of the controller (see each controller's ``status``).
+        resets: Automatic resets to home of the current loop.
+        recording: Whether a teach recording runs.
+    """
+
+    scene: str
+    skill_id: int | None
+    task: LiveTaskName | None
+    arm: str | None
+    state: str
+    phase: float
+    time: float
+    hand_pose: tuple[float, ...] | None
+    leader_pose: tuple[float, ...] | None
+    readout: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    resets: int = 0
+    recording: bool = False
 
 
 class Simulation:
-    """Owns the scene and its :class:`~app.sim.runner.SkillRunner`; thread-safe.
+    """The live simulation service; thread-safe.
 
     Args:
         scene: Scene name (``scenes/humanoid/scene_<name>.xml``) or a path to an MJCF file.
-        realtime: Pace the runner to the wall clock (False: as fast as possible, for tests).
+        realtime: Pace the loop to the wall clock (False: as fast as possible, for tests).
         snapshot_hz: Rate of the snapshots sent to viewers, in [Hz].
     """
 
     def __init__(self, scene: str | Path = "reach", realtime: bool = True, snapshot_hz: float = 30.0) -> None:
         self.realtime, self.snapshot_hz = realtime, snapshot_hz
-        self.skill_id: int | None = None
-        self._snapshot_listeners: list[Callable[[Snapshot], None]] = []
-        self._scene_listeners: list[SceneListener] = []
         self._lock = threading.RLock()
+        self._snapshot_listeners: list[SnapshotListener] = []
+        self._scene_listeners: list[SceneListener] = []
+        self._stage_listeners: list[StageListener] = []
+        self._run_listener: RunListener | None = None
         self._recording: list[tuple[float, np.ndarray]] | None = None
-        self._last_state = "idle"
-        self._state_listeners: list[Callable[[str, str], None]] = []
-        self.scene_name = ""
-        self.scene: Scene
-        self.runner: SkillRunner
-        self.task_loop: TaskLoop | None = None
-        self.task_name: str | None = None
-        self._load(scene)
+        self._last_stage, self._last_resets, self._running = "idle", 0, False
+        self._run_lock = threading.Lock()
+        self._skill_id: int | None = None
+        self._unplayable: str | None = None
+        self._task: LiveTaskName | None = None
+        self._scene_name = ""
+        self._runner: SkillRunner | None = None
+        self._loop: SimulationLoop | None = None
+        self._load_runner(Scene.load(scene), str(scene))
+
+    # ------------------------------------------------------------------ reading
+    @property
+    def scene_name(self) -> str:
+        """Name (or path) of the loaded scene."""
+        return self._scene_name
+
+    @property
+    def scene(self) -> Scene:
+        """The loaded scene: its model is safe to read from any thread, its ``data`` is not
+        (read :meth:`latest` snapshots instead)."""
+        return self._need_loop().scene
+
+    @property
+    def skill_id(self) -> int | None:
+        """The active skill, if any."""
+        return self._skill_id
+
+    @property
+    def task_name(self) -> LiveTaskName | None:
+        """The running chapter-5 task, if any."""
+        return self._task
+
+    def latest(self) -> Snapshot | None:
+        """The loop's most recent snapshot."""
+        return self._need_loop().latest()
+
+    def state(self) -> SimState:
+        """What the simulation does now (read on the loop's thread: consistent with the last command)."""
+        loop = self._need_loop()
+        runner = self._runner
+
+        def read() -> SimState:
+            status = loop.controller.status()
+            data = loop.scene.data
+            hand = None if runner is None else tuple(float(v) for v in runner.hand_pose())
+            leader = None if status.leader_pose is None else tuple(float(v) for v in status.leader_pose)
+            return SimState(
+                scene=self._scene_name,
+                skill_id=self._skill_id,
+                task=self._task,
+                arm=None if runner is None else runner.arm,
+                state=status.stage,
+                phase=float(status.phase),
+                time=float(data.time),
+                hand_pose=hand,
+                leader_pose=leader,
+                readout=MappingProxyType(dict(status.readout)),
+                resets=loop.resets,
+                recording=self._recording is not None,
+            )
+
+        return loop.call(read)
 
     # ------------------------------------------------------------------ scene and skill
-    def _load(self, scene: str | Path) -> None:
-        loaded = Scene.load(scene)
-        runner = SkillRunner(loaded, None, realtime=self.realtime, snapshot_hz=self.snapshot_hz)
-        runner.subscribe(self._on_snapshot)
-        old = getattr(self, "runner", None)
+    def _swap(self, controller: Controller, name: str) -> None:
+        old = self._loop
         if old is not None:
             old.close()
-        self.scene, self.runner, self.scene_name = loaded, runner, str(scene)
-        self.skill_id = None
-        runner.start()
+        loop = SimulationLoop(controller, realtime=self.realtime, snapshot_hz=self.snapshot_hz)
+        loop.subscribe(self._on_snapshot)
+        self._loop, self._scene_name = loop, name
+        self._last_stage, self._last_resets = controller.status().stage, 0
+        loop.start()
         for listener in list(self._scene_listeners):
-            listener(loaded)
+            listener(controller.scene)
+
+    def _load_runner(self, scene: Scene, name: str) -> None:
+        self._runner, self._task, self._skill_id, self._unplayable = (
+            SkillRunner(scene, None),
+            None,
+            None,
+            None,
+        )
+        self._swap(self._runner, name)
 
     def ensure_scene(self, scene: str | Path | None) -> None:
-        """Load ``scene`` unless it is the current one (None keeps the current one); ends a task."""
+        """Load ``scene`` unless it is the current one (None keeps it); ends a running task."""
         with self._lock:
-            if self.task_loop is not None:
+            if self._task is not None:
                 self.stop_task()
-            if scene is not None and str(scene) != self.scene_name:
-                self._load(scene)
+            if scene is not None and str(scene) != self._scene_name:
+                self._end_run("stopped")
+                self._load_runner(Scene.load(scene), str(scene))
 
     def activate(
-        self, skill_id: int | None, model: TaskSpaceVMP | None, arm: str | None, scene: str | None
+        self,
+        skill_id: int | None,
+        model: TaskSpaceVMP | None,
+        arm: str | None = None,
+        scene: str | None = None,
+        unplayable: str | None = None,
     ) -> None:
-        """Make ``model`` (a private copy) the skill the runner plays; phase back to 1."""
+        """Make ``model`` (a private copy) the skill the runner plays; phase back to 1.
+
+        Args:
+            skill_id: The skill's id (None: no active skill).
+            model: Its task-space model, or None (the hand holds).
+            arm: Arm that plays it (None keeps the current arm).
+            scene: Its scene (None keeps the current one).
+            unplayable: Why the skill cannot be played here (the message of play's 409).
+        """
         with self._lock:
             self.ensure_scene(scene)
-            self.runner.set_skill(model, arm)
-            self.skill_id = skill_id
+            self._end_run("stopped")
+            runner = self._skill_runner()
+            self._need_loop().call(lambda: runner.set_skill(model, arm))
+            self._skill_id, self._unplayable = skill_id, unplayable
 
     def replan(self, skill_id: int, model: TaskSpaceVMP) -> None:
         """Give the runner the re-planned model of the active skill, keeping the phase."""
         with self._lock:
-            if skill_id == self.skill_id:
-                self.runner.set_skill(model, keep_phase=True)
+            if skill_id == self._skill_id and self._runner is not None:
+                runner = self._runner
+                self._need_loop().call(lambda: runner.set_skill(model, keep_phase=True))
 
-    # ------------------------------------------------------------------ chapter-5 tasks
-    def start_task(self, name: str) -> dict[str, Any]:
-        """Stop the skill runner and run task ``name`` of :data:`TASKS` in its own scene."""
-        if name not in TASKS:
-            raise NotFoundError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
-        with self._lock:
-            if self.task_loop is not None:
-                self.stop_task()
-            task_class = TASKS[name]
-            task = task_class(Scene.load(task_class.scene_name))
-            loop = TaskLoop(task, realtime=self.realtime, snapshot_hz=self.snapshot_hz)
-            loop.subscribe(self._on_snapshot)
-            self.runner.close()
-            self.task_loop, self.task_name, self.skill_id = loop, name, None
-            self.scene, self.scene_name = task.scene, task_class.scene_name
-            loop.start()
-            for listener in list(self._scene_listeners):
-                listener(task.scene)
-        return self.task_state()
-
-    def stop_task(self) -> None:
-        """End the running task and return to the skill runner (in the task's scene)."""
-        with self._lock:
-            loop = self._need_task()
-            loop.close()
-            self.task_loop, self.task_name = None, None
-            self._load(self.scene_name)
-
-    def task(self) -> Any:
-        """The running task object (ConflictError if none)."""
-        return self._need_task().task
-
-    def set_leader_pose(self, pose: Any) -> None:
-        """Move the running task's leader (docking target, board, left hand) to ``pose`` (7,)."""
-        self.task().set_leader_pose(pose)
-
-    def add_leader_via_point(self, point: PoseViaPoint) -> None:
-        """A via-point on the running task's leader skill (bimanual carrying: the leader only)."""
-        task = self.task()
-        if not hasattr(task, "add_via_point"):
-            raise ConflictError(f"the task {self.task_name!r} has no leader skill to add a via-point to")
-        task.add_via_point(point)
-
-    def push(self, body: str, force: Any, duration: float = 0.5) -> None:
-        """Push ``body`` of the running task's scene with ``force`` (3,) [N] for ``duration`` [s]."""
-        self._need_task().push(body, force, duration)
-
-    def task_state(self) -> dict[str, Any]:
-        """The running task's last state, JSON-ready."""
-        return jsonable(self.task().state())
-
-    def _need_task(self) -> TaskLoop:
-        if self.task_loop is None:
-            raise ConflictError(f"no task is running; start one of {sorted(TASKS)} first")
-        return self.task_loop
-
-    # ------------------------------------------------------------------ commands
+    # ------------------------------------------------------------------ the skill runner
     def play(self) -> None:
         """Play the active skill from the current phase."""
-        self._need_skill()
+        runner = self._skill_runner()
+        if self._skill_id is None:
+            raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
+        if self._unplayable is not None:
+            raise ConflictError(self._unplayable)
         try:
-            self._skill_runner().play()
+            self._need_loop().call(runner.play)
         except RuntimeError as error:
             raise ConflictError(str(error)) from error
-
-    def pause(self) -> None:
-        """Freeze the phase (the hand holds the skill's pose)."""
-        self._skill_runner().pause()
-
-    def stop(self) -> None:
-        """Stop and hold: freeze the phase and hold the hand where it is (ready to correct)."""
-        self._skill_runner().hold()
+        self._start_run()
 
     def resume(self) -> None:
         """Continue from the current phase."""
         self.play()
 
+    def pause(self) -> None:
+        """Freeze the phase (the hand holds the skill's pose)."""
+        self._need_loop().call(self._skill_runner().pause)
+
+    def stop(self) -> None:
+        """Stop and hold: freeze the phase and hold the hand where it is (ready to correct)."""
+        self._need_loop().call(self._skill_runner().hold)
+        self._end_run("stopped")
+
     def seek(self, phase: float) -> None:
         """Jump to ``phase`` in [0, 1]."""
-        self._skill_runner().seek(phase)
+        runner = self._skill_runner()
+        self._need_loop().call(lambda: runner.seek(phase))
 
     def set_speed(self, factor: float) -> None:
         """Temporal factor (> 0): 2 plays twice as fast."""
-        self._skill_runner().set_speed(factor)
+        runner = self._skill_runner()
+        self._need_loop().call(lambda: runner.set_speed(factor))
 
-    def correct(self, position: Any, orientation: Any) -> None:
+    def correct(self, position: npt.ArrayLike, orientation: npt.ArrayLike) -> None:
         """Hold and move the hand to this pose (position m, quaternion wxyz)."""
-        self._skill_runner().correct(position, orientation)
+        runner = self._skill_runner()
+        self._need_loop().call(lambda: runner.correct(position, orientation))
 
     def reset(self) -> None:
         """Back to the home keyframe, phase 1."""
-        self._skill_runner().reset()
+        self._need_loop().call(self._skill_runner().reset)
+        self._end_run("stopped")
 
     def hand_pose(self) -> np.ndarray:
         """(7,) measured hand pose of the active arm."""
-        return self._skill_runner().hand_pose()
+        return self._need_loop().call(self._skill_runner().hand_pose)
 
-    def state(self) -> dict[str, Any]:
-        """What the sim is doing now (JSON-ready)."""
-        if self.task_loop is not None:
-            return {
-                "scene": self.scene_name,
-                "skill_id": None,
-                "task": self.task_name,
-                "task_state": self.task_state(),
-            }
-        snapshot = self.runner.latest()
-        return {
-            "task": None,
-            "scene": self.scene_name,
-            "skill_id": self.skill_id,
-            "arm": self.runner.arm,
-            "state": self.runner.state,
-            "phase": self.runner.phase,
-            "time": None if snapshot is None else snapshot.time,
-            "hand_pose": None if snapshot is None else snapshot.hand_poses[self.runner.arm].tolist(),
-            "resets": self.runner.resets,
-            "recording": self._recording is not None,
-        }
+    def held_pose(self) -> tuple[float, np.ndarray]:
+        """The phase and (7,) measured hand pose while holding (to accept as a via-point).
+
+        Raises:
+            ConflictError: No skill is active, or the runner is not holding.
+        """
+        runner = self._skill_runner()
+        if self._skill_id is None:
+            raise ConflictError("no skill is active in the simulation")
+
+        def read() -> tuple[str, float, np.ndarray]:
+            return runner.state, runner.phase, runner.hand_pose()
+
+        state, phase, pose = self._need_loop().call(read)
+        if state != "holding":
+            raise ConflictError(f"stop the robot first: accept needs the state 'holding', it is {state!r}")
+        return phase, pose
+
+    # ------------------------------------------------------------------ chapter-5 tasks
+    def start_task(self, name: LiveTaskName) -> None:
+        """Stop the skill runner and run task ``name`` of :data:`LIVE_TASKS` in its own scene."""
+        if name not in LIVE_TASKS:
+            raise NotFoundError(f"unknown task {name!r}; known tasks: {list(LIVE_TASK_NAMES)}")
+        spec = LIVE_TASKS[name]
+        with self._lock:
+            self._end_run("stopped")
+            controller = spec.build(Scene.load(spec.scene))
+            self._runner, self._task, self._skill_id, self._unplayable = None, name, None, None
+            self._swap(controller, spec.scene)
+
+    def stop_task(self) -> None:
+        """End the running task and return to the skill runner (in the task's scene)."""
+        with self._lock:
+            self._need_task()
+            self._load_runner(Scene.load(self._scene_name), self._scene_name)
+
+    def set_leader_pose(self, pose: npt.ArrayLike) -> None:
+        """Move the running task's leader (docking target, board, left hand) to ``pose`` (7,)."""
+        task = self._need_task()
+        if not isinstance(task, LeaderControl):
+            raise ConflictError(f"the task {self._task!r} has no leader to move")
+        self._need_loop().call(lambda: task.set_leader_pose(pose))
+
+    def release_leader(self) -> None:
+        """End dragging the leader (a no-op for tasks whose leader has no motion of its own)."""
+        task = self._need_task()
+        if isinstance(task, LeaderRelease):
+            self._need_loop().call(task.release_leader)
+
+    def add_leader_via_point(self, point: PoseViaPoint) -> None:
+        """A via-point on the running task's leader skill (bimanual carrying: the leader only)."""
+        task = self._need_task()
+        if not isinstance(task, LeaderViaPoints):
+            raise ConflictError(f"the task {self._task!r} has no leader skill to add a via-point to")
+        self._need_loop().call(lambda: task.add_via_point(point))
+
+    def push(self, body: str, force: npt.ArrayLike, duration: float = 0.5) -> None:
+        """Push ``body`` of the running task's scene with ``force`` (3,) [N] for ``duration`` [s]."""
+        self._need_task()
+        self._need_loop().push(body, force, duration)
 
     # ------------------------------------------------------------------ recording
     def start_recording(self) -> None:
@@ -226,7 +353,7 @@ class Simulation:
         with self._lock:
             if self._recording is not None:
                 raise ConflictError("a recording is running already")
-            self._skill_runner().hold()
+            self.stop()
             self._recording = []
 
     def stop_recording(self) -> tuple[np.ndarray, np.ndarray]:
@@ -241,52 +368,88 @@ class Simulation:
         return times - times[0], np.stack([pose for _, pose in samples])
 
     # ------------------------------------------------------------------ listeners
-    def on_snapshot(self, listener: Callable[[Snapshot], None]) -> None:
-        """Call ``listener(snapshot)`` at the snapshot rate (from the runner's thread)."""
+    def on_snapshot(self, listener: SnapshotListener) -> None:
+        """Call ``listener(snapshot)`` at the snapshot rate (from the loop's thread)."""
         self._snapshot_listeners.append(listener)
 
     def on_scene(self, listener: SceneListener) -> None:
         """Call ``listener(scene)`` after a scene change."""
         self._scene_listeners.append(listener)
 
-    def on_state(self, listener: Callable[[str, str], None]) -> None:
-        """Call ``listener(old, new)`` when the runner's state changes (seen at the snapshot rate)."""
-        self._state_listeners.append(listener)
+    def on_stage(self, listener: StageListener) -> None:
+        """Call ``listener(old, new)`` when the controller's stage changes (at the snapshot rate)."""
+        self._stage_listeners.append(listener)
+
+    def set_run_listener(self, listener: RunListener | None) -> None:
+        """Tell ``listener`` when runs of the active skill start and end."""
+        self._run_listener = listener
 
     def remove_listener(self, listener: Callable[..., None]) -> None:
-        """Stop calling a snapshot, scene or state listener."""
-        for listeners in (self._snapshot_listeners, self._scene_listeners, self._state_listeners):
+        """Stop calling a snapshot, scene or stage listener."""
+        for listeners in (self._snapshot_listeners, self._scene_listeners, self._stage_listeners):
             if listener in listeners:
-                listeners.remove(listener)
+                listeners.remove(listener)  # type: ignore[arg-type]
 
     def _on_snapshot(self, snapshot: Snapshot) -> None:
-        recording = self._recording
-        if recording is not None:
-            recording.append((snapshot.time, np.array(snapshot.hand_poses[self.runner.arm])))
-        if snapshot.state != self._last_state:
-            old, self._last_state = self._last_state, snapshot.state
-            for state_listener in list(self._state_listeners):
-                state_listener(old, snapshot.state)
+        recording, runner = self._recording, self._runner
+        if recording is not None and runner is not None:
+            recording.append((snapshot.time, np.array(snapshot.hand_poses[runner.arm])))
+        stage = snapshot.status.stage
+        if self._task is None and self._running:
+            if snapshot.resets > self._last_resets:
+                self._end_run("failure")  # an automatic reset while playing: the sim went unstable
+            elif stage == "finished":
+                self._end_run("success")
+        self._last_resets = snapshot.resets
+        if stage != self._last_stage:
+            old, self._last_stage = self._last_stage, stage
+            for stage_listener in list(self._stage_listeners):
+                stage_listener(old, stage)
         for listener in list(self._snapshot_listeners):
             listener(snapshot)
 
+    # ------------------------------------------------------------------ runs
+    def _start_run(self) -> None:
+        skill_id = self._skill_id
+        with self._run_lock:
+            if self._running or skill_id is None:
+                return
+            self._running = True
+        if self._run_listener is not None:
+            self._run_listener.run_started(skill_id, self._scene_name)
+
+    def _end_run(self, outcome: RunOutcome) -> None:
+        with self._run_lock:
+            if not self._running:
+                return
+            self._running = False
+        if self._run_listener is not None:
+            loop = self._loop
+            self._run_listener.run_ended(outcome, 0 if loop is None else loop.resets)
+
+    # ------------------------------------------------------------------ helpers
+    def _need_loop(self) -> SimulationLoop:
+        loop = self._loop
+        assert loop is not None
+        return loop
+
     def _skill_runner(self) -> SkillRunner:
         """The skill runner; ConflictError while a chapter-5 task runs instead."""
-        if self.task_loop is not None:
+        runner = self._runner
+        if runner is None:
             raise ConflictError(
-                f"the task {self.task_name!r} is running; stop it first (POST /api/sim/task/stop)"
+                f"the task {self._task!r} is running; stop it first (POST /api/sim/task/stop)"
             )
-        return self.runner
+        return runner
 
-    def _need_skill(self) -> None:
-        self._skill_runner()
-        if self.skill_id is None:
-            raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
+    def _need_task(self) -> Controller:
+        if self._task is None:
+            raise ConflictError(f"no task is running; start one of {list(LIVE_TASK_NAMES)} first")
+        return self._need_loop().controller
 
     def close(self) -> None:
-        """Stop the runner thread."""
+        """Stop the loop's thread."""
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            if self.task_loop is not None:
-                self.task_loop.close()
-            self.runner.close()
+            if self._loop is not None:
+                self._loop.close()

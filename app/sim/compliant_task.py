@@ -1,16 +1,19 @@
 """Compliant wiping (thesis sec. 5.2) as a chapter-5 task of the studio's live simulation.
 
-:class:`CompliantWipingTask` wraps :class:`~app.sim.force_control.CompliantWiping` for the
-:class:`~app.sim.task_loop.TaskLoop`: one control tick per :meth:`~CompliantWipingTask.step`,
-a :class:`CompliantWipingState` per tick, the board as the draggable leader. The studio's push
-tool (``data.xfrc_applied`` on the forearm, written by the loop) reaches the physics: the
-controller here keeps external forces instead of clearing them (it has no scripted pushes).
+:class:`CompliantWipingTask` is a :class:`~app.sim.loop.Controller` wrapping
+:class:`~app.sim.force_control.CompliantWiping`: one control tick per :meth:`~CompliantWipingTask.tick`,
+the board as the draggable leader. The studio's push tool (``data.xfrc_applied`` on the forearm,
+written by the loop) reaches the physics: the controller here keeps external forces instead of
+clearing them (it has no scripted pushes).
 
-The force predictive model and its detector are trained at the first start, as in
+The force predictive model and its detector are trained in a background thread
+(:class:`ForceModelTraining`, one per seed and process), as in
 :mod:`app.experiments.compliant_wiping` step 1 but small: :data:`TRAIN_SECONDS` of normal, stiff
 wiping (faster than real time), a model of :data:`TRAIN_STEPS` training steps, the detector
-calibrated on the last :data:`CALIBRATION` seconds. They are cached at module level, so a
-second start is instant (every start gets a fresh detector with the same calibration).
+calibrated on the last :data:`CALIBRATION` seconds. A task starts at once on the fallback, stiff
+wiping in normal mode without adaptation (readout ``model_ready`` 0), and attaches the model at
+the first tick after the training has finished (``model_ready`` 1; every task gets a fresh
+detector with the same calibration).
 
 With the one model of the thesis's fig. 5.13 a strong push takes the stiffness to zero; when
 the limp arm comes to rest off the board the model never saw such windows and the stiffness
@@ -19,10 +22,11 @@ stays low (the method's dead lock, see the experiment). Restart the task to wipe
 
 from __future__ import annotations
 
+import logging
 import math
 import threading
-from collections.abc import Mapping
-from dataclasses import dataclass, field
+from concurrent.futures import Future
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
@@ -34,10 +38,13 @@ from app.sim.force_control import (
     detector_from_normal,
     fit_force_model,
 )
+from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
 from app.sim.wiping_task import WipingPattern
 from vmp.control import AbnormalScore
 from vmp.control.predictive import ForcePredictiveModel
+
+logger = logging.getLogger(__name__)
 
 #: Normal wiping [s] recorded to train the model (after the controller's approach).
 TRAIN_SECONDS = 5.0
@@ -54,44 +61,16 @@ LOG_LIMIT = 500
 
 
 @dataclass(frozen=True)
-class CompliantWipingState:
-    """The task after a control tick.
+class TrainedForceModel:
+    """What the adaptation needs: the stroke, the force predictive model, a calibrated detector."""
 
-    Attributes:
-        task: "compliant-wiping".
-        time: Controller time [s].
-        phase: Stroke phase angle [rad] (2 pi t / period, growing).
-        stage: "wiping" (pressing), "compliant" (stiffness below 1 %, adaptive mode) or
-            "re-engaging" (back to full stiffness, returning over the stroke).
-        leader_pose: (7,) board pose.
-        relative_position_error: In-plane distance [m] of the hand to the stroke, board frame.
-        details: ``stiffness`` (K_p / K_p,max), ``abnormal_score``, ``score``,
-            ``normal_force`` [N], ``target_force`` [N], ``tracking_error`` [m], ``mode``
-            (0 normal, 1 adaptive), ``threshold`` (the detector's); finite floats.
-    """
-
-    task: str
-    time: float
-    phase: float
-    stage: str
-    leader_pose: np.ndarray
-    relative_position_error: float
-    details: Mapping[str, float] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class _Trained:
     pattern: WipingPattern
     model: ForcePredictiveModel
     detector: AbnormalScore
 
 
-_cache: _Trained | None = None
-_cache_lock = threading.Lock()
-
-
 class _LiveWiping(CompliantWiping):
-    """The controller keeping the external forces the task loop wrote (the studio's push)."""
+    """The controller keeping the external forces the loop wrote (the studio's push)."""
 
     def _apply_pushes(self) -> np.ndarray:
         if self.pushes:
@@ -99,28 +78,69 @@ class _LiveWiping(CompliantWiping):
         return np.asarray(self.scene.data.xfrc_applied[:, :3].sum(axis=0), dtype=float)
 
 
-def trained(seed: int = 0) -> _Trained:
-    """The stroke, the force predictive model and a calibrated detector (trained once, cached)."""
-    global _cache
-    with _cache_lock:
-        if _cache is None:
-            import torch
+def train_force_model(seed: int = 0) -> TrainedForceModel:
+    """Record normal wiping, fit the force predictive model and calibrate its detector (seconds)."""
+    import torch
 
-            pattern = WipingPattern.learn(seed)
-            normal = CompliantWiping(Scene.load("wiping"), pattern, target_force=TARGET_FORCE, seed=seed).run(
-                TRAIN_SECONDS
-            )
-            split = TRAIN_SECONDS - CALIBRATION
-            threads = torch.get_num_threads()
-            torch.set_num_threads(1)
-            try:
-                model = fit_force_model(normal.between(SETTLE, split), WINDOW, seed, n_steps=TRAIN_STEPS)
-            finally:
-                torch.set_num_threads(threads)
-            held_out = model.log_prob(*normal.between(split, TRAIN_SECONDS).windows(WINDOW))
-            detector = detector_from_normal(held_out, normal.records[1].time, HORIZON, TOLERANCE)
-            _cache = _Trained(pattern, model, detector)
-        return _cache
+    pattern = WipingPattern.learn(seed)
+    normal = CompliantWiping(Scene.load("wiping"), pattern, target_force=TARGET_FORCE, seed=seed).run(
+        TRAIN_SECONDS
+    )
+    split = TRAIN_SECONDS - CALIBRATION
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        model = fit_force_model(normal.between(SETTLE, split), WINDOW, seed, n_steps=TRAIN_STEPS)
+    finally:
+        torch.set_num_threads(threads)
+    held_out = model.log_prob(*normal.between(split, TRAIN_SECONDS).windows(WINDOW))
+    detector = detector_from_normal(held_out, normal.records[1].time, HORIZON, TOLERANCE)
+    return TrainedForceModel(pattern, model, detector)
+
+
+class ForceModelTraining:
+    """:func:`train_force_model` for one seed, run once in a daemon thread.
+
+    Args:
+        seed: Seed of the stroke, the recording and the model.
+    """
+
+    def __init__(self, seed: int) -> None:
+        self.seed = seed
+        self._future: Future[TrainedForceModel] = Future()
+        thread = threading.Thread(target=self._train, name=f"ForceModelTraining-{seed}", daemon=True)
+        thread.start()
+
+    def _train(self) -> None:
+        try:
+            self._future.set_result(train_force_model(self.seed))
+        except Exception as error:  # reported by result()
+            logger.exception("training the force predictive model failed")
+            self._future.set_exception(error)
+
+    def ready(self) -> TrainedForceModel | None:
+        """The trained model once the training has finished, else None.
+
+        Raises:
+            Exception: The training's own error, if it failed.
+        """
+        return self._future.result() if self._future.done() else None
+
+    def wait(self, timeout: float | None = None) -> TrainedForceModel:
+        """Block until the training has finished (at most ``timeout`` s) and return its result."""
+        return self._future.result(timeout)
+
+
+_trainings: dict[int, ForceModelTraining] = {}
+_trainings_lock = threading.Lock()
+
+
+def force_model_training(seed: int = 0) -> ForceModelTraining:
+    """The training for ``seed``, started at the first call in this process."""
+    with _trainings_lock:
+        if seed not in _trainings:
+            _trainings[seed] = ForceModelTraining(seed)
+        return _trainings[seed]
 
 
 def _finite(value: float) -> float:
@@ -128,80 +148,87 @@ def _finite(value: float) -> float:
 
 
 class CompliantWipingTask:
-    """Adaptive force control of the wiping hand (sec. 5.2) for the studio's task loop; thread-safe.
+    """Adaptive force control of the wiping hand (sec. 5.2), a :class:`~app.sim.loop.Controller`.
+
+    Not thread-safe: another thread changes a running task through ``loop.call(...)``.
+
+    :meth:`status` readout: ``stiffness`` (K_p / K_p,max), ``abnormal_score``, ``score``,
+    ``normal_force`` [N], ``target_force`` [N], ``tracking_error`` [m], ``mode`` (0 normal, 1
+    adaptive), ``threshold`` (the detector's, 0 before the model is ready), ``model_ready``
+    (0 or 1); finite floats. Stages: "wiping" (pressing), "compliant" (stiffness below 1 %,
+    adaptive mode) or "re-engaging" (back to full stiffness, returning over the stroke).
+    Phase: the stroke angle [rad] (2 pi t / period, growing).
 
     Args:
         scene: A freshly loaded ``wiping`` scene.
-        seed: Seed of the stroke, the model (first start only) and the sensor noise.
+        seed: Seed of the stroke, the model and the sensor noise.
     """
 
     name = "compliant-wiping"
-    scene_name = "wiping"
 
     def __init__(self, scene: Scene, seed: int = 0) -> None:
-        parts = trained(seed)
-        template = parts.detector
-        self.detector = AbnormalScore(template.threshold, template.horizon, template.floor)
-        self.scene = scene
-        self._lock = threading.RLock()
-        self.wiping = _LiveWiping(
-            scene,
-            parts.pattern,
-            target_force=TARGET_FORCE,
-            predictor=parts.model,
-            detector=self.detector,
-            seed=seed,
-            log_limit=LOG_LIMIT,
-        )
-        self.control_dt = self.wiping.dt
+        self.scene, self.seed = scene, seed
+        self.training = force_model_training(seed)
+        self.pattern = WipingPattern.learn(seed)
         self.log_limit = LOG_LIMIT
+        self.detector: AbnormalScore | None = None
         self._record: StepRecord | None = None
+        self.wiping = self._controller()
+        self.control_dt = self.wiping.dt
 
-    def step(self) -> StepRecord:
-        """One control tick (10 ms)."""
-        with self._lock:
-            self._record = self.wiping.step()
-            return self._record
+    def _controller(self) -> _LiveWiping:
+        return _LiveWiping(
+            self.scene, self.pattern, target_force=TARGET_FORCE, seed=self.seed, log_limit=LOG_LIMIT
+        )
+
+    def _attach(self) -> None:
+        trained = self.training.ready()
+        if trained is not None:
+            template = trained.detector
+            self.detector = AbnormalScore(template.threshold, template.horizon, template.floor)
+            self.wiping.attach_predictor(trained.model, self.detector)
+
+    def tick(self) -> None:
+        """One control tick (10 ms); attaches the model as soon as it is trained."""
+        if self.detector is None:
+            self._attach()
+        self._record = self.wiping.step()
+
+    def reset(self) -> None:
+        """Back to the home keyframe and a fresh controller (with the model if trained)."""
+        self.scene.reset_home()
+        self.detector, self._record = None, None
+        self.wiping = self._controller()
+        self._attach()
 
     def set_leader_pose(self, pose: npt.ArrayLike) -> None:
         """Move the board to (7,) ``pose``; the stroke follows it (CC-MP)."""
-        with self._lock:
-            self.wiping.task.set_board_pose(pose)
+        self.wiping.task.set_board_pose(pose)
 
-    set_board_pose = set_leader_pose
-
-    def state(self) -> CompliantWipingState:
-        """The task after the last tick."""
-        with self._lock:
-            wiping, record = self.wiping, self._record
-            board = np.array(wiping.task.board_pose(), dtype=float)
-            board.setflags(write=False)
-            factor = float(wiping.schedule.factor)
-            if wiping.engaged:
-                stage = "wiping"
-            elif factor < 0.01:
-                stage = "compliant"
-            else:
-                stage = "re-engaging"
-            score = math.nan if record is None else record.score
-            normal_force = 0.0 if record is None else record.normal_force
-            tracking = 0.0 if record is None else record.tracking_error
-            details = {
-                "stiffness": factor,
-                "abnormal_score": _finite(self.detector.value),
-                "score": _finite(score),
-                "normal_force": float(normal_force),
-                "target_force": float(wiping.target_force),
-                "tracking_error": float(tracking),
-                "mode": 1.0 if wiping.schedule.mode == "adaptive" else 0.0,
-                "threshold": float(self.detector.threshold),
-            }
-            return CompliantWipingState(
-                task=self.name,
-                time=float(wiping.time),
-                phase=2.0 * math.pi * float(wiping.time) / float(wiping.pattern.period),
-                stage=stage,
-                leader_pose=board,
-                relative_position_error=float(tracking),
-                details=MappingProxyType(details),
-            )
+    def status(self) -> ControllerStatus:
+        """Stroke phase, stage, board pose and the readout of the class docstring."""
+        wiping, record, detector = self.wiping, self._record, self.detector
+        factor = float(wiping.schedule.factor)
+        if wiping.engaged:
+            stage = "wiping"
+        elif factor < 0.01:
+            stage = "compliant"
+        else:
+            stage = "re-engaging"
+        readout = {
+            "stiffness": factor,
+            "abnormal_score": 0.0 if detector is None else _finite(detector.value),
+            "score": 0.0 if record is None else _finite(record.score),
+            "normal_force": 0.0 if record is None else float(record.normal_force),
+            "target_force": float(wiping.target_force),
+            "tracking_error": 0.0 if record is None else float(record.tracking_error),
+            "mode": 1.0 if wiping.schedule.mode == "adaptive" else 0.0,
+            "threshold": 0.0 if detector is None else _finite(detector.threshold),
+            "model_ready": 0.0 if detector is None else 1.0,
+        }
+        return ControllerStatus(
+            phase=2.0 * math.pi * float(wiping.time) / float(wiping.pattern.period),
+            stage=stage,
+            leader_pose=frozen(wiping.task.board_pose()),
+            readout=MappingProxyType(readout),
+        )

@@ -511,6 +511,19 @@ class CompliantWiping:
             return predictor.models[0].window
         return predictor.window if predictor is not None else 16
 
+    def attach_predictor(self, predictor: Predictor, detector: AbnormalScore) -> None:
+        """Start adapting with ``predictor`` and ``detector`` from the next step on.
+
+        Raises:
+            ConfigError: The predictor's window differs from the one the controller collects.
+        """
+        window = self._window(predictor)
+        if window != self.window:
+            raise ConfigError(
+                f"the predictor's window is {window} steps, the controller collects {self.window}"
+            )
+        self.predictor, self.detector = predictor, detector
+
     # ------------------------------------------------------------ helpers
     def _board(self) -> np.ndarray:
         if self.board_motion is not None:

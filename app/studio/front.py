@@ -28,7 +28,7 @@ from typing import Any
 import viser
 
 from app.service import Studio
-from app.sim.runner import Snapshot
+from app.sim.loop import Snapshot
 from app.sim.scene import Scene
 from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
@@ -71,7 +71,7 @@ class FrontEnd(SkillActions, SimActions):
     Actions (what the GUI calls; tests call them directly): :meth:`select_skill`,
     :meth:`show_skill`, :meth:`set_show_samples`, :meth:`on_drag`, :meth:`gizmo_event`,
     :meth:`add_via_point`, :meth:`update_via_point`, :meth:`delete_via_point`, :meth:`undo`,
-    :meth:`redo`, :meth:`sim_command`, :meth:`stop_and_correct`, :meth:`correct`,
+    :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
     :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`stop_recording`,
     :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` / ``generalize.replay``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.

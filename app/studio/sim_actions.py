@@ -13,6 +13,7 @@ import time
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 import viser
 
 from app.errors import ConflictError
@@ -36,21 +37,41 @@ class SimActions:
     _stopping: threading.Event
     _animating: bool
 
-    def sim_command(self, command: str, **args: Any) -> dict[str, Any]:
-        """play, pause, stop, resume, seek (phase=...), speed (factor=...), correct or reset."""
-        return self.studio.sim_command(command, **args)
+    def play(self) -> None:
+        """Play the selected skill from the current phase."""
+        self.studio.simulation().play()
+
+    def pause(self) -> None:
+        """Freeze the phase (the hand holds the skill's pose)."""
+        self.studio.simulation().pause()
+
+    def stop_robot(self) -> None:
+        """Stop and hold the hand where it is."""
+        self.studio.simulation().stop()
+
+    def reset_robot(self) -> None:
+        """Back to the home pose, phase 1."""
+        self.studio.simulation().reset()
+
+    def set_speed(self, factor: float) -> None:
+        """Temporal factor of the playback (> 0)."""
+        self.studio.simulation().set_speed(factor)
+
+    def seek(self, phase: float) -> None:
+        """Jump to ``phase`` in [0, 1]."""
+        self.studio.simulation().seek(phase)
 
     def stop_and_correct(self) -> np.ndarray:
         """Stop and hold the robot and show the hand gizmo at the measured hand pose."""
-        self.studio.sim_command("stop")
-        pose = self.studio.simulation().hand_pose()
+        sim = self.studio.simulation()
+        sim.stop()
+        pose = sim.hand_pose()
         self.correction.show_hand(pose)
         return pose
 
-    def correct(self, position: Any, wxyz: Any) -> dict[str, Any]:
+    def correct(self, position: npt.ArrayLike, wxyz: npt.ArrayLike) -> None:
         """Move the held hand to this pose (the hand gizmo's drag)."""
-        position = [float(v) for v in position]
-        return self.studio.sim_command("correct", position=position, orientation=[float(v) for v in wxyz])
+        self.studio.simulation().correct(position, wxyz)
 
     def accept(self, tolerance: float = 0.0) -> dict[str, Any]:
         """Store the held hand pose as a via-point; hides the hand gizmo."""
@@ -59,11 +80,10 @@ class SimActions:
         self.notifier.notify("Correction accepted", f"Via-point at phase {view['phase']:.3f}", "success")
         return view
 
-    def resume(self) -> dict[str, Any]:
+    def resume(self) -> None:
         """Continue playing from the current phase; hides the hand gizmo."""
-        state = self.studio.sim_command("resume")
+        self.studio.simulation().resume()
         self.correction.hide_hand()
-        return state
 
     def record_demo(self) -> np.ndarray:
         """Start teaching the selected skill: the hand gizmo appears, dragging it records."""

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import viser
 
-from app.sim.runner import Snapshot
+from app.sim.loop import Snapshot
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
@@ -44,14 +44,15 @@ class PlaybackPanel:
             self.phase = gui.add_slider("Phase", 0.0, 1.0, 0.01, 1.0, hint="Seek (1 = start, 0 = goal)")
             self.readout = gui.add_markdown("State: –")
         self.buttons = row
-        for name, command in (("Play", "play"), ("Pause", "pause"), ("Stop", "stop"), ("Reset", "reset")):
-            row[name].on_click(front.callback(front.sim_command, command))
-        self.speed.on_update(
-            front.callback(lambda: front.sim_command("speed", factor=self.speed.value), coalesce="speed")
-        )
-        self.phase.on_update(
-            front.callback(lambda: front.sim_command("seek", phase=self.phase.value), coalesce="seek")
-        )
+        for name, command in (
+            ("Play", front.play),
+            ("Pause", front.pause),
+            ("Stop", front.stop_robot),
+            ("Reset", front.reset_robot),
+        ):
+            row[name].on_click(front.callback(command))
+        self.speed.on_update(front.callback(lambda: front.set_speed(self.speed.value), coalesce="speed"))
+        self.phase.on_update(front.callback(lambda: front.seek(self.phase.value), coalesce="seek"))
         self._last = 0.0
         self._text = ""
 
@@ -61,7 +62,8 @@ class PlaybackPanel:
         if not force and now - self._last < READOUT_PERIOD:
             return
         self._last = now
-        text = f"State: **{snapshot.state}** · phase {snapshot.phase:.3f} · t {snapshot.time:.1f} s"
+        status = snapshot.status
+        text = f"State: **{status.stage}** · phase {status.phase:.3f} · t {snapshot.time:.1f} s"
         if text != self._text:
             self._text = text
             self.readout.content = text

@@ -1,8 +1,8 @@
 """GUI of the chapter-5 tasks: run one instead of a skill, drag its leader, push the arm.
 
-The "Chapter 5 tasks" folder starts a task of :data:`app.service.simulation.TASKS` (docking onto
-a target, wiping a moving board, bimanual carrying, compliant wiping) and shows its state a few
-times per second (stage, the follower's error in its leader's frame, and, for compliant
+The "Chapter 5 tasks" folder starts a task of :data:`app.sim.live_tasks.LIVE_TASKS` (docking
+onto a target, wiping a moving board, bimanual carrying, compliant wiping) and shows its state,
+read from the simulation's snapshots only, a few times per second (stage, the follower's error in its leader's frame, and, for compliant
 wiping, the stiffness and the abnormal score). Two gizmos:
 
 * ``/task/leader``: the task's leader (the docking target, the board, the left hand); dragging
@@ -22,8 +22,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
-from app.service.simulation import TASKS
-from app.sim.runner import Snapshot
+from app.sim.live_tasks import LIVE_TASK_NAMES
+from app.sim.loop import Snapshot
 from vmp.taskspace import PoseViaPoint
 
 if TYPE_CHECKING:
@@ -44,7 +44,7 @@ class TaskPanel:
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui, scene = front, front.server.gui, front.server.scene
         with gui.add_folder("Chapter 5 tasks", order=50, expand_by_default=False):
-            self.dropdown = gui.add_dropdown("Task", (NONE, *sorted(TASKS)), initial_value=NONE)
+            self.dropdown = gui.add_dropdown("Task", (NONE, *LIVE_TASK_NAMES), initial_value=NONE)
             self.start = gui.add_button("Start task", icon=viser.Icon.PLAYER_PLAY)
             self.stop = gui.add_button("Stop task", icon=viser.Icon.PLAYER_STOP)
             self.via_phase = gui.add_slider("Leader via-point phase", 0.0, 1.0, 0.01, 0.5)
@@ -65,10 +65,10 @@ class TaskPanel:
     # ------------------------------------------------------------------ actions (worker thread)
     def _start(self) -> None:
         name = self.dropdown.value
-        if name == NONE:
+        if name not in LIVE_TASK_NAMES:
             raise ValueError("choose a task in the 'Task' dropdown first")
         self.front.show_skill(None)
-        self.front.studio.start_task(name)
+        self.front.studio.start_task(name)  # type: ignore[arg-type]
         self.show_gizmos()
 
     def _stop(self) -> None:
@@ -82,19 +82,19 @@ class TaskPanel:
         sim = self.front.studio.simulation()
         point = PoseViaPoint(self.via_phase.value, position=np.asarray(self.leader.position, dtype=float))
         sim.add_leader_via_point(point)
-        release = getattr(sim.task(), "release_leader", None)
-        if release is not None:
-            release()
+        sim.release_leader()
         self.front.notifier.notify("Leader via-point", f"at phase {point.x:.2f}")
 
     def show_gizmos(self) -> None:
         """Put the leader gizmo on the task's leader and the push tool on the forearm."""
-        sim = self.front.studio.simulation()
-        state = sim.task().state()
-        leader = np.asarray(state.leader_pose, dtype=float)
-        self.leader.position, self.leader.wxyz = tuple(leader[:3]), tuple(leader[3:])
-        model, data = sim.scene.model, sim.scene.data
-        self._anchor = np.array(data.xpos[model.body(PUSH_BODY).id])
+        state = self.front.studio.simulation().state()
+        if state.leader_pose is not None:
+            leader = state.leader_pose
+            self.leader.position, self.leader.wxyz = tuple(leader[:3]), tuple(leader[3:])
+        snapshot = self.front.studio.simulation().latest()
+        if snapshot is not None:
+            body = self.front.studio.simulation().scene.model.body(PUSH_BODY).id
+            self._anchor = np.array(snapshot.body_poses[body, :3])
         self.push.position, self.push.wxyz = self._anchor.copy(), (1.0, 0.0, 0.0, 0.0)
         self.leader.visible = self.push.visible = True
 
@@ -123,16 +123,16 @@ class TaskPanel:
         """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds."""
         sim = self.front.studio.sim
         now = time.perf_counter()
-        if sim is None or sim.task_loop is None or now - self._last < READOUT_PERIOD:
+        if sim is None or sim.task_name is None or now - self._last < READOUT_PERIOD:
             return
         self._last = now
-        state = sim.task_loop.task.state()
-        lines = [f"**{sim.task_name}** · {snapshot.state} · t {snapshot.time:.1f} s"]
-        error = getattr(state, "relative_position_error", None)
-        if error is not None:
+        status = snapshot.status
+        lines = [f"**{sim.task_name}** · {status.stage} · t {snapshot.time:.1f} s"]
+        readout = status.readout
+        if "relative_position_error" in readout:
+            error = readout["relative_position_error"]
             lines.append(f"follower error in the leader's frame: {1e3 * error:.1f} mm")
-        details = getattr(state, "details", {}) or {}
         for key in ("stiffness", "abnormal_score", "normal_force", "contact_force"):
-            if key in details:
-                lines.append(f"{key.replace('_', ' ')}: {details[key]:.3g}")
+            if key in readout:
+                lines.append(f"{key.replace('_', ' ')}: {readout[key]:.3g}")
         self.readout.content = "  \n".join(lines)

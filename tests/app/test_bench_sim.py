@@ -23,14 +23,23 @@ def test_quick_run_prints_the_table(
     out = capsys.readouterr().out
 
     assert elapsed < 20.0
-    assert set(medians) == set(CASES)
+    assert set(medians) == {*CASES, "task start"}
     assert all(math.isfinite(value) and value > 0 for value in medians.values())
     for name, label in CASES.items():
         unit = "rollouts/s" if name.startswith("rollouts") else "x real time"
-        target = r"-\s+-" if name.startswith("rollouts") else r">= 10x real time\s+(?:yes|no)"
-        pattern = rf"^\s*{re.escape(label)}\s+({NUMBER}) ?{re.escape(unit)}\s+\d+\s+{target}\s*$"
+        plain = name.startswith("rollouts") or name == "mujoco"
+        target = r"-\s+-" if plain else r">= 10x real time\s+(?:yes|no)"
+        ratio = "" if name.startswith("rollouts") else rf" \(({NUMBER}) of MuJoCo alone\)"
+        pattern = rf"^\s*{re.escape(label)}\s+({NUMBER}) ?{re.escape(unit)}{ratio}\s+\d+\s+{target}\s*$"
         match = re.search(pattern, out, flags=re.MULTILINE)
         assert match, f"row {label!r} missing or malformed in\n{out}"
         assert float(match[1]) == pytest.approx(medians[name], rel=0.01)
+        if ratio:
+            assert float(match[2]) == pytest.approx(medians[name] / medians["mujoco"], abs=0.01)
+    start_row = (
+        rf"^\s*\(d\) start compliant wiping, model untrained\s+({NUMBER}) s\s+1\s+< 1 s\s+(?:yes|no)\s*$"
+    )
+    match = re.search(start_row, out, flags=re.MULTILINE)
+    assert match and float(match[1]) == pytest.approx(medians["task start"], abs=1e-3)
     assert "control rate 100 Hz" in out
     assert "MuJoCo timestep 2 ms" in out

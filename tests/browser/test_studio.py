@@ -78,7 +78,7 @@ def test_studio_page_loads_and_connects(server: StudioServer, browser_page: Brow
     assert list(front.server.get_clients().values()) == [client]
 
     expect(page.get_by_label("Skill", exact=True)).to_have_value(REACH, timeout=EXPECT_MS)
-    assert front.skill_id == server.skill_id(REACH) == server.studio.sim_state()["skill_id"]
+    assert front.skill_id == server.skill_id(REACH) == server.studio.simulation().state().skill_id
     expect(page.get_by_role("button", name="Play", exact=True)).to_be_visible(timeout=EXPECT_MS)
     buttons = {text.strip() for text in page.get_by_role("button").all_inner_texts()}
     wanted = {
@@ -166,12 +166,12 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     wait_until_drawn(page, server, camera)  # the first frames are drawn: clicks now land in a frame or two
     click_now(page, page.get_by_role("button", name="Play", exact=True))
     wait_for(
-        lambda: studio.sim_state()["state"] == "playing" and studio.sim_state()["phase"] < 0.7,
-        message=lambda: f"the skill did not play past phase 0.7: {studio.sim_state()}",
+        lambda: studio.simulation().state().state == "playing" and studio.simulation().state().phase < 0.7,
+        message=lambda: f"the skill did not play past phase 0.7: {studio.simulation().state()}",
     )
     click_now(page, stop_and_correct)
     wait_for(lambda: front.correction.visible, message="the hand gizmo did not appear")
-    held = studio.sim_state()
+    held = studio.simulation().state()
     assert held["state"] == "holding" and 0.0 < held["phase"] < 0.7, held
     stopped_at = np.asarray(held["hand_pose"][:3])
     hand = Gizmo.from_handle(front.correction.gizmo)
@@ -188,7 +188,7 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
 
     def hand_followed() -> bool:
         gizmo = np.asarray(front.correction.gizmo.position)
-        hand_now = np.asarray(studio.sim_state()["hand_pose"][:3])
+        hand_now = np.asarray(studio.simulation().state().hand_pose[:3])
         return float((gizmo - hand.position) @ grab.direction) > 0.01 and bool(
             np.linalg.norm(hand_now - gizmo) < 2e-3
         )
@@ -196,11 +196,11 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     wait_for(
         hand_followed,
         message=lambda: (
-            f"the held hand {studio.sim_state()['hand_pose'][:3]} did not follow "
+            f"the held hand {studio.simulation().state().hand_pose[:3]} did not follow "
             f"the gizmo {front.correction.gizmo.position} (stopped at {stopped_at})"
         ),
     )
-    held_phase = studio.sim_state()["phase"]
+    held_phase = studio.simulation().state().phase
     assert held_phase == held["phase"]  # holding keeps the phase
     click_now(page, page.get_by_role("button", name="Accept"))
 
@@ -219,8 +219,8 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     wait_for(lambda: front.playback.speed.value == 3.0, message="the Speed slider did not go to 3")
     click_now(page, page.get_by_role("button", name="Resume"))
     wait_for(
-        lambda: studio.sim_state()["state"] == "finished",
-        message=lambda: f"the resumed skill did not finish: {studio.sim_state()}",
+        lambda: studio.simulation().state().state == "finished",
+        message=lambda: f"the resumed skill did not finish: {studio.simulation().state()}",
     )
     runs: list[tuple[str, str]] = []
 
@@ -251,11 +251,11 @@ def test_replay_generalized_motion(server: StudioServer, browser_page: BrowserSe
         lambda: (
             front.skill_id == skill_id
             and front.generalize.folder.visible
-            and server.studio.sim_state()["scene"] == "hit_ball"
+            and server.studio.simulation().state().scene == "hit_ball"
         ),
         message=lambda: (
             f"selecting the hit-ball skill did not show it with its Generalize folder "
-            f"(drawn skill {front.skill_id}, simulation {server.studio.sim_state()['scene']})"
+            f"(drawn skill {front.skill_id}, simulation {server.studio.simulation().state().scene})"
         ),
     )
     assert front.generalize.generalizer_id() == generalizer_id

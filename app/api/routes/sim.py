@@ -3,8 +3,9 @@ accept the correction as a via-point, and teach by dragging; run a chapter-5 tas
 skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm. 409 when the studio runs without
 a simulation.
 
-Each command is applied by the simulation's thread at its next control tick; the route returns
-the state after it.
+Each route maps its body to one typed method of the simulation service
+(:class:`app.service.simulation.Simulation`), applied by the simulation loop's thread before
+its next control tick, and returns the state after it.
 """
 
 from __future__ import annotations
@@ -33,59 +34,80 @@ from app.api.schemas import (
     TeachStopIn,
     ViaPointOut,
 )
+from app.service import simulation as service
 from vmp.taskspace import PoseViaPoint
 
 router = APIRouter(prefix="/sim", tags=["simulation"], responses={**NOT_FOUND, **CONFLICT})
 
 
+def _out(state: service.SimState) -> SimState:
+    return SimState.model_validate(state)
+
+
 @router.get("", response_model=SimState, summary="What the simulation does now")
-def get_state(studio: StudioDep) -> Any:
-    return studio.sim_state()
+def get_state(studio: StudioDep) -> SimState:
+    return _out(studio.simulation().state())
 
 
 @router.post("/select", response_model=SimState, summary="Make a skill the one the simulation plays")
-def select(body: SelectIn, studio: StudioDep) -> Any:
-    return studio.select(body.skill_id)
+def select(body: SelectIn, studio: StudioDep) -> SimState:
+    return _out(studio.select(body.skill_id))
 
 
 @router.post("/play", response_model=SimState, summary="Play the selected skill from the current phase")
-def play(studio: StudioDep) -> Any:
-    return studio.sim_command("play")
+def play(studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.play()
+    return _out(sim.state())
 
 
 @router.post("/pause", response_model=SimState, summary="Freeze the phase (the hand holds the skill's pose)")
-def pause(studio: StudioDep) -> Any:
-    return studio.sim_command("pause")
+def pause(studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.pause()
+    return _out(sim.state())
 
 
 @router.post("/stop", response_model=SimState, summary="Stop and hold the hand where it is (to correct it)")
-def stop(studio: StudioDep) -> Any:
-    return studio.sim_command("stop")
+def stop(studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.stop()
+    return _out(sim.state())
 
 
 @router.post("/resume", response_model=SimState, summary="Continue from the current phase")
-def resume(studio: StudioDep) -> Any:
-    return studio.sim_command("resume")
+def resume(studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.resume()
+    return _out(sim.state())
 
 
 @router.post("/reset", response_model=SimState, summary="Back to the home pose, phase 1")
-def reset(studio: StudioDep) -> Any:
-    return studio.sim_command("reset")
+def reset(studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.reset()
+    return _out(sim.state())
 
 
 @router.post("/seek", response_model=SimState, summary="Jump to a phase")
-def seek(body: SeekIn, studio: StudioDep) -> Any:
-    return studio.sim_command("seek", phase=body.phase)
+def seek(body: SeekIn, studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.seek(body.phase)
+    return _out(sim.state())
 
 
 @router.post("/speed", response_model=SimState, summary="Temporal factor of the playback")
-def speed(body: SpeedIn, studio: StudioDep) -> Any:
-    return studio.sim_command("speed", factor=body.factor)
+def speed(body: SpeedIn, studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.set_speed(body.factor)
+    return _out(sim.state())
 
 
 @router.post("/correct", response_model=SimState, summary="Hold and move the hand to a pose")
-def correct(body: CorrectIn, studio: StudioDep) -> Any:
-    return studio.sim_command("correct", position=list(body.position), orientation=list(body.orientation))
+def correct(body: CorrectIn, studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.correct(list(body.position), list(body.orientation))
+    return _out(sim.state())
 
 
 @router.post(
@@ -99,8 +121,8 @@ def accept(studio: StudioDep, body: AcceptIn | None = None) -> Any:
 
 
 @router.post("/teach/start", response_model=SimState, summary="Select a skill and record the dragged hand")
-def teach_start(body: TeachStartIn, studio: StudioDep) -> Any:
-    return studio.start_teaching(body.skill_id)
+def teach_start(body: TeachStartIn, studio: StudioDep) -> SimState:
+    return _out(studio.start_teaching(body.skill_id))
 
 
 @router.post(
@@ -114,27 +136,29 @@ def teach_stop(studio: StudioDep, body: TeachStopIn | None = None) -> Any:
 
 
 @router.post("/task/start", response_model=SimState, summary="Run a chapter-5 task instead of a skill")
-def task_start(body: TaskStartIn, studio: StudioDep) -> Any:
-    return studio.start_task(body.name)
+def task_start(body: TaskStartIn, studio: StudioDep) -> SimState:
+    return _out(studio.start_task(body.name))
 
 
 @router.post("/task/stop", response_model=SimState, summary="End the task and return to the skills")
-def task_stop(studio: StudioDep) -> Any:
-    return studio.stop_task()
+def task_stop(studio: StudioDep) -> SimState:
+    return _out(studio.stop_task())
 
 
 @router.post(
     "/task/leader", response_model=SimState, summary="Move the task's leader (target, board, left hand)"
 )
-def task_leader(body: LeaderPoseIn, studio: StudioDep) -> Any:
-    studio.simulation().set_leader_pose(list(body.pose))
-    return studio.sim_state()
+def task_leader(body: LeaderPoseIn, studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.set_leader_pose(list(body.pose))
+    return _out(sim.state())
 
 
 @router.post("/task/push", response_model=SimState, summary="Push a body of the task's scene for a while")
-def task_push(body: PushIn, studio: StudioDep) -> Any:
-    studio.simulation().push(body.body, list(body.force), body.duration)
-    return studio.sim_state()
+def task_push(body: PushIn, studio: StudioDep) -> SimState:
+    sim = studio.simulation()
+    sim.push(body.body, list(body.force), body.duration)
+    return _out(sim.state())
 
 
 @router.post(
@@ -142,11 +166,12 @@ def task_push(body: PushIn, studio: StudioDep) -> Any:
     response_model=SimState,
     summary="Add a via-point to the task's leader (bimanual carrying)",
 )
-def task_via_point(body: LeaderViaPointIn, studio: StudioDep) -> Any:
+def task_via_point(body: LeaderViaPointIn, studio: StudioDep) -> SimState:
     point = PoseViaPoint(
         body.phase,
         position=None if body.position is None else np.array(body.position),
         orientation=None if body.orientation is None else np.array(body.orientation),
     )
-    studio.simulation().add_leader_via_point(point)
-    return studio.sim_state()
+    sim = studio.simulation()
+    sim.add_leader_via_point(point)
+    return _out(sim.state())

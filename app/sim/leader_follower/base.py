@@ -1,18 +1,16 @@
-"""The control loop shared by the leader-follower tasks of :mod:`app.sim.leader_follower`.
+"""The control tick shared by the leader-follower tasks of :mod:`app.sim.leader_follower`.
 
-:class:`LeaderFollowerTask` runs one control tick per :meth:`~LeaderFollowerTask.step`: apply the
-inputs set from other threads, check the state, ask the task for its desired hand poses
-(eq. 5.2 with the leader's current pose), solve one IK QP for all controlled hands, step MuJoCo,
-and publish a :class:`LeaderFollowerState`. A non-finite or exploding state resets the scene to
-home with a :class:`RuntimeWarning`. Also here: pose checks and small pose helpers, and the
-:class:`PoseSmoother` that turns a dragged leader's jumps into smooth motion.
+:class:`LeaderFollowerTask` is a :class:`~app.sim.loop.Controller`: each
+:meth:`~LeaderFollowerTask.tick` applies the inputs set since the last tick, asks the task for
+its desired hand poses (eq. 5.2 with the leader's current pose), solves one IK QP for all
+controlled hands, steps MuJoCo and records a :class:`LeaderFollowerState`; the
+:class:`~app.sim.loop.SimulationLoop` that steps it owns the thread and the health check. Also
+here: pose checks and small pose helpers, and the :class:`PoseSmoother` that turns a dragged
+leader's jumps into smooth motion.
 """
 
 from __future__ import annotations
 
-import logging
-import threading
-import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -23,11 +21,10 @@ import numpy as np
 import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
+from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
 from vmp import quaternion as quat
-from vmp._validate import count, positive, vector
-
-logger = logging.getLogger(__name__)
+from vmp._validate import positive, vector
 
 
 # --------------------------------------------------------------------------- poses
@@ -127,7 +124,6 @@ class LeaderFollowerState:
             measured left hand's frame).
         relative_orientation_error: [rad] the same for the orientation.
         details: Task-specific figures (see each task's docstring), JSON-ready floats.
-        resets: Automatic resets to home so far.
     """
 
     task: str
@@ -140,13 +136,6 @@ class LeaderFollowerState:
     relative_position_error: float
     relative_orientation_error: float
     details: Mapping[str, float] = field(default_factory=dict)
-    resets: int = 0
-
-
-def _frozen(array: np.ndarray) -> np.ndarray:
-    array = np.array(array, dtype=float)
-    array.setflags(write=False)
-    return array
 
 
 @dataclass
@@ -170,79 +159,72 @@ class Desired:
 
 # --------------------------------------------------------------------------- base
 class LeaderFollowerTask:
-    """Common loop of the leader-follower tasks: tick, health check, snapshot, thread safety.
+    """Common tick of the leader-follower tasks (a :class:`~app.sim.loop.Controller`).
+
+    Not thread-safe: another thread changes a running task through ``loop.call(...)``.
 
     Args:
         scene: Loaded scene; the task owns its ``data`` (resets it to home on construction).
         arms: Controlled arms (one IK QP for all of them).
         control_dt: Control period in [s], rounded to whole MuJoCo steps.
-        max_qvel: Joint speed bound [rad/s]; a larger |qvel| counts as an explosion.
         lead: Preview time in [s]: the hands are commanded the learned motion this far ahead of
             the task time, which cancels most of the joint servos' lag (about 0.07 s for the
             humanoid's position actuators); the leader's own pose is never extrapolated.
-
-    Attributes:
-        resets: Number of automatic resets to home.
     """
 
     name: ClassVar[str] = ""
-    #: Bundled scene the task is made for (``Scene.load(task.scene_name)``).
-    scene_name: ClassVar[str] = ""
 
-    def __init__(
-        self, scene: Scene, arms: Sequence[str], control_dt: float, max_qvel: float, lead: float
-    ) -> None:
+    def __init__(self, scene: Scene, arms: Sequence[str], control_dt: float, lead: float) -> None:
         for arm in arms:
             scene.arm(arm)  # SceneError for an unknown arm
         self.scene = scene
         self.arms = tuple(arms)
         self.substeps = max(1, round(positive("control_dt", control_dt) / scene.model.opt.timestep))
         self.control_dt = self.substeps * scene.model.opt.timestep
-        self.max_qvel = positive("max_qvel", max_qvel)
         self.lead = positive("lead", lead, allow_zero=True)
         self.controller = TaskSpaceController(scene, self.arms, ik_dt=self.control_dt)
-        self.resets = 0
-        self._lock = threading.RLock()
         self._time = 0.0
         self._state: LeaderFollowerState | None = None
 
-    # ---------------------------------------------------------------- public
-    def step(self, n: int = 1) -> LeaderFollowerState:
-        """Run ``n`` control ticks (default one); returns the state after the last.
-
-        The lock is taken per tick, so inputs from other threads land between ticks.
-        """
-        for _ in range(count("number of ticks n", n)):
-            with self._lock:
-                self._tick()
-        return self.state()
-
-    def run(self, seconds: float) -> LeaderFollowerState:
-        """Run synchronously for ``seconds`` of simulated time (whole ticks, no sleeping)."""
-        ticks = round(positive("seconds", seconds, allow_zero=True) / self.control_dt)
-        for _ in range(ticks):
-            with self._lock:
-                self._tick()
-        return self.state()
+    # ---------------------------------------------------------------- controller
+    def tick(self) -> None:
+        """One control tick: inputs, desired poses, one IK QP, MuJoCo for ``control_dt``."""
+        self._inputs()
+        desired = self._desired(self.lead)
+        self.controller.command(
+            {arm: (pose[:3], pose[3:]) for arm, pose in desired.targets.items()}, desired.twists
+        )
+        mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
+        self._advance()
+        self._publish()
 
     def state(self) -> LeaderFollowerState:
-        """The snapshot of the last tick (or of the last reset)."""
+        """The task's state after the last tick (or the last reset)."""
         state = self._state
         assert state is not None
         return state
 
+    def status(self) -> ControllerStatus:
+        """Phase, stage, leader pose; readout ``relative_position_error`` [m],
+        ``relative_orientation_error`` [rad] and the task's details."""
+        state = self.state()
+        readout = {
+            "relative_position_error": state.relative_position_error,
+            "relative_orientation_error": state.relative_orientation_error,
+            **state.details,
+        }
+        return ControllerStatus(state.phase, state.stage, state.leader_pose, MappingProxyType(readout))
+
     def reset(self) -> None:
         """Reset the scene to the home keyframe and restart the task from there (time 0)."""
-        with self._lock:
-            self.scene.reset_home()
-            self._restart()
-            self._publish()
+        self.scene.reset_home()
+        self._restart()
+        self._publish()
 
     def restart(self) -> None:
         """Restart the task (time 0) from the current simulation state, without resetting it."""
-        with self._lock:
-            self._restart()
-            self._publish()
+        self._restart()
+        self._publish()
 
     # ---------------------------------------------------------------- subclass hooks
     def _restart(self) -> None:
@@ -265,35 +247,6 @@ class LeaderFollowerTask:
     def _measure(self, desired: Desired) -> tuple[float, float, dict[str, float]]:
         raise NotImplementedError
 
-    # ---------------------------------------------------------------- loop
-    def _tick(self) -> None:
-        self._inputs()
-        if not self._healthy():
-            return
-        desired = self._desired(self.lead)
-        self.controller.command(
-            {arm: (pose[:3], pose[3:]) for arm, pose in desired.targets.items()}, desired.twists
-        )
-        mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
-        if not self._healthy():
-            return
-        self._advance()
-        self._publish()
-
-    def _healthy(self) -> bool:
-        """Resets to home (and warns) if qpos/qvel are non-finite or |qvel| > max_qvel."""
-        data = self.scene.data
-        if np.all(np.isfinite(data.qpos)) and np.all(np.abs(data.qvel) <= self.max_qvel):
-            return True
-        reason = f"non-finite or exploding state (max |qvel| = {np.max(np.abs(data.qvel)):.3g})"
-        self.scene.reset_home()
-        self._restart()
-        self.resets += 1
-        logger.warning("%s task: simulation reset to home: %s", self.name, reason)
-        warnings.warn(f"{self.name} task: simulation reset to home: {reason}", RuntimeWarning, stacklevel=4)
-        self._publish()
-        return False
-
     def _publish(self) -> None:
         desired = self._desired(0.0)
         position_error, angle_error, details = self._measure(desired)
@@ -302,13 +255,10 @@ class LeaderFollowerTask:
             time=self._time,
             phase=desired.phase,
             stage=desired.stage,
-            leader_pose=_frozen(self._leader()),
-            hand_poses=MappingProxyType(
-                {arm: _frozen(site_pose(self.scene, arm)) for arm in self.scene.arms}
-            ),
-            targets=MappingProxyType({arm: _frozen(pose) for arm, pose in desired.targets.items()}),
+            leader_pose=frozen(self._leader()),
+            hand_poses=MappingProxyType({arm: frozen(site_pose(self.scene, arm)) for arm in self.scene.arms}),
+            targets=MappingProxyType({arm: frozen(pose) for arm, pose in desired.targets.items()}),
             relative_position_error=position_error,
             relative_orientation_error=angle_error,
             details=MappingProxyType(details),
-            resets=self.resets,
         )

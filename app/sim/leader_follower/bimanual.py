@@ -71,12 +71,10 @@ class BimanualTask(LeaderFollowerTask):
         leader_arm / follower_arm: The two hands.
         smoothing: Time constant in [s] of the dragged-leader smoothing.
         control_dt: Control period in [s].
-        max_qvel: Joint speed bound [rad/s] of the explosion check.
         lead: Servo-lag preview in [s] (see :class:`LeaderFollowerTask`).
     """
 
     name = "bimanual"
-    scene_name = "bimanual"
 
     def __init__(
         self,
@@ -87,12 +85,11 @@ class BimanualTask(LeaderFollowerTask):
         follower_arm: str = "right",
         smoothing: float = 0.1,
         control_dt: float = 0.01,
-        max_qvel: float = 1e3,
         lead: float = 0.07,
     ) -> None:
         if leader_arm == follower_arm:
             raise ConfigError(f"leader and follower must be different arms, got {leader_arm!r} twice")
-        super().__init__(scene, (leader_arm, follower_arm), control_dt, max_qvel, lead)
+        super().__init__(scene, (leader_arm, follower_arm), control_dt, lead)
         self.leader_arm, self.follower_arm = leader_arm, follower_arm
         scene.reset_home()
         leader_home, follower_home = site_pose(scene, leader_arm), site_pose(scene, follower_arm)
@@ -112,16 +109,14 @@ class BimanualTask(LeaderFollowerTask):
     def set_leader_pose(self, pose: npt.ArrayLike) -> None:
         """Drag the leader hand towards ``pose`` (7,): the skill's phase freezes until released."""
         pose = check_pose("leader pose", pose)
-        with self._lock:
-            if self._mode != "manual":
-                self.smoother.reset(self._leader())
-            self._manual, self._mode = pose, "manual"
+        if self._mode != "manual":
+            self.smoother.reset(self._leader())
+        self._manual, self._mode = pose, "manual"
 
     def release_leader(self) -> None:
         """End dragging: return onto the skill's pose at the frozen phase, then continue playing."""
-        with self._lock:
-            if self._mode == "manual":
-                self._manual, self._mode = None, "returning"
+        if self._mode == "manual":
+            self._manual, self._mode = None, "returning"
 
     def add_via_point(self, point: PoseViaPoint) -> None:
         """Add a via-point to the leader's skill (the follower keeps its relative pose).
@@ -135,31 +130,28 @@ class BimanualTask(LeaderFollowerTask):
         """
         if not isinstance(point, PoseViaPoint):
             raise ViaPointError(f"point must be a PoseViaPoint, got {type(point).__name__}")
-        with self._lock:
-            if self._x >= 1.0:
-                self.skill.add_via_point(point)
-                return
-            if point.x >= self._x:
-                raise ViaPointError(
-                    f"a via-point must lie ahead of the current phase {self._x:.3f}, got {point.x}"
-                )
-            here = self.skill.mean([self._x])[0, :3]
-            velocity = self.skill.velocity([self._x])[0, :3] if self._mode == "playing" else np.zeros(3)
-            self.skill.replan(self._x, here, velocity, [point])
+        if self._x >= 1.0:
+            self.skill.add_via_point(point)
+            return
+        if point.x >= self._x:
+            raise ViaPointError(
+                f"a via-point must lie ahead of the current phase {self._x:.3f}, got {point.x}"
+            )
+        here = self.skill.mean([self._x])[0, :3]
+        velocity = self.skill.velocity([self._x])[0, :3] if self._mode == "playing" else np.zeros(3)
+        self.skill.replan(self._x, here, velocity, [point])
 
     def set_leader_skill(self, skill: TaskSpaceVMP) -> None:
         """Play ``skill`` from its start (the leader first moves onto its start pose)."""
         skill = self._check_skill(skill)
-        with self._lock:
-            self.skill = skill
-            self.follower.duration = skill.duration
-            self._restart()
+        self.skill = skill
+        self.follower.duration = skill.duration
+        self._restart()
 
     @property
     def relative_pose(self) -> np.ndarray:
         """(7,) the follower's learned pose in the leader's frame at the current phase."""
-        with self._lock:
-            return np.asarray(self.follower.mean([self._x])[0])
+        return np.asarray(self.follower.mean([self._x])[0])
 
     # ---------------------------------------------------------------- hooks
     @staticmethod

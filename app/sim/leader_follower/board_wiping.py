@@ -88,12 +88,10 @@ class WipingTask(LeaderFollowerTask):
         approach_time: Duration in [s] of the approach to the pattern's start.
         lift: Height in [m] above the surface from which the sponge is lowered.
         control_dt: Control period in [s].
-        max_qvel: Joint speed bound [rad/s] of the explosion check.
         lead: Servo-lag preview in [s] (see :class:`LeaderFollowerTask`).
     """
 
     name = "wiping"
-    scene_name = "wiping"
 
     def __init__(
         self,
@@ -107,10 +105,9 @@ class WipingTask(LeaderFollowerTask):
         approach_time: float = 2.0,
         lift: float = 0.02,
         control_dt: float = 0.01,
-        max_qvel: float = 1e3,
         lead: float = 0.07,
     ) -> None:
-        super().__init__(scene, (arm,), control_dt, max_qvel, lead)
+        super().__init__(scene, (arm,), control_dt, lead)
         self.arm = arm
         model = scene.model
         self._mocap, self._board_geom = self._board(model, board)
@@ -137,16 +134,14 @@ class WipingTask(LeaderFollowerTask):
     def set_board_pose(self, pose: npt.ArrayLike) -> None:
         """Move the board (its mocap body) to ``pose`` (7,) at the next tick."""
         pose = check_pose("board pose", pose)
-        with self._lock:
-            self._pending = pose
+        self._pending = pose
 
     set_leader_pose = set_board_pose
 
     def board_pose(self) -> np.ndarray:
         """(7,) the board's current pose (mocap_pos, mocap_quat)."""
-        with self._lock:
-            data = self.scene.data
-            return np.concatenate([data.mocap_pos[self._mocap], quat.normalize(data.mocap_quat[self._mocap])])
+        data = self.scene.data
+        return np.concatenate([data.mocap_pos[self._mocap], quat.normalize(data.mocap_quat[self._mocap])])
 
     def pattern_local(self, phase: npt.ArrayLike) -> np.ndarray:
         """(n, 3) learned sponge-face positions in the board's frame [m] at pattern angles (n,) [rad]."""

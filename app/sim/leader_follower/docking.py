@@ -109,12 +109,10 @@ class DockingTask(LeaderFollowerTask):
         n_kernels: Kernels per dimension of the follower VMP.
         smoothing: Time constant in [s] of the target smoothing (0: none).
         control_dt: Control period in [s].
-        max_qvel: Joint speed bound [rad/s] of the explosion check.
         lead: Servo-lag preview in [s] (see :class:`LeaderFollowerTask`).
     """
 
     name = "docking"
-    scene_name = "reach"
 
     def __init__(
         self,
@@ -127,10 +125,9 @@ class DockingTask(LeaderFollowerTask):
         n_kernels: int = 20,
         smoothing: float = 0.15,
         control_dt: float = 0.01,
-        max_qvel: float = 1e3,
         lead: float = 0.07,
     ) -> None:
-        super().__init__(scene, (arm,), control_dt, max_qvel, lead)
+        super().__init__(scene, (arm,), control_dt, lead)
         self.arm = arm
         scene.reset_home()
         self._target = (
@@ -147,15 +144,13 @@ class DockingTask(LeaderFollowerTask):
     def set_leader_pose(self, pose: npt.ArrayLike) -> None:
         """Move the target to ``pose`` (7,); the approach re-targets from the next tick on."""
         pose = check_pose("target pose", pose)
-        with self._lock:
-            self._target = pose
+        self._target = pose
 
     set_target_pose = set_leader_pose
 
     def target_pose(self) -> np.ndarray:
         """(7,) the user's current target pose."""
-        with self._lock:
-            return self._target.copy()
+        return self._target.copy()
 
     def _restart(self) -> None:
         self._time = 0.0

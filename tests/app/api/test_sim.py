@@ -17,6 +17,7 @@ from fastapi.testclient import TestClient
 from app.sim.controller import site_pose
 from app.sim.scene import Scene
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok, wait_for
+from vmp.elementary import minimum_jerk
 
 GOAL = np.array([0.45, -0.25, 0.95])  # [m], in reach of the right hand
 
@@ -31,7 +32,7 @@ def reach_demo(home: np.ndarray, duration: float = 2.0, n: int = 60) -> dict[str
     """A minimum-jerk reach from the home pose to GOAL, holding the home orientation."""
     t = np.linspace(0.0, duration, n)
     s = t / duration
-    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    blend = minimum_jerk(s)
     positions = home[:3] + blend[:, None] * (GOAL - home[:3])
     poses = np.hstack([positions, np.tile(home[3:], (n, 1))])
     return {"name": "reach", "times": t.tolist(), "values": poses.tolist()}

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -31,26 +29,29 @@ def test_seeding_gives_three_fitted_skills_and_an_active_reach(studio):
         ("pick and place", "taskspace", True),
         ("hit ball", "position", True),
     ]
-    assert studio.sim_state()["skill_id"] == skills[0]["id"] and studio.sim_state()["scene"] == "reach"
+    state = studio.simulation().state()
+    assert state.skill_id == skills[0]["id"] and state.scene == "reach"
     assert not seed_examples(studio)  # a second start seeds nothing
 
 
 def test_stop_correct_accept_resume_adds_a_correction_via_point(studio):
-    skill = studio.sim_state()["skill_id"]
-    studio.sim_command("speed", factor=2.0)
-    studio.sim_command("play")
-    wait_for(lambda: studio.sim_state()["phase"] < 0.6)
-    studio.sim_command("stop")
-    held = studio.sim_state()
-    assert held["state"] == "holding"
-    target = np.array(held["hand_pose"][:3]) + np.array([0.0, 0.0, 0.04])
-    studio.sim_command("correct", position=target, orientation=held["hand_pose"][3:])
-    wait_for(lambda: np.linalg.norm(np.array(studio.sim_state()["hand_pose"][:3]) - target) < 0.01)
+    sim = studio.simulation()
+    skill = sim.skill_id
+    assert skill is not None
+    sim.set_speed(2.0)
+    sim.play()
+    wait_for(lambda: sim.state().phase < 0.6)
+    sim.stop()
+    held = sim.state()
+    assert held.state == "holding" and held.hand_pose is not None
+    target = np.array(held.hand_pose[:3]) + np.array([0.0, 0.0, 0.04])
+    sim.correct(target, held.hand_pose[3:])
+    wait_for(lambda: np.linalg.norm(np.array(sim.state().hand_pose[:3]) - target) < 0.01)
     point = studio.accept_correction()
-    assert point["source"] == "correction" and point["phase"] == pytest.approx(held["phase"])
+    assert point["source"] == "correction" and point["phase"] == pytest.approx(held.phase)
     mean = studio.skills.model(skill).mean([point["phase"]])[0]
     assert np.allclose(mean[:3], point["position"], atol=1e-9)
-    studio.sim_command("resume")
+    sim.resume()
     wait_for(lambda: studio.executions(skill)[-1]["outcome"] != "running")  # seen at the snapshot rate
     assert studio.executions(skill)[-1]["outcome"] == "success"
 
@@ -64,14 +65,15 @@ def test_teaching_records_a_demonstration_of_the_dragged_hand(studio):
     skill = studio.skills.all()[1]["id"]
     before = len(studio.skills.demonstrations(skill))
     studio.select(skill)
-    time.sleep(1.0)  # the hand settles on the skill's start pose
+    sim = studio.simulation()
+    start_pose = studio.skills.model(skill).mean([1.0])[0]
+    wait_for(lambda: np.linalg.norm(np.array(sim.state().hand_pose[:3]) - start_pose[:3]) < 0.01)  # settled
     studio.start_teaching(skill)
-    start = np.array(studio.sim_state()["hand_pose"])
+    start = np.array(sim.state().hand_pose)
     for k in range(1, 16):
-        studio.sim_command(
-            "correct", position=start[:3] + np.array([0.0, 0.004 * k, 0.0]), orientation=start[3:]
-        )
-        time.sleep(0.03)
+        sim.correct(start[:3] + np.array([0.0, 0.004 * k, 0.0]), start[3:])
+        now = sim.state().time
+        wait_for(lambda now=now: sim.state().time >= now + 0.03)  # 30 ms of simulation per drag step
     demo = studio.stop_teaching("dragged")
     assert demo["source"] == "teach" and demo["n_steps"] >= 10
     assert len(studio.skills.demonstrations(skill)) == before + 1

@@ -24,15 +24,15 @@ def test_docking_task_follows_a_target_moved_through_the_api(client):
     state = client.post("/api/sim/task/start", json={"name": "docking"}).json()
     assert state["task"] == "docking" and state["scene"] == "reach"
     with pytest.raises(ConflictError, match="task 'docking' is running"):
-        studio.sim_command("play")
+        studio.simulation().play()
     assert client.post("/api/sim/play").status_code == 409
-    target = np.array(studio.sim.task().target_pose())
+    target = np.array(state["leader_pose"])
     target[:3] += [0.0, -0.05, 0.03]
     assert client.post("/api/sim/task/leader", json={"pose": target.tolist()}).status_code == 200
 
     def docked() -> bool:
-        details = client.get("/api/sim").json()["task_state"]["details"]
-        return details["target_position_error"] < 0.01
+        readout = client.get("/api/sim").json()["readout"]
+        return readout["target_position_error"] < 0.01
 
     wait_for(docked, timeout=60)
     push = {"body": "right_forearm", "force": [0.0, 0.0, 20.0], "duration": 0.2}
@@ -53,13 +53,18 @@ def test_unknown_tasks_and_task_commands_without_a_task_are_refused(client):
 
 
 def test_bimanual_leader_via_point_through_the_api_keeps_the_follower_on_the_leader(client):
-    assert client.post("/api/sim/task/start", json={"name": "bimanual"}).status_code == 200
-    task = client.app.state.studio.sim.task()
-    lifted = task.skill.mean([0.5])[0, :3] + np.array([0.0, 0.0, 0.06])
+    state = client.post("/api/sim/task/start", json={"name": "bimanual"}).json()
+    sim = client.app.state.studio.simulation()
+    seen: list[tuple[float, np.ndarray]] = []
+    sim.on_snapshot(lambda s: seen.append((s.status.phase, s.status.leader_pose)))
+    # the carrying skill at x = 0.5 (minimum jerk: half way) lifted by 6 cm
+    lifted = np.array(state["leader_pose"][:3]) + 0.5 * np.array([0.05, 0.0, -0.08]) + [0.0, 0.0, 0.06]
     body = {"phase": 0.5, "position": lifted.tolist()}
     response = client.post("/api/sim/task/via-point", json=body)
     assert response.status_code == 200, response.text
-    assert np.allclose(task.skill.mean([0.5])[0, :3], lifted, atol=1e-9)
+    wait_for(lambda: any(phase < 0.5 for phase, _ in seen), timeout=60)
+    phase, leader = min(seen, key=lambda item: abs(item[0] - 0.5))
+    assert abs(phase - 0.5) < 0.02 and np.linalg.norm(leader[:3] - lifted) < 0.005
     assert client.post("/api/sim/task/via-point", json={"phase": 0.5}).status_code == 422
     client.post("/api/sim/task/stop")
     assert client.post("/api/sim/task/start", json={"name": "docking"}).status_code == 200

@@ -15,6 +15,7 @@ import pytest
 from app.sim.controller import TaskSpaceController, execute, site_pose
 from app.sim.scene import Scene
 from vmp import quaternion as quat
+from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
 
 POSITION_TOL = 5e-3  # [m]
@@ -82,7 +83,7 @@ def reaching_skill(home: np.ndarray, goal: np.ndarray, seed: int = 0) -> TaskSpa
     """TaskSpaceVMP fitted to 4 min-jerk demos home -> goal (1 s) with seeded 1 cm mid-way bumps."""
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, 1.0, 101)
-    progress = 10 * t**3 - 15 * t**4 + 6 * t**5
+    progress = minimum_jerk(t)
     orientations = quat.slerp(home[3:], goal[3:], progress)
     demos = []
     for _ in range(4):

@@ -35,12 +35,15 @@ from app.sim.controller import site_pose
 from app.sim.leader_follower import (
     BimanualTask,
     DockingTask,
+    LeaderFollowerState,
+    LeaderFollowerTask,
     PoseSmoother,
     WipingTask,
     check_pose,
     docking_demo,
     wiping_pattern,
 )
+from app.sim.loop import SimulationLoop
 from app.sim.scene import Scene, SceneError
 from vmp import quaternion as quat
 from vmp.ccmp import to_leader_frame
@@ -57,6 +60,12 @@ from vmp.taskspace import PoseViaPoint
 DT = 0.01
 
 
+def step(loop: SimulationLoop, task: LeaderFollowerTask, seconds: float = DT) -> LeaderFollowerState:
+    """Run ``task`` through ``loop`` (the loop's health check included) for ``seconds``."""
+    loop.run_for(seconds)
+    return task.state()
+
+
 def moved(pose: np.ndarray, shift: list[float], rotvec: list[float]) -> np.ndarray:
     """(7,) ``pose`` shifted by ``shift`` [m] and turned by the world-frame ``rotvec`` [rad]."""
     return np.concatenate([pose[:3] + shift, quat.multiply(quat.exp(rotvec), pose[3:])])
@@ -70,15 +79,16 @@ def docking() -> DockingTask:
 
 def test_docking_reaches_a_still_target_along_its_axis(docking: DockingTask) -> None:
     docking.reset()
+    loop = SimulationLoop(docking, realtime=False)
     target = docking.target_pose()
     lateral, depth = [], []
     for _ in range(450):
-        state = docking.step()
+        state = step(loop, docking)
         if 2.0 <= state.time <= 3.0:
             local = to_leader_frame(target, state.hand_poses["right"])
             lateral.append(np.linalg.norm(local[:2]))
             depth.append(local[2])
-    assert state.stage == "docked" and state.phase == 0.0 and docking.resets == 0
+    assert state.stage == "docked" and state.phase == 0.0 and loop.resets == 0
     assert state.details["target_position_error"] < 0.01  # measured 0.02 mm
     assert state.details["target_orientation_error"] < np.deg2rad(3.0)  # measured 0.003 degrees
     assert max(lateral) < 0.015  # measured 8 mm: it comes in along the target's z axis
@@ -87,12 +97,13 @@ def test_docking_reaches_a_still_target_along_its_axis(docking: DockingTask) -> 
 
 def test_docking_retargets_when_the_target_moves_mid_approach(docking: DockingTask) -> None:
     docking.reset()
+    loop = SimulationLoop(docking, realtime=False)
     new_target = moved(docking.target_pose(), [0.04, -0.05, 0.03], [0.0, 0.0, np.deg2rad(20.0)])
     previous, steps = None, []
     for k in range(450):
         if k == 100:  # t = 1 s, a third of the approach
             docking.set_leader_pose(new_target)
-        state = docking.step()
+        state = step(loop, docking)
         if previous is not None:
             steps.append(np.linalg.norm(state.targets["right"][:3] - previous))
         previous = state.targets["right"][:3].copy()
@@ -107,17 +118,18 @@ def wipe(task: WipingTask, seconds: float, motion: tuple[list[float], list[float
     """Run ``task``; with ``motion`` = (shift [m], rotvec [rad]) the board moves there over 4 s
     from t = 3 s (cosine profile). Returns the figures from 1 s after wiping starts."""
     home = task.board_pose()
+    loop = SimulationLoop(task, realtime=False)
     figures: dict[str, list[float]] = {"in_plane": [], "gap": [], "u": []}
     for k in range(round(seconds / DT)):
         if motion is not None and k * DT >= 3.0:
             s = 0.5 - 0.5 * np.cos(np.pi * min((k * DT - 3.0) / 4.0, 1.0))
             task.set_board_pose(moved(home, list(s * np.array(motion[0])), list(s * np.array(motion[1]))))
-        state = task.step()
+        state = step(loop, task)
         if state.stage == "wiping" and state.time >= task.approach_time + 1.0:
             figures["in_plane"].append(state.details["in_plane_error"])
             figures["gap"].append(state.details["surface_distance"])
             figures["u"].append(to_leader_frame(state.leader_pose, task.tool_pose()[:3])[0])
-    assert task.resets == 0
+    assert loop.resets == 0
     return {
         "rms": float(np.sqrt(np.mean(np.square(figures["in_plane"])))),
         "gap": (min(figures["gap"]), max(figures["gap"])),
@@ -154,13 +166,14 @@ def test_bimanual_keeps_the_relative_pose_through_a_leader_via_point() -> None:
     via = start[:3] + np.array([0.0, 0.0, 0.10])
     task.add_via_point(PoseViaPoint(0.5, position=via))
     learned = task.relative_pose
+    loop = SimulationLoop(task, realtime=False)
     position_errors, angle_errors, heights = [], [], []
     for _ in range(350):
-        state = task.step()
+        state = step(loop, task)
         position_errors.append(state.relative_position_error)
         angle_errors.append(state.relative_orientation_error)
         heights.append((abs(state.phase - 0.5), state.hand_poses["left"][2]))
-    assert state.stage == "finished" and task.resets == 0
+    assert state.stage == "finished" and loop.resets == 0
     assert max(position_errors) < 0.005  # measured 2.5 mm
     assert max(angle_errors) < np.deg2rad(2.0)  # measured 0.50 degrees
     assert min(heights)[1] > start[2] + 0.08  # measured 9.3 cm above the start at x = 0.5
@@ -173,55 +186,58 @@ def test_bimanual_keeps_the_relative_pose_through_a_leader_via_point() -> None:
 
 def test_bimanual_dragged_leader_keeps_the_follower_and_resumes() -> None:
     task = BimanualTask(Scene.load("bimanual"))
-    task.run(1.0)
-    x = task.state().phase
+    loop = SimulationLoop(task, realtime=False)
+    x = step(loop, task, 1.0).phase
     dragged = moved(task.state().leader_pose, [0.0, 0.03, 0.05], [0.0, 0.0, 0.1])
     task.set_leader_pose(dragged)
-    state = task.run(1.0)
+    state = step(loop, task, 1.0)
     assert state.stage == "manual" and state.phase == x  # the skill waits
     assert np.linalg.norm(state.hand_poses["left"][:3] - dragged[:3]) < 0.01
     assert state.relative_position_error < 0.005 and state.relative_orientation_error < np.deg2rad(2.0)
     with pytest.raises(ViaPointError, match="ahead of the current phase"):
         task.add_via_point(PoseViaPoint(x + 0.1, position=dragged[:3]))
     task.release_leader()
-    state = task.run(3.0)
+    state = step(loop, task, 3.0)
     assert state.stage == "finished" and state.relative_position_error < 0.005
 
 
 # --------------------------------------------------------------------------- robustness
 def test_non_finite_state_resets_with_a_warning(docking: DockingTask) -> None:
     docking.reset()
-    docking.run(0.5)
+    loop = SimulationLoop(docking, realtime=False)
+    step(loop, docking, 0.5)
     docking.scene.data.qvel[3] = np.nan
-    before = docking.resets
     with pytest.warns(RuntimeWarning, match="reset to home"):
-        state = docking.step()
-    assert docking.resets == before + 1 and state.time == 0.0 and state.resets == before + 1
+        state = step(loop, docking)
+    assert loop.resets == 1 and state.time == pytest.approx(DT)  # restarted from home
     assert np.all(np.isfinite(docking.scene.data.qpos))
-    assert np.isfinite(docking.step().relative_position_error)
+    assert np.isfinite(step(loop, docking).relative_position_error)
 
 
 def test_leader_pose_from_another_thread(docking: DockingTask) -> None:
     docking.reset()
     poses = [moved(docking.target_pose(), [0.0, 0.0, 0.002 * i], [0.0, 0.0, 0.0]) for i in range(50)]
     errors: list[BaseException] = []
+    loop = SimulationLoop(docking, realtime=False)
 
     def drag() -> None:
         try:
             for pose in poses:
-                docking.set_leader_pose(pose)
+                loop.call(lambda pose=pose: docking.set_leader_pose(pose))
         except BaseException as error:  # pragma: no cover - reported below
             errors.append(error)
 
-    thread = threading.Thread(target=drag)
-    thread.start()
-    for _ in range(50):
-        docking.step()
-    thread.join(5.0)
-    assert not errors and not thread.is_alive()
-    docking.step()
+    loop.start()
+    try:
+        thread = threading.Thread(target=drag)
+        thread.start()
+        thread.join(10.0)
+        assert not errors and not thread.is_alive()
+        np.testing.assert_allclose(loop.call(docking.target_pose), poses[-1])
+    finally:
+        loop.close()
+    step(loop, docking)
     np.testing.assert_allclose(docking.state().leader_pose[:3], poses[-1][:3], atol=0.05)
-    np.testing.assert_allclose(docking.target_pose(), poses[-1])
 
 
 @pytest.mark.parametrize(
@@ -264,8 +280,8 @@ def test_bad_task_configuration_raises_vmp_errors() -> None:
     task = WipingTask(wiping, pattern=wiping_pattern(1, amplitude=0.03))
     with pytest.raises(QuaternionError, match="board pose orientation must be a unit quaternion"):
         task.set_board_pose([0.7, -0.1, 0.85, 0.5, 0.0, 0.0, 0.0])
-    with pytest.raises(ConfigError, match="number of ticks n"):
-        task.step(0)
+    with pytest.raises(ConfigError, match="seconds must be"):
+        SimulationLoop(task, realtime=False).run_for(-1.0)
     with pytest.raises(ShapeError, match=r"hand pose must have shape \(7,\)"):
         docking_demo([0.0, 0.0, 0.0], [0.5, -0.3, 0.85, 1.0, 0.0, 0.0, 0.0])
     with pytest.raises(ConfigError, match="smoothing time constant"):

@@ -144,9 +144,9 @@ def test_errors_become_notifications(front: FrontEnd) -> None:
 
 
 def test_stop_correct_and_accept(studio: Studio, front: FrontEnd, skill: dict[str, Any]) -> None:
-    front.sim_command("play")
+    front.play()
     pose = front.stop_and_correct()
-    assert studio.sim_state()["state"] == "holding"
+    assert studio.simulation().state().state == "holding"
     assert front.correction.visible
     np.testing.assert_allclose(front.correction.gizmo.position, pose[:3], atol=1e-9)
     target = pose[:3] + np.array([0.0, 0.0, 0.03])
@@ -159,15 +159,16 @@ def test_stop_correct_and_accept(studio: Studio, front: FrontEnd, skill: dict[st
     assert [p["source"] for p in studio.skills.via_points(skill["id"])] == ["correction"]
     assert not front.correction.visible
     assert front.notifier.history[-1][0] == "Correction accepted"
-    assert front.resume()["state"] == "playing"
+    front.resume()
+    assert studio.simulation().state().state == "playing"
 
 
 def test_teach_by_dragging(studio: Studio, front: FrontEnd, skill: dict[str, Any]) -> None:
     pose = front.record_demo()
-    assert front.correction.visible and studio.sim_state()["recording"]
+    assert front.correction.visible and studio.simulation().state().recording
     for k in range(5):
         front.correct(pose[:3] + np.array([0.01 * k, 0.0, 0.0]), pose[3:])
-        wait_until(lambda: studio.sim_state()["time"] is not None)
+        wait_until(lambda: studio.simulation().state().time is not None)
     wait_until(lambda: len(studio.simulation()._recording or []) >= 2, message="samples recorded")
     demo = front.stop_recording()
     assert demo["source"] == "teach" and not front.correction.visible
@@ -188,7 +189,7 @@ def test_gui_selects_skills_and_buttons_run_commands(
     assert studio.simulation().skill_id == skill["id"] and front.trajectory.mean is not None
     front.playback.buttons["Play"].value = True
     assert front.worker.wait_idle()
-    assert studio.sim_state()["state"] in ("playing", "finished")
+    assert studio.simulation().state().state in ("playing", "finished")
     front.skill_panel.samples.value = True
     assert front.worker.wait_idle()
     assert len(front.trajectory.samples) == 5
@@ -248,7 +249,7 @@ def test_snapshots_move_the_robot_and_update_the_readout(
     assert front.scene_view is not None
     frames = front.scene_view.frames
     before = {body: np.array(handle.position) for body, handle in frames.items()}
-    front.sim_command("play")
+    front.play()
     wait_until(
         lambda: any(np.linalg.norm(np.array(h.position) - before[b]) > 1e-3 for b, h in frames.items()),
         message="a body frame moved",
@@ -284,7 +285,7 @@ def test_runs_without_a_simulation(tmp_path: Path) -> None:
         studio.skills.fit(view["id"])
         front.show_skill(view["id"])
         assert front.scene_view is None and front.trajectory.mean is not None
-        assert front.notifier.guard(front.sim_command, "play") is None
+        assert front.notifier.guard(front.play) is None
         assert front.notifier.history[-1][:2] == ("Error", "this studio runs without a simulation")
     finally:
         front.stop()

@@ -19,7 +19,7 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
     moved = target[:3] + np.array([0.0, -0.04, 0.02])
     panel.leader.position = tuple(moved)
     panel._on_leader(SimpleNamespace(target=panel.leader, phase="update"))
-    wait_for(lambda: np.allclose(studio.sim.task().target_pose()[:3], moved))
+    wait_for(lambda: np.allclose(studio.sim.state().leader_pose[:3], moved, atol=1e-3))  # smoothed target
     body = studio.sim.scene.model.body(PUSH_BODY).id
     panel.push.position = tuple(panel._anchor + np.array([0.0, 0.0, 0.1]))
     panel._on_push(SimpleNamespace(target=panel.push, phase="update"))
@@ -34,10 +34,14 @@ def test_a_leader_via_point_from_the_panel_moves_only_the_leader_skill(front):
     studio, panel = front.studio, front.tasks
     panel.dropdown.value = "bimanual"
     panel._start()
-    task = studio.sim.task()
-    lifted = task.skill.mean([0.5])[0, :3] + np.array([0.0, 0.0, 0.06])
+    seen: list[tuple[float, np.ndarray]] = []
+    studio.sim.on_snapshot(lambda s: seen.append((s.status.phase, s.status.leader_pose)))
+    start = np.array(studio.sim.state().leader_pose[:3])
+    lifted = start + 0.5 * np.array([0.05, 0.0, -0.08]) + [0.0, 0.0, 0.06]  # carrying at x = 0.5, 6 cm up
     panel.leader.position = tuple(lifted)
     panel.via_phase.value = 0.5
     panel.add_leader_via_point()
-    assert np.allclose(task.skill.mean([0.5])[0, :3], lifted, atol=1e-9)
+    wait_for(lambda: any(phase < 0.5 for phase, _ in seen), timeout=60)
+    phase, leader = min(seen, key=lambda item: abs(item[0] - 0.5))
+    assert abs(phase - 0.5) < 0.02 and np.linalg.norm(leader[:3] - lifted) < 0.005
     panel._stop()

@@ -1,0 +1,81 @@
+"""The chapter-5 tasks the live simulation runs instead of a skill: one registry, by name.
+
+:data:`LIVE_TASKS` maps each :data:`LiveTaskName` to the scene it runs in and the factory of its
+:class:`~app.sim.loop.Controller`; the REST schema, the studio's dropdown and the service take
+their names from here. What a user can do to a running task beyond the loop's own commands is
+declared by the capability Protocols below, checked with ``isinstance``: moving the leader
+(:class:`LeaderControl`), releasing a dragged leader (:class:`LeaderRelease`) and adding a
+via-point to the leader's skill (:class:`LeaderViaPoints`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Literal, Protocol, get_args, runtime_checkable
+
+import numpy.typing as npt
+
+from app.sim.compliant_task import CompliantWipingTask
+from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
+from app.sim.loop import Controller
+from app.sim.scene import Scene
+from vmp.taskspace import PoseViaPoint
+
+#: Names of the live tasks.
+LiveTaskName = Literal["docking", "board-wiping", "bimanual", "compliant-wiping"]
+LIVE_TASK_NAMES: tuple[LiveTaskName, ...] = get_args(LiveTaskName)
+
+
+@dataclass(frozen=True)
+class LiveTask:
+    """A live task: the bundled scene it runs in and how to build its controller.
+
+    Attributes:
+        scene: Scene name (``Scene.load(scene)``).
+        build: Builds the controller in a freshly loaded scene of that name.
+        summary: One line for menus and ``--help``.
+    """
+
+    scene: str
+    build: Callable[[Scene], Controller]
+    summary: str
+
+
+#: The live tasks by name.
+LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
+    {
+        "docking": LiveTask("reach", DockingTask, "dock the hand onto a target you drag (fig. 5.1)"),
+        "board-wiping": LiveTask("wiping", WipingTask, "wipe a board you move and tilt (fig. 5.4)"),
+        "bimanual": LiveTask("bimanual", BimanualTask, "carry a board with both hands (fig. 5.9)"),
+        "compliant-wiping": LiveTask(
+            "wiping", CompliantWipingTask, "adaptive force control yielding to a push (sec. 5.2)"
+        ),
+    }
+)
+assert tuple(LIVE_TASKS) == LIVE_TASK_NAMES
+
+
+@runtime_checkable
+class LeaderControl(Protocol):
+    """A task whose leader the user moves (docking target, board, leading hand)."""
+
+    def set_leader_pose(self, pose: npt.ArrayLike) -> None:
+        """Move the leader towards ``pose`` (7,) [x, y, z in m, qw, qx, qy, qz]."""
+
+
+@runtime_checkable
+class LeaderRelease(Protocol):
+    """A task whose dragged leader returns to its own motion when released."""
+
+    def release_leader(self) -> None:
+        """End dragging the leader."""
+
+
+@runtime_checkable
+class LeaderViaPoints(Protocol):
+    """A task whose leader plays a skill that takes online via-points."""
+
+    def add_via_point(self, point: PoseViaPoint) -> None:
+        """Add ``point`` to the leader's skill (re-planned from the current state)."""
