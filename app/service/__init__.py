@@ -24,7 +24,7 @@ from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills
 from app.sim.live_tasks import LiveTaskName
-from app.sim.tasks import Outcome
+from app.sim.success import Outcome
 from app.skills import ViaPointRecord, copy_model
 from app.store import Execution, Store
 from vmp.taskspace import TaskSpaceVMP

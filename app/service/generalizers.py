@@ -1,7 +1,7 @@
 """Generalizers: from task parameters to a skill's MP weights (thesis ch. 4), trained in the background.
 
 A stored generalizer belongs to one skill, names its task parameters and, optionally, a task
-(:mod:`app.sim.tasks`) whose success check replays a generalized motion. Its trained state is
+(:mod:`app.sim.success`) whose success check replays a generalized motion. Its trained state is
 the engine's :meth:`~vmp.generalize.base.Generalizer.save` directory (JSON config plus torch
 state dicts or ``.npz``, no pickle), zipped into the store, with the training pairs beside it.
 The models see the weights times ``weight_scale`` (the hit-ball task trains in [cm]).
@@ -24,7 +24,7 @@ from app.errors import ConflictError, NotFoundError
 from app.jobs import Job, Jobs
 from app.service.events import Events
 from app.service.skills import Skills, check_name
-from app.sim.tasks import TASKS, Outcome, task
+from app.sim.success import SUCCESS_CHECKS, Outcome, success_check
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
 from vmp._validate import finite_array
@@ -80,13 +80,13 @@ class Generalizers:
             kind: One of :data:`vmp.generalize.registry.KINDS`.
             parameter_names: Names of the task parameters (the query's entries).
             config: Keyword arguments of the model's constructor (e.g. ``n_components``).
-            task_name: A task of :data:`app.sim.tasks.TASKS` for replays, or None.
+            task_name: A check of :data:`app.sim.success.SUCCESS_CHECKS` for replays, or None.
             weight_scale: Factor from the skill's weights to the model's training units.
         """
         if kind not in KINDS:
             raise ConfigError(f"generalizer kind must be one of {sorted(KINDS)}, got {kind!r}")
-        if task_name is not None and task_name not in TASKS:
-            raise ConfigError(f"task must be one of {sorted(TASKS)} or null, got {task_name!r}")
+        if task_name is not None and task_name not in SUCCESS_CHECKS:
+            raise ConfigError(f"task must be one of {sorted(SUCCESS_CHECKS)} or null, got {task_name!r}")
         names = [str(n) for n in parameter_names]
         if not names or len(set(names)) != len(names):
             raise ConfigError(f"parameter_names must be unique and not empty, got {names}")
@@ -294,7 +294,7 @@ class Generalizers:
             candidates = model.most_probable(q)[None] / scale
         with self._lock:
             if task_name not in self._tasks:
-                self._tasks[task_name] = task(task_name)
+                self._tasks[task_name] = success_check(task_name)
             runner = self._tasks[task_name]
         outcomes = []
         for weights in candidates:

@@ -17,7 +17,7 @@ import numpy as np
 import viser
 
 from app.errors import ConflictError
-from app.sim.tasks import TASKS
+from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
 
 if TYPE_CHECKING:
@@ -174,7 +174,7 @@ class GeneralizeView:
             info = front.studio.generalizers.get(generalizer_id)
             summary = front.studio.replay(generalizer_id, q, n_samples=n_samples)
             outcome = front.studio.last_replay
-            task = TASKS.get(info["config"].get("task") or "")
+            task = SUCCESS_CHECKS.get(info["config"].get("task") or "")
             if outcome is not None:
                 front.play_frames(outcome.frames, None if task is None else task.scene)
             self.last_summary = summary

@@ -1,15 +1,16 @@
-"""Task success checks the studio can run for a generalized motion (one rollout each).
+"""Success checks of generalized motions: one rollout each, judged against the task parameter.
 
-A task turns MP weights and a task parameter into an outcome: success or failure, what was
-measured, and the rollout's frames so that a viewer can replay it. Tasks are named so that a
-stored generalizer can say which one it was trained for.
+A :class:`SuccessCheck` turns MP weights and a task parameter into an :class:`Outcome`: success
+or failure, what was measured, and the rollout's frames so that a viewer can replay it. Checks
+are registered by name in :data:`SUCCESS_CHECKS` so that a stored generalizer can say which one
+it was trained for. (The live chapter-5 tasks are another thing: :mod:`app.sim.live_tasks`.)
 """
 
 from __future__ import annotations
 
 import threading
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -34,7 +35,23 @@ class Outcome:
     frames: list[tuple[float, np.ndarray]] = field(default_factory=list, repr=False)
 
 
-class HitBallTask:
+class SuccessCheck(Protocol):
+    """What a generalizer's replay needs: a scene, the parameter names and one judged rollout.
+
+    Attributes:
+        name: Registry name. scene: Scene the rollout runs in.
+        parameter_names: Names of the task parameter's entries.
+    """
+
+    name: str
+    scene: str
+    parameter_names: tuple[str, ...]
+
+    def run(self, weights: npt.ArrayLike, target: npt.ArrayLike) -> Outcome:
+        """Roll out ``weights`` and judge the result against the task parameter ``target``."""
+
+
+class HitBallCheck:
     """Hit the ball so that it stops at the target (thesis fig. 4.8).
 
     Task parameter: the (x, y) in [m] where the ball should stop; success when it stops
@@ -43,7 +60,7 @@ class HitBallTask:
 
     name = "hit_ball"
     scene = "hit_ball"
-    parameter_names = ("stop_x", "stop_y")
+    parameter_names: tuple[str, ...] = ("stop_x", "stop_y")
 
     def __init__(self, radius: float = 0.10, setup: HitBallSetup | None = None) -> None:
         self.radius, self.setup = radius, setup or HitBallSetup()
@@ -73,11 +90,16 @@ class HitBallTask:
         return Outcome(distance <= self.radius, details, frames)
 
 
-TASKS = {"hit_ball": HitBallTask}
+#: Success checks by name.
+SUCCESS_CHECKS: dict[str, type[HitBallCheck]] = {"hit_ball": HitBallCheck}
 
 
-def task(name: str) -> HitBallTask:
-    """A new task object by name."""
-    if name not in TASKS:
-        raise NotFoundError(f"unknown task {name!r}; known tasks: {sorted(TASKS)}")
-    return TASKS[name]()
+def success_check(name: str) -> SuccessCheck:
+    """A new success check by name.
+
+    Raises:
+        NotFoundError: No check of that name.
+    """
+    if name not in SUCCESS_CHECKS:
+        raise NotFoundError(f"unknown success check {name!r}; known: {sorted(SUCCESS_CHECKS)}")
+    return SUCCESS_CHECKS[name]()
