@@ -10,7 +10,7 @@ canonical system, each with its own width.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -78,6 +78,18 @@ class DmpBasis(Basis):
         }
 
 
+class Kernels(Protocol):
+    """Unnormalised kernels psi_k over some input: a :class:`~vmp.basis.Basis` of the phase, or
+    kernels over a surface (:class:`vmp.control.coupling.SurfaceKernels`)."""
+
+    @property
+    def n_kernels(self) -> int:
+        """Number of kernels N."""
+
+    def __call__(self, x: np.ndarray, /) -> np.ndarray:
+        """(m, N) activations of m inputs: (m,) phases or (m, d) points."""
+
+
 class IncrementalLWR:
     """Locally weighted regression of f(x) with one constant per kernel (eq. 2.17-2.22).
 
@@ -87,13 +99,13 @@ class IncrementalLWR:
 
     Args:
         basis: Kernels psi_k (unnormalised; any :class:`Basis`, e.g. on an angle for a periodic
-            motion).
+            motion, or any :class:`Kernels` over d-dimensional inputs).
         n_dims: Number of output dimensions.
         prior: Initial kernel mass 1 / P_0 >= 0. 0 gives exactly eq. 2.18; the thesis starts
             from P_0 = 1 (prior 1), which shrinks w_k by S_k / (1 + S_k) towards 0.
     """
 
-    def __init__(self, basis: Basis, n_dims: int = 1, prior: float = 0.0) -> None:
+    def __init__(self, basis: Basis | Kernels, n_dims: int = 1, prior: float = 0.0) -> None:
         if not isinstance(n_dims, (int, np.integer)) or n_dims < 1:
             raise ConfigError(f"n_dims must be an integer >= 1, got {n_dims!r}")
         self.basis = basis
@@ -115,19 +127,18 @@ class IncrementalLWR:
         """Add samples (x_j, f_j).
 
         Args:
-            x: Phase (scalar) or (m,) phases.
-            f: (n_dims,) target for one phase, or (m, n_dims) targets.
+            x: Phase (scalar) or (m,) phases; for kernels over d-dimensional inputs, (m, d).
+            f: (n_dims,) target for one input, or (m, n_dims) targets.
         """
         x = np.atleast_1d(finite_array("x", x))
+        if x.ndim > 2:
+            raise ShapeError(f"x must be a scalar, (m,) phases or (m, d) points, got shape {x.shape}")
+        m = x.shape[0]
         f = finite_array("f", f)
-        if x.ndim != 1:
-            raise ShapeError(f"x must be a scalar or a 1-D array, got shape {x.shape}")
-        if f.ndim <= 1 and (x.size == 1 or self.n_dims == 1) and f.size == x.size * self.n_dims:
-            f = f.reshape(x.size, self.n_dims)
-        if f.shape != (x.size, self.n_dims):
-            raise ShapeError(
-                f"f must have shape ({x.size}, {self.n_dims}) for {x.size} phases, got {f.shape}"
-            )
+        if f.ndim <= 1 and (m == 1 or self.n_dims == 1) and f.size == m * self.n_dims:
+            f = f.reshape(m, self.n_dims)
+        if f.shape != (m, self.n_dims):
+            raise ShapeError(f"f must have shape ({m}, {self.n_dims}) for {m} inputs, got {f.shape}")
         psi = self.basis(x)  # (m, N)
         self._mass = self._mass + psi.sum(axis=0)
         step = psi.T @ f - psi.sum(axis=0)[:, None] * self._weights  # (N, n_dims)
@@ -135,7 +146,8 @@ class IncrementalLWR:
         self._weights[has_data] += step[has_data] / self._mass[has_data, None]
 
     def predict(self, x: npt.ArrayLike) -> np.ndarray:
-        """(m, n_dims) normalised kernel regression f(x) = sum psi_k w_k / sum psi_k (eq. 2.14)."""
+        """(m, n_dims) normalised kernel regression f(x) = sum psi_k w_k / sum psi_k (eq. 2.14);
+        0 where every kernel has underflowed."""
         psi = self.basis(np.atleast_1d(finite_array("x", x)))  # (m, N)
         total = psi.sum(axis=1, keepdims=True)
         return np.divide(

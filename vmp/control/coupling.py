@@ -9,8 +9,8 @@ regression (eq. 5.8)
 
 with the s_i on a regular 2-D grid and, as printed in eq. 5.9, the exponential of the Euclidean
 distance (not of its square). Each w_i is learned incrementally during the wiping by the
-locally weighted regression of eq. 2.19-2.22, the same rule as :class:`vmp.lwr.IncrementalLWR`
-(which only takes a 1-D phase, so the 2-D kernels live here).
+locally weighted regression of eq. 2.19-2.22: a :class:`vmp.lwr.IncrementalLWR` over the 2-D
+:class:`SurfaceKernels` defined here.
 
 The training target at s is the normal offset that was executed there, c(s) + u, with u the
 force controller's offset on top of the coupled trajectory (as Gams et al. 2010 re-learn the
@@ -27,6 +27,30 @@ import numpy.typing as npt
 
 from vmp._validate import count, finite_array, positive
 from vmp.exceptions import ConfigError, ShapeError
+from vmp.lwr import IncrementalLWR
+
+
+class SurfaceKernels:
+    """Exponential-distance kernels psi_i(s) = exp(-h ||s - s_i||_2) (eq. 5.9) over 2-D points.
+
+    Args:
+        centres: (N, 2) kernel centres s_i [m].
+        h: Normalisation factor [1/m], > 0.
+    """
+
+    def __init__(self, centres: np.ndarray, h: float) -> None:
+        self.centres, self.h = np.asarray(centres, dtype=float), positive("h", h)
+
+    @property
+    def n_kernels(self) -> int:
+        """Number of kernels N."""
+        return int(self.centres.shape[0])
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        """(m, N) activations of (2,) or (m, 2) points s [m]."""
+        points = _points(s)
+        distance = np.linalg.norm(points[:, None, :] - self.centres[None, :, :], axis=2)  # (m, N)
+        return np.exp(-self.h * distance)
 
 
 class ForceCoupling:
@@ -67,9 +91,8 @@ class ForceCoupling:
         self.centres = np.stack(np.meshgrid(grid_x, grid_y, indexing="ij"), axis=-1).reshape(-1, 2)
         spacing = max(grid_x[1] - grid_x[0], grid_y[1] - grid_y[0])
         self.h = 2.0 / spacing if h is None else positive("h", h)
-        n_kernels = self.centres.shape[0]
-        self._mass = np.full(n_kernels, positive("prior", prior, allow_zero=True))
-        self._weights = np.zeros(n_kernels)
+        self._kernels = SurfaceKernels(self.centres, self.h)
+        self._lwr = IncrementalLWR(self._kernels, n_dims=1, prior=prior)
 
     @property
     def n_kernels(self) -> int:
@@ -79,18 +102,16 @@ class ForceCoupling:
     @property
     def weights(self) -> np.ndarray:
         """(N,) copy of the kernel weights w_i [m]."""
-        return self._weights.copy()
+        return self._lwr.weights[:, 0]
 
     @property
     def kernel_mass(self) -> np.ndarray:
         """(N,) accumulated activations 1 / P_i = prior + sum_t psi_i(s_t) (eq. 2.20)."""
-        return self._mass.copy()
+        return self._lwr.kernel_mass
 
     def kernels(self, s: npt.ArrayLike) -> np.ndarray:
         """(m, N) activations psi_i(s) = exp(-h ||s - s_i||_2) (eq. 5.9) of (2,) or (m, 2) s [m]."""
-        points = _points(s)
-        distance = np.linalg.norm(points[:, None, :] - self.centres[None, :, :], axis=2)
-        return np.exp(-self.h * distance)
+        return self._kernels(np.asarray(s, dtype=float))
 
     def __call__(self, s: npt.ArrayLike) -> np.ndarray:
         """Offsets c(s) along the surface normal [m] (eq. 5.8).
@@ -101,9 +122,7 @@ class ForceCoupling:
         Returns:
             (m,) offsets; 0 where every kernel has underflowed (far outside the grid).
         """
-        psi = self.kernels(s)
-        total = psi.sum(axis=1)
-        return np.divide(psi @ self._weights, total, out=np.zeros(psi.shape[0]), where=total > 0)
+        return self._lwr.predict(_points(s))[:, 0]
 
     def update(self, s: npt.ArrayLike, controller_offset: npt.ArrayLike) -> None:
         """Learn from the force controller's offsets u at surface positions s (eq. 2.19-2.22).
@@ -118,19 +137,14 @@ class ForceCoupling:
             s: (2,) or (m, 2) surface positions [m].
             controller_offset: Scalar or (m,) offsets u [m] the force controller added at s.
         """
-        psi = self.kernels(s)  # (m, N)
+        points = _points(s)
         u = np.atleast_1d(finite_array("controller_offset", controller_offset))
-        if u.shape != (psi.shape[0],):
+        if u.shape != (points.shape[0],):
             raise ShapeError(
-                f"controller_offset must be a scalar or shape ({psi.shape[0]},) for "
-                f"{psi.shape[0]} positions, got {u.shape}"
+                f"controller_offset must be a scalar or shape ({points.shape[0]},) for "
+                f"{points.shape[0]} positions, got {u.shape}"
             )
-        target = self(s) + u  # (m,)
-        activation = psi.sum(axis=0)  # (N,)
-        self._mass = self._mass + activation
-        has_data = self._mass > 0
-        step = psi.T @ target - activation * self._weights
-        self._weights[has_data] += step[has_data] / self._mass[has_data]
+        self._lwr.update(points, self(points) + u)  # the executed offset c(s) + u is the target
 
 
 def _point(name: str, value: npt.ArrayLike) -> np.ndarray:

@@ -7,6 +7,8 @@ import pytest
 
 from vmp import ConfigError, NonFiniteError, ShapeError
 from vmp.control import ForceCoupling
+from vmp.control.coupling import SurfaceKernels
+from vmp.lwr import IncrementalLWR
 
 K_ENV = 2000.0  # environment stiffness [N/m]
 F_TARGET = 10.0  # desired normal force [N]
@@ -135,3 +137,17 @@ def test_bad_inputs_raise_shape_errors_naming_the_shape() -> None:
         coupling.update(np.zeros((4, 2)), np.zeros(3))
     with pytest.raises(NonFiniteError):
         coupling.update(np.zeros(2), np.inf)
+
+
+def test_incremental_lwr_over_surface_kernels_gives_the_batch_solution_eq_2_18() -> None:
+    centres = np.stack(np.meshgrid(np.linspace(-0.1, 0.1, 4), np.linspace(-0.1, 0.1, 4)), -1).reshape(-1, 2)
+    kernels = SurfaceKernels(centres, h=20.0)
+    lwr = IncrementalLWR(kernels, n_dims=1)
+    rng = np.random.default_rng(3)
+    points, targets = rng.uniform(-0.12, 0.12, (40, 2)), rng.normal(0.0, 0.01, 40)
+    for chunk in np.array_split(np.arange(40), 7):  # uneven batches, one sample at a time in some
+        lwr.update(points[chunk], targets[chunk])
+    psi = np.exp(-20.0 * np.linalg.norm(points[:, None] - centres[None], axis=2))  # (40, 16), eq. 5.9
+    np.testing.assert_allclose(lwr.weights[:, 0], psi.T @ targets / psi.sum(axis=0), rtol=1e-12)
+    with pytest.raises(ShapeError, match=r"\(m, d\) points, got shape \(2, 2, 2\)"):
+        lwr.update(np.zeros((2, 2, 2)), [0.0, 0.0])
