@@ -31,13 +31,13 @@ from rich.console import Console
 from rich.table import Table
 
 from app.service.simulation import Simulation
-from app.sim import compliant_task
 from app.sim.controller import Target, TaskSpaceController, site_pose
 from app.sim.loop import SimulationLoop, Snapshot
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from app.sim.runner import SkillRunner
 from app.sim.scene import Scene
 from app.sim.skill_table import SkillTable
+from app.sim.wiping import live
 from vmp import quaternion as quat
 from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
@@ -167,7 +167,7 @@ def task_start_seconds(wait: bool = True) -> tuple[float, float]:
     """Seconds to start the compliant-wiping task with no force model trained in this process
     (what ``POST /api/sim/task/start`` waits for), and seconds until the model is attached
     (NaN without ``wait``)."""
-    compliant_task._trainings.clear()
+    live._trainings.clear()
     sim = Simulation(SCENE, realtime=True)
     try:
         start = time.perf_counter()

@@ -1,14 +1,14 @@
 """Compliant wiping with force predictive models (thesis sec. 5.2.3, fig. 5.13-5.14) in MuJoCo.
 
-The humanoid wipes the inclined board (45 degrees, :mod:`app.sim.wiping_task`) with the sponge
+The humanoid wipes the inclined board (45 degrees, :mod:`app.sim.wiping.board`) with the sponge
 in its right hand: a learned periodic stroke (7 x 4.9 cm ellipse, 2 s) at F_d = 8 N under the
-adaptive force controller of :mod:`app.sim.force_control`. The steps follow the thesis:
+adaptive force controller of :mod:`app.sim.wiping.compliant`. The steps follow the thesis:
 
 1. **Normal wiping, stiff** (no predictive model yet). The velocity and force profiles of the
    wiping from 0.3 s on (after the first touchdown; the settling of the contact is included)
    train the first force predictive model (Bi-GRU MDN, L = 16 samples at 100 Hz); its scores
    on the last, held-out seconds calibrate the abnormal-score detector
-   (:func:`app.sim.force_control.detector_from_normal`: horizon 1 s, up to 0.5 s of abnormal
+   (:func:`app.sim.wiping.force_model.detector_from_normal`: horizon 1 s, up to 0.5 s of abnormal
    windows per horizon tolerated).
 2. **One model + a push.** A person grabs the forearm, drags it 20 cm along the board and 10 cm
    into it over 0.8 s, holds it there until 2 s and lets go (a spring-damper grip of at most
@@ -66,17 +66,19 @@ import numpy as np
 import torch
 
 from app.experiments.report import Report, progress
-from app.sim.force_control import (
+from app.sim.scene import Scene
+from app.sim.wiping import (
+    BOARD_POSE,
     CompliantWiping,
     Push,
     StepRecord,
     WipingLog,
+    WipingPattern,
     detector_from_normal,
     fit_force_model,
+    pose_rotation,
     predicted_normal_force,
 )
-from app.sim.scene import Scene
-from app.sim.wiping_task import BOARD_POSE, WipingPattern, pose_rotation
 from vmp.control import AbnormalScore
 from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture
 

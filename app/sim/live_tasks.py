@@ -17,10 +17,10 @@ from typing import Literal, Protocol, get_args, runtime_checkable
 
 import numpy.typing as npt
 
-from app.sim.compliant_task import CompliantWipingTask
-from app.sim.leader_follower import BimanualTask, DockingTask, WipingTask
+from app.sim.leader_follower import BimanualTask, DockingTask
 from app.sim.loop import Controller
 from app.sim.scene import Scene
+from app.sim.wiping import BoardWipingTask, CompliantWipingTask
 from vmp.taskspace import PoseViaPoint
 
 #: Names of the live tasks.
@@ -47,7 +47,7 @@ class LiveTask:
 LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
     {
         "docking": LiveTask("reach", DockingTask, "dock the hand onto a target you drag (fig. 5.1)"),
-        "board-wiping": LiveTask("wiping", WipingTask, "wipe a board you move and tilt (fig. 5.4)"),
+        "board-wiping": LiveTask("wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)"),
         "bimanual": LiveTask("bimanual", BimanualTask, "carry a board with both hands (fig. 5.9)"),
         "compliant-wiping": LiveTask(
             "wiping", CompliantWipingTask, "adaptive force control yielding to a push (sec. 5.2)"

@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from app.service.simulation import Simulation
-from app.sim import compliant_task
-from app.sim.compliant_task import CompliantWipingTask
 from app.sim.live_tasks import LIVE_TASKS
 from app.sim.loop import SimulationLoop
 from app.sim.scene import Scene
+from app.sim.wiping import live as compliant_task
+from app.sim.wiping.live import CompliantWipingTask
 from tests.support.waiting import wait_for
 
 
@@ -38,7 +38,8 @@ def test_start_answers_before_the_model_is_trained(sim, monkeypatch):
     sim.start_task("compliant-wiping")
     assert time.perf_counter() - began < 1.0  # training takes seconds; it runs in the background
     first = readout(sim)
-    assert first["model_ready"] == 0.0 and first["threshold"] == 0.0 and sim.state().state == "wiping"
+    assert first["model_ready"] == 0.0 and first["threshold"] == 0.0
+    wait_for(lambda: sim.state().state == "wiping")  # after the stiff approach, on the fallback
     ready = wait_for(lambda: (r := readout(sim))["model_ready"] == 1.0 and r, timeout=120)
     assert ready["threshold"] < 0.0  # a calibrated log-probability threshold
     sim.stop_task()
@@ -80,7 +81,8 @@ def test_compliant_wiping_task_presses_then_yields_to_a_push(sim):
     sim.stop_task()
 
 
-def test_the_board_is_the_leader_and_the_log_is_bounded():
+def test_the_board_is_the_leader_and_the_log_is_bounded(monkeypatch):
+    monkeypatch.setattr(compliant_task, "LOG_LIMIT", 50)  # a short run fills the log twice
     task = CompliantWipingTask(Scene.load("wiping"))
     loop = SimulationLoop(task, realtime=False)
     loop.run_for(0.05)
@@ -93,5 +95,5 @@ def test_the_board_is_the_leader_and_the_log_is_bounded():
     assert np.allclose(status.leader_pose, moved)
     json.dumps(dict(status.readout), allow_nan=False)
     assert set(status.readout) >= {"stiffness", "abnormal_score", "score", "normal_force", "target_force"}
-    loop.run_for(2 * compliant_task.LOG_LIMIT * task.control_dt)
-    assert len(task.wiping.log) <= 2 * task.log_limit
+    loop.run_for(compliant_task.APPROACH + 2.2 * 50 * task.control_dt)
+    assert 50 <= len(task.wiping.log) <= 100  # trimmed

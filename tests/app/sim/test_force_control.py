@@ -18,16 +18,18 @@ import numpy as np
 import pytest
 import torch
 
-from app.sim.force_control import (
+from app.sim.scene import Scene
+from app.sim.wiping import (
+    BOARD_POSE,
     CompliantWiping,
     ForceControlGains,
     Push,
+    WipingPattern,
     detector_from_normal,
     fit_force_model,
     joint_gains,
+    pose_rotation,
 )
-from app.sim.scene import Scene
-from app.sim.wiping_task import BOARD_POSE, WipingPattern, pose_rotation
 from vmp import quaternion as quat
 from vmp.control import Mode, StiffnessSchedule
 

@@ -19,9 +19,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from app.sim.force_control import CompliantWiping, WipingLog
 from app.sim.scene import Scene
-from app.sim.wiping_task import BOARD_GEOM, WipingPattern
+from app.sim.wiping import CompliantWiping, WipingLog
+from app.sim.wiping.board import BOARD_GEOM
+from app.sim.wiping.pattern import WipingPattern
 from vmp import quaternion as quat
 from vmp.control import ForceCoupling
 

@@ -38,13 +38,12 @@ from app.sim.leader_follower import (
     LeaderFollowerState,
     LeaderFollowerTask,
     PoseSmoother,
-    WipingTask,
     check_pose,
     docking_demo,
-    wiping_pattern,
 )
 from app.sim.loop import SimulationLoop
 from app.sim.scene import Scene, SceneError
+from app.sim.wiping import BoardWipingTask, wiping_pattern
 from vmp import quaternion as quat
 from vmp.ccmp import to_leader_frame
 from vmp.exceptions import (
@@ -114,7 +113,9 @@ def test_docking_retargets_when_the_target_moves_mid_approach(docking: DockingTa
 
 
 # --------------------------------------------------------------------------- wiping
-def wipe(task: WipingTask, seconds: float, motion: tuple[list[float], list[float]] | None = None) -> dict:
+def wipe(
+    task: BoardWipingTask, seconds: float, motion: tuple[list[float], list[float]] | None = None
+) -> dict:
     """Run ``task``; with ``motion`` = (shift [m], rotvec [rad]) the board moves there over 4 s
     from t = 3 s (cosine profile). Returns the figures from 1 s after wiping starts."""
     home = task.board_pose()
@@ -139,7 +140,7 @@ def wipe(task: WipingTask, seconds: float, motion: tuple[list[float], list[float
 
 
 def test_wiping_follows_the_pattern_on_a_still_board() -> None:
-    task = WipingTask(Scene.load("wiping"))
+    task = BoardWipingTask(Scene.load("wiping"))
     result = wipe(task, 7.0)
     pattern_span = np.ptp(task.pattern_local(np.linspace(0, 2 * np.pi, 200))[:, 0])
     assert result["rms"] < 0.01  # measured 5.1 mm RMS in board coordinates
@@ -148,7 +149,7 @@ def test_wiping_follows_the_pattern_on_a_still_board() -> None:
 
 
 def test_wiping_pattern_moves_and_tilts_with_the_board() -> None:
-    task = WipingTask(Scene.load("wiping"))
+    task = BoardWipingTask(Scene.load("wiping"))
     tilt = np.deg2rad(15.0)
     result = wipe(task, 9.0, ([0.0, -0.06, 0.08], [tilt, 0.0, 0.0]))  # 10 cm and 15 degrees
     state = result["state"]
@@ -265,19 +266,19 @@ def test_bad_task_configuration_raises_vmp_errors() -> None:
     with pytest.raises(SceneError, match="unknown arm 'middle'"):
         DockingTask(reach, arm="middle")
     with pytest.raises(SceneError, match="no mocap body 'wiping_board'"):
-        WipingTask(reach)
+        BoardWipingTask(reach)
     with pytest.raises(QuaternionError, match="unit quaternion"):
         DockingTask(reach, target=[0.5, -0.3, 0.85, 2.0, 0.0, 0.0, 0.0])
     with pytest.raises(ConfigError, match="different arms"):
         BimanualTask(Scene.load("bimanual"), leader_arm="right")
     wiping = Scene.load("wiping")
     with pytest.raises(ConfigError, match="2-D PeriodicVMP"):
-        WipingTask(wiping, pattern="circle")  # type: ignore[arg-type]
+        BoardWipingTask(wiping, pattern="circle")  # type: ignore[arg-type]
     with pytest.raises(ShapeError, match=r"pattern center must have shape \(2,\)"):
-        WipingTask(wiping, center=[0.0, 0.0, 0.0])
+        BoardWipingTask(wiping, center=[0.0, 0.0, 0.0])
     with pytest.raises(ConfigError, match="press must be finite and >= 0"):
-        WipingTask(wiping, press=-0.01)
-    task = WipingTask(wiping, pattern=wiping_pattern(1, amplitude=0.03))
+        BoardWipingTask(wiping, press=-0.01)
+    task = BoardWipingTask(wiping, pattern=wiping_pattern(1, amplitude=0.03))
     with pytest.raises(QuaternionError, match="board pose orientation must be a unit quaternion"):
         task.set_board_pose([0.7, -0.1, 0.85, 0.5, 0.0, 0.0, 0.0])
     with pytest.raises(ConfigError, match="seconds must be"):

@@ -1,6 +1,6 @@
 """Adaptive force control of the wiping hand (thesis sec. 5.2.1-5.2.2, fig. 5.11-5.14) in MuJoCo.
 
-The right hand holds the sponge on the wiping board (:mod:`app.sim.wiping_task`) and wipes a
+The right hand holds the sponge on the wiping board (:mod:`app.sim.wiping.board`) and wipes a
 periodic VMP stroke learned in the board's frame. Every control step (10 ms, 100 Hz) of
 :meth:`CompliantWiping.step`:
 
@@ -90,7 +90,6 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -98,285 +97,18 @@ import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
 from app.sim.scene import Scene
-from app.sim.wiping_task import (
-    BOARD_POSE,
-    TOOL_IN_BOARD,
-    WipingPattern,
-    WipingTask,
-    pose_rotation,
-)
+from app.sim.wiping.board import BOARD_POSE, TOOL_IN_BOARD, WipingBoard, pose_rotation
+from app.sim.wiping.force_model import Predictor
+from app.sim.wiping.gains import ForceControlGains, joint_gains, set_joint_gains
+from app.sim.wiping.pattern import WipingPattern
+from app.sim.wiping.pid import AlignmentPID, NormalForcePID
+from app.sim.wiping.push import Push
+from app.sim.wiping.records import SensorNoise, StepRecord, WipingLog
 from vmp import quaternion as quat
 from vmp.control import AbnormalScore, ForceCoupling, Mode, StiffnessSchedule
-from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture, sliding_windows
+from vmp.control.predictive import PredictiveMixture
 from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError
-
-Predictor = ForcePredictiveModel | PredictiveMixture
-#: The logged signal names the predictive models learn from: input and output.
-INPUT, OUTPUT = "velocity", "force"
-
-
-@dataclass(frozen=True)
-class ForceControlGains:
-    """Maxima of the PID gains (the normal mode's), ramps and bounds of the controller.
-
-    The force PID's K_d and the alignment PID's K_d default to 0: measured, K_d = 2e-4 m/N on
-    the noisy contact force already destabilises the contact (the PI loop is stable and the
-    derivative adds nothing at this bandwidth). They are kept so the PID of the thesis is complete.
-
-    Attributes:
-        force_kp: Force PID K_p: velocity along the inward normal per newton of error [m/(N s)].
-        force_ki: Force PID K_i [m/(N s^2)].
-        force_kd: Force PID K_d [m/N].
-        align_kp: Alignment PID K_p: angular velocity per radian of tool tilt [1/s].
-        align_ki: Alignment PID K_i [1/s^2].
-        align_kd: Alignment PID K_d [-].
-        rise_time: Time [s] from zero to full stiffness in normal mode (beta_p = K_p,max / rise_time).
-        fall_time: Time [s] from full to zero stiffness in adaptive mode (alpha_p = K_p,max / fall_time).
-        max_offset: Bound [m] of the commanded depth below the surface (either sign).
-        max_force_velocity: Bound [m/s] of the force PID's v_f (the approach speed).
-        max_correction: Bound [rad] of the alignment PID's orientation correction.
-        max_position_error: Saturation [m] of the position error the impedance acts on.
-        max_angle_error: Saturation [rad] of the orientation error the impedance acts on.
-        hover: Height [m] of the sponge above the surface while re-engaging after compliance.
-        engage_distance: In-plane tracking error [m] below which the force loop re-engages.
-        engage_tilt: Tool tilt [rad] below which the force loop re-engages.
-    """
-
-    force_kp: float = 0.008
-    force_ki: float = 0.005
-    force_kd: float = 0.0
-    align_kp: float = 5.0
-    align_ki: float = 5.0
-    align_kd: float = 0.0
-    rise_time: float = 0.5
-    fall_time: float = 0.2
-    max_offset: float = 0.02
-    max_force_velocity: float = 0.02
-    max_correction: float = 0.3
-    max_position_error: float = 0.03
-    max_angle_error: float = 0.3
-    hover: float = 0.01
-    engage_distance: float = 0.015
-    engage_tilt: float = 0.05
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    """White noise on the measured force and velocity (what a real F/T sensor and encoders give).
-
-    Attributes:
-        force: Standard deviation per axis of the force [N].
-        velocity: Standard deviation per axis of the hand velocity [m/s].
-    """
-
-    force: float = 0.1
-    velocity: float = 0.002
-
-
-@dataclass(frozen=True)
-class Push:
-    """A scripted external force on an arm body through ``data.xfrc_applied`` (a person's push).
-
-    The person's hand grabs the body's centre of mass at ``start`` and moves from there by
-    ``displacement`` along a minimum-jerk path over the first ``ramp`` of ``duration``, then
-    holds; it pulls the body like a spring-damper (``stiffness``, ``damping``), at most
-    ``max_force``, and lets go at ``start + duration``. With ``constant`` given, the force is that
-    constant vector over the window instead.
-
-    Attributes:
-        start: Time the push begins [s] (controller time).
-        duration: Length of the push [s].
-        displacement: (3,) world displacement [m] of the person's hand over the push.
-        stiffness: Spring of the grip [N/m].
-        damping: Damping of the grip [N s/m].
-        max_force: Largest force magnitude [N].
-        ramp: Fraction of ``duration`` the hand takes to reach the displacement.
-        body: Body pushed.
-        constant: (3,) constant world force [N] instead of the grip, or None.
-    """
-
-    start: float
-    duration: float
-    displacement: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    stiffness: float = 400.0
-    damping: float = 30.0
-    max_force: float = 60.0
-    ramp: float = 0.4
-    body: str = "right_forearm"
-    constant: tuple[float, float, float] | None = None
-
-    @property
-    def end(self) -> float:
-        """Time the push ends [s]."""
-        return self.start + self.duration
-
-    def active(self, t: float) -> bool:
-        """Whether the push acts at time t [s]."""
-        return self.start <= t < self.end
-
-
-@dataclass
-class StepRecord:
-    """What one control step measured and commanded; ``time`` is the step's start.
-
-    Attributes:
-        time: Controller time [s] since the wiping started.
-        mode: "normal" or "adaptive" (the schedule's mode at this step).
-        stiffness: Stiffness factor K_p / K_p,max in [0, 1].
-        kp: The schedule's K_p at this step (the force PID's) [m/(N s)].
-        score: Log-probability of the last force window (nan before L steps or without a model).
-        abnormal_score: The detector's A after this step (nan without a detector).
-        normal_force: Measured normal force [N] (pressing > 0).
-        target_force: F_d [N].
-        force: (3,) measured force of the board on the sponge, board frame [N].
-        velocity: (3,) measured hand velocity, board frame [m/s].
-        hand: (3,) hand-site position, board frame [m].
-        desired: (2,) the stroke's board (x, y) [m].
-        tracking_error: In-plane distance [m] between hand and stroke, board coordinates.
-        offset: Commanded depth of the sponge face below the surface [m].
-        tilt: Angle [rad] between the tool axis and the board's inward normal.
-        push: (3,) external force on the arm, world frame [N].
-        coupling: The force coupling's part c(s) [m] of ``offset`` (0 without a coupling).
-    """
-
-    time: float
-    mode: str
-    stiffness: float
-    kp: float
-    score: float
-    abnormal_score: float
-    normal_force: float
-    target_force: float
-    force: np.ndarray
-    velocity: np.ndarray
-    hand: np.ndarray
-    desired: np.ndarray
-    tracking_error: float
-    offset: float
-    tilt: float
-    push: np.ndarray
-    coupling: float = 0.0
-
-
-@dataclass
-class WipingLog:
-    """The records of a run; :meth:`array` stacks one field over the steps."""
-
-    records: list[StepRecord] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return len(self.records)
-
-    def array(self, name: str) -> np.ndarray:
-        """Field ``name`` over the steps: (n,) for scalars, (n, 3) for vectors; "mode" gives strings."""
-        if name == "mode":
-            return np.array([r.mode for r in self.records])
-        return np.array([getattr(r, name) for r in self.records], dtype=float)
-
-    def between(self, start: float, end: float) -> WipingLog:
-        """The records with start <= time < end [s]."""
-        return WipingLog([r for r in self.records if start <= r.time < end])
-
-    def windows(self, length: int) -> tuple[np.ndarray, np.ndarray]:
-        """(m, L, 3) velocity and (m, L, 3) force sliding windows, the predictive models' data."""
-        return sliding_windows(self.array(INPUT), length), sliding_windows(self.array(OUTPUT), length)
-
-
-def joint_gains(model: mujoco.MjModel, actuators: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
-    """(kp, kd) of position actuators (gainprm[0] = kp, biasprm = [0, -kp, -kd])."""
-    ids = np.asarray(actuators, dtype=int)
-    return model.actuator_gainprm[ids, 0].copy(), -model.actuator_biasprm[ids, 2].copy()
-
-
-def set_joint_gains(
-    model: mujoco.MjModel, actuators: npt.ArrayLike, kp: npt.ArrayLike, kd: npt.ArrayLike
-) -> None:
-    """Set position-actuator gains: force = kp (ctrl - q) - kd qdot; kp = kd = 0 gives no force."""
-    ids = np.asarray(actuators, dtype=int)
-    stiffness, damping = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
-    model.actuator_gainprm[ids, 0] = stiffness
-    model.actuator_biasprm[ids, 1] = -stiffness
-    model.actuator_biasprm[ids, 2] = -damping
-
-
-def fit_force_model(
-    log: WipingLog,
-    window: int = 16,
-    seed: int = 0,
-    *,
-    hidden: int = 16,
-    n_components: int = 2,
-    n_steps: int = 300,
-    batch_size: int | None = 128,
-) -> ForcePredictiveModel:
-    """A force predictive model (Bi-GRU MDN, eq. 5.12) trained on a run's velocity -> force windows.
-
-    Args:
-        log: The run (normal wiping, or a failed recovery).
-        window: L [samples].
-        seed: Seed of the network's initial weights and batches.
-        hidden, n_components, n_steps, batch_size: As in
-            :class:`~vmp.control.predictive.ForcePredictiveModel`.
-    """
-    model = ForcePredictiveModel(
-        window,
-        3,
-        3,
-        hidden=hidden,
-        n_components=n_components,
-        n_steps=n_steps,
-        batch_size=batch_size,
-        seed=seed,
-    )
-    return model.fit(*log.windows(window))
-
-
-def detector_from_normal(
-    scores: npt.ArrayLike, dt: float, horizon: float = 1.0, tolerance: float = 0.5, percentile: float = 1.0
-) -> AbnormalScore:
-    """An abnormal-score detector calibrated on the scores of normal wiping (held-out windows).
-
-    Rule (ours; the thesis gives no numbers): each score is clipped from below at the
-    ``percentile``-th percentile of the normal scores (the floor), so every window below it
-    counts as equally abnormal, (mean - floor) dt per step. The threshold lies below the lowest
-    normal A over the horizon by ``tolerance`` (mean - floor): abnormal windows adding up to less
-    than about ``tolerance`` seconds within a horizon do not alarm, more do (the thesis: the
-    integral "avoids the reaction to short disturbances or noisy force sensor measurement").
-
-    Args:
-        scores: (n,) scores of normal wiping at the control step ``dt``; n dt >= horizon.
-        dt: Control step [s].
-        horizon: Integration horizon T [s].
-        tolerance: Tolerated abnormal time per horizon [s], in (0, horizon).
-        percentile: Percentile of the normal scores taken as the floor, in (0, 50).
-    """
-    values = np.asarray(scores, dtype=float)
-    if not 0.0 < tolerance < horizon:
-        raise ConfigError(f"tolerance must lie in (0, horizon={horizon}), got {tolerance!r}")
-    if not 0.0 < percentile < 50.0:
-        raise ConfigError(f"percentile must lie in (0, 50), got {percentile!r}")
-    floor = float(np.percentile(values, percentile))
-    normal = AbnormalScore.from_normal(values, dt, horizon, 0.0, floor)
-    return AbnormalScore(normal.threshold - tolerance * (float(values.mean()) - floor), horizon, floor)
-
-
-def predicted_normal_force(model: ForcePredictiveModel, log: WipingLog) -> tuple[np.ndarray, np.ndarray]:
-    """(n,) mean and (n,) std [N] of the normal force the model predicts at each step of ``log``.
-
-    For step i >= L - 1 the prediction is the last sample of the window ending at i (the
-    model's K components moment-matched); the first L - 1 steps are nan.
-    """
-    velocities, _ = log.windows(model.window)
-    mixture = model.predict(velocities)
-    m, k = mixture.means.shape[:2]
-    means = mixture.means.reshape(m, k, model.window, 3)[:, :, -1, 2]
-    variances = mixture.variances.reshape(m, k, model.window, 3)[:, :, -1, 2]
-    weights = mixture.weights
-    mean = np.sum(weights * means, axis=1)
-    variance = np.sum(weights * (variances + means**2), axis=1) - mean**2
-    pad = np.full(model.window - 1, np.nan)
-    return np.concatenate([pad, mean]), np.concatenate([pad, np.sqrt(np.clip(variance, 0.0, None))])
 
 
 class CompliantWiping:
@@ -464,11 +196,11 @@ class CompliantWiping:
         model = scene.model
         self.substeps = max(1, round(control_dt / model.opt.timestep))
         self.dt = self.substeps * model.opt.timestep
-        self.task = WipingTask(scene, arm)
+        self.board = WipingBoard(scene, arm)
         if board_pose is not None:
-            self.task.set_board_pose(board_pose)
-        model.body_gravcomp[self.task.tool_body] = 1.0  # the sponge is a payload of the gravity model
-        model.eq_solref[self.task.grasp] = (0.004, 1.0)  # a rigid grasp (see the module docstring)
+            self.board.set_board_pose(board_pose)
+        model.body_gravcomp[self.board.tool_body] = 1.0  # the sponge is a payload of the gravity model
+        model.eq_solref[self.board.grasp] = (0.004, 1.0)  # a rigid grasp (see the module docstring)
         mujoco.mj_forward(model, scene.data)
         indices = scene.arm(arm)
         self.actuators, self._dofs = indices.actuators, indices.qvel
@@ -489,12 +221,9 @@ class CompliantWiping:
         self._velocities: deque[np.ndarray] = deque(maxlen=self.window)
         self._forces: deque[np.ndarray] = deque(maxlen=self.window)
         self.time, self._steps = 0.0, 0
-        self.offset = 0.0
+        self.force_pid, self.alignment = NormalForcePID(self.gains), AlignmentPID(self.gains)
         self._previous_coupling: float | None = None
         self.engaged = True
-        self.correction = np.zeros(3)
-        self._force_integral, self._force_error = 0.0, math.nan
-        self._tilt_integral, self._tilt_error = np.zeros(3), np.full(3, np.nan)
         self._force = np.zeros(3)
         self._previous_hand: np.ndarray | None = None
         self._previous_board: np.ndarray | None = None
@@ -525,22 +254,27 @@ class CompliantWiping:
         self.predictor, self.detector = predictor, detector
 
     # ------------------------------------------------------------ helpers
-    def _board(self) -> np.ndarray:
+    def _board_pose(self) -> np.ndarray:
         if self.board_motion is not None:
-            self.task.set_board_pose(self.board_motion(self.time))
-        return self.task.board_pose()
+            self.board.set_board_pose(self.board_motion(self.time))
+        return self.board.board_pose()
 
     def _apply_gains(self, factor: float) -> None:
         set_joint_gains(self.scene.model, self.actuators, factor * self.kp_joint, factor * self.kd_joint)
 
     def _approach(self, seconds: float) -> None:
         """Move stiffly to 1 cm above the stroke's start with the tool aligned (not logged)."""
-        board = self._board()
-        goal = self.task.site_target(self.pattern.local(0.0)[0], -0.01, board)
-        orientation = quat.multiply(board[3:], TOOL_IN_BOARD)
         for _ in range(round(seconds / self.dt)):
-            self._command(goal, orientation, np.zeros(6))
-            mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
+            self.approach_step()
+
+    def approach_step(self) -> None:
+        """One control step (``dt``) of the stiff approach to 1 cm above the stroke's start,
+        the tool aligned; the wiping's time does not advance and nothing is logged."""
+        board = self._board_pose()
+        goal = self.board.site_target(self.pattern.local(0.0)[0], -0.01, board)
+        orientation = quat.multiply(board[3:], TOOL_IN_BOARD)
+        self._command(goal, orientation, np.zeros(6))
+        mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
 
     def _command(self, position: np.ndarray, orientation: np.ndarray, twist: np.ndarray) -> None:
         """Impedance command: saturated pose error -> IK -> joint targets (+ velocity lead)."""
@@ -558,7 +292,7 @@ class CompliantWiping:
         self.controller.command({self.arm: target}, {self.arm: twist})
         if self.velocity_feedforward:
             jacobian = np.zeros((6, model.nv))
-            mujoco.mj_jacSite(model, data, jacobian[:3], jacobian[3:], self.task.site)
+            mujoco.mj_jacSite(model, data, jacobian[:3], jacobian[3:], self.board.site)
             j = jacobian[:, self._dofs]
             qdot = j.T @ np.linalg.solve(j @ j.T + 1e-4 * np.eye(6), twist)
             low, high = model.actuator_ctrlrange[self.actuators].T
@@ -599,110 +333,44 @@ class CompliantWiping:
         return (self.forced_mode or mode), abnormal
 
     # ------------------------------------------------------------ control
+    @property
+    def offset(self) -> float:
+        """Commanded depth u [m] of the sponge's face below the surface (the force PID's)."""
+        return self.force_pid.depth
+
+    @property
+    def correction(self) -> np.ndarray:
+        """(3,) orientation correction [rad] of the alignment PID (a rotation vector)."""
+        return self.alignment.correction
+
     def step(self) -> StepRecord:
         """One control step (``dt``, 10 ms by default): measure, adapt, command, simulate."""
-        model, data, g, dt = self.scene.model, self.scene.data, self.gains, self.dt
-        board = self._board()
+        dt = self.dt
+        board = self._board_pose()
         rotation = pose_rotation(board)
-        hand = self.task.hand_local(board)
-        velocity = np.zeros(3) if self._previous_hand is None else (hand - self._previous_hand) / dt
-        self._previous_hand = hand
-        force = self._force + self.noise.force * self._rng.standard_normal(3)
-        velocity = velocity + self.noise.velocity * self._rng.standard_normal(3)
-        self._velocities.append(velocity)
-        self._forces.append(force)
+        hand, velocity, force = self._measure(board)
 
         # force predictive model -> score -> abnormal score -> mode -> stiffness (fig. 5.11)
-        score = math.nan
-        if self.predictor is not None and len(self._forces) == self.window:
-            score = max(self.predictor.score(np.array(self._velocities), np.array(self._forces)), -1e300)
+        score = self._score()
         mode, abnormal = self._mode(score)
         kp, kd, ki = self.schedule.step(dt, mode)
         factor = self.schedule.factor
         self._apply_gains(factor)
+
         xy, xy_velocity = self.pattern.local(self.time)
         tracking_error = float(np.linalg.norm(hand[:2] - xy))
-        tool_axis = data.site_xmat[self.task.site].reshape(3, 3)[:, 2]
-        cross = np.cross(tool_axis, -rotation[:, 2])
-        sine, cosine = float(np.linalg.norm(cross)), float(np.dot(tool_axis, -rotation[:, 2]))
-        tilt = math.atan2(sine, cosine)
-        if self.schedule.compliant:  # gravity compensation only: reset the PIDs' states
-            self._force_integral, self._force_error = 0.0, math.nan
-            self._tilt_integral, self._tilt_error = np.zeros(3), np.full(3, np.nan)
-            self.correction = np.zeros(3)
-            self.engaged = False
-        elif not self.engaged and (
-            factor >= 1.0 and tracking_error < g.engage_distance and tilt < g.engage_tilt
-        ):
-            self.engaged = True  # back over the stroke and aligned: press again
-
-        # force PID along the inward normal -> v_f, integrated into the commanded depth
-        v_f = 0.0
-        if self.engaged:
-            error = self.target_force - force[2]
-            derivative = 0.0 if math.isnan(self._force_error) else (error - self._force_error) / dt
-            self._force_error = error
-            v_f = kp * error + ki * self._force_integral + kd * derivative
-            v_f = float(np.clip(v_f, -g.max_force_velocity, g.max_force_velocity))
-            depth = self.offset + v_f * dt
-            if abs(depth) < g.max_offset and force[2] > 0.5 * self.target_force:
-                self._force_integral += error * dt  # conditional integration: in contact, unsaturated
-            self.offset = float(np.clip(depth, -g.max_offset, g.max_offset))
+        tilt_error, tilt = self._tilt(rotation)
+        self._engage(factor, tracking_error, tilt)
+        v_f, v_r = 0.0, np.zeros(3)
+        if self.engaged:  # press along the inward normal and align the tool axis with it
+            v_f = self.force_pid.step(float(force[2]), self.target_force, kp, ki, kd, dt)
+            v_r = self.alignment.step(tilt_error, factor, dt)
         else:  # re-engagement after a compliant phase: hover over the stroke
-            self.offset = -g.hover
-
-        # alignment PID: tool axis onto the board's inward normal -> v_r, integrated correction;
-        # it corrects the residual tilt in contact; while re-engaging the nominal orientation
-        # alone brings the tool back (no wind-up over the large errors after a push)
-        v_r = np.zeros(3)
-        if self.engaged:
-            tilt_error = cross * (tilt / sine) if sine > 1e-12 else np.zeros(3)
-            tilt_rate = np.zeros(3) if np.isnan(self._tilt_error[0]) else (tilt_error - self._tilt_error) / dt
-            self._tilt_error = tilt_error
-            self._tilt_integral += tilt_error * dt
-            v_r = factor * (
-                g.align_kp * tilt_error + g.align_ki * self._tilt_integral + g.align_kd * tilt_rate
-            )
-            correction = self.correction + v_r * dt
-            angle = float(np.linalg.norm(correction))
-            self.correction = (
-                correction * (g.max_correction / angle) if angle > g.max_correction else correction
-            )
-
-        # force coupling (eq. 5.7): c(s) at the stroke's board (x, y) on top of the PID's depth u;
-        # its rate along the stroke (finite difference) is fed forward like v_f
-        coupled, v_c = 0.0, 0.0
-        if self.coupling is not None and self.engaged:
-            coupled = float(self.coupling(xy)[0])
-            if self._previous_coupling is not None:
-                v_c = (coupled - self._previous_coupling) / dt
-            self._previous_coupling = coupled
-        else:
-            self._previous_coupling = None
+            self.force_pid.hover()
+        coupled, v_c = self._coupling_depth(xy)
         depth = self.offset + coupled
-
-        # the stroke in the board's current frame (CC-MP) + the force offset -> impedance command
-        position = self.task.site_target(xy, depth, board)
-        orientation = quat.multiply(quat.exp(self.correction), quat.multiply(board[3:], TOOL_IN_BOARD))
-        twist = np.zeros(6)
-        twist[:3] = rotation @ np.array([xy_velocity[0], xy_velocity[1], 0.0]) - (v_f + v_c) * rotation[:, 2]
-        twist[3:] = v_r
-        if self._previous_board is not None and not np.array_equal(board, self._previous_board):
-            # the board's own motion, by finite differences of its pose
-            before = self.task.site_target(xy, depth, self._previous_board)
-            twist[:3] += (position - before) / dt
-            turn = quat.multiply(board[3:], quat.conjugate(self._previous_board[3:]))
-            twist[3:] += quat.log(turn) / dt
-        self._previous_board = board
-        self._command(position, orientation, twist)
-
-        # the push and the physics; the force is averaged over the substeps
-        push = self._apply_pushes()
-        total = np.zeros(3)
-        for _ in range(self.substeps):
-            mujoco.mj_step(model, data)
-            total += self.task.contact_force(board)
-        self._force = total / self.substeps
+        self._impedance(board, rotation, xy, xy_velocity, depth, v_f + v_c, v_r)
+        push = self._simulate(board)
         if self.coupling is not None and self.engaged:
             self.coupling.update(xy, self.offset)  # learns the executed c(s) + u at s
 
@@ -732,6 +400,99 @@ class CompliantWiping:
             del self.log.records[: -self.log_limit]
         return record
 
+    # ------------------------------------------------------------ the steps of step()
+    def _measure(self, board: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(3,) hand position [m], noisy (3,) velocity [m/s] and force [N], board frame; the
+        velocity and force windows of the predictive model take the new samples."""
+        hand = self.board.hand_local(board)
+        velocity = np.zeros(3) if self._previous_hand is None else (hand - self._previous_hand) / self.dt
+        self._previous_hand = hand
+        force = self._force + self.noise.force * self._rng.standard_normal(3)
+        velocity = velocity + self.noise.velocity * self._rng.standard_normal(3)
+        self._velocities.append(velocity)
+        self._forces.append(force)
+        return hand, velocity, force
+
+    def _score(self) -> float:
+        """The predictor's log-probability of the last force window (nan before L steps)."""
+        if self.predictor is None or len(self._forces) < self.window:
+            return math.nan
+        return max(self.predictor.score(np.array(self._velocities), np.array(self._forces)), -1e300)
+
+    def _tilt(self, rotation: np.ndarray) -> tuple[np.ndarray, float]:
+        """(3,) tilt vector (axis times angle) taking the tool axis onto the board's inward
+        normal, and the tilt angle [rad]."""
+        tool_axis = self.scene.data.site_xmat[self.board.site].reshape(3, 3)[:, 2]
+        cross = np.cross(tool_axis, -rotation[:, 2])
+        sine, cosine = float(np.linalg.norm(cross)), float(np.dot(tool_axis, -rotation[:, 2]))
+        tilt = math.atan2(sine, cosine)
+        return (cross * (tilt / sine) if sine > 1e-12 else np.zeros(3)), tilt
+
+    def _engage(self, factor: float, tracking_error: float, tilt: float) -> None:
+        """Compliant: gravity compensation only, the PIDs reset; back at full stiffness over the
+        stroke and aligned: press again."""
+        g = self.gains
+        if self.schedule.compliant:
+            self.force_pid.reset()
+            self.alignment.reset()
+            self.engaged = False
+        elif not self.engaged and (
+            factor >= 1.0 and tracking_error < g.engage_distance and tilt < g.engage_tilt
+        ):
+            self.engaged = True
+
+    def _coupling_depth(self, xy: np.ndarray) -> tuple[float, float]:
+        """Force coupling (eq. 5.7): c(s) [m] at the stroke's board (x, y) and its rate [m/s]
+        along the stroke (finite difference), fed forward like v_f."""
+        if self.coupling is None or not self.engaged:
+            self._previous_coupling = None
+            return 0.0, 0.0
+        coupled = float(self.coupling(xy)[0])
+        rate = 0.0 if self._previous_coupling is None else (coupled - self._previous_coupling) / self.dt
+        self._previous_coupling = coupled
+        return coupled, rate
+
+    def _impedance(
+        self,
+        board: np.ndarray,
+        rotation: np.ndarray,
+        xy: np.ndarray,
+        xy_velocity: np.ndarray,
+        depth: float,
+        normal_velocity: float,
+        v_r: np.ndarray,
+    ) -> None:
+        """The stroke in the board's current frame (CC-MP) at ``depth`` -> the impedance command,
+        with the stroke's, the PIDs' (``normal_velocity`` inwards, ``v_r``) and the board's own
+        velocities fed forward."""
+        dt = self.dt
+        position = self.board.site_target(xy, depth, board)
+        orientation = quat.multiply(quat.exp(self.correction), quat.multiply(board[3:], TOOL_IN_BOARD))
+        twist = np.zeros(6)
+        twist[:3] = (
+            rotation @ np.array([xy_velocity[0], xy_velocity[1], 0.0]) - normal_velocity * rotation[:, 2]
+        )
+        twist[3:] = v_r
+        if self._previous_board is not None and not np.array_equal(board, self._previous_board):
+            # the board's own motion, by finite differences of its pose
+            before = self.board.site_target(xy, depth, self._previous_board)
+            twist[:3] += (position - before) / dt
+            turn = quat.multiply(board[3:], quat.conjugate(self._previous_board[3:]))
+            twist[3:] += quat.log(turn) / dt
+        self._previous_board = board
+        self._command(position, orientation, twist)
+
+    def _simulate(self, board: np.ndarray) -> np.ndarray:
+        """The pushes and the physics for ``dt``; the contact force is averaged over the
+        substeps (a 100 Hz sensor). Returns the (3,) push force [N]."""
+        push = self._apply_pushes()
+        total = np.zeros(3)
+        for _ in range(self.substeps):
+            mujoco.mj_step(self.scene.model, self.scene.data)
+            total += self.board.contact_force(board)
+        self._force = total / self.substeps
+        return push
+
     def run(self, seconds: float, on_step: Callable[[StepRecord], None] | None = None) -> WipingLog:
         """Run ``seconds`` of control steps (calling ``on_step`` after each); returns their log."""
         records = []
@@ -741,7 +502,3 @@ class CompliantWiping:
             if on_step is not None:
                 on_step(record)
         return WipingLog(records)
-
-
-#: The studio's name for the same controller.
-WipingController = CompliantWiping

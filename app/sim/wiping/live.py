@@ -1,7 +1,7 @@
 """Compliant wiping (thesis sec. 5.2) as a chapter-5 task of the studio's live simulation.
 
 :class:`CompliantWipingTask` is a :class:`~app.sim.loop.Controller` wrapping
-:class:`~app.sim.force_control.CompliantWiping`: one control tick per :meth:`~CompliantWipingTask.tick`,
+:class:`~app.sim.wiping.compliant.CompliantWiping`: one control tick per :meth:`~CompliantWipingTask.tick`,
 the board as the draggable leader. The studio's push tool (``data.xfrc_applied`` on the forearm,
 written by the loop) reaches the physics: the controller here keeps external forces instead of
 clearing them (it has no scripted pushes).
@@ -32,15 +32,12 @@ from types import MappingProxyType
 import numpy as np
 import numpy.typing as npt
 
-from app.sim.force_control import (
-    CompliantWiping,
-    StepRecord,
-    detector_from_normal,
-    fit_force_model,
-)
 from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
-from app.sim.wiping_task import WipingPattern
+from app.sim.wiping.compliant import CompliantWiping
+from app.sim.wiping.force_model import detector_from_normal, fit_force_model
+from app.sim.wiping.pattern import WipingPattern
+from app.sim.wiping.records import StepRecord
 from vmp.control import AbnormalScore
 from vmp.control.predictive import ForcePredictiveModel
 
@@ -56,6 +53,8 @@ CALIBRATION = 1.5
 TRAIN_STEPS, WINDOW, HORIZON, TOLERANCE = 100, 16, 1.0, 0.5
 #: F_d [N].
 TARGET_FORCE = 8.0
+#: Control period [s] and the stiff approach [s] before the wiping starts.
+CONTROL_DT, APPROACH = 0.01, 1.5
 #: Records kept by the controller's log (at least this many, at most twice as many).
 LOG_LIMIT = 500
 
@@ -155,8 +154,10 @@ class CompliantWipingTask:
     :meth:`status` readout: ``stiffness`` (K_p / K_p,max), ``abnormal_score``, ``score``,
     ``normal_force`` [N], ``target_force`` [N], ``tracking_error`` [m], ``mode`` (0 normal, 1
     adaptive), ``threshold`` (the detector's, 0 before the model is ready), ``model_ready``
-    (0 or 1); finite floats. Stages: "wiping" (pressing), "compliant" (stiffness below 1 %,
-    adaptive mode) or "re-engaging" (back to full stiffness, returning over the stroke).
+    (0 or 1); finite floats. Stages: "approaching" (the first :data:`APPROACH` seconds, moving
+    stiffly over the stroke's start: done by the loop's ticks, not at construction, so a start
+    answers at once), "wiping" (pressing), "compliant" (stiffness below 1 %, adaptive mode) or
+    "re-engaging" (back to full stiffness, returning over the stroke).
     Phase: the stroke angle [rad] (2 pi t / period, growing).
 
     Args:
@@ -170,15 +171,21 @@ class CompliantWipingTask:
         self.scene, self.seed = scene, seed
         self.training = force_model_training(seed)
         self.pattern = WipingPattern.learn(seed)
-        self.log_limit = LOG_LIMIT
         self.detector: AbnormalScore | None = None
         self._record: StepRecord | None = None
         self.wiping = self._controller()
         self.control_dt = self.wiping.dt
 
     def _controller(self) -> _LiveWiping:
+        self._approach_steps = round(APPROACH / CONTROL_DT)
         return _LiveWiping(
-            self.scene, self.pattern, target_force=TARGET_FORCE, seed=self.seed, log_limit=LOG_LIMIT
+            self.scene,
+            self.pattern,
+            target_force=TARGET_FORCE,
+            seed=self.seed,
+            log_limit=LOG_LIMIT,
+            control_dt=CONTROL_DT,
+            approach=0.0,
         )
 
     def _attach(self) -> None:
@@ -190,6 +197,10 @@ class CompliantWipingTask:
 
     def tick(self) -> None:
         """One control tick (10 ms); attaches the model as soon as it is trained."""
+        if self._approach_steps > 0:
+            self._approach_steps -= 1
+            self.wiping.approach_step()
+            return
         if self.detector is None:
             self._attach()
         self._record = self.wiping.step()
@@ -203,13 +214,15 @@ class CompliantWipingTask:
 
     def set_leader_pose(self, pose: npt.ArrayLike) -> None:
         """Move the board to (7,) ``pose``; the stroke follows it (CC-MP)."""
-        self.wiping.task.set_board_pose(pose)
+        self.wiping.board.set_board_pose(pose)
 
     def status(self) -> ControllerStatus:
         """Stroke phase, stage, board pose and the readout of the class docstring."""
         wiping, record, detector = self.wiping, self._record, self.detector
         factor = float(wiping.schedule.factor)
-        if wiping.engaged:
+        if self._approach_steps > 0:
+            stage = "approaching"
+        elif wiping.engaged:
             stage = "wiping"
         elif factor < 0.01:
             stage = "compliant"
@@ -229,6 +242,6 @@ class CompliantWipingTask:
         return ControllerStatus(
             phase=2.0 * math.pi * float(wiping.time) / float(wiping.pattern.period),
             stage=stage,
-            leader_pose=frozen(wiping.task.board_pose()),
+            leader_pose=frozen(wiping.board.board_pose()),
             readout=MappingProxyType(readout),
         )

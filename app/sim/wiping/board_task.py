@@ -51,7 +51,7 @@ def wiping_pattern(
     return decompose(t, y, n_kernels=n_kernels).follower
 
 
-class WipingTask(LeaderFollowerTask):
+class BoardWipingTask(LeaderFollowerTask):
     """Wiping a moving, tilting board (thesis fig. 5.4) in the wiping scene.
 
     The follower is the position of the sponge's wiping face (its centre) in the board's frame:
@@ -158,7 +158,7 @@ class WipingTask(LeaderFollowerTask):
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, board)
         if body < 0 or model.body_mocapid[body] < 0:
             raise SceneError(f"the scene has no mocap body '{board}' to wipe (load the 'wiping' scene)")
-        return int(model.body_mocapid[body]), WipingTask._box_of(model, board, "board")
+        return int(model.body_mocapid[body]), BoardWipingTask._box_of(model, board, "board")
 
     @staticmethod
     def _box_of(model: mujoco.MjModel, body_name: str, what: str) -> int:
