@@ -8,12 +8,15 @@ the tests poll ``GET /api/sim`` for their effect.
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from app.main import create_app
+from app.settings import Settings
 from app.sim.controller import site_pose
 from app.sim.scene import Scene
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok, wait_for
@@ -191,3 +194,12 @@ def test_without_a_simulation_every_sim_route_is_409(client: TestClient) -> None
         ("teach/stop", None),
     ):
         assert client.post(f"/api/sim/{path}", json=body).status_code == 409, path
+
+
+def test_the_server_leaves_the_interpreter_switch_interval_alone(tmp_path) -> None:
+    """No process-wide GIL tuning: the simulation's thread lives with the default interval."""
+    before = sys.getswitchinterval()
+    settings = Settings(db=tmp_path / "s.db", viser_port=None, seed_examples=False, realtime=True)
+    with TestClient(create_app(settings)) as client:
+        assert ok(client.get("/api/sim"))["state"] == "idle"
+        assert sys.getswitchinterval() == before
