@@ -11,8 +11,8 @@ event, so a change made through REST shows in every browser tab. Scene nodes:
     /generalize/...          task-parameter marker and modes (:mod:`app.studio.generalize_view`)
     /task/leader, /task/push the chapter-5 task's leader and the push tool (:mod:`app.studio.task_panel`)
 
-Threads: snapshots arrive on the runner's thread (only body poses and a throttled readout are
-sent from there); GUI actions and gizmo drags run in order on one worker thread
+Threads: snapshots arrive on the simulation loop's thread (only body poses and a throttled
+readout are sent from there); GUI actions and gizmo drags run in order on one worker thread
 (:class:`~app.studio.worker.Worker`); replays run in their own thread. :meth:`FrontEnd.stop`
 ends all of them and the viser server.
 """
@@ -91,7 +91,7 @@ class FrontEnd(SkillActions, SimActions):
         self.worker = Worker("vmp-front-worker")
         self.scene_view: SceneView | None = None
         self._lock = threading.RLock()  # the drawn skill; never held while waiting for the runner
-        self._scene_lock = threading.Lock()  # the scene view (the runner thread only try-locks it)
+        self._scene_lock = threading.Lock()  # the scene view (the loop's thread only try-locks it)
         self._stopping = threading.Event()
         self._animating = False
         self._last_pose = 0.0
@@ -178,7 +178,7 @@ class FrontEnd(SkillActions, SimActions):
             self.scene_view = SceneView(self.server.scene, scene.model, "/sim", atomic=self.server.atomic)
 
     def _on_snapshot(self, snapshot: Snapshot) -> None:
-        """Runner thread: pose updates at :data:`POSE_HZ` and a readout at a few Hz, nothing else."""
+        """Loop thread: pose updates at :data:`POSE_HZ` and a readout at a few Hz, nothing else."""
         if self._stopping.is_set():
             return
         self.playback.show_state(snapshot)

@@ -168,7 +168,8 @@ def test_teach_by_dragging(studio: Studio, front: FrontEnd, skill: dict[str, Any
     assert front.correction.visible and studio.simulation().state().recording
     for k in range(5):
         front.correct(pose[:3] + np.array([0.01 * k, 0.0, 0.0]), pose[3:])
-        wait_until(lambda: studio.simulation().state().time is not None)
+        now = studio.simulation().state().time
+        wait_until(lambda now=now: studio.simulation().state().time > now + 0.03)  # a snapshot later
     wait_until(lambda: len(studio.simulation()._recording or []) >= 2, message="samples recorded")
     demo = front.stop_recording()
     assert demo["source"] == "teach" and not front.correction.visible
