@@ -340,7 +340,8 @@ def minimum_jerk(s: npt.ArrayLike, order: int = 0) -> np.ndarray:
     raw = np.asarray(s, dtype=float)
     inside = (raw >= 0.0) & (raw <= 1.0)
     u = np.clip(raw, 0.0, 1.0)
-    value = np.polynomial.polynomial.polyval(u, _MINIMUM_JERK[order])
+    coefficients = _MINIMUM_JERK[order]
+    value = np.sum(coefficients * u[..., None] ** np.arange(coefficients.size), axis=-1)
     return np.asarray(value if order == 0 else np.where(inside, value, 0.0), dtype=float)
 
 

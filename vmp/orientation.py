@@ -58,6 +58,7 @@ from vmp import quaternion as quat
 from vmp._validate import SeedLike, as_generator, phases, positive
 from vmp.basis import Basis, SquaredExponentialBasis, basis_from_dict
 from vmp.demos import Demonstration, regress_weights, to_phase, weight_statistics
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ViaPointError
 from vmp.gaussian import condition
 from vmp.gaussian import sample as sample_gaussian
@@ -68,7 +69,6 @@ from vmp.viapoint import ViaPoint, check_mode
 
 PROGRESS_KINDS: tuple[str, ...] = ("linear", "quintic")
 _LINEAR = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0])
-_REST_TO_REST = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
 _MAX_ITERATIONS = 200
 _STEP = 1e-5  # central-difference step on the vector part of f (error ~1e-11 at the knots)
 _FORMAT = "vmp.OrientationVMP"
@@ -365,7 +365,7 @@ class OrientationVMP(DiscretePrimitive):
 
     def _reference_progress(self, s: np.ndarray, order: int = 0) -> np.ndarray:
         """Progress of the start-goal elementary trajectory at s = 1 - x (or its derivatives)."""
-        return _polynomial(_REST_TO_REST if self.progress == "quintic" else _LINEAR, s, order)
+        return minimum_jerk(s, order) if self.progress == "quintic" else _polynomial(_LINEAR, s, order)
 
     def _vector(self, x: np.ndarray, weights: np.ndarray, order: int = 0) -> np.ndarray:
         """(..., len(x), 3) vector part v(x) of f, or its x-derivative, for weights (..., 3N)."""
