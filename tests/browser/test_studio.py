@@ -172,8 +172,8 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     click_now(page, stop_and_correct)
     wait_for(lambda: front.correction.visible, message="the hand gizmo did not appear")
     held = studio.simulation().state()
-    assert held["state"] == "holding" and 0.0 < held["phase"] < 0.7, held
-    stopped_at = np.asarray(held["hand_pose"][:3])
+    assert held.state == "holding" and 0.0 < held.phase < 0.7, held
+    stopped_at = np.asarray(held.hand_pose[:3])
     hand = Gizmo.from_handle(front.correction.gizmo)
     assert hand.name == "/hand/gizmo"
     np.testing.assert_allclose(hand.position, stopped_at, atol=5e-3)
@@ -201,17 +201,17 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
         ),
     )
     held_phase = studio.simulation().state().phase
-    assert held_phase == held["phase"]  # holding keeps the phase
+    assert held_phase == held.phase  # holding keeps the phase
     click_now(page, page.get_by_role("button", name="Accept"))
 
     accepted = wait_for_via_point(server, skill_id, "correction")
-    assert accepted["phase"] == pytest.approx(held["phase"], abs=1e-12)
+    assert accepted["phase"] == pytest.approx(held.phase, abs=1e-12)
     position = np.asarray(accepted["position"])
     np.testing.assert_allclose(position, front.correction.gizmo.position, atol=3e-3)
     assert float((position - stopped_at) @ grab.direction) > 0.01, (position, stopped_at)
     assert accepted["orientation"] is not None
     wait_for(lambda: not front.correction.visible, message="Accept did not hide the hand gizmo")
-    notice = ("Correction accepted", f"Via-point at phase {held['phase']:.3f}", "success")
+    notice = ("Correction accepted", f"Via-point at phase {held.phase:.3f}", "success")
     wait_for(lambda: notice in front.notifier.history, message=lambda: f"{list(front.notifier.history)}")
 
     speed.focus()
