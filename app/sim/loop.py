@@ -176,11 +176,14 @@ class SimulationLoop:
         Raises:
             TimeoutError: The loop did not run the command within :data:`CALL_TIMEOUT` s.
         """
-        if self._thread is None or threading.current_thread() is self._thread:
+        future: Future[T] | None = None
+        with self._lock:  # the same lock as close(): a command is either queued before or run here
+            thread = self._thread
+            if thread is not None and threading.current_thread() is not thread:
+                future = Future()
+                self._commands.append((command, future))  # type: ignore[arg-type]
+        if future is None:
             return command()
-        future: Future[T] = Future()
-        with self._lock:
-            self._commands.append((command, future))  # type: ignore[arg-type]
         return future.result(timeout=CALL_TIMEOUT)
 
     def push(self, body: str, force: npt.ArrayLike, duration: float) -> None:
@@ -222,16 +225,18 @@ class SimulationLoop:
         self._thread.start()
 
     def close(self, timeout: float = 5.0) -> None:
-        """Stop the thread (if running) and wait for it to end; waiting commands fail."""
+        """Stop the thread (if running) and wait for it to end; commands queued meanwhile run
+        here, once the thread is gone (their callers get their results)."""
         thread = self._thread
-        if thread is not None:
-            self._stop.set()
-            thread.join(timeout)
-            self._thread = None
+        if thread is None:
+            return
+        self._stop.set()
+        thread.join(timeout)
+        if thread.is_alive():
+            raise RuntimeError(f"the simulation loop did not stop within {timeout} s")
         with self._lock:
-            commands, self._commands = list(self._commands), deque()
-        for _, future in commands:
-            future.set_exception(RuntimeError("the simulation loop was closed"))
+            self._thread = None
+        self._drain()
 
     def run_for(self, seconds: float) -> None:
         """Run synchronously for ``seconds`` of simulation time (whole ticks), without sleeping."""

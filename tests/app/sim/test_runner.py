@@ -232,3 +232,29 @@ def test_online_via_point_behind_the_phase_is_refused(runner: SkillRunner, loop:
     with pytest.raises(ViaPointError):
         runner.add_via_point(PoseViaPoint(0.6, orientation=hand(runner)[3:]))
     assert runner.state == "playing"
+
+
+def test_a_command_queued_while_the_loop_closes_still_runs(runner: SkillRunner) -> None:
+    release, in_tick = threading.Event(), threading.Event()
+    tick = runner.tick
+
+    def held_tick() -> None:  # the loop's thread waits inside a tick until released
+        in_tick.set()
+        release.wait(10.0)
+        tick()
+
+    runner.tick = held_tick  # type: ignore[method-assign]
+    loop = SimulationLoop(runner, realtime=False)
+    loop.start()
+    results: list[float] = []
+    wait_for(in_tick.is_set, timeout=10.0)
+    caller = threading.Thread(target=lambda: results.append(loop.call(lambda: runner.phase)))
+    caller.start()
+    wait_for(lambda: len(loop._commands) == 1, timeout=10.0)  # queued behind the held tick
+    closer = threading.Thread(target=loop.close)
+    closer.start()
+    wait_for(loop._stop.is_set, timeout=10.0)  # close() has begun: the thread ends after this tick
+    release.set()
+    closer.join(10.0)
+    caller.join(10.0)
+    assert results == [1.0] and not loop.running  # the command ran after the thread ended
