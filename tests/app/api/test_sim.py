@@ -165,7 +165,8 @@ def test_teach_by_dragging_records_a_demonstration(sim_client: TestClient, home:
     assert started["recording"] and started["skill_id"] == skill["id"]
     target = home[:3] + np.array([0.0, 0.0, -0.05])
     ok(client.post("/api/sim/correct", json={"position": target.tolist(), "orientation": home[3:].tolist()}))
-    until(client, "the dragged hand", lambda s: np.linalg.norm(np.array(s["hand_pose"][:3]) - target) < 5e-3)
+    # closer than the assertion below: the last recorded sample is up to a snapshot older
+    until(client, "the dragged hand", lambda s: np.linalg.norm(np.array(s["hand_pose"][:3]) - target) < 2e-3)
     demo = ok(client.post("/api/sim/teach/stop", json={"name": "taught"}), 201)
     assert demo["name"] == "taught" and demo["source"] == "teach" and demo["n_steps"] >= 2
     assert not state(client)["recording"]
