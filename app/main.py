@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 import socket
-import sys
 import threading
 import time
 from collections.abc import AsyncIterator, Awaitable, Callable, Iterator
@@ -24,9 +23,6 @@ from app.store import Store, StoreError
 
 logger = logging.getLogger(__name__)
 
-#: Interpreter switch interval [s] while the studio runs.
-SWITCH_INTERVAL = 0.001
-
 
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The studio's web app. Everything it starts, its lifespan stops (no thread or port left)."""
@@ -39,10 +35,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         except StoreError as error:  # in use by another server, damaged, of another program
             logger.error("cannot start: %s", error)
             raise
-        # The simulation thread holds the GIL between ticks; a 1 ms switch interval (default 5 ms)
-        # bounds how long a drag or a request waits for it.
-        switch_interval = sys.getswitchinterval()
-        sys.setswitchinterval(SWITCH_INTERVAL)
         studio = Studio(store, scene=settings.scene, realtime=settings.realtime, simulate=settings.simulate)
         front = None
         try:
@@ -61,7 +53,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 front.stop()
             studio.close()
             store.close()
-            sys.setswitchinterval(switch_interval)
 
     app = FastAPI(
         title="VMP Studio",

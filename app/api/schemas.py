@@ -28,7 +28,8 @@ from app.limits import (
 )
 from app.service.skills import MAX_SAMPLES, MAX_STEPS, VelocityDomain
 from app.service.views import DemonstrationData, QueryResult, ReplayResult
-from app.sim.tasks import TASKS
+from app.sim.live_tasks import LiveTaskName
+from app.sim.success import SUCCESS_CHECKS
 from app.skills import DemoSource, ElementaryKind, SkillKind, Source
 from vmp.generalize.registry import KINDS
 from vmp.viapoint import INSERTION_MODES
@@ -59,7 +60,7 @@ Matrix = list[list[FiniteFloat]]
 
 Mode = Literal[INSERTION_MODES]  # type: ignore[valid-type]
 GeneralizerKind = Literal[tuple(KINDS)]  # type: ignore[valid-type]
-TaskName = Literal[tuple(TASKS)]  # type: ignore[valid-type]
+SuccessCheckName = Literal[tuple(SUCCESS_CHECKS)]  # type: ignore[valid-type]
 ExperimentName = Literal[tuple(EXPERIMENTS)]  # type: ignore[valid-type]
 JobStatus = Literal[STATUSES]  # type: ignore[valid-type]
 
@@ -277,7 +278,7 @@ class GeneralizerCreate(RequestBody):
         description="Keyword arguments of the model; numeric ones within these bounds: "
         + ", ".join(f"{name} [{low:g}, {high:g}]" for name, (low, high) in GENERALIZER_BOUNDS.items()),
     )
-    task: TaskName | None = Field(default=None, description="Task whose success check a replay runs")
+    task: SuccessCheckName | None = Field(default=None, description="Task whose success check a replay runs")
     weight_scale: float = Field(default=1.0, gt=0, allow_inf_nan=False)
 
 
@@ -395,21 +396,30 @@ class JobOut(OutBody):
 
 # ---------------------------------------------------------------------- simulation
 class SimState(BaseModel):
+    """What the simulation does now (the service's :class:`app.service.simulation.SimState`)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
     scene: str
     skill_id: int | None
-    task: str | None = Field(None, description="The chapter-5 task running instead of a skill, if any")
-    task_state: dict[str, Any] | None = Field(None, description="The running task's last state")
-    arm: str | None = None
-    state: str | None = None
-    phase: float | None = None
-    time: float | None = None
-    hand_pose: list[float] | None = None
-    resets: int | None = None
+    task: LiveTaskName | None = Field(
+        None, description="The chapter-5 task running instead of a skill, if any"
+    )
+    arm: str | None = Field(None, description="The skill runner's arm (None while a task runs)")
+    state: str = Field(description="Stage: idle, playing, paused, holding, finished, reset, or a task's")
+    phase: float = Field(description="Phase of the motion (a periodic task: the stroke angle in rad)")
+    time: float = Field(description="Simulation time [s]")
+    hand_pose: list[float] | None = Field(
+        None, description="Runner's hand pose [x, y, z in m, qw, qx, qy, qz]"
+    )
+    leader_pose: list[float] | None = Field(None, description="A task's leader pose, same layout")
+    readout: dict[str, float] = Field(default_factory=dict, description="The controller's figures by name")
+    resets: int = Field(0, description="Automatic resets to home")
     recording: bool = False
 
 
 class TaskStartIn(RequestBody):
-    name: Literal["docking", "board-wiping", "bimanual", "compliant-wiping"]
+    name: LiveTaskName
 
 
 class LeaderPoseIn(RequestBody):

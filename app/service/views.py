@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from app.sim.tasks import Outcome
+from app.sim.success import Outcome
 from app.skills import SkillConfig, ViaPointRecord
 
 #: JSON-ready details (an execution's or a job's), as stored.

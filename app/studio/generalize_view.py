@@ -20,7 +20,7 @@ import viser
 
 from app.errors import ConflictError
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
-from app.sim.tasks import TASKS
+from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
 
 if TYPE_CHECKING:
@@ -176,7 +176,7 @@ class GeneralizeView:
         try:
             info = front.studio.generalizers.get(generalizer_id)
             result = front.studio.replay(generalizer_id, q, n_samples=n_samples)
-            task = TASKS.get(info.task or "")
+            task = SUCCESS_CHECKS.get(info.task or "")
             front.play_frames(list(result.frames), None if task is None else task.scene)
             self.last_replay = result
             success, tries = result.success, result.tries

@@ -8,15 +8,19 @@ the tests poll ``GET /api/sim`` for their effect.
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from app.main import create_app
+from app.settings import Settings
 from app.sim.controller import site_pose
 from app.sim.scene import Scene
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok, wait_for
+from vmp.elementary import minimum_jerk
 
 GOAL = np.array([0.45, -0.25, 0.95])  # [m], in reach of the right hand
 
@@ -31,7 +35,7 @@ def reach_demo(home: np.ndarray, duration: float = 2.0, n: int = 60) -> dict[str
     """A minimum-jerk reach from the home pose to GOAL, holding the home orientation."""
     t = np.linspace(0.0, duration, n)
     s = t / duration
-    blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+    blend = minimum_jerk(s)
     positions = home[:3] + blend[:, None] * (GOAL - home[:3])
     poses = np.hstack([positions, np.tile(home[3:], (n, 1))])
     return {"name": "reach", "times": t.tolist(), "values": poses.tolist()}
@@ -161,7 +165,8 @@ def test_teach_by_dragging_records_a_demonstration(sim_client: TestClient, home:
     assert started["recording"] and started["skill_id"] == skill["id"]
     target = home[:3] + np.array([0.0, 0.0, -0.05])
     ok(client.post("/api/sim/correct", json={"position": target.tolist(), "orientation": home[3:].tolist()}))
-    until(client, "the dragged hand", lambda s: np.linalg.norm(np.array(s["hand_pose"][:3]) - target) < 5e-3)
+    # closer than the assertion below: the last recorded sample is up to a snapshot older
+    until(client, "the dragged hand", lambda s: np.linalg.norm(np.array(s["hand_pose"][:3]) - target) < 2e-3)
     demo = ok(client.post("/api/sim/teach/stop", json={"name": "taught"}), 201)
     assert demo["name"] == "taught" and demo["source"] == "teach" and demo["n_steps"] >= 2
     assert not state(client)["recording"]
@@ -190,3 +195,12 @@ def test_without_a_simulation_every_sim_route_is_409(client: TestClient) -> None
         ("teach/stop", None),
     ):
         assert client.post(f"/api/sim/{path}", json=body).status_code == 409, path
+
+
+def test_the_server_leaves_the_interpreter_switch_interval_alone(tmp_path) -> None:
+    """No process-wide GIL tuning: the simulation's thread lives with the default interval."""
+    before = sys.getswitchinterval()
+    settings = Settings(db=tmp_path / "s.db", viser_port=None, seed_examples=False, realtime=True)
+    with TestClient(create_app(settings)) as client:
+        assert ok(client.get("/api/sim"))["state"] == "idle"
+        assert sys.getswitchinterval() == before

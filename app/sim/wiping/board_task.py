@@ -12,7 +12,6 @@ from app.sim.leader_follower.base import (
     LeaderFollowerTask,
     check_pose,
     leader_twist,
-    minjerk,
     quat_of,
 )
 from app.sim.scene import Scene, SceneError
@@ -21,6 +20,7 @@ from vmp._validate import positive, vector
 from vmp.basis import CosineExponentialBasis
 from vmp.ccmp import CoordinateChangeMP, to_leader_frame, to_world
 from vmp.datasets.wiping import wiping_demo
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError
 from vmp.periodic import PeriodicVMP
 from vmp.wiping import decompose
@@ -51,7 +51,7 @@ def wiping_pattern(
     return decompose(t, y, n_kernels=n_kernels).follower
 
 
-class WipingTask(LeaderFollowerTask):
+class BoardWipingTask(LeaderFollowerTask):
     """Wiping a moving, tilting board (thesis fig. 5.4) in the wiping scene.
 
     The follower is the position of the sponge's wiping face (its centre) in the board's frame:
@@ -88,12 +88,10 @@ class WipingTask(LeaderFollowerTask):
         approach_time: Duration in [s] of the approach to the pattern's start.
         lift: Height in [m] above the surface from which the sponge is lowered.
         control_dt: Control period in [s].
-        max_qvel: Joint speed bound [rad/s] of the explosion check.
         lead: Servo-lag preview in [s] (see :class:`LeaderFollowerTask`).
     """
 
     name = "wiping"
-    scene_name = "wiping"
 
     def __init__(
         self,
@@ -107,10 +105,9 @@ class WipingTask(LeaderFollowerTask):
         approach_time: float = 2.0,
         lift: float = 0.02,
         control_dt: float = 0.01,
-        max_qvel: float = 1e3,
         lead: float = 0.07,
     ) -> None:
-        super().__init__(scene, (arm,), control_dt, max_qvel, lead)
+        super().__init__(scene, (arm,), control_dt, lead)
         self.arm = arm
         model = scene.model
         self._mocap, self._board_geom = self._board(model, board)
@@ -137,16 +134,14 @@ class WipingTask(LeaderFollowerTask):
     def set_board_pose(self, pose: npt.ArrayLike) -> None:
         """Move the board (its mocap body) to ``pose`` (7,) at the next tick."""
         pose = check_pose("board pose", pose)
-        with self._lock:
-            self._pending = pose
+        self._pending = pose
 
     set_leader_pose = set_board_pose
 
     def board_pose(self) -> np.ndarray:
         """(7,) the board's current pose (mocap_pos, mocap_quat)."""
-        with self._lock:
-            data = self.scene.data
-            return np.concatenate([data.mocap_pos[self._mocap], quat.normalize(data.mocap_quat[self._mocap])])
+        data = self.scene.data
+        return np.concatenate([data.mocap_pos[self._mocap], quat.normalize(data.mocap_quat[self._mocap])])
 
     def pattern_local(self, phase: npt.ArrayLike) -> np.ndarray:
         """(n, 3) learned sponge-face positions in the board's frame [m] at pattern angles (n,) [rad]."""
@@ -163,7 +158,7 @@ class WipingTask(LeaderFollowerTask):
         body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, board)
         if body < 0 or model.body_mocapid[body] < 0:
             raise SceneError(f"the scene has no mocap body '{board}' to wipe (load the 'wiping' scene)")
-        return int(model.body_mocapid[body]), WipingTask._box_of(model, board, "board")
+        return int(model.body_mocapid[body]), BoardWipingTask._box_of(model, board, "board")
 
     @staticmethod
     def _box_of(model: mujoco.MjModel, body_name: str, what: str) -> int:
@@ -254,11 +249,11 @@ class WipingTask(LeaderFollowerTask):
         goal = self._site_local(face)
         lifted = goal[:3] + np.array([0.0, 0.0, self.lift + self.press])
         split = 0.75 * self.approach_time
-        s = float(minjerk(t / split))
+        s = float(minimum_jerk(t / split))
         if t < split:
             position = self._start_local[:3] + s * (lifted - self._start_local[:3])
         else:
-            position = lifted + float(minjerk((t - split) / (self.approach_time - split))) * (
+            position = lifted + float(minimum_jerk((t - split) / (self.approach_time - split))) * (
                 goal[:3] - lifted
             )
         return np.concatenate([position, quat.normalize(quat.slerp(self._start_local[3:], goal[3:], s))])
