@@ -67,7 +67,7 @@ def seed_examples(studio: Studio, train: bool = True) -> bool:
 
 def select_default(studio: Studio) -> None:
     """Put the first task-space skill into the simulation, so the studio is interactive at once."""
-    if studio.sim is None:
+    if not studio.has_simulation:
         return
     for skill in studio.skills.all():
         if skill.kind == "taskspace" and skill.fitted:

@@ -8,8 +8,8 @@ file). It measures
   skill) to the re-planned mean line handed to viser for sending (``FrontEnd.drag_latencies``);
 - generate: ``POST /api/skills/{id}/generate`` (100 steps, mean and std of 7-D poses) over
   loopback with a keep-alive client: latency p50/p99, then throughput with 4 client threads;
-- mixed: 8 client threads sending 200 requests each at once (generate, via-point edits, reads;
-  :func:`mixed_load`): latency p50/p99 under concurrency;
+- mixed: 8 client threads of another process sending 200 requests each at once (generate,
+  via-point edits, reads; :func:`mixed_load`): latency p50/p99 under concurrency;
 - memory: resident set size of this process (the serve process: API, viser, sim, engine);
 
 first with no 3D client, then with 8 websocket clients connected to viser from another process
@@ -25,6 +25,7 @@ import tempfile
 import threading
 import time
 from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -91,7 +92,7 @@ def viser_clients(port: int, n: int) -> Iterator[Any]:
 
 def _drag_ms(app: Any, n: int) -> np.ndarray:
     front, studio = app.state.front, app.state.studio
-    skill_id = studio.sim.skill_id
+    skill_id = studio.simulation().skill_id
     pose = studio.skills.mean(skill_id, [0.5])[0]
     front.drag_latencies.clear()
     for k in range(n):
@@ -187,11 +188,19 @@ def mixed_load(url: str, shared_skill: int, threads: int = 8, requests: int = 20
     return np.concatenate([np.array(t) for t in latencies])
 
 
+def mixed_load_elsewhere(url: str, shared_skill: int, threads: int, requests: int) -> np.ndarray:
+    """:func:`mixed_load` from another process, as real clients are: their threads do not take the
+    server's interpreter lock."""
+    context = multiprocessing.get_context("spawn")
+    with ProcessPoolExecutor(max_workers=1, mp_context=context) as pool:
+        return pool.submit(mixed_load, url, shared_skill, threads, requests).result()
+
+
 def _measure(app: Any, url: str, n: int, seconds: float, requests: int) -> dict[str, float]:
-    skill_id = app.state.studio.sim.skill_id
+    skill_id = app.state.studio.simulation().skill_id
     drag = _drag_ms(app, n)
     generate, server = _generate_ms(url, skill_id, n)
-    mixed = mixed_load(url, skill_id, MIXED_THREADS, requests)
+    mixed = mixed_load_elsewhere(url, skill_id, MIXED_THREADS, requests)
     return {
         f"mixed p50 ms ({MIXED_THREADS} threads)": float(np.median(mixed)),
         f"mixed p99 ms ({MIXED_THREADS} threads)": float(np.percentile(mixed, 99)),
@@ -241,7 +250,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         f"{n} drag events and {n} sequential generate calls per column; drag = server-side, from the "
         "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "
         "client = observed by an httpx keep-alive client over loopback; mixed: "
-        f"{MIXED_THREADS} client threads x {requests} requests at once (generate with samples on the "
+        f"{MIXED_THREADS} client threads of another process x {requests} requests at once (generate with samples on the "
         "shared skill, via-point edits, generate and via-point reads on each thread's own skill)."
     )
     return results

@@ -57,11 +57,11 @@ class Studio:
         self._jobs = Jobs()
         self.skills = Skills(store, self._events)
         self.generalizers = Generalizers(store, self._events, self._jobs, self.skills)
-        self.sim = Simulation(scene, realtime=realtime) if simulate else None
+        self._sim = Simulation(scene, realtime=realtime) if simulate else None
         self._execution: int | None = None
         self._lock = threading.RLock()
-        if self.sim is not None:
-            self.sim.set_run_listener(self)
+        if self._sim is not None:
+            self._sim.set_run_listener(self)
         self._events.subscribe(self._on_event)
 
     # ------------------------------------------------------------------ events
@@ -74,11 +74,16 @@ class Studio:
         self._events.unsubscribe(listener)
 
     # ------------------------------------------------------------------ simulation
+    @property
+    def has_simulation(self) -> bool:
+        """Whether the studio runs the live simulation."""
+        return self._sim is not None
+
     def simulation(self) -> Simulation:
         """The live simulation (ConflictError when the studio runs without one)."""
-        if self.sim is None:
+        if self._sim is None:
             raise ConflictError("this studio runs without a simulation")
-        return self.sim
+        return self._sim
 
     def select(self, skill_id: int) -> SimState:
         """Make a skill the one the simulation plays (loading its scene); a skill of another
@@ -220,10 +225,10 @@ class Studio:
 
     def _on_event(self, topic: str, payload: dict[str, Any]) -> None:
         """Keep the simulation on the re-planned model of the active skill (none once deleted)."""
-        if self.sim is None or payload.get("id") != self.sim.skill_id:
+        if self._sim is None or payload.get("id") != self._sim.skill_id:
             return
         if topic == "skills" and payload.get("deleted"):
-            self.sim.activate(None, None)
+            self._sim.activate(None, None)
             self._events.publish("sim", {"skill_id": None})
             return
         if topic != "skill":
@@ -233,7 +238,7 @@ class Studio:
         except (ConflictError, NotFoundError):
             return
         if isinstance(model, TaskSpaceVMP):
-            self.sim.replan(payload["id"], copy_model(model))  # type: ignore[arg-type]
+            self._sim.replan(payload["id"], copy_model(model))  # type: ignore[arg-type]
 
     # ------------------------------------------------------------------ experiments and jobs
     def start_experiment(
@@ -270,6 +275,6 @@ class Studio:
 
     def close(self) -> None:
         """Stop the simulation, cancel the jobs and wait briefly for the running ones."""
-        if self.sim is not None:
-            self.sim.close()
+        if self._sim is not None:
+            self._sim.close()
         self._jobs.close(timeout=1.0)

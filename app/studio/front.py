@@ -114,13 +114,13 @@ class FrontEnd(SkillActions, SimActions):
         self.correction = CorrectionPanel(self)
         self.generalize = GeneralizeView(self)
         self.tasks = TaskPanel(self)
-        if studio.sim is not None:
-            self._on_scene(studio.sim.scene)
-            studio.sim.on_scene(self._on_scene)
-            studio.sim.on_snapshot(self._on_snapshot)
+        if studio.has_simulation:
+            self._on_scene(studio.simulation().scene)
+            studio.simulation().on_scene(self._on_scene)
+            studio.simulation().on_snapshot(self._on_snapshot)
         studio.subscribe(self._on_event)
         self.skill_panel.set_skills(studio.skills.all())
-        active = None if studio.sim is None else studio.sim.skill_id
+        active = studio.simulation().skill_id if studio.has_simulation else None
         self.notifier.guard(self.show_skill, active)
 
     # ------------------------------------------------------------------ plumbing
@@ -143,9 +143,9 @@ class FrontEnd(SkillActions, SimActions):
             self.generalize.join(timeout=5.0)
         self.worker.close()
         self.studio.unsubscribe(self._on_event)
-        if self.studio.sim is not None:
+        if self.studio.has_simulation:
             for listener in (self._on_snapshot, self._on_scene):
-                self.studio.sim.remove_listener(listener)
+                self.studio.simulation().remove_listener(listener)
         self.server.stop()
 
     # ------------------------------------------------------------------ service events

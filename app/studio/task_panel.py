@@ -121,9 +121,12 @@ class TaskPanel:
     # ------------------------------------------------------------------ readout (sim thread)
     def show_state(self, snapshot: Snapshot) -> None:
         """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds."""
-        sim = self.front.studio.sim
+        studio = self.front.studio
         now = time.perf_counter()
-        if sim is None or sim.task_name is None or now - self._last < READOUT_PERIOD:
+        if not studio.has_simulation or now - self._last < READOUT_PERIOD:
+            return
+        sim = studio.simulation()
+        if sim.task_name is None:
             return
         self._last = now
         status = snapshot.status

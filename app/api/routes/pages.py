@@ -37,7 +37,7 @@ async def studio_info(request: Request, studio: StudioDep, settings: SettingsDep
     viser_url = None
     if front is not None:
         viser_url = f"http://{_browser_host(settings.viser_host, request)}:{front.port}"
-    scene = studio.sim.scene_name if studio.sim is not None else settings.scene
+    scene = studio.simulation().scene_name if studio.has_simulation else settings.scene
     return {"viser_url": viser_url, "scene": scene, "version": request.app.version}
 
 

@@ -14,20 +14,22 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
     studio, panel = front.studio, front.tasks
     panel.dropdown.value = "docking"
     panel._start()
-    assert studio.sim.task_name == "docking" and panel.leader.visible and panel.push.visible
+    assert studio.simulation().task_name == "docking" and panel.leader.visible and panel.push.visible
     target = np.array([*panel.leader.position, *panel.leader.wxyz])
     moved = target[:3] + np.array([0.0, -0.04, 0.02])
     panel.leader.position = tuple(moved)
     panel._on_leader(SimpleNamespace(target=panel.leader, phase="update"))
-    wait_for(lambda: np.allclose(studio.sim.state().leader_pose[:3], moved, atol=1e-3))  # smoothed target
-    body = studio.sim.scene.model.body(PUSH_BODY).id
+    wait_for(
+        lambda: np.allclose(studio.simulation().state().leader_pose[:3], moved, atol=1e-3)
+    )  # smoothed target
+    body = studio.simulation().scene.model.body(PUSH_BODY).id
     panel.push.position = tuple(panel._anchor + np.array([0.0, 0.0, 0.1]))
     panel._on_push(SimpleNamespace(target=panel.push, phase="update"))
-    wait_for(lambda: np.allclose(studio.sim.scene.data.xfrc_applied[body, :3], [0.0, 0.0, 30.0]))
+    wait_for(lambda: np.allclose(studio.simulation().scene.data.xfrc_applied[body, :3], [0.0, 0.0, 30.0]))
     panel._on_push(SimpleNamespace(target=panel.push, phase="end"))
-    wait_for(lambda: not np.any(studio.sim.scene.data.xfrc_applied[body]))
+    wait_for(lambda: not np.any(studio.simulation().scene.data.xfrc_applied[body]))
     panel._stop()
-    assert studio.sim.task_name is None and not panel.leader.visible
+    assert studio.simulation().task_name is None and not panel.leader.visible
 
 
 def test_a_leader_via_point_from_the_panel_moves_only_the_leader_skill(front):
@@ -35,8 +37,8 @@ def test_a_leader_via_point_from_the_panel_moves_only_the_leader_skill(front):
     panel.dropdown.value = "bimanual"
     panel._start()
     seen: list[tuple[float, np.ndarray]] = []
-    studio.sim.on_snapshot(lambda s: seen.append((s.status.phase, s.status.leader_pose)))
-    start = np.array(studio.sim.state().leader_pose[:3])
+    studio.simulation().on_snapshot(lambda s: seen.append((s.status.phase, s.status.leader_pose)))
+    start = np.array(studio.simulation().state().leader_pose[:3])
     lifted = start + 0.5 * np.array([0.05, 0.0, -0.08]) + [0.0, 0.0, 0.06]  # carrying at x = 0.5, 6 cm up
     panel.leader.position = tuple(lifted)
     panel.via_phase.value = 0.5
