@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from app.bench.load import load_average
 from vmp import VMP, ViaPoint
 from vmp.elementary import minimum_jerk
 
@@ -237,6 +238,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         repeats: Timed repetitions per timer (the median is reported), after one warm-up.
         quick: Small sizes, for a smoke test.
     """
+    started = load_average()
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     sizes = QUICK if quick else FULL
@@ -266,6 +268,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         f"The machine is shared and noisy: medians of {repeats} interleaved repetitions after a warm-up.",
     ]
     info = blas_info()
+    notes += [f"at the start: {started}", f"at the end: {load_average()}"]
     for line in [*notes, *([info] if info else [])]:
         console.print(line, highlight=False)
     return medians

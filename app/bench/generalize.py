@@ -22,6 +22,7 @@ from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
+from app.bench.load import load_average
 from vmp import VMP
 from vmp.datasets.obstacles import ObstacleCheck, ObstacleWorld
 from vmp.datasets.obstacles import make_demos as make_obstacle_demos
@@ -147,6 +148,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
             most ``Sizes.mdn_repeats`` / ``Sizes.moe_repeats`` times.
         quick: Tiny step counts, for a smoke test.
     """
+    started = load_average()
     sizes = QUICK if quick else FULL
     console = Console()
     threads = torch.get_num_threads()
@@ -184,6 +186,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         "Query timings include input validation and the conversion to a numpy Mixture.",
         f"torch {torch.__version__}, 1 thread; the machine is shared: medians (queries after a warm-up call).",
     ]
+    notes += [f"at the start: {started}", f"at the end: {load_average()}"]
     for line in notes:
         console.print(line, highlight=False)
     return medians

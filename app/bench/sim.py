@@ -30,6 +30,7 @@ from rich import box
 from rich.console import Console
 from rich.table import Table
 
+from app.bench.load import load_average
 from app.service.simulation import Simulation
 from app.sim.controller import Target, TaskSpaceController, site_pose
 from app.sim.loop import SimulationLoop, Snapshot
@@ -208,6 +209,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
             the rollout batches repeat at most ``Sizes.rollout_repeats`` times.
         quick: Short runs and few rollouts, for a smoke test.
     """
+    started = load_average()
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     sizes, console = QUICK if quick else FULL, Console()
@@ -277,6 +279,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         "of rollout_many including the workers' spawn and scene loading.",
         f"mujoco {mujoco.__version__}; the machine is shared: medians of interleaved runs after a warm-up.",
     ]
+    notes += [f"at the start: {started}", f"at the end: {load_average()}"]
     for line in notes:
         console.print(line, highlight=False)
     return medians

@@ -20,7 +20,6 @@ is asserted.
 from __future__ import annotations
 
 import multiprocessing
-import os
 import tempfile
 import threading
 import time
@@ -39,6 +38,7 @@ from rich.console import Console
 from rich.table import Table
 from websockets.sync.client import ClientConnection, connect
 
+from app.bench.load import load_average
 from app.main import free_port, serve_in_thread
 from app.settings import Settings
 
@@ -243,9 +243,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
     for figure in results["0 clients"]:
         table.add_row(figure, *(f"{r[figure]:.3g}" for r in results.values()), targets.get(figure, "-"))
     Console().print(table)
-    Console().print(
-        f"load average (1, 5, 15 min) at the end: {', '.join(f'{v:.2f}' for v in os.getloadavg())}"
-    )
+    Console().print(f"at the end: {load_average()}")
     Console().print(
         f"{n} drag events and {n} sequential generate calls per column; drag = server-side, from the "
         "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "

@@ -29,6 +29,8 @@ def test_quick_run_prints_the_table(
     with one_blas_thread():
         medians = run(repeats=3, quick=True)
     out = capsys.readouterr().out
+    assert re.search(r"at the start: load average \(1, 5, 15 min\): [\d.]+, [\d.]+, [\d.]+ on \d+ cores", out)
+    assert re.search(r"at the end: load average", out)
 
     assert medians and all(math.isfinite(ms) and ms > 0 for ms in medians.values())
     for header in ("case", "ours (median, ms)", "peer/floor (median, ms)", "ratio", "target", "met"):

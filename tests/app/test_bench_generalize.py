@@ -19,6 +19,8 @@ def test_quick_run_prints_the_measured_medians_and_their_ratio(
     monkeypatch.setenv("COLUMNS", "200")  # a wide console: every row stays on one line
     medians = run(repeats=REPEATS, quick=True)
     out = capsys.readouterr().out
+    assert re.search(r"at the start: load average \(1, 5, 15 min\): [\d.]+, [\d.]+, [\d.]+ on \d+ cores", out)
+    assert re.search(r"at the end: load average", out)
     cases = _cases(QUICK)
     assert set(medians) == {case.label for case in cases} and {EM_LABEL, LOO_LABEL} <= set(medians)
     assert all(math.isfinite(ms) and ms > 0 for ms in medians.values())

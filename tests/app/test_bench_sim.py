@@ -18,6 +18,8 @@ def test_quick_run_prints_the_table(
     monkeypatch.setenv("COLUMNS", "200")  # a wide console: every row stays on one line
     medians = run(repeats=3, quick=True)
     out = capsys.readouterr().out
+    assert re.search(r"at the start: load average \(1, 5, 15 min\): [\d.]+, [\d.]+, [\d.]+ on \d+ cores", out)
+    assert re.search(r"at the end: load average", out)
 
     assert set(medians) == {*CASES, "task start"}
     assert all(math.isfinite(value) and value > 0 for value in medians.values())
