@@ -26,7 +26,8 @@ from app.jobs import Jobs, JobView, Report
 from app.limits import MAX_TRAINING_PAIRS, check_generalizer_config
 from app.service.events import Events
 from app.service.skills import Skills, check_name
-from app.service.views import GeneralizerView, Mode, QueryResult, frozen_array
+from app.service.views import GeneralizerView, Mode, QueryResult
+from app.sim.loop import frozen
 from app.sim.success import SUCCESS_CHECKS, Outcome, success_check
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
@@ -270,9 +271,9 @@ class Generalizers:
         modes = tuple(
             Mode(
                 float(mixture.weights[0, k]),
-                frozen_array(means[i]),
-                frozen_array(mixture.variances[0, k]),
-                frozen_array(paths[i]),
+                frozen(means[i]),
+                frozen(mixture.variances[0, k]),
+                frozen(paths[i]),
             )
             for i, k in enumerate(order)
         )
@@ -280,7 +281,7 @@ class Generalizers:
         if n_samples:
             drawn = mixture.sample(n_samples, seed)[0] / scale
             samples = self._skills.mean_for_weights(skill_id, drawn, x)
-        return QueryResult(frozen_array(q), modes, 0, frozen_array(samples), frozen_array(x))
+        return QueryResult(frozen(q), modes, 0, frozen(samples), frozen(x))
 
     def replay(
         self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0

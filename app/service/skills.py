@@ -37,8 +37,8 @@ from app.service.views import (
     SkillView,
     Trajectory,
     ViaPointView,
-    frozen_array,
 )
+from app.sim.loop import frozen
 from app.sim.scene import SceneError, load_robot_config, resolve_scene
 from app.skills import (
     DEMO_SOURCES,
@@ -158,12 +158,12 @@ def trajectory(model: Model, kind: str, n_steps: int, velocity: VelocityDomain |
     mean = model.mean(x)
     return Trajectory(
         kind=kind,
-        phase=frozen_array(x),
-        time=frozen_array(LinearPhase(model.duration).time(x)),
-        mean=frozen_array(mean),
-        std=frozen_array(model.std(x)),
-        samples=frozen_array(np.zeros((0, *mean.shape))),
-        velocity=None if velocity is None else frozen_array(model.velocity(x, time=velocity == "time")),
+        phase=frozen(x),
+        time=frozen(LinearPhase(model.duration).time(x)),
+        mean=frozen(mean),
+        std=frozen(model.std(x)),
+        samples=frozen(np.zeros((0, *mean.shape))),
+        velocity=None if velocity is None else frozen(model.velocity(x, time=velocity == "time")),
     )
 
 
@@ -292,7 +292,7 @@ class Skills:
         with self.store.read() as session:
             row = self._demo(session, skill_id, demo_id)
             return DemonstrationData(
-                self._demo_view(row), frozen_array(from_npy(row.times)), frozen_array(from_npy(row.values))
+                self._demo_view(row), frozen(from_npy(row.times)), frozen(from_npy(row.values))
             )
 
     def delete_demonstration(self, skill_id: int, demo_id: int) -> None:
@@ -485,7 +485,7 @@ class Skills:
         if result is None:
             with snapshot.lock:
                 samples = snapshot.model.sample(base.phase, n_samples, seed)
-            result = replace(base, samples=frozen_array(samples))
+            result = replace(base, samples=frozen(samples))
             self._trajectories.put(key, result)
         return result
 

@@ -11,18 +11,12 @@ from typing import Any
 
 import numpy as np
 
+from app.sim.loop import frozen
 from app.sim.success import Outcome
 from app.skills import SkillConfig, ViaPointRecord
 
 #: JSON-ready details (an execution's or a job's), as stored.
 Details = dict[str, Any]
-
-
-def frozen_array(values: np.ndarray) -> np.ndarray:
-    """``values`` as a read-only float array (a copy only when needed)."""
-    array = np.array(values, dtype=float, copy=None)
-    array.flags.writeable = False
-    return array
 
 
 @dataclass(frozen=True)
@@ -225,9 +219,9 @@ class ReplayResult:
             outcome.success,
             tries,
             dict(outcome.details),
-            frozen_array(weights),
+            frozen(weights),
             execution_id,
-            tuple((time, frozen_array(poses)) for time, poses in outcome.frames),
+            tuple((time, frozen(poses)) for time, poses in outcome.frames),
         )
 
 
