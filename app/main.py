@@ -44,7 +44,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             if settings.viser_port is not None:
                 from app.studio.front import FrontEnd
 
-                front = FrontEnd(studio, host=settings.viser_host, port=settings.viser_port)
+                front = FrontEnd(
+                    studio,
+                    host=settings.viser_host,
+                    port=settings.viser_port,
+                    max_upload_bytes=settings.max_upload_bytes,
+                )
                 logger.info("3D studio at http://%s:%d", settings.viser_host, front.port)
             app.state.studio, app.state.settings, app.state.front = studio, settings, front
             yield

@@ -28,6 +28,7 @@ from typing import Any
 import viser
 
 from app.service import Studio
+from app.settings import Settings
 from app.sim.loop import Snapshot
 from app.sim.scene import Scene
 from app.studio.generalize_view import GeneralizeView
@@ -59,6 +60,7 @@ class FrontEnd(SkillActions, SimActions):
         host: Interface viser listens on (viser has no authentication: loopback by default).
         port: Port (0: a free one; see :attr:`port`).
         replay_speed: Playback speed of replay frames (1 = real time; tests use more).
+        max_upload_bytes: Largest demonstration file "Upload demos" accepts, in bytes.
 
     Attributes:
         server: The viser server. port: Its real port.
@@ -73,14 +75,19 @@ class FrontEnd(SkillActions, SimActions):
     :meth:`add_via_point`, :meth:`update_via_point`, :meth:`delete_via_point`, :meth:`undo`,
     :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
     :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`stop_recording`,
-    :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` / ``generalize.replay``.
+    :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` / ``generalize.replay``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.
     """
 
     def __init__(
-        self, studio: Studio, host: str = "127.0.0.1", port: int = 8080, replay_speed: float = 1.0
+        self,
+        studio: Studio,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        replay_speed: float = 1.0,
+        max_upload_bytes: int = Settings.model_fields["max_upload_bytes"].default,
     ) -> None:
-        self.studio, self.replay_speed = studio, replay_speed
+        self.studio, self.replay_speed, self.max_upload_bytes = studio, replay_speed, max_upload_bytes
         self.server = viser.ViserServer(host=host, port=port, verbose=False)
         self.port = self.server.get_port()
         self.drag_latencies: list[float] = []

@@ -15,6 +15,7 @@ import viser
 import viser.uplot
 
 from app.errors import ConflictError
+from app.io.demos import FORMATS
 from app.service.views import SkillView, ViaPointView
 from app.skills import ViaPointChange
 from app.studio.drawing import SkillDrawing
@@ -28,7 +29,7 @@ _COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd", "#ff7f0e", "#8c564b", "#
 
 
 class SkillPanel:
-    """The "Skill" folder (dropdown "Skill", "Show samples", info) and the "Plot" folder."""
+    """The "Skill" folder (dropdown "Skill", "Show samples", info, "Upload demos") and the "Plot" folder."""
 
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui = front, front.server.gui
@@ -38,6 +39,12 @@ class SkillPanel:
             self.dropdown = gui.add_dropdown("Skill", (NONE,), initial_value=NONE)
             self.samples = gui.add_checkbox("Show samples", False, hint="Draw 5 samples of the skill")
             self.info = gui.add_markdown("No skill selected.")
+            self.upload = gui.add_upload_button(
+                "Upload demos",
+                icon=viser.Icon.UPLOAD,
+                mime_type=",".join(FORMATS),  # the file chooser's filter
+                hint=f"Add the demonstrations of a {', '.join(FORMATS)} file to the skill",
+            )
         self.plot_folder = gui.add_folder("Plot", order=50)
         self.plot: viser.GuiUplotHandle | None = None
         self._plot_dims = 0
@@ -45,6 +52,13 @@ class SkillPanel:
             front.callback(lambda: front.select_skill(self._ids.get(self.dropdown.value)))
         )
         self.samples.on_update(front.callback(lambda: front.set_show_samples(self.samples.value)))
+        self.upload.on_upload(self._on_upload)
+
+    async def _on_upload(self, event: viser.GuiEvent[viser.GuiUploadButtonHandle]) -> None:
+        """Event loop: hand the uploaded file (name, bytes) to the worker."""
+        file = event.target.value
+        front = self.front
+        front.worker.submit(front.notifier.guard, front.upload_demos, file.name, file.content)
 
     def set_skills(self, skills: list[SkillView]) -> None:
         """Offer these skills (the service's list)."""

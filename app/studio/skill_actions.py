@@ -1,9 +1,10 @@
-"""What the front end does with the selected skill: select, redraw, drag, edit via-points.
+"""What the front end does with the selected skill: select, redraw, drag, edit via-points, upload demos.
 
 A mixin of :class:`~app.studio.front.FrontEnd` (which owns the attributes declared here). A drag
 "update" previews the re-planned mean through the service without storing anything and moves
 only the mean path; "end" stores the via-point, and the service's "skill" event redraws
-everything. Every change goes through :class:`~app.service.Studio`.
+everything. An uploaded file is decoded by :mod:`app.io.demos`, as REST uploads and the CLI
+decode it. Every change goes through :class:`~app.service.Studio`.
 """
 
 from __future__ import annotations
@@ -13,10 +14,12 @@ import time
 
 import numpy as np
 import numpy.typing as npt
+from pydantic import ValidationError
 
 from app.errors import ConflictError, NotFoundError
+from app.io.demos import DemoFileError, decode
 from app.service import Studio
-from app.service.views import ViaPointView
+from app.service.views import DemonstrationView, ViaPointView
 from app.skills import ViaPointChange, ViaPointRecord
 from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
 from app.studio.generalize_view import GeneralizeView
@@ -24,6 +27,7 @@ from app.studio.notify import Notifier
 from app.studio.panels import SkillPanel, ViaPointPanel
 from app.studio.trajectory_view import TrajectoryView
 from app.studio.worker import Worker
+from vmp.exceptions import ShapeError
 
 #: Latencies kept in ``drag_latencies``.
 MAX_LATENCIES = 10_000
@@ -34,6 +38,7 @@ class SkillActions:
 
     studio: Studio
     skill_id: int | None
+    max_upload_bytes: int
     show_samples: bool
     drag_latencies: list[float]
     notifier: Notifier
@@ -202,3 +207,50 @@ class SkillActions:
     def redo(self) -> list[ViaPointView]:
         """Redo the last undone via-point change."""
         return self.studio.skills.redo(self._need_skill())
+
+    # ------------------------------------------------------------------ demonstrations
+    def upload_demos(self, filename: str, data: bytes) -> list[DemonstrationView]:
+        """Store the demonstrations of an uploaded file on the selected skill, all or none.
+
+        A success notification says how many demonstrations, samples and seconds were added.
+
+        Args:
+            filename: The file's name; its suffix (.json, .csv or .npz) says the format.
+            data: The file's bytes, at most :attr:`max_upload_bytes`.
+
+        Returns:
+            The stored demonstrations.
+
+        Raises:
+            ConflictError: No skill is selected.
+            DemoFileError: The file is too large, cannot be decoded, or its demonstrations do
+                not fit the skill; the message names the file and what is wrong. Nothing is stored.
+        """
+        skill_id = self._need_skill()
+        try:
+            if len(data) > self.max_upload_bytes:
+                raise DemoFileError(
+                    f"{len(data)} bytes; a file may have at most {self.max_upload_bytes} bytes"
+                )
+            views = self.studio.skills.add_demonstrations(skill_id, decode(filename, data))
+        except ValidationError as error:
+            raise DemoFileError(f"{filename!r}: {_validation_message(error)}") from error
+        except ShapeError as error:
+            raise DemoFileError(f"{filename!r}: {error}") from error
+        samples, seconds = sum(v.n_steps for v in views), sum(v.duration for v in views)
+        self.notifier.notify(
+            "Demonstrations added",
+            f"{len(views)} demonstration(s), {samples} samples, {seconds:.2f} s from {filename!r}",
+            "success",
+        )
+        return views
+
+
+def _validation_message(error: ValidationError, shown: int = 3) -> str:
+    """The first ``shown`` problems of a JSON file, each with where in the file it is."""
+    problems = [
+        f"{'.'.join(str(part) for part in e['loc']) or 'the file'}: {e['msg']}"
+        for e in error.errors(include_url=False)
+    ]
+    more = len(problems) - shown
+    return "; ".join(problems[:shown]) + (f"; and {more} more" if more > 0 else "")

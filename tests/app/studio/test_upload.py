@@ -1,0 +1,140 @@
+"""Uploading demonstration files in the 3D studio: the "Upload demos" button and its action.
+
+A real studio and front end (no browser). viser cannot assign an upload button's value from
+the server, so :func:`upload` hands the file to the front end's worker as the button's callback
+does (the browser test in ``tests/browser/test_studio.py`` clicks the button itself); the action
+is also called directly.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+
+import numpy as np
+import pytest
+
+from app.io.demos import DemoFileError
+from app.service import Studio
+from app.service.views import SkillView
+from app.studio.front import FrontEnd
+from tests.support.waiting import wait_for
+
+from .conftest import reach_demo
+
+POSE_COLUMNS = "t,x,y,z,qw,qx,qy,qz"
+
+
+def csv_bytes(t: np.ndarray, values: np.ndarray, header: str = POSE_COLUMNS) -> bytes:
+    """A CSV file: the header, then one row per sample (times and values exactly round-trip)."""
+    text = io.StringIO()
+    np.savetxt(text, np.column_stack([t, values]), fmt="%.17g", delimiter=",", header=header, comments="")
+    return text.getvalue().encode()
+
+
+def upload(front: FrontEnd, name: str, data: bytes) -> tuple[str, str, str]:
+    """Run the upload on the worker, errors shown, as the button does; the notification it leads to."""
+    shown = len(front.notifier.history)
+    front.worker.submit(front.notifier.guard, front.upload_demos, name, data)
+    return wait_for(
+        lambda: next(iter(list(front.notifier.history)[shown:]), None),
+        timeout=10.0,
+        message=lambda: f"no notification after uploading {name!r}: {list(front.notifier.history)}",
+    )
+
+
+def test_upload_stores_a_csv_demonstration(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
+    t, poses = reach_demo(80)
+    poses[:, 2] += 0.02
+    notice = upload(front, "higher reach.csv", csv_bytes(t, poses))
+
+    assert notice == (
+        "Demonstrations added",
+        "1 demonstration(s), 80 samples, 2.00 s from 'higher reach.csv'",
+        "success",
+    )
+    demos = studio.skills.demonstrations(skill.id)
+    assert [(d.name, d.n_steps, d.duration) for d in demos] == [("demo", 100, 2.0), ("higher reach", 80, 2.0)]
+    stored = studio.skills.demonstration(skill.id, demos[1].id)
+    np.testing.assert_array_equal(stored.times, t)
+    np.testing.assert_array_equal(stored.values, poses)
+
+
+def test_upload_shows_a_bad_file_and_stores_nothing(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    data = f"{POSE_COLUMNS}\n0,0,0,0,1,0,0,0\n1,0,abc,0,1,0,0,0\n".encode()
+    notice = upload(front, "typo.csv", data)
+
+    assert notice == ("Error", "'typo.csv': line 3, column 'y': 'abc' is not a number", "error")
+    assert [d.name for d in studio.skills.demonstrations(skill.id)] == ["demo"]
+
+
+def test_upload_of_other_columns_names_the_file_and_stores_nothing(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    t, poses = reach_demo(20)
+    data = csv_bytes(t, poses[:, :3], header="t,x,y,z")  # positions only: the skill needs poses
+    with pytest.raises(
+        DemoFileError, match=r"^'positions.csv': .*values must have 7 columns .* shape \(20, 3\)"
+    ):
+        front.upload_demos("positions.csv", data)
+    assert len(studio.skills.demonstrations(skill.id)) == 1
+
+
+def test_upload_of_a_json_file_is_all_or_none(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
+    t, poses = reach_demo(30)
+    good = {"name": "good", "times": t.tolist(), "values": poses.tolist()}
+    backwards = {"name": "backwards", "times": t[::-1].tolist(), "values": poses.tolist()}
+    data = json.dumps({"demonstrations": [good, backwards]}).encode()
+    with pytest.raises(
+        DemoFileError, match=r"^'two.json': demonstration 1 \('backwards'\) times must increase"
+    ):
+        front.upload_demos("two.json", data)
+    assert len(studio.skills.demonstrations(skill.id)) == 1
+
+    views = front.upload_demos("two.json", json.dumps({"demonstrations": [good, good]}).encode())
+    assert [(v.name, v.n_steps) for v in views] == [("good", 30), ("good", 30)]
+    assert len(studio.skills.demonstrations(skill.id)) == 3
+    assert front.notifier.history[-1] == (
+        "Demonstrations added",
+        "2 demonstration(s), 60 samples, 4.00 s from 'two.json'",
+        "success",
+    )
+
+
+def test_upload_of_a_json_file_off_the_format_says_where(front: FrontEnd) -> None:
+    data = b'{"demonstrations": [{"name": "a", "times": [0, 1], "values": [[0], [1]], "speed": 2}]}'
+    with pytest.raises(DemoFileError) as raised:
+        front.upload_demos("extra.json", data)
+    assert str(raised.value) == "'extra.json': demonstrations.0.speed: Extra inputs are not permitted"
+
+
+def test_upload_larger_than_the_limit_is_refused(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
+    t, poses = reach_demo(20)
+    data = csv_bytes(t, poses)
+    front.max_upload_bytes = len(data) - 1
+    with pytest.raises(DemoFileError) as raised:
+        front.upload_demos("reach.csv", data)
+    assert (
+        str(raised.value) == f"'reach.csv': {len(data)} bytes; a file may have at most {len(data) - 1} bytes"
+    )
+    assert len(studio.skills.demonstrations(skill.id)) == 1
+
+    front.max_upload_bytes = len(data)
+    assert [v.n_steps for v in front.upload_demos("reach.csv", data)] == [20]
+
+
+def test_upload_without_a_selected_skill_is_refused(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    front.show_skill(None)
+    t, poses = reach_demo(20)
+    notice = upload(front, "reach.csv", csv_bytes(t, poses))
+    assert notice == ("Error", "select a skill first", "error")
+    assert len(studio.skills.demonstrations(skill.id)) == 1
+
+
+def test_skill_panel_offers_the_upload_button(front: FrontEnd) -> None:
+    button = front.skill_panel.upload
+    assert (button.label, button.mime_type, button.disabled) == ("Upload demos", ".json,.csv,.npz", False)
