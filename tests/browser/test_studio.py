@@ -55,6 +55,8 @@ BENIGN_CONSOLE_ERRORS = (
 #: 11.6 s of simulated time; ``FrontEnd(replay_speed=...)`` exists for tests, ``Settings`` has no
 #: such field, so the test sets the attribute of the running front end).
 REPLAY_SPEED = 20.0
+#: Where the upload test saves its screenshot (outside the repository).
+UPLOAD_SCREENSHOT = Path("/tmp/vmp-upload-screenshot.png")
 #: Timeout of Playwright's ``expect`` (its default is 5 s): the page answers once its first frames,
 #: which compile shaders in software for seconds, are drawn.
 EXPECT_MS = 60_000
@@ -276,4 +278,44 @@ def test_replay_generalized_motion(server: StudioServer, browser_page: BrowserSe
     assert replay["details"]["generalizer_id"] == generalizer_id
     assert replay["details"]["tries"] == 1
     assert body == f"The ball stopped {replay['details']['details']['distance']:.3f} m from the target."
+    assert not unexpected_console_errors(browser_page), browser_page.console_errors
+
+
+def test_upload_demos_file(server: StudioServer, browser_page: BrowserSession, tmp_path: Path) -> None:
+    page, studio = browser_page.page, server.studio
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    before = studio.skills.demonstrations(skill_id)
+    first = server.get(f"/api/skills/{skill_id}/demonstrations/{before[0].id}")
+    times, poses = np.asarray(first["times"]), np.asarray(first["values"])
+    poses[:, 2] += 0.03  # the same reach, 3 cm higher
+    path = tmp_path / "higher reach.csv"
+    np.savetxt(
+        path,
+        np.column_stack([times, poses]),
+        fmt="%.17g",
+        delimiter=",",
+        header="t,x,y,z,qw,qx,qy,qz",
+        comments="",
+    )
+
+    button = page.get_by_role("button", name="Upload demos")
+    expect(button).to_be_visible(timeout=EXPECT_MS)
+    with page.expect_file_chooser() as chooser:
+        click_now(page, button)
+    chooser.value.set_files(path)
+
+    added = wait_for(
+        lambda: studio.skills.demonstrations(skill_id)[len(before) :],
+        message=lambda: f"no demonstration added: {studio.skills.demonstrations(skill_id)}",
+    )
+    assert [(d.name, d.source, d.n_steps) for d in added] == [("higher reach", "api", len(times))]
+    stored = studio.skills.demonstration(skill_id, added[0].id)
+    np.testing.assert_array_equal(stored.values, poses)
+    body = f"1 demonstration(s), {len(times)} samples, {times[-1] - times[0]:.2f} s from 'higher reach.csv'"
+    notice = ("Demonstrations added", body, "success")
+    history = server.front.notifier.history
+    wait_for(lambda: notice in history, message=lambda: f"{notice} not notified: {list(history)}")
+    expect(page.get_by_text(body)).to_be_visible(timeout=EXPECT_MS)
+    page.screenshot(path=str(UPLOAD_SCREENSHOT))
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
