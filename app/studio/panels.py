@@ -68,9 +68,10 @@ class SkillPanel:
             self.dropdown.options = (NONE, *self._ids)
 
     def set_selected(self, skill_id: int | None) -> None:
-        """Show ``skill_id`` as the selected skill (None: no skill)."""
+        """Show ``skill_id`` as the selected skill (None: no skill, nothing to upload to)."""
         label = NONE if skill_id is None else self._names.get(skill_id, NONE)
         self.front.quiet.assign(self.dropdown, label)
+        self.upload.disabled = skill_id is None
 
     def show(self, drawing: SkillDrawing | None, message: str = "") -> None:
         """Info text and plot of ``drawing`` (None: ``message`` only)."""

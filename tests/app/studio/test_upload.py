@@ -10,13 +10,21 @@ from __future__ import annotations
 
 import io
 import json
+import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore", UserWarning)  # starlette's TestClient would rather use httpx2
+    from fastapi.testclient import TestClient
+
 from app.io.demos import DemoFileError
+from app.main import create_app
 from app.service import Studio
 from app.service.views import SkillView
+from app.settings import Settings
 from app.studio.front import FrontEnd
 from tests.support.waiting import wait_for
 
@@ -135,6 +143,21 @@ def test_upload_without_a_selected_skill_is_refused(
     assert len(studio.skills.demonstrations(skill.id)) == 1
 
 
-def test_skill_panel_offers_the_upload_button(front: FrontEnd) -> None:
+def test_upload_button_accepts_demo_files_while_a_skill_is_selected(
+    front: FrontEnd, skill: SkillView
+) -> None:
     button = front.skill_panel.upload
     assert (button.label, button.mime_type, button.disabled) == ("Upload demos", ".json,.csv,.npz", False)
+    front.show_skill(None)
+    assert button.disabled
+    front.show_skill(skill.id)
+    assert not button.disabled
+
+
+def test_served_front_end_takes_the_upload_limit_of_the_settings(tmp_path: Path) -> None:
+    settings = Settings(
+        db=tmp_path / "s.db", viser_port=0, simulate=False, seed_examples=False, max_upload_bytes=1234
+    )
+    app = create_app(settings)
+    with TestClient(app):
+        assert app.state.front.max_upload_bytes == 1234
