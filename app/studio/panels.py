@@ -1,8 +1,8 @@
 """GUI panels of the selected skill: the skill picker with its info and plot, and the via-points.
 
 Panels only build controls and show what the front end hands them; every action goes to a
-:class:`~app.studio.front.FrontEnd` method through ``front.callback`` (on the front end's worker,
-errors shown as notifications). Values the server assigns while redrawing are set quietly
+:class:`~app.studio.front.FrontEnd` method on the front end's worker, errors shown as
+notifications (through ``front.callback``; an uploaded file is handed over with its bytes). Values the server assigns while redrawing are set quietly
 (:class:`~app.studio.quiet.Quiet`), so a redraw never acts as a user change.
 """
 

@@ -111,6 +111,15 @@ def test_upload_of_a_json_file_is_all_or_none(studio: Studio, front: FrontEnd, s
     )
 
 
+def test_upload_of_an_npz_file(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
+    t, poses = reach_demo(40)
+    archive = io.BytesIO()
+    np.savez(archive, times=t, values=poses)
+    (view,) = front.upload_demos("Reach.NPZ", archive.getvalue())
+    assert (view.name, view.n_steps, view.duration) == ("Reach", 40, 2.0)
+    np.testing.assert_array_equal(studio.skills.demonstration(skill.id, view.id).values, poses)
+
+
 def test_upload_of_a_json_file_off_the_format_says_where(front: FrontEnd) -> None:
     data = b'{"demonstrations": [{"name": "a", "times": [0, 1], "values": [[0], [1]], "speed": 2}]}'
     with pytest.raises(DemoFileError) as raised:
