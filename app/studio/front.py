@@ -75,7 +75,8 @@ class FrontEnd(SkillActions, SimActions):
     :meth:`add_via_point`, :meth:`update_via_point`, :meth:`delete_via_point`, :meth:`undo`,
     :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
     :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`stop_recording`,
-    :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` / ``generalize.replay``.
+    :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` /
+    ``generalize.replay``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.
     """
 

@@ -2,8 +2,9 @@
 
 Panels only build controls and show what the front end hands them; every action goes to a
 :class:`~app.studio.front.FrontEnd` method on the front end's worker, errors shown as
-notifications (through ``front.callback``; an uploaded file is handed over with its bytes). Values the server assigns while redrawing are set quietly
-(:class:`~app.studio.quiet.Quiet`), so a redraw never acts as a user change.
+notifications (through ``front.callback``; an uploaded file is handed over with its bytes).
+Values the server assigns while redrawing are set quietly (:class:`~app.studio.quiet.Quiet`),
+so a redraw never acts as a user change.
 """
 
 from __future__ import annotations
