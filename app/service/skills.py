@@ -18,11 +18,11 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import numpy.typing as npt
-from sqlalchemy import delete, func, select
+from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
@@ -54,7 +54,15 @@ from app.skills import (
     fit_model,
     model_from_params,
 )
-from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, from_npy, to_npy
+from app.store import Demonstration, Skill, Store, ViaPoint, from_npy, to_npy
+from app.store.via_point_rows import (
+    record_revision,
+    replace_via_point_rows,
+    revision_points,
+    set_revision,
+    skill_revision,
+    via_point_rows,
+)
 from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.phase import LinearPhase
@@ -85,6 +93,7 @@ class _Snapshot:
     """
 
     model: Model
+    base: Model  # the fitted model without user via-points: only copied, never evaluated
     generation: int
     lock: threading.Lock = field(default_factory=threading.Lock, compare=False)
 
@@ -101,8 +110,14 @@ def _record(row: ViaPoint) -> ViaPointRecord:
     )
 
 
-def _via_point_view(row: ViaPoint) -> ViaPointView:
-    return ViaPointView.of(row.id, _record(row))
+def _stored_dict(view: ViaPointView) -> dict[str, Any]:
+    """A via-point as stored in a revision: its id and its record's values."""
+    return {"id": view.id, **view.record.to_dict()}
+
+
+def _by_phase(views: Sequence[ViaPointView]) -> tuple[ViaPointView, ...]:
+    """``views`` from phase 1 to 0."""
+    return tuple(sorted(views, key=lambda view: -view.phase))
 
 
 def _skill_view(skill: Skill, n_demos: int, n_via_points: int) -> SkillView:
@@ -339,7 +354,7 @@ class Skills:
                 skill.params = base.to_dict()
                 session.flush()
                 view = self._view(session, skill)
-            self._cache(skill_id, model)
+            self._cache(skill_id, model, base)
         self._events.publish("skill", {"id": skill_id, "fitted": True})
         return view
 
@@ -352,7 +367,10 @@ class Skills:
         if cached is not None and cached[0] == generation:
             return list(cached[1])
         with self.store.read() as session:
-            views = [_via_point_view(row) for row in self._skill(session, skill_id).via_points]
+            if skill_revision(session.connection(), skill_id) is None:
+                raise NotFoundError(f"no skill with id {skill_id}")
+            rows = via_point_rows(session.connection(), skill_id)
+        views = [ViaPointView.of(row["id"], ViaPointRecord.from_dict(row)) for row in rows]
         with self._cache_lock:
             if self._generations.get(skill_id, 0) == generation:
                 self._via_point_views[skill_id] = (generation, tuple(views))
@@ -364,8 +382,8 @@ class Skills:
         def change(points: list[Keyed]) -> list[Keyed]:
             return [(i, r) for i, r in points if r.phase != record.phase] + [(None, record)]
 
-        rows = self._change(skill_id, change)
-        return next(_via_point_view(row) for row in rows if row.phase == record.phase)
+        views = self._change(skill_id, change)
+        return next(view for view in views if view.phase == record.phase)
 
     def update_via_point(self, skill_id: int, via_point_id: int, **changes: ViaPointChange) -> ViaPointView:
         """Change fields of a stored via-point (phase, position, orientation, tolerances, mode)."""
@@ -380,8 +398,8 @@ class Skills:
             kept = [(i, r) for i, r in points if i != via_point_id and r.phase != moved.phase]
             return [*kept, (via_point_id, moved)]
 
-        rows = self._change(skill_id, change)
-        return next(_via_point_view(row) for row in rows if row.phase == holder["phase"])
+        views = self._change(skill_id, change)
+        return next(view for view in views if view.phase == holder["phase"])
 
     def delete_via_point(self, skill_id: int, via_point_id: int) -> None:
         """Delete a stored via-point; the skill re-plans without it."""
@@ -512,7 +530,16 @@ class Skills:
         self._previews.invalidate(skill_id)
 
     def _snapshot(self, skill_id: int) -> _Snapshot:
-        """The skill's current model snapshot, loaded from the store on first use."""
+        """The skill's current model snapshot (ConflictError when it is not fitted)."""
+        snapshot = self._loaded(skill_id)
+        if snapshot is None:
+            raise ConflictError(
+                f"skill {skill_id} ({self.get(skill_id).name!r}) is not fitted yet; fit it first"
+            )
+        return snapshot
+
+    def _loaded(self, skill_id: int) -> _Snapshot | None:
+        """The skill's current model snapshot, loaded from the store on first use; None if not fitted."""
         with self._cache_lock:
             snapshot = self._models.get(skill_id)
             generation = self._generations.get(skill_id, 0)
@@ -521,58 +548,85 @@ class Skills:
         with self.store.read() as session:
             skill = self._skill(session, skill_id)
             if skill.params is None:
-                raise ConflictError(f"skill {skill_id} ({skill.name!r}) is not fitted yet; fit it first")
+                return None
             config, params = SkillConfig.from_dict(skill.config), skill.params
             records = [_record(row) for row in skill.via_points]
-        model = model_from_params(config, params)
+        base = model_from_params(config, params)
+        model = copy_model(base)
         apply_via_points(model, records)
-        snapshot = _Snapshot(model, generation)
+        snapshot = _Snapshot(model, base, generation)
         with self._cache_lock:
             if self._generations.get(skill_id, 0) != generation:
                 return snapshot  # changed meanwhile: use it once, cache only the newer one
             return self._models.setdefault(skill_id, snapshot)
 
     # ------------------------------------------------------------------ internals
-    def _change(self, skill_id: int, change: Callable[[list[Keyed]], list[Keyed]]) -> list[ViaPoint]:
-        """Apply ``change`` to the (id, record) list in one transaction, as a new revision."""
-        with self._lock:
-            with self.store.transaction() as session:
-                skill = self._skill(session, skill_id)
-                rows, model = self._replace(
-                    session, skill, change([(r.id, _record(r)) for r in skill.via_points])
-                )
-                session.execute(
-                    delete(ViaPointRevision).where(
-                        ViaPointRevision.skill_id == skill_id, ViaPointRevision.number > skill.revision
-                    )
-                )
-                skill.revision += 1
-                session.add(
-                    ViaPointRevision(
-                        skill_id=skill_id,
-                        number=skill.revision,
-                        points=[{"id": r.id, **_record(r).to_dict()} for r in rows],
-                    )
-                )
-            self._cache(skill_id, model)
-        self._events.publish("skill", {"id": skill_id})
-        return rows
+    def _change(self, skill_id: int, change: Callable[[list[Keyed]], list[Keyed]]) -> list[ViaPointView]:
+        """Apply ``change`` to the (id, record) list as a new revision; returns the views of its result.
 
-    def _cache(self, skill_id: int, model: Model | None) -> None:
-        """After a commit: the skill's new model (None: not fitted); drops its previews and trajectories."""
+        The new list is validated and re-planned first; only then one short transaction writes
+        the rows that differ and the revision.
+        """
+        with self._lock:
+            stored = self.via_points(skill_id)
+            points = change([(view.id, view.record) for view in stored])
+            planned = self._replanned(skill_id, points)
+            with self.store.transaction() as session:
+                revision = skill_revision(session.connection(), skill_id)
+                if revision is None:
+                    raise NotFoundError(f"no skill with id {skill_id}")
+                views = self._write(session, skill_id, stored, points)
+                record_revision(
+                    session.connection(), skill_id, revision + 1, [_stored_dict(view) for view in views]
+                )
+                set_revision(session.connection(), skill_id, revision + 1)
+            self._cache(skill_id, *planned, views=_by_phase(views))
+        self._events.publish("skill", {"id": skill_id})
+        return views
+
+    def _cache(
+        self,
+        skill_id: int,
+        model: Model | None,
+        base: Model | None,
+        views: tuple[ViaPointView, ...] | None = None,
+    ) -> None:
+        """After a commit: the skill's new model and its base (None: not fitted) and, if known, its
+        via-points; drops its previews and trajectories."""
         with self._cache_lock:
             generation = self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
-            if model is None:
+            if model is None or base is None:
                 self._models.pop(skill_id, None)
             else:
-                self._models[skill_id] = _Snapshot(model, generation)
+                self._models[skill_id] = _Snapshot(model, base, generation)
+            if views is None:
+                self._via_point_views.pop(skill_id, None)
+            else:
+                self._via_point_views[skill_id] = (generation, views)
         self._previews.invalidate(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
 
-    def _replace(
-        self, session: Session, skill: Skill, points: Sequence[Keyed]
-    ) -> tuple[list[ViaPoint], Model | None]:
-        """Validate ``points`` on a fresh model, then make them the skill's stored via-points.
+    def _replanned(self, skill_id: int, points: Sequence[Keyed]) -> tuple[Model | None, Model | None]:
+        """The skill's model with ``points`` and its base, on a fresh copy (both None: not fitted).
+
+        Raises:
+            ShapeError, ViaPointError: A point does not fit the skill or cannot be met.
+        """
+        config = self.config(skill_id)
+        for _, record in points:
+            check_record(config, record)
+        snapshot = self._loaded(skill_id)
+        if snapshot is None:
+            return None, None
+        model = copy_model(snapshot.base)
+        apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
+        return model, snapshot.base
+
+    @staticmethod
+    def _write(
+        session: Session, skill_id: int, stored: Sequence[ViaPointView], points: Sequence[Keyed]
+    ) -> list[ViaPointView]:
+        """Make ``points`` the skill's stored via-points, given the ``stored`` ones.
 
         Ids stay with their via-point for its whole life: a point with the id of a stored row
         updates that row in place, one whose row is gone (undo of a deletion) is stored again
@@ -580,63 +634,40 @@ class Skills:
         deleted.
 
         Returns:
-            The stored rows of ``points``, in their order, and the model with them (None when
-            the skill is not fitted).
+            The views of ``points``, in their order.
         """
-        config = SkillConfig.from_dict(skill.config)
-        for _, record in points:
-            check_record(config, record)
-        model = None
-        if skill.params is not None:
-            model = model_from_params(config, skill.params)
-            apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
-        stored = {row.id: row for row in skill.via_points}
-        named = {i for i, _ in points if i is not None}
-        for row in stored.values():
-            if row.id not in named:
-                session.delete(row)
-        # (skill, phase) is unique row by row: park moved rows on free phases (< 0) first.
-        for i, record in points:
-            if i in stored and stored[i].phase != record.phase:
-                stored[i].phase = -float(i)
-        session.flush()
-        rows = []
-        for i, record in points:
-            row = stored.get(i) if i is not None else None
-            if row is None:
-                row = ViaPoint(id=i, skill_id=skill.id)
-                session.add(row)
-            for name, value in record.to_dict().items():
-                setattr(row, name, value)
-            rows.append(row)
-        session.flush()
-        session.refresh(skill)
-        return rows, model
+        ids = replace_via_point_rows(
+            session.connection(),
+            skill_id,
+            [_stored_dict(view) for view in stored],
+            [(i, record.to_dict()) for i, record in points],
+        )
+        return [ViaPointView.of(i, record) for i, (_, record) in zip(ids, points, strict=True)]
 
     def _step_revision(self, skill_id: int, step: int) -> list[ViaPointView]:
         with self._lock:
-            with self.store.transaction() as session:
-                skill = self._skill(session, skill_id)
-                target = skill.revision + step
+            stored = self.via_points(skill_id)
+            with self.store.read() as session:
+                revision = skill_revision(session.connection(), skill_id)
+                if revision is None:
+                    raise NotFoundError(f"no skill with id {skill_id}")
+                target = revision + step
                 if target < 0:
                     raise ConflictError("nothing to undo")
-                points: list[Keyed] = []
-                if target > 0:
-                    revision = session.scalar(
-                        select(ViaPointRevision).where(
-                            ViaPointRevision.skill_id == skill_id, ViaPointRevision.number == target
-                        )
-                    )
-                    if revision is None:
-                        raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
-                    # Revisions of schema version 1 hold no ids: those points get new ones.
-                    points = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in revision.points]
-                rows, model = self._replace(session, skill, points)
-                skill.revision = target
-                views = [_via_point_view(row) for row in sorted(rows, key=lambda r: -r.phase)]
-            self._cache(skill_id, model)
+                saved = revision_points(session.connection(), skill_id, target) if target > 0 else []
+            if saved is None:
+                raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
+            # Revisions of schema version 1 hold no ids: those points get new ones.
+            points: list[Keyed] = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in saved]
+            planned = self._replanned(skill_id, points)
+            with self.store.transaction() as session:
+                if skill_revision(session.connection(), skill_id) is None:
+                    raise NotFoundError(f"no skill with id {skill_id}")
+                views = _by_phase(self._write(session, skill_id, stored, points))
+                set_revision(session.connection(), skill_id, target)
+            self._cache(skill_id, *planned, views=views)
         self._events.publish("skill", {"id": skill_id})
-        return views
+        return list(views)
 
     @staticmethod
     def _skill(session: Session, skill_id: int) -> Skill:

@@ -145,3 +145,27 @@ def test_deleting_a_skill_removes_everything_it_owns(studio, skill):
         studio.skills.get(skill)
     with pytest.raises(NotFoundError):
         studio.skills.generate(skill)
+
+
+def test_via_points_after_changes_match_what_a_new_service_reads(tmp_path):
+    store = Store(tmp_path / "s.db")
+    first = Studio(store, simulate=False)
+    view = first.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
+    first.skills.add_demonstrations(view.id, [("a", *demo())])
+    first.skills.fit(view.id)
+    kept = first.skills.add_via_point(view.id, ViaPointRecord(0.8, position=(0.1, 0.2, 0.3)))
+    moved = first.skills.add_via_point(view.id, ViaPointRecord(0.5, position=(0.4, 0.5, 0.6)))
+    first.skills.update_via_point(view.id, moved.id, phase=0.3, position_sigma=0.01)
+    first.skills.add_via_point(view.id, ViaPointRecord(0.2, position=(0.7, 0.8, 0.9), mode="conditioning"))
+    first.skills.undo(view.id)
+    served = (first.skills.via_points(view.id), first.skills.get(view.id).revision)
+    first.close()
+    second = Studio(store, simulate=False)
+    try:
+        assert (second.skills.via_points(view.id), second.skills.get(view.id).revision) == served
+        assert [p.id for p in served[0]] == [kept.id, moved.id]
+        assert served[0][1].phase == 0.3 and served[0][1].position_sigma == 0.01
+        assert served[1] == 3
+    finally:
+        second.close()
+        store.close()
