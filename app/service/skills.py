@@ -359,13 +359,20 @@ class Skills:
         return view
 
     # ------------------------------------------------------------------ via-points
+    def cached_via_points(self, skill_id: int) -> list[ViaPointView] | None:
+        """:meth:`via_points` if known without reading the store (after any change), else None."""
+        with self._cache_lock:
+            cached = self._via_point_views.get(skill_id)
+            current = cached is not None and cached[0] == self._generations.get(skill_id, 0)
+        return list(cached[1]) if cached is not None and current else None
+
     def via_points(self, skill_id: int) -> list[ViaPointView]:
         """A skill's stored via-points, from phase 1 to 0 (read once per change of the skill)."""
+        cached = self.cached_via_points(skill_id)
+        if cached is not None:
+            return cached
         with self._cache_lock:
             generation = self._generations.get(skill_id, 0)
-            cached = self._via_point_views.get(skill_id)
-        if cached is not None and cached[0] == generation:
-            return list(cached[1])
         with self.store.read() as session:
             if skill_revision(session.connection(), skill_id) is None:
                 raise NotFoundError(f"no skill with id {skill_id}")

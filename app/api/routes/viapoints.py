@@ -1,10 +1,16 @@
-"""Via-points of a skill: add, change, delete, undo and redo (each change re-plans the skill)."""
+"""Via-points of a skill: add, change, delete, undo and redo (each change re-plans the skill).
+
+The routes are ``async``: a change runs in the thread pool once, and its small response is
+validated on the event loop (a sync route would take a second hop for that); a read answered
+from the service's cache takes no hop at all.
+"""
 
 from __future__ import annotations
 
 from typing import Annotated
 
 from fastapi import APIRouter, Path, Response
+from fastapi.concurrency import run_in_threadpool
 
 from app.api.deps import StudioDep
 from app.api.routes.skills import SkillId
@@ -20,8 +26,9 @@ ViaPointId = Annotated[int, Path(ge=1, le=MAX_ID, description="Via-point id")]
 
 
 @router.get("", response_model=list[ViaPointOut], summary="A skill's via-points, from phase 1 to 0")
-def list_via_points(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
-    return studio.skills.via_points(skill_id)
+async def list_via_points(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
+    cached = studio.skills.cached_via_points(skill_id)
+    return cached if cached is not None else await run_in_threadpool(studio.skills.via_points, skill_id)
 
 
 @router.post(
@@ -30,7 +37,7 @@ def list_via_points(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     status_code=201,
     summary="Add a via-point (replacing the one at the same phase)",
 )
-def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> ViaPointView:
+async def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> ViaPointView:
     record = ViaPointRecord(
         phase=body.phase,
         position=None if body.position is None else tuple(body.position),
@@ -40,30 +47,30 @@ def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) -> Via
         mode=body.mode,
         source=body.source,
     )
-    return studio.skills.add_via_point(skill_id, record)
+    return await run_in_threadpool(studio.skills.add_via_point, skill_id, record)
 
 
 @router.patch("/{via_point_id}", response_model=ViaPointOut, summary="Change fields of a via-point")
-def update_via_point(
+async def update_via_point(
     skill_id: SkillId, via_point_id: ViaPointId, body: ViaPointUpdate, studio: StudioDep
 ) -> ViaPointView:
     changes = body.model_dump(exclude_unset=True)
     if changes.get("position") is not None:
         changes["position"] = tuple(changes["position"])
-    return studio.skills.update_via_point(skill_id, via_point_id, **changes)
+    return await run_in_threadpool(studio.skills.update_via_point, skill_id, via_point_id, **changes)
 
 
 @router.delete("/{via_point_id}", status_code=204, summary="Delete a via-point")
-def delete_via_point(skill_id: SkillId, via_point_id: ViaPointId, studio: StudioDep) -> Response:
-    studio.skills.delete_via_point(skill_id, via_point_id)
+async def delete_via_point(skill_id: SkillId, via_point_id: ViaPointId, studio: StudioDep) -> Response:
+    await run_in_threadpool(studio.skills.delete_via_point, skill_id, via_point_id)
     return Response(status_code=204)
 
 
 @router.post("/undo", response_model=list[ViaPointOut], summary="Undo the last via-point change")
-def undo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
-    return studio.skills.undo(skill_id)
+async def undo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
+    return await run_in_threadpool(studio.skills.undo, skill_id)
 
 
 @router.post("/redo", response_model=list[ViaPointOut], summary="Redo the change undone last")
-def redo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
-    return studio.skills.redo(skill_id)
+async def redo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
+    return await run_in_threadpool(studio.skills.redo, skill_id)
