@@ -169,3 +169,24 @@ def test_via_points_after_changes_match_what_a_new_service_reads(tmp_path):
     finally:
         second.close()
         store.close()
+
+
+def test_cached_via_points_are_the_stored_ones_or_none_until_read(tmp_path):
+    store = Store(tmp_path / "s.db")
+    first = Studio(store, simulate=False)
+    view = first.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
+    first.skills.add_demonstrations(view.id, [("a", *demo())])
+    first.skills.fit(view.id)
+    assert first.skills.cached_via_points(view.id) is None  # a fit drops them
+    added = first.skills.add_via_point(view.id, ViaPointRecord(0.4, position=(0.1, 0.2, 0.3)))
+    assert first.skills.cached_via_points(view.id) == [added]
+    first.close()
+    second = Studio(store, simulate=False)
+    try:
+        assert second.skills.cached_via_points(view.id) is None
+        assert second.skills.cached_via_points(999) is None
+        assert second.skills.via_points(view.id) == [added]
+        assert second.skills.cached_via_points(view.id) == [added]
+    finally:
+        second.close()
+        store.close()
