@@ -200,7 +200,7 @@ class Skills:
         self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(cache_bytes, lambda t: t.nbytes)
         self._previews = DragPreviews()
         self._cache_lock = threading.Lock()  # the dicts above; held for lookups only
-        self._lock = threading.RLock()  # orders changes of via-points with their cache updates
+        self._locks: dict[int, threading.Lock] = {}  # per skill: orders its changes with their cache updates
 
     # ------------------------------------------------------------------ skills
     def all(self) -> list[SkillView]:
@@ -266,6 +266,7 @@ class Skills:
             self._models.pop(skill_id, None)
             self._configs.pop(skill_id, None)
             self._via_point_views.pop(skill_id, None)
+            self._locks.pop(skill_id, None)
             self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
         self._previews.invalidate(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
@@ -342,7 +343,7 @@ class Skills:
             seen = [r.id for r in rows]
             demos = [(from_npy(r.times), from_npy(r.values)) for r in rows]
         base = fit_model(config, demos)
-        with self._lock:
+        with self._change_lock(skill_id):
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
                 if [r.id for r in skill.demonstrations] != seen:
@@ -574,7 +575,7 @@ class Skills:
         The new list is validated and re-planned first; only then one short transaction writes
         the rows that differ and the revision.
         """
-        with self._lock:
+        with self._change_lock(skill_id):
             stored = self.via_points(skill_id)
             points = change([(view.id, view.record) for view in stored])
             planned = self._replanned(skill_id, points)
@@ -590,6 +591,12 @@ class Skills:
             self._cache(skill_id, *planned, views=_by_phase(views))
         self._events.publish("skill", {"id": skill_id})
         return views
+
+    def _change_lock(self, skill_id: int) -> threading.Lock:
+        """The lock that orders the changes of one skill's model and via-points with their cache
+        updates (changes of other skills go on meanwhile; the store orders the writes)."""
+        with self._cache_lock:
+            return self._locks.setdefault(skill_id, threading.Lock())
 
     def _cache(
         self,
@@ -652,7 +659,7 @@ class Skills:
         return [ViaPointView.of(i, record) for i, (_, record) in zip(ids, points, strict=True)]
 
     def _step_revision(self, skill_id: int, step: int) -> list[ViaPointView]:
-        with self._lock:
+        with self._change_lock(skill_id):
             stored = self.via_points(skill_id)
             with self.store.read() as session:
                 revision = skill_revision(session.connection(), skill_id)
