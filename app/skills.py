@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any, Literal, get_args
 
 import numpy as np
@@ -149,7 +149,9 @@ class ViaPointRecord:
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (lists for vectors), the form stored in revisions."""
-        data = asdict(self)
+        data = {
+            field.name: getattr(self, field.name) for field in fields(self)
+        }  # asdict copies deeply: slower
         for name in ("position", "orientation"):
             if data[name] is not None:
                 data[name] = list(data[name])
