@@ -15,6 +15,7 @@ LRU (:data:`TRAJECTORY_CACHE_BYTES`).
 
 from __future__ import annotations
 
+import copy
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
@@ -632,7 +633,7 @@ class Skills:
         snapshot = self._loaded(skill_id)
         if snapshot is None:
             return None, None
-        model = copy_model(snapshot.base)
+        model = copy.deepcopy(snapshot.base)  # never evaluated, so no caches: 7x faster than copy_model
         apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
         return model, snapshot.base
 
