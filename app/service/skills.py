@@ -6,8 +6,14 @@ request changes nothing. Each change publishes an event (``topic, payload``) tha
 studio listens to, so the browser and the API can never disagree. Methods return frozen views
 (:mod:`app.service.views`), never store rows or shared engine objects.
 
-Models: each fitted skill has one immutable snapshot (the model with its via-points), replaced
-after every successful commit. Evaluations run outside the service's locks: a lock of the
+Via-point changes: the new list is validated and re-planned on a copy of the skill's fitted
+base model before the store's write lock is taken; then one short transaction (SQLAlchemy Core,
+:mod:`app.store.via_point_rows`) writes the rows that differ and the undo revision. Each skill
+has its own change lock, so changes of different skills only queue for the store's writer.
+The via-points after a change are cached, so reading them costs no store query.
+
+Models: each fitted skill has one immutable snapshot (the model with its via-points and its
+base model without them), replaced after every successful commit. Evaluations run outside the service's locks: a lock of the
 snapshot only (engine models cache lazily) and a short one around the cache lookups, so a long
 generate on one skill never holds up another skill. Trajectories are cached in a byte-bounded
 LRU (:data:`TRAJECTORY_CACHE_BYTES`).

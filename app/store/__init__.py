@@ -1,7 +1,9 @@
 """SQLite persistence of the studio: skills and everything attached to them.
 
 The service layer opens sessions with :meth:`Store.transaction` (writes) and :meth:`Store.read`
-and works on the ORM models directly; a store locks its file, so one server at a time uses it; arrays and saved directories are stored as bytes with
+and works on the ORM models directly, except for the frequent via-point changes, which go
+through the Core statements of :mod:`app.store.via_point_rows`; a store locks its file, so one
+server at a time uses it; arrays and saved directories are stored as bytes with
 :func:`to_npy` / :func:`from_npy` and :func:`pack_directory` / :func:`unpack_directory`.
 """
 
