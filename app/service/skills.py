@@ -13,10 +13,10 @@ has its own change lock, so changes of different skills only queue for the store
 The via-points after a change are cached, so reading them costs no store query.
 
 Models: each fitted skill has one immutable snapshot (the model with its via-points and its
-base model without them), replaced after every successful commit. Evaluations run outside the service's locks: a lock of the
-snapshot only (engine models cache lazily) and a short one around the cache lookups, so a long
-generate on one skill never holds up another skill. Trajectories are cached in a byte-bounded
-LRU (:data:`TRAJECTORY_CACHE_BYTES`).
+base model without them), replaced after every successful commit. Evaluations run outside the
+service's locks: a lock of the snapshot only (engine models cache lazily) and a short one around
+the cache lookups, so a long generate on one skill never holds up another skill. Trajectories
+are cached in a byte-bounded LRU (:data:`TRAJECTORY_CACHE_BYTES`).
 """
 
 from __future__ import annotations
