@@ -15,7 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import SettingsDep, StudioDep, body_too_large, limit_body
+from app.api.deps import SettingsDep, StudioDep, limit_body
 from app.api.routes.skills import SkillId
 from app.api.schemas import MAX_ID, NOT_FOUND, DemonstrationDetail, DemonstrationOut, DemonstrationsIn
 from app.io.demos import FORMATS, Demo, decode, demos_from_body, multipart_file
@@ -71,7 +71,7 @@ async def upload_demonstrations(
     skill_id: SkillId, request: Request, studio: StudioDep, settings: SettingsDep
 ) -> list[DemonstrationView]:
     name, data = await multipart_file(
-        request.headers, await _read_body(request, settings.max_upload_bytes), settings.max_upload_bytes
+        request.headers, await _read_body(request), settings.max_upload_bytes
     )
     suffix = PurePath(name).suffix.lower()
     if suffix not in FORMATS:
@@ -93,24 +93,13 @@ def delete_demonstration(skill_id: SkillId, demo_id: DemoId, studio: StudioDep) 
     return Response(status_code=204)
 
 
-async def _read_body(request: Request, limit: int) -> bytes:
-    """The multipart body, refused (413) once it is larger than ``limit`` bytes.
-
-    A declared Content-Length over ``limit`` is refused before reading; otherwise the body is
-    read chunk by chunk and refused at the first chunk that takes it past ``limit``.
-    """
+async def _read_body(request: Request) -> bytes:
+    """The multipart body (415 for another content type); :class:`app.api.limits.BodyLimit` has
+    already refused a body over ``max_upload_bytes`` as it streamed."""
     content_type = request.headers.get("content-type", "").lower()
     if not content_type.startswith("multipart/form-data"):
         raise HTTPException(415, detail="send the file as multipart/form-data in a part named 'file'")
-    length = request.headers.get("content-length", "")
-    if length.isdigit() and int(length) > limit:
-        raise body_too_large(limit)
-    body = bytearray()
-    async for chunk in request.stream():
-        body += chunk
-        if len(body) > limit:
-            raise body_too_large(limit)
-    return bytes(body)
+    return await request.body()
 
 
 def _decode(name: str, data: bytes) -> list[Demo]:
