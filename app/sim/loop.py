@@ -101,7 +101,6 @@ class Snapshot:
         qpos: (nq,) joint positions.
         body_poses: (nbody, 7) world poses [x, y, z in m, qw, qx, qy, qz] of every body.
         hand_poses: Per arm, (7,) end-effector site pose, same layout.
-        contacts: Per active contact, (geom1 id, geom2 id, normal force in N).
         resets: Automatic resets to home so far.
     """
 
@@ -110,7 +109,6 @@ class Snapshot:
     qpos: np.ndarray
     body_poses: np.ndarray
     hand_poses: Mapping[str, np.ndarray]
-    contacts: tuple[tuple[int, int, float], ...]
     resets: int
 
 
@@ -307,19 +305,13 @@ class SimulationLoop:
 
     def _publish(self) -> None:
         scene = self.scene
-        data, model = scene.data, scene.model
-        contacts = []
-        force = np.empty(6)
-        for i in range(data.ncon):
-            mujoco.mj_contactForce(model, data, i, force)
-            contacts.append((int(data.contact[i].geom1), int(data.contact[i].geom2), float(force[0])))
+        data = scene.data
         snapshot = Snapshot(
             time=float(data.time),
             status=self.controller.status(),
             qpos=frozen(data.qpos),
             body_poses=frozen(np.hstack([data.xpos, data.xquat])),
             hand_poses=MappingProxyType({arm: frozen(site_pose(scene, arm)) for arm in scene.arms}),
-            contacts=tuple(contacts),
             resets=self._resets,
         )
         self._latest = snapshot

@@ -70,9 +70,7 @@ def add_demonstrations(
 async def upload_demonstrations(
     skill_id: SkillId, request: Request, studio: StudioDep, settings: SettingsDep
 ) -> list[DemonstrationView]:
-    name, data = await multipart_file(
-        request.headers, await _read_body(request), settings.max_upload_bytes
-    )
+    name, data = await multipart_file(request.headers, await _read_body(request), settings.max_upload_bytes)
     suffix = PurePath(name).suffix.lower()
     if suffix not in FORMATS:
         raise HTTPException(
