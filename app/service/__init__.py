@@ -30,7 +30,7 @@ from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills
 from app.service.views import DemonstrationView, ExecutionView, ReplayResult, ViaPointView
 from app.sim.live_tasks import LiveTaskName
-from app.skills import ViaPointRecord, copy_model
+from app.skills import ViaPointRecord
 from app.store import Execution, Store
 from vmp.taskspace import TaskSpaceVMP
 
@@ -96,7 +96,7 @@ class Studio:
         else:
             model = self.skills.model(skill_id)
             assert isinstance(model, TaskSpaceVMP)
-            sim.activate(skill_id, copy_model(model), info.arm, info.scene)  # type: ignore[arg-type]
+            sim.activate(skill_id, model, info.arm, info.scene)
         self._events.publish("sim", {"skill_id": skill_id})
         return sim.state()
 
@@ -238,7 +238,7 @@ class Studio:
         except (ConflictError, NotFoundError):
             return
         if isinstance(model, TaskSpaceVMP):
-            self._sim.replan(payload["id"], copy_model(model))  # type: ignore[arg-type]
+            self._sim.replan(payload["id"], model)
 
     # ------------------------------------------------------------------ experiments and jobs
     def start_experiment(
