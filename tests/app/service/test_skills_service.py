@@ -7,6 +7,7 @@ import pytest
 
 from app.errors import ConflictError, NotFoundError
 from app.service import Studio
+from app.service.views import SkillView
 from app.skills import ViaPointRecord
 from app.store import Store
 from vmp.exceptions import ConfigError, ShapeError, ViaPointError
@@ -147,12 +148,18 @@ def test_deleting_a_skill_removes_everything_it_owns(studio, skill):
         studio.skills.generate(skill)
 
 
+def fitted_curve(store: Store) -> tuple[Studio, SkillView]:
+    """A studio without simulation on ``store`` and a fitted 3-D position skill in it."""
+    studio = Studio(store, simulate=False)
+    view = studio.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
+    studio.skills.add_demonstrations(view.id, [("a", *demo())])
+    studio.skills.fit(view.id)
+    return studio, view
+
+
 def test_via_points_after_changes_match_what_a_new_service_reads(tmp_path):
     store = Store(tmp_path / "s.db")
-    first = Studio(store, simulate=False)
-    view = first.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
-    first.skills.add_demonstrations(view.id, [("a", *demo())])
-    first.skills.fit(view.id)
+    first, view = fitted_curve(store)
     kept = first.skills.add_via_point(view.id, ViaPointRecord(0.8, position=(0.1, 0.2, 0.3)))
     moved = first.skills.add_via_point(view.id, ViaPointRecord(0.5, position=(0.4, 0.5, 0.6)))
     first.skills.update_via_point(view.id, moved.id, phase=0.3, position_sigma=0.01)
@@ -173,10 +180,7 @@ def test_via_points_after_changes_match_what_a_new_service_reads(tmp_path):
 
 def test_cached_via_points_are_the_stored_ones_or_none_until_read(tmp_path):
     store = Store(tmp_path / "s.db")
-    first = Studio(store, simulate=False)
-    view = first.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
-    first.skills.add_demonstrations(view.id, [("a", *demo())])
-    first.skills.fit(view.id)
+    first, view = fitted_curve(store)
     assert first.skills.cached_via_points(view.id) is None  # a fit drops them
     added = first.skills.add_via_point(view.id, ViaPointRecord(0.4, position=(0.1, 0.2, 0.3)))
     assert first.skills.cached_via_points(view.id) == [added]
