@@ -27,6 +27,7 @@ import numpy.typing as npt
 
 from app.sim.scene import Scene
 from vmp import quaternion as quat
+from vmp.exceptions import QuaternionError
 from vmp.phase import LinearPhase
 from vmp.taskspace import TaskSpaceVMP
 
@@ -39,6 +40,21 @@ def site_pose(scene: Scene, arm: str) -> np.ndarray:
     wxyz = np.empty(4)
     mujoco.mju_mat2Quat(wxyz, scene.data.site_xmat[site])
     return np.concatenate([scene.data.site_xpos[site], wxyz])
+
+
+def _rotate_in_world(out: np.ndarray, wxyz: np.ndarray, rotvec: np.ndarray) -> None:
+    """Writes exp(rotvec) * wxyz into ``out`` (4,): ``wxyz`` turned by the world-frame ``rotvec`` [rad].
+
+    MuJoCo's scalar quaternion routines: this runs twice per control tick, where numpy's
+    per-call overhead on 4-vectors cost more than the IK's own arithmetic.
+    """
+    turn = np.empty(4)
+    angle = float(np.linalg.norm(rotvec))
+    if angle > 0.0:
+        mujoco.mju_axisAngle2Quat(turn, rotvec / angle, angle)
+    else:
+        turn[:] = (1.0, 0.0, 0.0, 0.0)
+    mujoco.mju_mulQuat(out, turn, np.ascontiguousarray(wxyz, dtype=float))
 
 
 class TaskSpaceController:
@@ -99,12 +115,17 @@ class TaskSpaceController:
         self.configuration.update(data.qpos)
         for arm in self.arms:
             position, wxyz = (np.asarray(v, dtype=float) for v in targets[arm])
+            target = np.empty(7)  # mink.SE3 layout: [qw, qx, qy, qz, x, y, z]
             if velocities is not None and arm in velocities:
                 twist = np.asarray(velocities[arm], dtype=float)
                 position = position + twist[:3] * self.ik_dt
-                wxyz = quat.multiply(quat.exp(twist[3:] * self.ik_dt), wxyz)
-            wxyz = quat.normalize(wxyz)
-            self.frame_tasks[arm].set_target(mink.SE3(np.concatenate([wxyz, position])))
+                _rotate_in_world(target[:4], wxyz, twist[3:] * self.ik_dt)
+            else:
+                target[:4] = wxyz
+            if mujoco.mju_normalize4(target[:4]) == 0.0:
+                raise QuaternionError(f"target orientation of arm {arm!r} is a zero quaternion")
+            target[4:] = position
+            self.frame_tasks[arm].set_target(mink.SE3(target))
         velocity = mink.solve_ik(
             self.configuration,
             [*self.frame_tasks.values(), self.posture_task],

@@ -16,6 +16,7 @@ from app.sim.controller import TaskSpaceController, execute, site_pose
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 from vmp.elementary import minimum_jerk
+from vmp.exceptions import QuaternionError
 from vmp.taskspace import TaskSpaceVMP
 
 POSITION_TOL = 5e-3  # [m]
@@ -106,3 +107,23 @@ def test_skill_played_to_the_end_reaches_its_goal(scene: Scene) -> None:
     assert quat.geodesic_distance(run.actual[-1, 3:], goal[3:]) < ANGLE_TOL
     assert run.position_error.max() < 0.025  # measured 16.5 mm at t = 0.7 s
     assert not scene.data.warning.number.any()
+
+
+@pytest.mark.parametrize("rotvec", [[0.0, 0.0, 0.0], [0.3, -0.2, 0.1], [0.0, 0.0, 3.1]])
+def test_feed_forward_target_is_the_world_frame_rotation_of_the_pose(
+    scene: Scene, rotvec: list[float]
+) -> None:
+    controller = TaskSpaceController(scene, ("right",), ik_dt=0.01)
+    pose = site_pose(scene, "right")
+    twist = np.concatenate([[0.1, -0.2, 0.3], np.asarray(rotvec) / 0.01])
+    controller.command({"right": (pose[:3], pose[3:])}, {"right": twist})
+    target = controller.frame_tasks["right"].transform_target_to_world
+    expected = offset_pose(pose, [0.001, -0.002, 0.003], rotvec)
+    np.testing.assert_allclose(target.translation(), expected[:3], atol=1e-12)
+    assert quat.geodesic_distance(target.rotation().wxyz, expected[3:]) < 1e-9
+
+
+def test_zero_target_quaternion_is_refused_with_the_arm_named(scene: Scene) -> None:
+    controller = TaskSpaceController(scene, ("right",))
+    with pytest.raises(QuaternionError, match="arm 'right' is a zero quaternion"):
+        controller.command({"right": (site_pose(scene, "right")[:3], np.zeros(4))})
