@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH := torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: studio test lint format bench wheel-check clean
+.PHONY: studio test lint format bench wheel-check guide clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -37,6 +37,11 @@ format: $(STAMP)
 # The wheel, installed without -e into a fresh venv, serves the landing page, skills and a scene.
 wheel-check: $(STAMP)
 	$(BIN)/python scripts/check_wheel.py
+
+# The user guide's pictures (static/guide/), taken by the browser tests as they run, one at a time.
+guide: $(STAMP)
+	scripts/install-chromium
+	VMP_GUIDE_SHOTS=static/guide $(BIN)/python -m pytest tests/browser -p no:xdist -q
 
 bench: $(STAMP)
 	$(BIN)/vmp-studio bench engine

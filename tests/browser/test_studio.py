@@ -21,6 +21,7 @@ from playwright.sync_api import expect
 from app.studio.drawing import N_STEPS
 
 from .conftest import BrowserSession
+from .guide import guide_shot
 from .studio_fixtures import (
     CANVAS,
     HALF_RESOLUTION,
@@ -55,8 +56,6 @@ BENIGN_CONSOLE_ERRORS = (
 #: 11.6 s of simulated time; ``FrontEnd(replay_speed=...)`` exists for tests, ``Settings`` has no
 #: such field, so the test sets the attribute of the running front end).
 REPLAY_SPEED = 20.0
-#: Where the upload test saves its screenshot (outside the repository).
-UPLOAD_SCREENSHOT = Path("/tmp/vmp-upload-screenshot.png")
 #: Timeout of Playwright's ``expect`` (its default is 5 s): the page answers once its first frames,
 #: which compile shaders in software for seconds, are drawn.
 EXPECT_MS = 60_000
@@ -76,7 +75,7 @@ def server(tmp_path: Path) -> Iterator[StudioServer]:
 
 def test_studio_page_loads_and_connects(server: StudioServer, browser_page: BrowserSession) -> None:
     page, front = browser_page.page, server.front
-    client, _ = open_studio(browser_page, server)
+    client, camera = open_studio(browser_page, server)
     assert list(front.server.get_clients().values()) == [client]
 
     expect(page.get_by_label("Skill", exact=True)).to_have_value(REACH, timeout=EXPECT_MS)
@@ -103,6 +102,8 @@ def test_studio_page_loads_and_connects(server: StudioServer, browser_page: Brow
     assert front.generalize.marker.name == "/generalize/target" and not front.generalize.marker.visible
     assert front.scene_view is not None and front.scene_view.meshes
     assert all(m.name.startswith("/sim/") for m in front.scene_view.meshes)
+    wait_until_drawn(page, server, camera)
+    guide_shot(page, "studio")
 
     unexpected = unexpected_console_errors(browser_page)
     assert not unexpected, f"console errors: {unexpected}"
@@ -151,6 +152,7 @@ def test_drag_via_point_gizmo(server: StudioServer, browser_page: BrowserSession
         ),
     )
     np.testing.assert_allclose(np.asarray(gizmos["via_0"].position), moved["position"], atol=1e-6)
+    guide_shot(page, "drag")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
 
 
@@ -204,6 +206,7 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     )
     held_phase = studio.simulation().state().phase
     assert held_phase == held.phase  # holding keeps the phase
+    guide_shot(page, "correct")
     click_now(page, page.get_by_role("button", name="Accept"))
 
     accepted = wait_for_via_point(server, skill_id, "correction")
@@ -278,6 +281,7 @@ def test_replay_generalized_motion(server: StudioServer, browser_page: BrowserSe
     assert replay["details"]["generalizer_id"] == generalizer_id
     assert replay["details"]["tries"] == 1
     assert body == f"The ball stopped {replay['details']['details']['distance']:.3f} m from the target."
+    guide_shot(page, "replay")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
 
 
@@ -317,5 +321,5 @@ def test_upload_demos_file(server: StudioServer, browser_page: BrowserSession, t
     history = server.front.notifier.history
     wait_for(lambda: notice in history, message=lambda: f"{notice} not notified: {list(history)}")
     expect(page.get_by_text(body)).to_be_visible(timeout=EXPECT_MS)
-    page.screenshot(path=str(UPLOAD_SCREENSHOT))
+    guide_shot(page, "upload")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
