@@ -27,6 +27,8 @@ GUIDE_SHOTS: dict[str, str] = {
 SHOTS_VARIABLE = "VMP_GUIDE_SHOTS"
 #: Title of viser's toast about WebGL in software, closed before a picture is taken.
 SOFTWARE_RENDERING_TOAST = "Software WebGL rendering detected"
+#: A software-rendered full-page frame can take long to read back on a busy machine.
+SCREENSHOT_TIMEOUT_MS = 120_000
 #: JPEG quality of the pictures (full-page 1280x800 frames, about 100 kB each).
 QUALITY = 80
 
@@ -51,5 +53,5 @@ def guide_shot(page: Any, name: str) -> Path:
     if software_rendering.count():  # the test machine's note, not part of the studio
         software_rendering.get_by_role("button").first.click()
         software_rendering.wait_for(state="hidden")
-    page.screenshot(path=str(path), type="jpeg", quality=QUALITY)
+    page.screenshot(path=str(path), type="jpeg", quality=QUALITY, timeout=SCREENSHOT_TIMEOUT_MS)
     return path
