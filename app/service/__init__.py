@@ -28,7 +28,7 @@ from app.service.events import Events, Listener
 from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills
-from app.service.views import DemonstrationView, ExecutionView, ReplayResult, ViaPointView
+from app.service.views import ExecutionView, ReplayResult, TaughtDemonstration, ViaPointView
 from app.sim.live_tasks import LiveTaskName
 from app.skills import ViaPointRecord
 from app.store import Execution, Store
@@ -135,22 +135,46 @@ class Studio:
         return self.skills.add_via_point(skill_id, record)
 
     def start_teaching(self, skill_id: int) -> SimState:
-        """Start recording the hand while the user drags it (selecting the skill if needed)."""
+        """Start recording the hand while the user drags it (selecting the skill if needed).
+
+        A task-space skill not fitted yet (teaching it from nothing) becomes the simulation's
+        skill without a model: the hand holds until it is fitted.
+
+        Raises:
+            ConflictError: The skill is not a task-space skill (its values are not hand poses).
+        """
+        info = self.skills.get(skill_id)
+        if info.kind != "taskspace":
+            raise ConflictError(
+                f"skill {info.name!r} is a {info.kind} skill: only a taskspace skill records the hand's poses"
+            )
         sim = self.simulation()
-        if sim.skill_id != skill_id:
+        if sim.skill_id != skill_id and info.fitted:
             self.select(skill_id)
+        elif sim.skill_id != skill_id:
+            reason = f"skill {info.name!r} is not fitted yet: press Fit from demos first"
+            sim.activate(skill_id, None, info.arm, info.scene, unplayable=reason)
+            self._events.publish("sim", {"skill_id": skill_id})
         sim.start_recording()
         return sim.state()
 
-    def stop_teaching(self, name: str | None = None) -> DemonstrationView:
-        """Stop recording and store the recording as a demonstration (source "teach")."""
+    def stop_teaching(self, name: str | None = None) -> TaughtDemonstration:
+        """Stop recording and store its motion as a demonstration (source "teach"), not fitted.
+
+        Only the motion is kept: the waiting before the hand first moved and after it came to
+        rest is trimmed (:func:`app.sim.recording.trim_idle`). Fitting is up to the user.
+        """
         sim = self.simulation()
         skill_id = sim.skill_id
         if skill_id is None:
             raise ConflictError("no skill is active in the simulation")
-        times, poses = sim.stop_recording()
+        motion = sim.stop_recording()
         label = name or f"taught {datetime.now(UTC):%Y-%m-%d %H:%M:%S}"
-        return self.skills.add_demonstrations(skill_id, [(label, times, poses)], source="teach")[0]
+        (view,) = self.skills.add_demonstrations(
+            skill_id, [(label, motion.times, motion.poses)], source="teach"
+        )
+        data = self.skills.demonstration(skill_id, view.id)
+        return TaughtDemonstration(skill_id, data, motion.idle_before, motion.idle_after)
 
     # ------------------------------------------------------------------ generalizers
     def replay(

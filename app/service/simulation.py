@@ -7,8 +7,9 @@ push, leader pose, ...) are what REST routes and the 3D studio call; each runs o
 thread through ``loop.call`` (never touching ``mjData`` from a route or a GUI callback), and
 :meth:`Simulation.state` returns a frozen :class:`SimState`. Selecting a skill of another scene
 loads that scene and a new loop. Runs of the skill (play until finished, stopped or reset) are
-reported to a :class:`RunListener`; while recording (teach by dragging), the hand's poses are
-collected at the snapshot rate.
+reported to a :class:`RunListener`; while recording (teach by dragging), a
+:class:`~app.sim.recording.Recorder` collects the hand's poses at the snapshot rate, and
+stopping returns only the motion (:func:`~app.sim.recording.trim_idle`).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from app.sim.live_tasks import (
     LiveTaskName,
 )
 from app.sim.loop import Controller, SimulationLoop, Snapshot, SnapshotListener
+from app.sim.recording import Recorder, RecordingStatus, TrimmedRecording
 from app.sim.runner import SkillRunner
 from app.sim.scene import Scene
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
@@ -109,7 +111,7 @@ class Simulation:
         self._scene_listeners: list[SceneListener] = []
         self._stage_listeners: list[StageListener] = []
         self._run_listener: RunListener | None = None
-        self._recording: list[tuple[float, np.ndarray]] | None = None
+        self._recording: Recorder | None = None
         self._last_stage, self._last_resets, self._running = "idle", 0, False
         self._run_lock = threading.Lock()
         self._skill_id: int | None = None
@@ -141,6 +143,16 @@ class Simulation:
     def task_name(self) -> LiveTaskName | None:
         """The running chapter-5 task, if any."""
         return self._task
+
+    @property
+    def playable(self) -> bool:
+        """Whether the skill runner has an active skill it can play."""
+        return self._runner is not None and self._skill_id is not None and self._unplayable is None
+
+    @property
+    def recording(self) -> bool:
+        """Whether a teach recording runs."""
+        return self._recording is not None
 
     def latest(self) -> Snapshot | None:
         """The loop's most recent snapshot."""
@@ -222,6 +234,7 @@ class Simulation:
             unplayable: Why the skill cannot be played here (the message of play's 409).
         """
         with self._lock:
+            self._discard_recording()
             self.ensure_scene(scene)
             self._end_run("stopped")
             runner = self._skill_runner()
@@ -229,11 +242,12 @@ class Simulation:
             self._skill_id, self._unplayable = skill_id, unplayable
 
     def replan(self, skill_id: int, model: TaskSpaceVMP) -> None:
-        """Give the runner the re-planned model of the active skill, keeping the phase."""
+        """Give the runner the re-planned (or first fitted) model of the active skill, keeping the phase."""
         with self._lock:
             if skill_id == self._skill_id and self._runner is not None:
                 runner = self._runner
                 self._need_loop().call(lambda: runner.set_skill(model, keep_phase=True))
+                self._unplayable = None  # a task-space model: playable now, if it was not fitted before
 
     # ------------------------------------------------------------------ the skill runner
     def play(self) -> None:
@@ -250,8 +264,22 @@ class Simulation:
         self._start_run()
 
     def resume(self) -> None:
-        """Continue from the current phase."""
-        self.play()
+        """Continue the skill from the phase where it was stopped (paused or held mid-motion).
+
+        Raises:
+            ConflictError: No skill is active, or it was not stopped mid-motion (the message
+                names its state and phase).
+        """
+        runner = self._skill_runner()
+        if self._skill_id is None:
+            raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
+        if self._unplayable is not None:
+            raise ConflictError(self._unplayable)
+        try:
+            self._need_loop().call(runner.resume)
+        except RuntimeError as error:
+            raise ConflictError(str(error)) from error
+        self._start_run()
 
     def pause(self) -> None:
         """Freeze the phase (the hand holds the skill's pose)."""
@@ -311,6 +339,7 @@ class Simulation:
             raise NotFoundError(f"unknown task {name!r}; known tasks: {list(LIVE_TASK_NAMES)}")
         spec = LIVE_TASKS[name]
         with self._lock:
+            self._discard_recording()
             self._end_run("stopped")
             controller = spec.build(Scene.load(spec.scene))
             self._runner, self._task, self._skill_id, self._unplayable = None, name, None, None
@@ -349,23 +378,43 @@ class Simulation:
 
     # ------------------------------------------------------------------ recording
     def start_recording(self) -> None:
-        """Hold the hand and start collecting its poses (the user drags it with :meth:`correct`)."""
+        """Hold the hand and record its poses from there (the user drags it with :meth:`correct`).
+
+        The demonstration begins when the hand first moves from this pose (see
+        :class:`~app.sim.recording.Recorder`).
+        """
         with self._lock:
             if self._recording is not None:
                 raise ConflictError("a recording is running already")
             self.stop()
-            self._recording = []
+            self._recording = Recorder(self.hand_pose())
 
-    def stop_recording(self) -> tuple[np.ndarray, np.ndarray]:
-        """Stop collecting; returns times (n,) from 0 in [s] and hand poses (n, 7)."""
+    def stop_recording(self) -> TrimmedRecording:
+        """Stop recording; returns the motion, idle time before and after it trimmed.
+
+        Raises:
+            ConflictError: No recording runs, or the hand did not move (the recording ends anyway).
+        """
         with self._lock:
-            if self._recording is None:
-                raise ConflictError("no recording is running; start one first")
-            samples, self._recording = self._recording, None
-        if len(samples) < 2:
-            raise ConflictError(f"the recording has {len(samples)} samples; drag the hand for longer")
-        times = np.array([t for t, _ in samples])
-        return times - times[0], np.stack([pose for _, pose in samples])
+            recorder, self._recording = self._recording, None
+        if recorder is None:
+            raise ConflictError("no recording is running; start one first")
+        return recorder.finish()
+
+    def recording_status(self) -> RecordingStatus | None:
+        """How far the running recording got (None when none runs)."""
+        recorder = self._recording
+        return None if recorder is None else recorder.status()
+
+    def recorded_path(self) -> np.ndarray:
+        """(n, 3) hand positions of the running recording since the hand began to move."""
+        recorder = self._recording
+        return np.zeros((0, 3)) if recorder is None else recorder.positions()
+
+    def _discard_recording(self) -> None:
+        if self._recording is not None:
+            logger.warning("a recording was discarded: the simulation changed skill or task")
+            self._recording = None
 
     # ------------------------------------------------------------------ listeners
     def on_snapshot(self, listener: SnapshotListener) -> None:
@@ -393,7 +442,7 @@ class Simulation:
     def _on_snapshot(self, snapshot: Snapshot) -> None:
         recording, runner = self._recording, self._runner
         if recording is not None and runner is not None:
-            recording.append((snapshot.time, np.array(snapshot.hand_poses[runner.arm])))
+            recording.add(snapshot.time, snapshot.hand_poses[runner.arm])
         stage = snapshot.status.stage
         if self._task is None and self._running:
             if snapshot.resets > self._last_resets:

@@ -65,6 +65,23 @@ class DemonstrationData:
 
 
 @dataclass(frozen=True)
+class TaughtDemonstration:
+    """A demonstration recorded by dragging the hand, and the waiting trimmed off the recording.
+
+    Attributes:
+        skill_id: The skill it was stored on.
+        demonstration: The stored demonstration (its duration is the motion's, in [s]).
+        idle_before: Seconds dropped before the hand first moved.
+        idle_after: Seconds dropped after it came to rest.
+    """
+
+    skill_id: int
+    demonstration: DemonstrationData
+    idle_before: float
+    idle_after: float
+
+
+@dataclass(frozen=True)
 class ViaPointView:
     """A stored via-point: its id (stable for its life) and its fields (see ViaPointRecord)."""
 

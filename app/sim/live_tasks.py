@@ -36,21 +36,28 @@ class LiveTask:
         scene: Scene name (``Scene.load(scene)``).
         build: Builds the controller in a freshly loaded scene of that name.
         summary: One line for menus and ``--help``.
+        periodic: Whether its motion repeats (its phase is then an angle in [rad], 2 pi a cycle).
     """
 
     scene: str
     build: Callable[[Scene], Controller]
     summary: str
+    periodic: bool = False
 
 
 #: The live tasks by name.
 LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
     {
         "docking": LiveTask("reach", DockingTask, "dock the hand onto a target you drag (fig. 5.1)"),
-        "board-wiping": LiveTask("wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)"),
+        "board-wiping": LiveTask(
+            "wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)", periodic=True
+        ),
         "bimanual": LiveTask("bimanual", BimanualTask, "carry a board with both hands (fig. 5.9)"),
         "compliant-wiping": LiveTask(
-            "wiping", CompliantWipingTask, "adaptive force control yielding to a push (sec. 5.2)"
+            "wiping",
+            CompliantWipingTask,
+            "adaptive force control yielding to a push (sec. 5.2)",
+            periodic=True,
         ),
     }
 )

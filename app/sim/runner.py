@@ -35,6 +35,13 @@ from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 
 #: Runner states, in the order a skill usually goes through them.
 RUNNER_STATES = ("idle", "playing", "paused", "holding", "finished", "reset")
+#: States in which the skill was stopped and may continue.
+STOPPED_STATES = ("paused", "holding")
+
+
+def can_resume(state: str, phase: float) -> bool:
+    """Whether a runner in ``state`` at ``phase`` was stopped mid-motion (so Resume continues it)."""
+    return state in STOPPED_STATES and 0.0 < phase < 1.0
 
 
 class SkillRunner:
@@ -102,7 +109,20 @@ class SkillRunner:
             self._x = 1.0
         self._state = "playing"
 
-    resume = play
+    def resume(self) -> None:
+        """Continue playing a skill stopped mid-motion (:func:`can_resume`).
+
+        Raises:
+            RuntimeError: There is no skill, or it was not stopped mid-motion (naming the state).
+        """
+        if self.skill is None:
+            raise RuntimeError("there is no skill to resume: select one first")
+        if not can_resume(self._state, self._x):
+            raise RuntimeError(
+                f"resume needs a skill stopped mid-motion (paused or holding, 0 < phase < 1); "
+                f"it is {self._state!r} at phase {self._x:.3f}: press Play to play it from the start"
+            )
+        self._state = "playing"
 
     def pause(self) -> None:
         """Freeze the phase; the hand holds the skill's pose at the current phase."""

@@ -130,6 +130,7 @@ class FrontEnd(SkillActions, SimActions):
         self.skill_panel.set_skills(studio.skills.all())
         active = studio.simulation().skill_id if studio.has_simulation else None
         self.notifier.guard(self.show_skill, active)
+        self.playback.refresh_controls(reload=True)
 
     # ------------------------------------------------------------------ plumbing
     def callback(
@@ -178,6 +179,7 @@ class FrontEnd(SkillActions, SimActions):
         elif topic == "replay" and not self.generalize.busy:
             outcome = "success" if payload.get("success") else "failure"
             self.notifier.notify(f"Replay: {outcome}", f"after {payload.get('tries', 1)} tries")
+        self.playback.refresh_controls(reload=True)  # the selected skill or the simulation may have changed
 
     def _on_scene(self, scene: Scene) -> None:
         with self._scene_lock:

@@ -2,15 +2,16 @@
 
 A mixin of :class:`~app.studio.front.FrontEnd` (which owns the attributes declared here). The
 hand gizmo appears at the measured hand pose when the robot stops (or a recording starts);
-its drags become "correct" commands. :meth:`SimActions.play_frames` plays recorded body poses
-(a generalizer's replay) through the scene view while live snapshot updates pause.
+its drags become "correct" commands. A recording keeps only the hand's motion; the stored
+demonstration is drawn and left unfitted until "Fit from demos". :meth:`SimActions.play_frames`
+plays recorded body poses (a generalizer's replay) through the scene view while live snapshot
+updates pause.
 """
 
 from __future__ import annotations
 
 import threading
 import time
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -18,10 +19,12 @@ import viser
 
 from app.errors import ConflictError
 from app.service import Studio
+from app.service.views import SkillView, TaughtDemonstration, ViaPointView
 from app.sim.scene import Scene
 from app.studio.notify import Notifier
+from app.studio.readouts import taught_text
 from app.studio.scene_view import SceneView
-from app.studio.sim_panels import CorrectionPanel
+from app.studio.sim_panels import CorrectionPanel, PlaybackPanel
 
 
 class SimActions:
@@ -31,6 +34,7 @@ class SimActions:
     server: viser.ViserServer
     skill_id: int | None
     notifier: Notifier
+    playback: PlaybackPanel
     correction: CorrectionPanel
     scene_view: SceneView | None
     replay_speed: float
@@ -73,7 +77,7 @@ class SimActions:
         """Move the held hand to this pose (the hand gizmo's drag)."""
         self.studio.simulation().correct(position, wxyz)
 
-    def accept(self, tolerance: float = 0.0) -> dict[str, Any]:
+    def accept(self, tolerance: float = 0.0) -> ViaPointView:
         """Store the held hand pose as a via-point; hides the hand gizmo."""
         view = self.studio.accept_correction(tolerance)
         self.correction.hide_hand()
@@ -81,29 +85,48 @@ class SimActions:
         return view
 
     def resume(self) -> None:
-        """Continue playing from the current phase; hides the hand gizmo."""
+        """Continue a skill stopped mid-motion from its phase; hides the hand gizmo.
+
+        Raises:
+            ConflictError: The skill was not stopped mid-motion (e.g. it finished).
+        """
         self.studio.simulation().resume()
         self.correction.hide_hand()
 
     def record_demo(self) -> np.ndarray:
-        """Start teaching the selected skill: the hand gizmo appears, dragging it records."""
+        """Start teaching the selected skill: the hand gizmo appears, dragging it records.
+
+        The demonstration begins when the hand first moves; the recorded path is drawn live.
+        """
         self.studio.start_teaching(_selected(self.skill_id))
+        self.correction.hide_demonstration()
         pose = self.studio.simulation().hand_pose()
         self.correction.show_hand(pose)
+        self.playback.refresh_controls()
         return pose
 
-    def stop_recording(self) -> dict[str, Any]:
-        """Store the recording as a demonstration."""
+    def stop_recording(self) -> TaughtDemonstration:
+        """Store the recorded motion as a demonstration (not fitted) and draw it in its own colour.
+
+        The notification says how many samples and seconds were kept and how much idle time
+        was trimmed.
+        """
         try:
-            demo = self.studio.stop_teaching()
+            taught = self.studio.stop_teaching()
         finally:
             self.correction.hide_hand()
-        self.notifier.notify("Demonstration recorded", f"{demo.n_steps} samples, {demo.duration:.1f} s")
-        return demo
+            self.playback.refresh_controls()
+        data = taught.demonstration
+        summary = data.summary
+        self.correction.show_demonstration(taught.skill_id, data.values[:, :3])
+        body = taught_text(summary.n_steps, summary.duration, taught.idle_before + taught.idle_after)
+        self.notifier.notify(f"Demonstration {summary.name!r} recorded", body, "success")
+        return taught
 
-    def fit_from_demos(self) -> dict[str, Any]:
-        """Re-fit the selected skill from all its demonstrations."""
+    def fit_from_demos(self) -> SkillView:
+        """Re-fit the selected skill from all its demonstrations (the recorded one is then part of it)."""
         view = self.studio.skills.fit(_selected(self.skill_id))
+        self.correction.hide_demonstration()
         self.notifier.notify("Fitted", f"{view.name}: {view.n_demonstrations} demonstration(s)", "success")
         return view
 

@@ -132,7 +132,7 @@ def teach_start(body: TeachStartIn, studio: StudioDep) -> SimState:
     summary="Stop recording and store the recording as a demonstration (source 'teach')",
 )
 def teach_stop(studio: StudioDep, body: TeachStopIn | None = None) -> Any:
-    return studio.stop_teaching((body or TeachStopIn()).name)
+    return studio.stop_teaching((body or TeachStopIn()).name).demonstration.summary
 
 
 @router.post("/task/start", response_model=SimState, summary="Run a chapter-5 task instead of a skill")

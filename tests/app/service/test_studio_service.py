@@ -75,7 +75,7 @@ def test_teaching_records_a_demonstration_of_the_dragged_hand(studio):
         sim.correct(start[:3] + np.array([0.0, 0.004 * k, 0.0]), start[3:])
         now = sim.state().time
         wait_for(lambda now=now: sim.state().time >= now + 0.03)  # 30 ms of simulation per drag step
-    demo = studio.stop_teaching("dragged")
+    demo = studio.stop_teaching("dragged").demonstration.summary
     assert demo.source == "teach" and demo.n_steps >= 10
     assert len(studio.skills.demonstrations(skill)) == before + 1
     values = studio.skills.demonstration(skill, demo.id).values

@@ -168,9 +168,9 @@ def test_teach_by_dragging(studio: Studio, front: FrontEnd, skill: SkillView) ->
         front.correct(pose[:3] + np.array([0.01 * k, 0.0, 0.0]), pose[3:])
         now = studio.simulation().state().time
         wait_until(lambda now=now: studio.simulation().state().time > now + 0.03)  # a snapshot later
-    wait_until(lambda: len(studio.simulation()._recording or []) >= 2, message="samples recorded")
-    demo = front.stop_recording()
-    assert demo.source == "teach" and not front.correction.visible
+    wait_until(lambda: len(studio.simulation().recorded_path()) >= 2, message="samples recorded")
+    taught = front.stop_recording()
+    assert taught.demonstration.summary.source == "teach" and not front.correction.visible
     assert front.fit_from_demos().n_demonstrations == 2
 
 
