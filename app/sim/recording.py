@@ -117,13 +117,16 @@ class RecordingStatus:
 
     Attributes:
         started: Whether the hand has moved yet (the demonstration has begun).
-        seconds: Seconds since the hand first moved (0 before).
+        seconds: Seconds of motion so far: from the first motion to the hand's last step of
+            more than the thresholds (about what stopping now keeps).
+        idle: Seconds since that last step (trimmed if the recording stopped now).
         displacement: Distance [m] of the hand from where the recording was started.
         n_samples: Samples collected since the first motion.
     """
 
     started: bool
     seconds: float
+    idle: float
     displacement: float
     n_samples: int
 
@@ -149,6 +152,7 @@ class Recorder:
         self._times: list[float] = []
         self._poses: list[np.ndarray] = []
         self._started = False
+        self._anchor, self._moved_at = self.origin, 0.0  # the pose and time of the last step
         self._opened: float | None = None  # time of the first sample
         self._last = self.origin
 
@@ -168,16 +172,21 @@ class Recorder:
                     self._times, self._poses = [time], [sample]  # the latest pose at rest
                     return
                 self._started = True
+            if _moved(sample[None], self._anchor, self.threshold, self.turn)[0]:
+                self._anchor, self._moved_at = sample, time
             self._times.append(time)
             self._poses.append(sample)
 
     def status(self) -> RecordingStatus:
         """Where the recording stands."""
         with self._lock:
-            started = self._started
-            seconds = self._times[-1] - self._times[0] if started else 0.0
             displacement = float(np.linalg.norm(self._last[:3] - self.origin[:3]))
-            return RecordingStatus(started, seconds, displacement, len(self._times) if started else 0)
+            if not self._started:
+                return RecordingStatus(False, 0.0, 0.0, displacement, 0)
+            first, last = self._times[0], self._times[-1]
+            return RecordingStatus(
+                True, self._moved_at - first, last - self._moved_at, displacement, len(self._times)
+            )
 
     def positions(self) -> np.ndarray:
         """(n, 3) hand positions recorded since the motion began (empty before)."""

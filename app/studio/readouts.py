@@ -43,12 +43,12 @@ def playback_text(stage: str, phase: float, time: float, speed: float | None, pe
 
 
 def recording_text(status: RecordingStatus) -> str:
-    """The recording indicator: waiting for the hand to move, or seconds and distance so far."""
+    """The recording indicator: waiting for the hand to move, or the motion and the waiting so far."""
     if not status.started:
         return "**● Recording**: waiting for the hand to move (drag the hand gizmo)"
     return (
-        f"**● Recording** {status.seconds:.1f} s · hand {1e3 * status.displacement:.0f} mm "
-        f"from the start · {status.n_samples} samples"
+        f"**● Recording** {status.seconds:.1f} s of motion · hand {1e3 * status.displacement:.0f} mm "
+        f"from the start · still for {status.idle:.1f} s (trimmed)"
     )
 
 

@@ -89,7 +89,9 @@ def test_the_recorder_keeps_the_motion_and_counts_the_waiting_before_it() -> Non
     recorder.add(float(times[50]), poses[50])  # an older time (a reset of the simulation): ignored
     status = recorder.status()
     assert status.started and status.displacement == pytest.approx(0.09, abs=0.001)
-    assert status.seconds == pytest.approx(times[-1] - times[0] - 5.14, abs=0.04)  # from the last rest
+    # the last step of more than 2 mm comes ~0.83 s after the last sample at rest (5.14 s)
+    assert status.seconds == pytest.approx(0.83, abs=0.1)
+    assert status.seconds + status.idle == pytest.approx(times[-1] - times[0] - 5.14, abs=0.04)
     assert status.n_samples == len(recorder.positions())
     motion = recorder.finish()
     assert motion.duration == pytest.approx(0.72 + 1 / RATE, abs=0.04)

@@ -109,10 +109,12 @@ def test_readouts_carry_units() -> None:
     assert playback_text("wiping", 3 * math.pi, 12.0, None, periodic=True) == (
         "State: **wiping** · cycle 2, 50 % · t 12.0 s"
     )
-    waiting = RecordingStatus(started=False, seconds=0.0, displacement=0.0004, n_samples=0)
+    waiting = RecordingStatus(started=False, seconds=0.0, idle=0.0, displacement=0.0004, n_samples=0)
     assert "waiting for the hand to move" in recording_text(waiting)
-    moving = RecordingStatus(started=True, seconds=3.21, displacement=0.0449, n_samples=97)
-    assert recording_text(moving) == "**● Recording** 3.2 s · hand 45 mm from the start · 97 samples"
+    moving = RecordingStatus(started=True, seconds=3.21, idle=12.04, displacement=0.0449, n_samples=460)
+    assert recording_text(moving) == (
+        "**● Recording** 3.2 s of motion · hand 45 mm from the start · still for 12.0 s (trimmed)"
+    )
     assert recording_label(moving) == "Stop recording · 3.2 s, 45 mm"
     assert taught_text(31, 1.04, 40.52).startswith(
         "31 samples, 1.04 s of motion kept; 40.5 s of idle time trimmed"

@@ -74,6 +74,8 @@ def test_recording_shows_its_path_and_the_demonstration_until_fitted(
     assert front.correction.path.name == RECORD_PATH
     assert stop.label.startswith("Stop recording · ") and stop.label.endswith(" mm")
     wait_sim(sim, 3.0)
+    status = sim.recording_status()
+    assert status is not None and status.seconds < 1.6 and status.idle > 2.5  # the wait is not motion
     taught = front.stop_recording()
     summary = taught.demonstration.summary
     assert 0.9 < summary.duration < 1.6 and taught.idle_after > 2.0
