@@ -92,3 +92,18 @@ def test_recording_shows_its_path_and_the_demonstration_until_fitted(
     wait_until(lambda: not front.correction.recording.visible and stop.label == "Stop recording")
     front.fit_from_demos()
     assert front.correction.demo is None
+
+
+def test_a_periodic_task_counts_cycles_and_disables_the_skill_controls(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    studio.start_task("board-wiping")  # as REST would: the front end then shows no skill
+    wait_until(lambda: enabled(front) == set(), message="the skill controls disabled while a task runs")
+    wait_until(
+        lambda: "cycle 1, " in front.playback.readout.content, timeout=30.0, message="the first stroke"
+    )
+    assert "phase" not in front.playback.readout.content and "speed" not in front.playback.readout.content
+    assert front.playback.phase.disabled
+    studio.stop_task()
+    front.select_skill(skill.id)
+    wait_until(lambda: "Play" in enabled(front), message="the skill controls back after the task")
