@@ -25,11 +25,11 @@ from app.errors import NotFoundError
 from app.service.views import SkillView
 from app.sim.live_tasks import LIVE_TASKS
 from app.sim.loop import Snapshot
-from app.sim.recording import RecordingStatus
 from app.studio.controls_state import CONTROLS, Control, ControlState, enabled_controls
 from app.studio.readouts import playback_text, recording_label, recording_text
 
 if TYPE_CHECKING:
+    from app.service.simulation import Simulation
     from app.studio.front import FrontEnd
 
 #: Seconds between two state readouts (the snapshots come at 30 Hz).
@@ -79,7 +79,7 @@ class PlaybackPanel:
         self._text = ""
         self._lock = threading.Lock()
         self._enabled: frozenset[Control] | None = None
-        self._facts: SkillView | None = None
+        self._skill: SkillView | None = None  # the selected skill's summary, read on changes
 
     def show_state(self, snapshot: Snapshot, force: bool = False) -> None:
         """Loop thread: enable the controls the snapshot's state allows (at every snapshot);
@@ -95,7 +95,6 @@ class PlaybackPanel:
             return
         sim, status = front.studio.simulation(), snapshot.status
         task = sim.task_name
-        runner = task is None
         text = playback_text(
             status.stage,
             status.phase,
@@ -106,12 +105,12 @@ class PlaybackPanel:
         if text != self._text:
             self._text = text
             self.readout.content = text
-        if runner:  # the slider seeks the skill's phase, never a task's
+        if task is None:  # the slider seeks the skill's phase, never a task's
             value = round(float(status.phase), 2)
             if value != self.phase.value:
                 front.quiet.assign(self.phase, value)
         correction = front.correction
-        correction.show_recording(sim.recording_status(), sim.recorded_path())
+        correction.show_recording(sim)
         if correction.demo_skill is not None and correction.demo_skill != front.skill_id:
             correction.hide_demonstration()
 
@@ -142,17 +141,17 @@ class PlaybackPanel:
         """What decides the enabled controls now (see :class:`~app.studio.controls_state.ControlState`)."""
         front = self.front
         skill_id = front.skill_id
-        facts = self._facts
-        if skill_id is not None and (reload or facts is None or facts.id != skill_id):
+        skill = self._skill
+        if skill_id is not None and (reload or skill is None or skill.id != skill_id):
             try:
-                facts = front.studio.skills.get(skill_id)
+                skill = front.studio.skills.get(skill_id)
             except NotFoundError:
-                facts = None
-            self._facts = facts
-        known = facts is not None and facts.id == skill_id
+                skill = None
+            self._skill = skill
+        view = skill if skill is not None and skill.id == skill_id else None
         selected = skill_id is not None
-        taskspace = facts is not None and known and facts.kind == "taskspace"
-        n_demonstrations = facts.n_demonstrations if facts is not None and known else 0
+        taskspace = view is not None and view.kind == "taskspace"
+        n_demonstrations = 0 if view is None else view.n_demonstrations
         if not front.studio.has_simulation:
             return ControlState(selected, taskspace, n_demonstrations)
         sim = front.studio.simulation()
@@ -201,6 +200,7 @@ class CorrectionPanel:
             HAND_GIZMO, scale=0.15, depth_test=False, visible=False
         )
         self.gizmo.on_update(self._on_update)
+        self._lock = threading.RLock()  # the recording's drawings (loop thread and worker)
         self.path: viser.SplineCatmullRomHandle | None = None
         self.demo: viser.SplineCatmullRomHandle | None = None
         self.demo_skill: int | None = None
@@ -220,41 +220,46 @@ class CorrectionPanel:
         """Hide the gizmo."""
         self.gizmo.visible = False
 
-    def show_recording(self, status: RecordingStatus | None, path: np.ndarray) -> None:
-        """Show a running recording (None: none runs): the red "Stop recording" button with its
-        seconds and millimetres, the indicator line and the recorded ``path`` (n, 3) [m]."""
+    def show_recording(self, sim: Simulation) -> None:
+        """Show the simulation's running recording, if any: the red "Stop recording" button with
+        its seconds and millimetres, the indicator line and the recorded path; else none of them."""
         button = self.buttons["Stop recording"]
-        if status is None:
-            button.label, button.color = "Stop recording", None
-            self.recording.visible = False
-            self._remove_path()
-            return
-        button.label, button.color = recording_label(status), "red"
-        self.recording.content = recording_text(status)
-        self.recording.visible = True
-        if len(path) >= 2:
-            points = _thin(path, MAX_PATH_POINTS).astype(np.float32)
-            self.path = self.front.server.scene.add_spline_catmull_rom(
-                RECORD_PATH, points, thickness=0.006, color=RECORD_PATH_COLOUR
-            )
+        with self._lock:  # read and drawn together: a recording that just ended leaves no path
+            status = sim.recording_status()
+            if status is None:
+                button.label, button.color = "Stop recording", None
+                self.recording.visible = False
+                self._remove_path()
+                return
+            button.label, button.color = recording_label(status), "red"
+            self.recording.content = recording_text(status)
+            self.recording.visible = True
+            path = sim.recorded_path()
+            if len(path) >= 2:
+                points = _thin(path, MAX_PATH_POINTS).astype(np.float32)
+                self.path = self.front.server.scene.add_spline_catmull_rom(
+                    RECORD_PATH, points, thickness=0.006, color=RECORD_PATH_COLOUR
+                )
 
     def show_demonstration(self, skill_id: int, positions: np.ndarray) -> None:
         """Draw the demonstration just recorded for ``skill_id``, positions (n, 3) [m], in its own colour."""
-        self._remove_path()
-        self.hide_demonstration()
-        self.demo = self.front.server.scene.add_spline_catmull_rom(
-            RECORD_DEMO,
-            _thin(positions, MAX_PATH_POINTS).astype(np.float32),
-            thickness=0.007,
-            color=RECORD_DEMO_COLOUR,
-        )
-        self.demo_skill = skill_id
+        with self._lock:
+            self._remove_path()
+            self.hide_demonstration()
+            self.demo = self.front.server.scene.add_spline_catmull_rom(
+                RECORD_DEMO,
+                _thin(positions, MAX_PATH_POINTS).astype(np.float32),
+                thickness=0.007,
+                color=RECORD_DEMO_COLOUR,
+            )
+            self.demo_skill = skill_id
 
     def hide_demonstration(self) -> None:
         """Remove the drawing of the demonstration just recorded."""
-        demo, self.demo, self.demo_skill = self.demo, None, None
-        if demo is not None:
-            demo.remove()
+        with self._lock:
+            demo, self.demo, self.demo_skill = self.demo, None, None
+            if demo is not None:
+                demo.remove()
 
     def _remove_path(self) -> None:
         path, self.path = self.path, None
