@@ -162,6 +162,7 @@ class Studio:
             The outcome, with the frames of the last try for a viewer to animate.
         """
         info = self.generalizers.get(generalizer_id)
+        started = datetime.now(UTC)
         outcome, tries, weights = self.generalizers.replay(generalizer_id, query, n_samples, seed)
         summary = {"success": outcome.success, "tries": tries, "details": outcome.details}
         with self._store.transaction() as session:
@@ -170,6 +171,7 @@ class Studio:
                 kind="samples" if n_samples else "replay",
                 outcome="success" if outcome.success else "failure",
                 details={**summary, "weights": weights.tolist(), "generalizer_id": generalizer_id},
+                started_at=started,
                 finished_at=datetime.now(UTC),
             )
             session.add(row)
