@@ -12,6 +12,7 @@ from contextlib import asynccontextmanager, contextmanager
 import uvicorn
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
+from fastapi_offline import FastAPIOffline
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api import install_error_handlers, router
@@ -23,6 +24,9 @@ from app.settings import Settings
 from app.store import Store, StoreError
 
 logger = logging.getLogger(__name__)
+
+#: Where the API docs' scripts and styles are served (from the installed fastapi-offline package).
+DOCS_ASSETS = "/docs-assets"
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -60,11 +64,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             studio.close()
             store.close()
 
-    app = FastAPI(
+    app = FastAPIOffline(  # /docs and /redoc load Swagger UI and ReDoc from the package, not a CDN
         title="VMP Studio",
         summary="Teach, correct and generalise Via-points Movement Primitives",
         version="0.1.0",
         lifespan=lifespan,
+        static_url=DOCS_ASSETS,
     )
     app.state.settings = settings
 

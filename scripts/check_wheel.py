@@ -101,10 +101,15 @@ def check_serves(bin_dir: Path, work: Path) -> None:
         page = httpx.get(f"{url}/", timeout=30)
         skills = httpx.get(f"{url}/api/skills", timeout=30)
         sim = httpx.get(f"{url}/api/sim", timeout=30)
+        docs = httpx.get(f"{url}/docs", timeout=30)
+        swagger = httpx.get(f"{url}/docs-assets/swagger-ui-bundle.js", timeout=30)
         checks = {
             "GET / is the landing page": page.status_code == 200 and "<html" in page.text.lower(),
             "GET /api/skills lists the seeded skills": skills.status_code == 200 and len(skills.json()) > 0,
             "GET /api/sim shows a scene": sim.status_code == 200 and bool(sim.json().get("scene")),
+            "GET /docs loads Swagger UI from this server": docs.status_code == 200
+            and "/docs-assets/swagger-ui-bundle.js" in docs.text
+            and swagger.status_code == 200,
         }
         for what, passed in checks.items():
             print(f"{'ok  ' if passed else 'FAIL'} {what}")
