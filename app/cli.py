@@ -123,6 +123,7 @@ def serve(
 
     from pydantic import ValidationError
 
+    from app.ports import PortInUseError, reserve
     from app.settings import Settings
     from app.store import Store, StoreError
 
@@ -136,28 +137,29 @@ def serve(
         settings = Settings(**options)
     except ValidationError as error:
         raise typer.BadParameter("; ".join(e["msg"] for e in error.errors())) from error
-    try:  # before the slow imports: a file in use or damaged is reported at once (the app checks again)
-        Store(settings.db, max_bytes=settings.db_max_bytes).close()
-    except StoreError as error:
+    try:  # before the store or the simulation start: a taken port fails at once, by name
+        rest = reserve(host, port, viser_host, viser_port)
+    except PortInUseError as error:
         typer.secho(f"cannot start: {error}", err=True, fg="red")
-        raise typer.Exit(1) from error
-    import uvicorn
+        raise typer.Exit(2) from error
+    with rest:
+        try:  # before the slow imports: a file in use or damaged is reported at once (the app checks again)
+            Store(settings.db, max_bytes=settings.db_max_bytes).close()
+        except StoreError as error:
+            typer.secho(f"cannot start: {error}", err=True, fg="red")
+            raise typer.Exit(1) from error
 
-    from app.main import create_app
+        from app.main import serve as serve_studio
 
-    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    if expose_viser:
-        typer.secho(
-            f"WARNING: the 3D studio listens on {viser_host}:{viser_port} without authentication; "
-            "anyone who can reach it can view and edit every skill",
-            err=True,
-            fg="yellow",
-        )
-    typer.echo(
-        f"VMP Studio: http://{host}:{port}  (API docs /docs), 3D studio http://{viser_host}:{viser_port}"
-    )
-    typer.echo(f"skill store: {settings.db}")
-    uvicorn.run(create_app(settings), host=host, port=port, log_level="info")
+        logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+        if expose_viser:
+            typer.secho(
+                f"WARNING: the 3D studio listens on {viser_host}:{viser_port} without authentication; "
+                "anyone who can reach it can view and edit every skill",
+                err=True,
+                fg="yellow",
+            )
+        serve_studio(settings.model_copy(update={"port": rest.getsockname()[1]}), rest, typer.echo)
 
 
 def read_token(flag: str | None, path: Path | None, environ: Mapping[str, str]) -> str | None:

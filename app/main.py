@@ -6,8 +6,8 @@ import logging
 import socket
 import threading
 import time
-from collections.abc import AsyncIterator, Iterator
-from contextlib import asynccontextmanager, contextmanager
+from collections.abc import AsyncIterator, Callable, Iterator
+from contextlib import asynccontextmanager, contextmanager, suppress
 
 import uvicorn
 from fastapi import FastAPI
@@ -17,6 +17,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from app.api import install_error_handlers, router
 from app.api.limits import BodyLimit
+from app.ports import reserve
 from app.resources import STATIC
 from app.seed import seed_examples, select_default
 from app.service import Studio
@@ -55,7 +56,6 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                     port=settings.viser_port,
                     max_upload_bytes=settings.max_upload_bytes,
                 )
-                logger.info("3D studio at http://%s:%d", settings.viser_host, front.port)
             app.state.studio, app.state.settings, app.state.front = studio, settings, front
             yield
         finally:
@@ -116,26 +116,86 @@ def free_port(host: str = "127.0.0.1") -> int:
         return int(sock.getsockname()[1])
 
 
+def banner(settings: Settings, rest_port: int, viser_port: int | None) -> str:
+    """Where the studio listens: the REST and 3D-studio addresses bound, and a port viser moved off.
+
+    Args:
+        settings: What was asked for (hosts, the 3D studio's port).
+        rest_port: The REST port bound.
+        viser_port: The 3D studio's port bound (None: it does not run).
+    """
+    lines = [f"VMP Studio: http://{settings.host}:{rest_port}  (API docs /docs)"]
+    if viser_port is None:
+        lines.append("3D studio: off")
+    else:
+        lines.append(f"3D studio: http://{settings.viser_host}:{viser_port}")
+        if settings.viser_port and viser_port != settings.viser_port:
+            lines[-1] += f"  (port {settings.viser_port} was taken when it started)"
+    lines.append(f"skill store: {settings.db}")
+    return "\n".join(lines)
+
+
+class AnnouncingServer(uvicorn.Server):
+    """uvicorn's server that, once it listens, hands :func:`banner` of the bound ports to ``announce``.
+
+    uvicorn starts the app (its lifespan: store, simulation, 3D studio) before it binds, so the
+    banner can only be written after both.
+    """
+
+    def __init__(self, config: uvicorn.Config, app: FastAPI, announce: Callable[[str], None]) -> None:
+        super().__init__(config)
+        self.app, self.announce = app, announce
+
+    async def startup(self, sockets: list[socket.socket] | None = None) -> None:
+        """Starts the app and listens, then announces where."""
+        await super().startup(sockets)
+        if not self.started:
+            return
+        rest_port = int(self.servers[0].sockets[0].getsockname()[1])
+        front = self.app.state.front
+        self.announce(banner(self.app.state.settings, rest_port, None if front is None else front.port))
+
+
+def serve(settings: Settings, rest: socket.socket, announce: Callable[[str], None]) -> None:
+    """Serves the studio on the listening socket ``rest`` until Ctrl-C or SIGTERM.
+
+    Args:
+        settings: The studio's settings (``host`` and ``port`` are ``rest``'s).
+        rest: The REST socket, bound and listening (see :func:`app.ports.listen`).
+        announce: Called once with the banner when both servers listen.
+    """
+    app = create_app(settings)
+    server = AnnouncingServer(uvicorn.Config(app, log_level="info"), app, announce)
+    with suppress(KeyboardInterrupt):  # uvicorn shuts down on Ctrl-C, then raises it again
+        server.run(sockets=[rest])
+
+
 @contextmanager
-def serve_in_thread(settings: Settings, timeout: float = 120.0) -> Iterator[tuple[FastAPI, str]]:
+def serve_in_thread(
+    settings: Settings, timeout: float = 120.0, announce: Callable[[str], None] = logger.info
+) -> Iterator[tuple[FastAPI, str]]:
     """The whole studio served by uvicorn in a thread of this process (benchmarks, browser tests).
 
     Yields the app (its ``state`` holds the studio and the front end) and the REST base URL; on
-    exit the server shuts down through the lifespan.
+    exit the server shuts down through the lifespan. ``announce`` gets the :func:`banner`.
+
+    Raises:
+        PortInUseError: If a port of ``settings`` is taken (before anything starts).
     """
-    app = create_app(settings)
-    server = uvicorn.Server(uvicorn.Config(app, host=settings.host, port=settings.port, log_level="warning"))
-    thread = threading.Thread(target=server.run, name="uvicorn", daemon=True)
+    rest = reserve(settings.host, settings.port, settings.viser_host, settings.viser_port)
+    port = int(rest.getsockname()[1])  # settings.port may be 0
+    app = create_app(settings.model_copy(update={"port": port}))
+    server = AnnouncingServer(uvicorn.Config(app, log_level="warning"), app, announce)
+    thread = threading.Thread(target=server.run, kwargs={"sockets": [rest]}, name="uvicorn", daemon=True)
     thread.start()
     deadline = time.monotonic() + timeout
-    while not server.started:
-        if time.monotonic() > deadline or not thread.is_alive():
-            server.should_exit = True
-            raise RuntimeError(f"the studio did not start within {timeout} s")
-        time.sleep(0.05)
-    port = server.servers[0].sockets[0].getsockname()[1]  # the bound one (settings.port may be 0)
     try:
+        while not server.started:
+            if time.monotonic() > deadline or not thread.is_alive():
+                raise RuntimeError(f"the studio did not start within {timeout} s")
+            time.sleep(0.05)
         yield app, f"http://{settings.host}:{port}"
     finally:
         server.should_exit = True
         thread.join(30)
+        rest.close()
