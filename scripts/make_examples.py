@@ -51,10 +51,10 @@ def main() -> None:
     arrays: dict[str, np.ndarray] = {}
     scene = Scene.load("reach")
     home = site_pose(scene, "right")
-    # Reach: from beside the rod to in front of the ladder's middle gap, over the table.
+    # Reach: from beside the rod into the ladder's middle gap (the hand site in the ladder's plane).
     reach = hand_demos(
         np.array([0.50, -0.32, 0.90]),
-        np.array([0.58, -0.22, 1.02]),
+        np.array([0.65, -0.20, 1.04]),
         rng.uniform(0.04, 0.09, 5),
         home[3:],
         rng,

@@ -32,8 +32,9 @@
       <geom type="box" size="0.025 0.025 0.355" pos="-0.35 0.55 0.355" material="metal"/>
       <geom type="box" size="0.025 0.025 0.355" pos="-0.35 -0.55 0.355" material="metal"/>
     </body>
-    <!-- Ladder in the y-z plane, 0.3 m ahead of the table edge; gaps between rungs 0.12 m. -->
-    <body name="ladder" pos="0.85 -0.15 0.75">
+    <!-- Ladder in the y-z plane, 0.3 m past the table's near edge, its middle gap (site gap_center)
+         within the right hand's reach; gaps between rungs 0.12 m. -->
+    <body name="ladder" pos="0.65 -0.15 0.75">
       <geom name="ladder_rail_left" type="box" size="0.015 0.015 0.3" pos="0 0.22 0.3" material="metal"/>
       <geom name="ladder_rail_right" type="box" size="0.015 0.015 0.3" pos="0 -0.22 0.3" material="metal"/>
       <geom name="ladder_rung_0" type="capsule" size="0.012" fromto="0 -0.22 0.08 0 0.22 0.08" material="metal"/>
