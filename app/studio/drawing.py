@@ -3,9 +3,10 @@
 A skill's values become world positions: a task-space skill's poses give their first three
 columns, a 2-D position skill (the hit-ball hand path) lies at :data:`PATH_HEIGHT`, a 3-D one is
 drawn as it is, and other dimensions are not drawn in 3D (only plotted). :func:`skill_drawing`
-collects the mean, the +-2 std band, samples and the draggable handles: start (phase 1), goal
-(phase 0) and one per stored via-point in between, named ``via_0``, ``via_1``, ... from phase 1
-to 0 (indices, not database ids, so a node keeps its name while the points around it change).
+collects the mean, the +-2 std band (a tube mesh about the mean, :func:`band_tube`), samples and
+the draggable handles: start (phase 1), goal (phase 0) and one per stored via-point in between,
+named ``via_0``, ``via_1``, ... from phase 1 to 0 (indices, not database ids, so a node keeps its
+name while the points around it change).
 """
 
 from __future__ import annotations
@@ -49,16 +50,89 @@ def to_points(values: npt.ArrayLike, kind: str, height: float = PATH_HEIGHT) -> 
     return None
 
 
-def band_points(mean: np.ndarray, std: np.ndarray, sigmas: float = BAND_SIGMAS) -> np.ndarray:
-    """(6 n, 3) points at mean +- ``sigmas`` std along x, y and z (a tube of dots), positions only."""
-    offsets = np.zeros((len(mean), 3))
-    offsets[:, : std.shape[1]] = sigmas * std[:, :3]
-    points = []
-    for axis in range(3):
-        step = np.zeros((len(mean), 3))
-        step[:, axis] = offsets[:, axis]
-        points += [mean + step, mean - step]
-    return np.concatenate(points)
+def path_tangents(points: np.ndarray) -> np.ndarray:
+    """(n, 3) unit tangents of a path of (n, 3) points (central differences).
+
+    Where the path stands still (the ends of a motion that starts and stops at rest), a step takes
+    the tangent of the nearest moving step; a path that never moves gets +z everywhere.
+    """
+    tangents = np.gradient(points, axis=0) if len(points) > 1 else np.zeros_like(points)
+    norms = np.linalg.norm(tangents, axis=1)
+    moving = np.flatnonzero(norms > 1e-12)
+    if len(moving) == 0:
+        return np.tile([0.0, 0.0, 1.0], (len(points), 1))
+    nearest = moving[np.abs(np.arange(len(points))[:, None] - moving[None, :]).argmin(axis=1)]
+    return tangents[nearest] / norms[nearest, None]
+
+
+def normal_std(tangents: np.ndarray, std: np.ndarray) -> np.ndarray:
+    """(n,) largest standard deviation across the path at each step, in [m].
+
+    The skill gives a standard deviation per axis (no covariance), so the variance along a unit
+    direction u is sum_i u_i^2 std_i^2; this is its largest value over the directions normal to
+    the tangent (the largest eigenvalue of P diag(std^2) P, P = I - t t^T), square-rooted. Spread
+    along the path does not widen the tube.
+
+    Args:
+        tangents: (n, 3) unit tangents. std: (n, d) per-axis std, d <= 3 (first three columns
+            used; missing axes, such as z of a 2-D path, have none).
+    """
+    variance = np.zeros((len(tangents), 3))
+    columns = min(3, std.shape[1])
+    variance[:, :columns] = np.square(std[:, :columns])
+    projector = np.eye(3) - tangents[:, :, None] * tangents[:, None, :]  # (n, 3, 3)
+    spread = projector @ (variance[:, :, None] * projector)  # P D P, (n, 3, 3)
+    return np.sqrt(np.clip(np.linalg.eigvalsh(spread)[:, -1], 0.0, None))
+
+
+@dataclass(frozen=True)
+class Tube:
+    """A tube mesh around a path: ring ``i`` is a circle of ``radii[i]`` about ``centres[i]``.
+
+    Attributes:
+        vertices: (n * k, 3) ring points in [m], ring by ring, k per ring.
+        faces: (2 (n - 1) k, 3) triangles (vertex indices) joining consecutive rings.
+        centres: (n, 3) ring centres. radii: (n,) ring radii in [m].
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    centres: np.ndarray
+    radii: np.ndarray
+
+
+def tube(centres: np.ndarray, radii: np.ndarray, n_sides: int = 16) -> Tube:
+    """A tube of ``n_sides``-gon rings normal to the path, framed by parallel transport (no twist)."""
+    centres = np.asarray(centres, dtype=float)
+    radii = np.asarray(radii, dtype=float)
+    tangents = path_tangents(centres)
+    normals = np.zeros_like(centres)
+    normal = np.cross(tangents[0], np.eye(3)[np.argmin(np.abs(tangents[0]))])
+    for i, tangent in enumerate(tangents):
+        normal = normal - (normal @ tangent) * tangent  # carried over from the previous ring
+        if np.linalg.norm(normal) < 1e-9:  # the path turned back on itself
+            normal = np.cross(tangent, np.eye(3)[np.argmin(np.abs(tangent))])
+        normal /= np.linalg.norm(normal)
+        normals[i] = normal
+    binormals = np.cross(tangents, normals)
+    angle = 2.0 * np.pi * np.arange(n_sides) / n_sides
+    ring = np.cos(angle)[None, :, None] * normals[:, None] + np.sin(angle)[None, :, None] * binormals[:, None]
+    vertices = (centres[:, None] + radii[:, None, None] * ring).reshape(-1, 3)  # (n k, 3)
+    first = np.arange(len(centres) - 1)[:, None] * n_sides
+    side = np.arange(n_sides)[None, :]
+    a, b = first + side, first + (side + 1) % n_sides  # ring i
+    c, d = a + n_sides, b + n_sides  # ring i + 1
+    faces = np.concatenate([np.stack([a, b, d], -1), np.stack([a, d, c], -1)], axis=1).reshape(-1, 3)
+    return Tube(vertices, faces.astype(np.uint32), centres, radii)
+
+
+def band_tube(mean: np.ndarray, std: np.ndarray, sigmas: float = BAND_SIGMAS) -> Tube:
+    """The uncertainty band: a tube of radius ``sigmas`` times :func:`normal_std` about the mean.
+
+    Args:
+        mean: (n, 3) drawn mean positions in [m]. std: (n, d) per-axis std of the positions.
+    """
+    return tube(mean, sigmas * normal_std(path_tangents(mean), std))
 
 
 def drag_value(kind: str, n_dims: int, position: npt.ArrayLike) -> tuple[float, ...]:
@@ -89,7 +163,10 @@ class Handle:
 
 @dataclass(frozen=True)
 class SkillDrawing:
-    """Everything drawn for one skill; ``mean``/``band``/``samples`` are None/empty if not drawable."""
+    """Everything drawn for one skill; ``mean``/``band``/``samples`` are None/empty if not drawable.
+
+    ``band`` is the tube of :func:`band_tube` about ``mean``.
+    """
 
     skill_id: int
     name: str
@@ -99,7 +176,7 @@ class SkillDrawing:
     phase: np.ndarray
     values: np.ndarray
     mean: np.ndarray | None
-    band: np.ndarray | None
+    band: Tube | None
     samples: list[np.ndarray] = field(default_factory=list)
     handles: list[Handle] = field(default_factory=list)
     via_points: list[ViaPointView] = field(default_factory=list)
@@ -120,7 +197,7 @@ def skill_drawing(skills: Skills, skill_id: int, n_steps: int = N_STEPS, n_sampl
     band = samples = None
     handles: list[Handle] = []
     if mean is not None:
-        band = band_points(mean, trajectory.std)
+        band = band_tube(mean, trajectory.std)
         samples = [to_points(s, kind) for s in trajectory.samples]
         stored = {
             float(x): np.asarray(v, dtype=float) for x, v in skills.end_points(skill_id)

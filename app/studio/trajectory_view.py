@@ -3,15 +3,19 @@
 Node layout under ``root`` (default ``/skill``)::
 
     /skill/mean                 spline through the mean positions (N_STEPS points, phase 1 -> 0)
-    /skill/band                 point cloud at mean +- 2 std along x, y and z
+    /skill/band                 translucent tube of radius 2 std about the mean (one mesh)
     /skill/samples/sample_<k>   thin splines of the samples ("Show samples")
-    /skill/gizmos/start         transform controls at phase 1
-    /skill/gizmos/via_<k>       one per stored via-point strictly between, from phase 1 to 0
-    /skill/gizmos/goal          transform controls at phase 0
+    /skill/gizmos/start         transform controls at phase 1 (+ /marker, /label "start")
+    /skill/gizmos/via_<k>       one per stored via-point strictly between, from phase 1 to 0,
+                                labelled with its number k + 1
+    /skill/gizmos/goal          transform controls at phase 0 (+ /marker, /label "goal")
 
-Gizmos are kept across redraws (only moved) so a drag that just ended is not cut off; each
-calls ``on_gizmo(key, drag_phase, position, wxyz)`` on viser's event loop, in event order, so
-the callback must only hand the work on (see :class:`app.studio.worker.Worker`).
+Each kind of gizmo looks as :mod:`app.studio.gizmo_style` says; :meth:`TrajectoryView.highlight`
+enlarges the marker of the selected one. Gizmos are kept across redraws (only moved) so a drag
+that just ended is not cut off; each calls ``on_gizmo(key, drag_phase, position, wxyz)`` on
+viser's event loop, in event order, so the callback must only hand the work on (see
+:class:`app.studio.worker.Worker`). A live drag moves only the mean (:meth:`TrajectoryView.set_mean`);
+the band follows when the stored skill is redrawn.
 """
 
 from __future__ import annotations
@@ -24,15 +28,17 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.studio.drawing import SkillDrawing
+from app.studio.drawing import SkillDrawing, Tube
+from app.studio.gizmo_style import GizmoKind, StyledGizmo
 
 #: ``on_gizmo(key, drag_phase, position (3,), wxyz (4,))``; drag_phase "start" | "update" | "end".
 GizmoCallback = Callable[[str, str, np.ndarray, np.ndarray], None]
 
 MEAN_COLOUR = (230, 90, 30)
 BAND_COLOUR = (250, 170, 60)
+#: Opacity of the band's tube (the mean inside stays visible).
+BAND_OPACITY = 0.3
 SAMPLE_COLOUR = (120, 120, 140)
-GIZMO_SCALE = 0.12
 
 
 class TrajectoryView:
@@ -47,10 +53,12 @@ class TrajectoryView:
     ) -> None:
         self.scene, self.root, self._on_gizmo, self._atomic = scene_api, root, on_gizmo, atomic
         self.mean: viser.SplineCatmullRomHandle | None = None
-        self.band: viser.PointCloudHandle | None = None
+        self.band: viser.MeshHandle | None = None
         self.samples: list[viser.SplineCatmullRomHandle] = []
         self.gizmos: dict[str, viser.TransformControlsHandle] = {}
+        self.styled: dict[str, StyledGizmo] = {}
         self.drawing: SkillDrawing | None = None
+        self.highlighted: float | None = None
         self._style: tuple[Any, ...] | None = None
 
     @property
@@ -67,13 +75,7 @@ class TrajectoryView:
                 self._set_gizmos(drawing, [])
                 return
             self.set_mean(drawing.mean)
-            band = (np.zeros((0, 3)) if drawing.band is None else drawing.band).astype(np.float32)
-            if self.band is None:
-                self.band = self.scene.add_point_cloud(
-                    f"{self.root}/band", band, BAND_COLOUR, point_size=0.004, point_shape="circle"
-                )
-            else:
-                self.band.points = band
+            self._set_band(drawing.band)
             self._set_samples(drawing.samples if show_samples else [])
             self._set_gizmos(drawing, drawing.handles)
 
@@ -88,13 +90,25 @@ class TrajectoryView:
         else:
             self.mean.points = points
 
+    def highlight(self, phase: float | None) -> None:
+        """Highlight the marker of the handle at ``phase`` (the selected via-point; None: none).
+
+        The choice is kept across redraws, so a gizmo created later at that phase is highlighted.
+        """
+        self.highlighted = None if phase is None else float(phase)
+        handles = [] if self.drawing is None else self.drawing.handles
+        for handle in handles:
+            styled = self.styled.get(handle.key)
+            if styled is not None:
+                styled.highlight(handle.phase == self.highlighted)
+
     def clear(self) -> None:
         """Remove every node of the skill."""
         with self._atomic():
             self.drawing = None
             self._clear_paths()
             for key in list(self.gizmos):
-                self._remove(self.gizmos.pop(key))
+                self._remove_gizmo(key)
 
     # ------------------------------------------------------------------ internals
     def _clear_paths(self) -> None:
@@ -102,6 +116,27 @@ class TrajectoryView:
         self._remove(self.band)
         self.mean = self.band = None
         self._set_samples([])
+
+    def _set_band(self, band: Tube | None) -> None:
+        if band is None:
+            self._remove(self.band)
+            self.band = None
+            return
+        vertices = band.vertices.astype(np.float32)
+        if self.band is not None and self.band.vertices.shape == vertices.shape:
+            self.band.vertices = vertices  # same rings and sides: the faces stay
+            return
+        self._remove(self.band)
+        self.band = self.scene.add_mesh_simple(
+            f"{self.root}/band",
+            vertices,
+            band.faces,
+            color=BAND_COLOUR,
+            opacity=BAND_OPACITY,
+            side="double",
+            cast_shadow=False,
+            receive_shadow=False,
+        )
 
     def _set_samples(self, samples: list[np.ndarray]) -> None:
         while len(self.samples) > len(samples):
@@ -124,39 +159,47 @@ class TrajectoryView:
         style = (drawing.kind, drawing.n_dims)
         if style != self._style:
             for key in list(self.gizmos):
-                self._remove(self.gizmos.pop(key))
+                self._remove_gizmo(key)
             self._style = style
         wanted = {h.key: h for h in handles}
         for key in [k for k in self.gizmos if k not in wanted]:
-            self._remove(self.gizmos.pop(key))
+            self._remove_gizmo(key)
         for key, handle in wanted.items():
             gizmo = self.gizmos.get(key)
             if gizmo is None:
-                self.gizmos[key] = self._add_gizmo(key, drawing, handle.position, handle.wxyz)
+                styled = self._add_gizmo(key, drawing, handle.position, handle.wxyz)
+                self.styled[key], self.gizmos[key] = styled, styled.handle
             else:
                 gizmo.position = handle.position
                 gizmo.wxyz = handle.wxyz
+            self.styled[key].highlight(handle.phase == self.highlighted)
+
+    def _remove_gizmo(self, key: str) -> None:
+        self.gizmos.pop(key)
+        self.styled.pop(key).remove()
 
     def _add_gizmo(
         self, key: str, drawing: SkillDrawing, position: np.ndarray, wxyz: np.ndarray
-    ) -> viser.TransformControlsHandle:
+    ) -> StyledGizmo:
         planar = drawing.kind != "taskspace" and drawing.n_dims == 2
-        gizmo = self.scene.add_transform_controls(
+        kind: GizmoKind = "via" if key.startswith("via_") else "start" if key == "start" else "goal"
+        styled = StyledGizmo(
+            self.scene,
             f"{self.root}/gizmos/{key}",
-            scale=GIZMO_SCALE,
-            disable_rotations=drawing.kind != "taskspace",
-            active_axes=(True, True, not planar),
-            depth_test=False,
+            kind,
+            label=str(int(key.removeprefix("via_")) + 1) if kind == "via" else None,
             position=position,
             wxyz=wxyz,
+            disable_rotations=drawing.kind != "taskspace",
+            active_axes=(True, True, not planar),
         )
-        callback = self._on_gizmo
+        gizmo, callback = styled.handle, self._on_gizmo
 
         async def on_update(event: viser.TransformControlsEvent) -> None:
             callback(key, event.phase, np.array(event.target.position), np.array(event.target.wxyz))
 
         gizmo.on_update(on_update)
-        return gizmo
+        return styled
 
     @staticmethod
     def _remove(handle: Any) -> None:

@@ -1,11 +1,11 @@
-"""Skill values become world points; the band and the drag values have the right shapes."""
+"""Skill values become world points and drag values keep the skill's dimensions (the band: test_band_tube.py)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from app.studio.drawing import PATH_HEIGHT, band_points, drag_value, drawable, to_points
+from app.studio.drawing import PATH_HEIGHT, drag_value, drawable, to_points
 
 
 def test_to_points_by_kind_and_dimension() -> None:
@@ -21,16 +21,6 @@ def test_to_points_by_kind_and_dimension() -> None:
     assert drawable("taskspace", 3) and drawable("position", 2) and not drawable("position", 1)
     with pytest.raises(ValueError):
         to_points(np.ones(3), "position")
-
-
-def test_band_is_two_sigma_along_each_axis() -> None:
-    mean = np.zeros((3, 3))
-    std = np.tile([0.1, 0.2, 0.3], (3, 1))
-    band = band_points(mean, std)
-    assert band.shape == (18, 3)
-    np.testing.assert_allclose(np.abs(band).max(axis=0), [0.2, 0.4, 0.6])
-    flat = band_points(mean, std[:, :2])  # a 2-D skill: no z spread
-    np.testing.assert_allclose(np.abs(flat).max(axis=0), [0.2, 0.4, 0.0])
 
 
 def test_drag_value_keeps_the_skill_dimensions() -> None:
