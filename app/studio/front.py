@@ -31,6 +31,7 @@ from app.service import Studio
 from app.settings import Settings
 from app.sim.loop import Snapshot
 from app.sim.scene import Scene
+from app.studio.camera_panel import CameraPanel
 from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
 from app.studio.panels import SkillPanel, ViaPointPanel
@@ -122,6 +123,7 @@ class FrontEnd(SkillActions, SimActions):
         self.correction = CorrectionPanel(self)
         self.generalize = GeneralizeView(self)
         self.tasks = TaskPanel(self)
+        self.view = CameraPanel(self)
         if studio.has_simulation:
             self._on_scene(studio.simulation().scene)
             studio.simulation().on_scene(self._on_scene)

@@ -22,6 +22,7 @@ from app.errors import ConflictError
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
+from app.studio.gizmo_style import StyledGizmo
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
@@ -51,15 +52,15 @@ class GeneralizeView:
             self.info = gui.add_markdown("Drag the marker on the table to where the ball should stop.")
             self.replay_button = gui.add_button("Replay")
             self.samples_button = gui.add_button("Try samples")
-        self.marker = self.scene.add_transform_controls(
+        self.marker = StyledGizmo(
+            self.scene,
             "/generalize/target",
-            scale=0.25,
+            "target",
             disable_rotations=True,
             active_axes=(True, True, False),
-            depth_test=False,
             position=(*DEFAULT_TARGET, TABLE_HEIGHT),
             visible=False,
-        )
+        ).handle
         self.marker.on_update(self._on_marker)
         self.dropdown.on_update(front.callback(lambda: self.query() if self.generalizers else None))
         self.replay_button.on_click(front.callback(lambda: self.replay()))

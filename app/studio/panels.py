@@ -166,6 +166,7 @@ class ViaPointPanel:
 
     def _pick(self, record: ViaPointView | None) -> None:
         self.selected = record
+        self.front.trajectory.highlight(None if record is None else record.phase)
         disabled = record is None
         with self.front.quiet():
             if record is not None:

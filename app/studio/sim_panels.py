@@ -2,7 +2,8 @@
 
 The "Playback" folder sends the runner's commands (play, pause, stop, reset, speed, seek) and
 shows its state a few times per second. The "Correct and teach" folder stops the robot and
-shows a gizmo on the hand (node ``/hand/gizmo``, at the measured hand pose); dragging it sends
+shows a gizmo on the hand (node ``/hand/gizmo``, at the measured hand pose, drawn
+:data:`~app.studio.gizmo_style.HAND_OFFSET` above it); dragging it sends
 "correct" commands, "Accept" stores the held pose as a via-point, "Record demo" records the hand
 while it is dragged. Every action is a :class:`~app.studio.front.FrontEnd` method.
 """
@@ -16,6 +17,7 @@ import numpy as np
 import viser
 
 from app.sim.loop import Snapshot
+from app.studio.gizmo_style import HAND_OFFSET, StyledGizmo
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
@@ -94,9 +96,7 @@ class CorrectionPanel:
         }
         for name, action in actions.items():
             self.buttons[name].on_click(front.callback(action))
-        self.gizmo = front.server.scene.add_transform_controls(
-            HAND_GIZMO, scale=0.15, depth_test=False, visible=False
-        )
+        self.gizmo = StyledGizmo(front.server.scene, HAND_GIZMO, "hand", visible=False).handle
         self.gizmo.on_update(self._on_update)
 
     @property
@@ -105,8 +105,8 @@ class CorrectionPanel:
         return bool(self.gizmo.visible)
 
     def show_hand(self, pose: np.ndarray) -> None:
-        """Show the gizmo at the hand pose (7,) [x, y, z, qw, qx, qy, qz]."""
-        self.gizmo.position = np.asarray(pose[:3], dtype=float)
+        """Show the gizmo at the hand pose (7,) [x, y, z, qw, qx, qy, qz], HAND_OFFSET above the hand."""
+        self.gizmo.position = np.asarray(pose[:3], dtype=float) + HAND_OFFSET
         self.gizmo.wxyz = np.asarray(pose[3:7], dtype=float)
         self.gizmo.visible = True
 
@@ -117,7 +117,7 @@ class CorrectionPanel:
     async def _on_update(self, event: viser.TransformControlsEvent) -> None:
         if event.phase == "start" or not self.gizmo.visible:
             return
-        position, wxyz = np.array(event.target.position), np.array(event.target.wxyz)
+        position, wxyz = np.array(event.target.position) - HAND_OFFSET, np.array(event.target.wxyz)
         self.front.worker.submit(
             self.front.notifier.guard,
             self.front.correct,

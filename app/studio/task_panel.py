@@ -24,6 +24,7 @@ import viser
 
 from app.sim.live_tasks import LIVE_TASK_NAMES
 from app.sim.loop import Snapshot
+from app.studio.gizmo_style import StyledGizmo
 from vmp.taskspace import PoseViaPoint
 
 if TYPE_CHECKING:
@@ -53,10 +54,8 @@ class TaskPanel:
         self.start.on_click(front.callback(self._start))
         self.stop.on_click(front.callback(self._stop))
         self.add_via.on_click(front.callback(self.add_leader_via_point))
-        self.leader = scene.add_transform_controls(LEADER_GIZMO, scale=0.15, depth_test=False, visible=False)
-        self.push = scene.add_transform_controls(
-            PUSH_GIZMO, scale=0.1, disable_rotations=True, depth_test=False, visible=False
-        )
+        self.leader = StyledGizmo(scene, LEADER_GIZMO, "leader", visible=False).handle
+        self.push = StyledGizmo(scene, PUSH_GIZMO, "push", visible=False, disable_rotations=True).handle
         self.leader.on_update(self._on_leader)
         self.push.on_update(self._on_push)
         self._anchor = np.zeros(3)

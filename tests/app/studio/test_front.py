@@ -19,6 +19,7 @@ from app.skills import ViaPointRecord
 from app.store import Store
 from app.studio.drawing import PATH_HEIGHT
 from app.studio.front import FrontEnd
+from app.studio.gizmo_style import HAND_OFFSET
 
 from .conftest import reach_demo, wait_until
 
@@ -146,7 +147,7 @@ def test_stop_correct_and_accept(studio: Studio, front: FrontEnd, skill: SkillVi
     pose = front.stop_and_correct()
     assert studio.simulation().state().state == "holding"
     assert front.correction.visible
-    np.testing.assert_allclose(front.correction.gizmo.position, pose[:3], atol=1e-9)
+    np.testing.assert_allclose(front.correction.gizmo.position, pose[:3] + HAND_OFFSET, atol=1e-9)
     target = pose[:3] + np.array([0.0, 0.0, 0.03])
     front.correct(target, pose[3:])
     wait_until(
