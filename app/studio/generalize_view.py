@@ -28,8 +28,9 @@ if TYPE_CHECKING:
     from app.studio.front import FrontEnd
 
 NONE = "(none)"
-#: Where the marker starts: on the hit-ball table, in line with the ball.
-DEFAULT_TARGET = (1.4, -0.25)
+#: Where the marker starts: on the hit-ball table, 0.5 m ahead of the ball and in line with it, left
+#: of the GUI panel in the initial view.
+DEFAULT_TARGET = (1.1, -0.25)
 #: Samples tried by "Try samples".
 N_TRY = 10
 MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))

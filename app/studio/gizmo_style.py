@@ -127,7 +127,6 @@ class StyledGizmo:
             style.label if label is None else label,
             position=style.label_offset,
             anchor="top-right",
-            font_screen_scale=0.9,
         )
 
     def highlight(self, on: bool) -> None:

@@ -19,6 +19,7 @@ import pytest
 from playwright.sync_api import expect
 
 from app.studio.drawing import N_STEPS
+from app.studio.gizmo_style import HAND_OFFSET
 
 from .conftest import BrowserSession
 from .studio_fixtures import (
@@ -178,7 +179,7 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     stopped_at = np.asarray(held.hand_pose[:3])
     hand = Gizmo.from_handle(front.correction.gizmo)
     assert hand.name == "/hand/gizmo"
-    np.testing.assert_allclose(hand.position, stopped_at, atol=5e-3)
+    np.testing.assert_allclose(hand.position, stopped_at + HAND_OFFSET, atol=5e-3)
 
     others = server.gizmos(exclude=hand.name)
     try:  # up (the hand's x axis points up): free space whatever the phase
@@ -192,7 +193,7 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
         gizmo = np.asarray(front.correction.gizmo.position)
         hand_now = np.asarray(studio.simulation().state().hand_pose[:3])
         return float((gizmo - hand.position) @ grab.direction) > 0.01 and bool(
-            np.linalg.norm(hand_now - gizmo) < 2e-3
+            np.linalg.norm(hand_now - (gizmo - HAND_OFFSET)) < 2e-3
         )
 
     wait_for(
@@ -209,7 +210,7 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     accepted = wait_for_via_point(server, skill_id, "correction")
     assert accepted["phase"] == pytest.approx(held.phase, abs=1e-12)
     position = np.asarray(accepted["position"])
-    np.testing.assert_allclose(position, front.correction.gizmo.position, atol=3e-3)
+    np.testing.assert_allclose(position, front.correction.gizmo.position - HAND_OFFSET, atol=3e-3)
     assert float((position - stopped_at) @ grab.direction) > 0.01, (position, stopped_at)
     assert accepted["orientation"] is not None
     wait_for(lambda: not front.correction.visible, message="Accept did not hide the hand gizmo")
