@@ -22,13 +22,15 @@ from app.errors import ConflictError
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
+from app.studio.gizmo_style import StyledGizmo
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
 
 NONE = "(none)"
-#: Where the marker starts: on the hit-ball table, in line with the ball.
-DEFAULT_TARGET = (1.4, -0.25)
+#: Where the marker starts: on the hit-ball table, 0.5 m ahead of the ball and in line with it, left
+#: of the GUI panel in the initial view.
+DEFAULT_TARGET = (1.1, -0.25)
 #: Samples tried by "Try samples".
 N_TRY = 10
 MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))
@@ -51,15 +53,15 @@ class GeneralizeView:
             self.info = gui.add_markdown("Drag the marker on the table to where the ball should stop.")
             self.replay_button = gui.add_button("Replay")
             self.samples_button = gui.add_button("Try samples")
-        self.marker = self.scene.add_transform_controls(
+        self.marker = StyledGizmo(
+            self.scene,
             "/generalize/target",
-            scale=0.25,
+            "target",
             disable_rotations=True,
             active_axes=(True, True, False),
-            depth_test=False,
             position=(*DEFAULT_TARGET, TABLE_HEIGHT),
             visible=False,
-        )
+        ).handle
         self.marker.on_update(self._on_marker)
         self.dropdown.on_update(front.callback(lambda: self.query() if self.generalizers else None))
         self.replay_button.on_click(front.callback(lambda: self.replay()))

@@ -3,11 +3,12 @@
 The "Playback" folder sends the runner's commands (play, pause, stop, reset, speed, seek) and
 shows its state a few times per second; its "Phase" slider follows the playback. The "Correct
 and teach" folder stops the robot and shows a gizmo on the hand (node ``/hand/gizmo``, at the
-measured hand pose); dragging it sends "correct" commands, "Accept" stores the held pose as a
-via-point, "Record demo" records the hand while it is dragged: the "Stop recording" button turns
-red with the seconds and millimetres recorded, a line under it says so, and the recorded path is
-drawn live (``/record/path``); the stored demonstration is then drawn in its own colour
-(``/record/demo``) until it is fitted. Only the controls the state allows are enabled
+measured hand pose, drawn :data:`~app.studio.gizmo_style.HAND_OFFSET` above it); dragging it
+sends "correct" commands, "Accept" stores the held pose as a via-point, "Record demo" records
+the hand while it is dragged: the "Stop recording" button turns red with the seconds and
+millimetres recorded, a line under it says so, and the recorded path is drawn live
+(``/record/path``); the stored demonstration is then drawn in its own colour (``/record/demo``)
+until it is fitted. Only the controls the state allows are enabled
 (:mod:`app.studio.controls_state`, applied at the snapshot rate). Every action is a
 :class:`~app.studio.front.FrontEnd` method.
 """
@@ -26,6 +27,7 @@ from app.service.views import SkillView
 from app.sim.live_tasks import LIVE_TASKS
 from app.sim.loop import Snapshot
 from app.studio.controls_state import CONTROLS, Control, ControlState, enabled_controls
+from app.studio.gizmo_style import HAND_OFFSET, StyledGizmo
 from app.studio.readouts import playback_text, recording_label, recording_text
 
 if TYPE_CHECKING:
@@ -196,9 +198,7 @@ class CorrectionPanel:
         }
         for name, action in actions.items():
             self.buttons[name].on_click(front.callback(action))
-        self.gizmo = front.server.scene.add_transform_controls(
-            HAND_GIZMO, scale=0.15, depth_test=False, visible=False
-        )
+        self.gizmo = StyledGizmo(front.server.scene, HAND_GIZMO, "hand", visible=False).handle
         self.gizmo.on_update(self._on_update)
         self._lock = threading.RLock()  # the recording's drawings (loop thread and worker)
         self.path: viser.SplineCatmullRomHandle | None = None
@@ -211,8 +211,8 @@ class CorrectionPanel:
         return bool(self.gizmo.visible)
 
     def show_hand(self, pose: np.ndarray) -> None:
-        """Show the gizmo at the hand pose (7,) [x, y, z, qw, qx, qy, qz]."""
-        self.gizmo.position = np.asarray(pose[:3], dtype=float)
+        """Show the gizmo at the hand pose (7,) [x, y, z, qw, qx, qy, qz], HAND_OFFSET above the hand."""
+        self.gizmo.position = np.asarray(pose[:3], dtype=float) + HAND_OFFSET
         self.gizmo.wxyz = np.asarray(pose[3:7], dtype=float)
         self.gizmo.visible = True
 
@@ -269,7 +269,7 @@ class CorrectionPanel:
     async def _on_update(self, event: viser.TransformControlsEvent) -> None:
         if event.phase == "start" or not self.gizmo.visible:
             return
-        position, wxyz = np.array(event.target.position), np.array(event.target.wxyz)
+        position, wxyz = np.array(event.target.position) - HAND_OFFSET, np.array(event.target.wxyz)
         self.front.worker.submit(
             self.front.notifier.guard,
             self.front.correct,
