@@ -107,3 +107,23 @@ def test_a_periodic_task_counts_cycles_and_disables_the_skill_controls(
     studio.stop_task()
     front.select_skill(skill.id)
     wait_until(lambda: "Play" in enabled(front), message="the skill controls back after the task")
+
+
+def test_a_new_skill_is_taught_recorded_and_fitted_from_the_panels(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    new = studio.skills.create("new", {"kind": "taskspace"}, scene="reach", arm="right")
+    assert front.notifier.guard(front.select_skill, new.id) is None  # shown; not fitted: not selectable
+    assert front.notifier.history[-1][0] == "Error" and "not fitted" in front.notifier.history[-1][1]
+    wait_until(lambda: enabled(front) == {"Reset", "Speed", "Record demo"}, message="only Record demo")
+    front.record_demo()
+    sim = studio.simulation()
+    assert sim.skill_id == new.id and sim.recording
+    drag_hand(sim, np.array([0.05, 0.0, 0.0]))
+    wait_sim(sim, 1.0)
+    front.stop_recording()
+    wait_until(lambda: "Fit from demos" in enabled(front) and "Play" not in enabled(front), message="Fit on")
+    front.fit_from_demos()
+    wait_until(lambda: "Play" in enabled(front), message="Play once fitted")
+    front.play()
+    assert sim.state().state == "playing"
