@@ -36,8 +36,9 @@ if TYPE_CHECKING:
 READOUT_PERIOD = 0.25
 HAND_GIZMO = "/hand/gizmo"
 RECORD_PATH, RECORD_DEMO = "/record/path", "/record/demo"
-#: Colours of the path being recorded and of the demonstration just recorded.
-RECORD_PATH_COLOUR, RECORD_DEMO_COLOUR = (220, 30, 30), (200, 40, 200)
+#: Colours of the path being recorded (dark violet, apart from the gizmo arrows) and of the
+#: demonstration just recorded (magenta, apart from the orange mean).
+RECORD_PATH_COLOUR, RECORD_DEMO_COLOUR = (130, 0, 150), (200, 40, 200)
 #: Most points drawn of a recorded path (longer ones are drawn every k-th point).
 MAX_PATH_POINTS = 400
 
