@@ -1,8 +1,8 @@
 """Teaching by dragging the hand and resuming, on the studio with the real MuJoCo simulation.
 
 The simulation runs as fast as it can (``realtime=False``), so waiting is counted in simulated
-seconds: a recording that waits 1 s, follows a 9 cm drag made in 1 s and then waits 8 s more
-must store a demonstration about as long as the drag, not the 10 s of the recording.
+seconds: a recording that waits 1 s, follows a 9 cm drag made in 1 s and then waits 4 s more
+must store a demonstration about as long as the drag, not the 6 s of the recording.
 """
 
 from __future__ import annotations
@@ -88,17 +88,17 @@ def test_a_recording_keeps_the_drag_and_trims_the_waiting(studio: Studio) -> Non
     began = sim.state().time
     wait_sim(sim, 1.0)
     start, dragged = drag_hand(sim, np.array([0.0, DRAG, 0.0]))
-    wait_sim(sim, 8.0)
+    wait_sim(sim, 4.0)
     recorded = sim.state().time - began
     taught = studio.stop_teaching("drag")
 
     demo = taught.demonstration
     assert not sim.recording and taught.skill_id == skill
-    assert recorded > 10.0
+    assert recorded > 6.0
     # the hand lags the gizmo: it moves a little longer than the 1 s drag and settles within 2 mm
     assert 0.9 < demo.summary.duration < 1.6, demo.summary.duration
     assert taught.idle_before == pytest.approx(dragged - began, abs=0.1)
-    assert taught.idle_after > 7.0
+    assert taught.idle_after > 3.0
     assert taught.idle_before + demo.summary.duration + taught.idle_after == pytest.approx(recorded, abs=0.1)
     assert demo.summary.source == "teach" and demo.summary.n_steps == len(demo.times)
     assert demo.times[0] == 0.0 and demo.times[-1] == pytest.approx(demo.summary.duration)
