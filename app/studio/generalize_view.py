@@ -22,6 +22,7 @@ from app.errors import ConflictError
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
+from app.studio.notify import Progress
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
@@ -45,6 +46,8 @@ class GeneralizeView:
         self.last_query: QueryResult | None = None
         self.last_replay: ReplayResult | None = None
         self._thread: threading.Thread | None = None
+        self._training: dict[int, Progress] = {}  # a loading notification per generalizer training
+        self._training_lock = threading.Lock()
         self.folder = gui.add_folder("Generalize", order=40, visible=False)
         with self.folder:
             self.dropdown = gui.add_dropdown("Generalizer", (NONE,), initial_value=NONE)
@@ -84,12 +87,21 @@ class GeneralizeView:
         return info.id
 
     def refresh(self, skill_id: int | None) -> None:
-        """Show the folder and the marker if ``skill_id`` has trained generalizers."""
-        trained = [
-            g
-            for g in (self.front.studio.generalizers.all() if skill_id is not None else [])
-            if g.skill_id == skill_id and g.trained
+        """Show the folder and the marker if ``skill_id`` has trained generalizers, and a
+        loading notification while one of its generalizers trains."""
+        mine = [
+            g for g in self.front.studio.generalizers.all() if skill_id is not None and g.skill_id == skill_id
         ]
+        training = {g.id: g.name for g in mine if g.status == "training"}
+        with self._training_lock:
+            for gid in [gid for gid in self._training if gid not in training]:
+                self._training.pop(gid).done()
+            for gid, name in training.items():
+                if gid not in self._training:
+                    self._training[gid] = self.front.notifier.start(
+                        f"Training {name!r}", "the modes appear when it ends"
+                    )
+        trained = [g for g in mine if g.trained]
         self.generalizers = {f"{g.name} (#{g.id})": g for g in trained}
         with self.front.quiet():
             self.dropdown.options = tuple(self.generalizers) or (NONE,)
@@ -175,7 +187,11 @@ class GeneralizeView:
         front = self.front
         try:
             info = front.studio.generalizers.get(generalizer_id)
-            result = front.studio.replay(generalizer_id, q, n_samples=n_samples)
+            action = f"Trying up to {n_samples} samples" if n_samples else "Replaying the most probable mode"
+            with front.notifier.progress(
+                action, "at (" + ", ".join(f"{v:.2f}" for v in q) + ") in the task's simulation"
+            ):
+                result = front.studio.replay(generalizer_id, q, n_samples=n_samples)
             task = SUCCESS_CHECKS.get(info.task or "")
             front.play_frames(list(result.frames), None if task is None else task.scene)
             self.last_replay = result

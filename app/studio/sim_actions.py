@@ -103,7 +103,8 @@ class SimActions:
 
     def fit_from_demos(self) -> dict[str, Any]:
         """Re-fit the selected skill from all its demonstrations."""
-        view = self.studio.skills.fit(_selected(self.skill_id))
+        with self.notifier.progress("Fitting from demos"):
+            view = self.studio.skills.fit(_selected(self.skill_id))
         self.notifier.notify("Fitted", f"{view.name}: {view.n_demonstrations} demonstration(s)", "success")
         return view
 

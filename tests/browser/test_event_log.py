@@ -1,0 +1,85 @@
+"""The "Event log" folder keeps results and errors in full after their notifications close."""
+
+from __future__ import annotations
+
+import re
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+from .conftest import BrowserSession
+from .studio_fixtures import CANVAS, HALF_RESOLUTION, StudioServer, click_now, open_studio, serve_studio
+from .support import wait_for
+
+#: Screenshots of what the tests assert, outside the repository.
+SHOTS = Path(tempfile.gettempdir()) / "vmp-shots"
+REACH = "reach to the gap"
+EXPECT_MS = 60_000
+
+
+def toasts(page: Any, text: str) -> list[dict[str, float]]:
+    """Boxes of the notifications showing ``text``: drawn at the left, the GUI panel is at the right."""
+    boxes = [locator.bounding_box() for locator in page.get_by_text(text).all()]
+    return [box for box in boxes if box is not None and box["x"] < CANVAS[0] / 2]
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[StudioServer]:
+    """The studio with the seeded examples (listed before ``browser_page``)."""
+    with serve_studio(tmp_path) as running:
+        yield running
+
+
+def test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close(
+    server: StudioServer, browser_page: BrowserSession
+) -> None:
+    page, history = browser_page.page, server.front.notifier.history
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    listed = server.get(f"/api/skills/{skill_id}/demonstrations")[0]
+    first = server.get(f"/api/skills/{skill_id}/demonstrations/{listed['id']}")
+    higher = np.asarray(first["values"])
+    higher[:, 2] += 0.03  # the same reach, 3 cm higher
+    demo = {"name": "higher", "times": first["times"], "values": higher.tolist()}
+    server.post(f"/api/skills/{skill_id}/demonstrations", {"demonstrations": [demo]})
+    before = server.get(f"/api/skills/{skill_id}")
+    mean_before = np.asarray(server.post(f"/api/skills/{skill_id}/generate", {"n_steps": 3})["positions"])
+    undo = page.get_by_role("button", name="Undo", exact=True)
+    expect(undo).to_be_visible(timeout=EXPECT_MS)
+
+    click_now(page, undo)  # nothing to undo: an error
+    failure = ("Error", "nothing to undo", "error")
+    wait_for(lambda: failure in history, message=lambda: f"{failure} not notified: {list(history)}")
+    wait_for(lambda: toasts(page, failure[1]), page=page, message="no error notification drawn")
+    assert server.via_points(skill_id) == [] and server.get(f"/api/skills/{skill_id}") == before
+
+    click_now(page, page.get_by_role("button", name="Fit from demos"))
+    success = ("Fitted", f"{REACH}: {before['n_demonstrations']} demonstration(s)", "success")
+    wait_for(lambda: success in history, message=lambda: f"{success} not notified: {list(history)}")
+    wait_for(lambda: toasts(page, success[1]), page=page, message="no success notification drawn")
+    mean_after = np.asarray(server.post(f"/api/skills/{skill_id}/generate", {"n_steps": 3})["positions"])
+    assert mean_after[1, 2] - mean_before[1, 2] > 0.003  # the refit averages the higher reach in
+
+    wait_for(
+        lambda: not toasts(page, failure[1]) and not toasts(page, success[1]),
+        timeout=60.0,
+        page=page,
+        message="the notifications did not close",
+    )
+    entries = page.get_by_text(re.compile(r"^\d\d:\d\d:\d\d · (success · Fitted|error · Error)"))
+    expect(entries).to_have_count(2, timeout=EXPECT_MS)
+    entries.last.scroll_into_view_if_needed()
+    texts = [" ".join(text.split()) for text in entries.all_inner_texts()]
+    assert re.fullmatch(rf"\d\d:\d\d:\d\d · success · Fitted {re.escape(success[1])}", texts[0]), texts
+    assert re.fullmatch(r"\d\d:\d\d:\d\d · error · Error nothing to undo", texts[1]), texts  # newest first
+    boxes = [entries.nth(k).bounding_box() for k in range(2)]
+    assert all(box is not None and box["x"] > CANVAS[0] / 2 for box in boxes)  # in the GUI panel
+    SHOTS.mkdir(exist_ok=True)
+    page.screenshot(
+        path=str(SHOTS / "test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close.png")
+    )
