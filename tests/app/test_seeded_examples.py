@@ -78,3 +78,25 @@ def test_the_reach_ends_with_the_hand_in_the_ladders_gap_touching_nothing(seeded
         if ladder in (scene.model.geom_bodyid[c.geom1], scene.model.geom_bodyid[c.geom2])
     ]
     assert touching == []
+
+
+def tray_footprint(scene: Scene) -> np.ndarray:
+    """(2, 2) [low, high] of x and y inside the tray's walls (read from its geoms)."""
+    bottom, size = geom(scene, "tray_bottom")
+    walls = [i for i in range(scene.model.ngeom) if scene.model.geom_bodyid[i] == scene.model.body("tray").id]
+    thickness = min(float(scene.model.geom_size[i][:2].min()) for i in walls)  # the walls' half-thickness
+    return np.array(
+        [[bottom[k] - size[k] + 2 * thickness, bottom[k] + size[k] - 2 * thickness] for k in (0, 1)]
+    )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the humanoid's hands cannot hold the cube: the scene has no grasp (a weld the skill turns on "
+    "at the cube and off over the tray) and the runner no gripper command, so the hand passes over it",
+)
+def test_pick_and_place_moves_the_cube_onto_the_tray(seeded: Studio) -> None:
+    scene, _ = played(seeded, "pick and place")
+    cube = scene.data.xpos[scene.model.body("cube").id]
+    footprint = tray_footprint(scene)
+    assert np.all(footprint[:, 0] < cube[:2]) and np.all(cube[:2] < footprint[:, 1]), (cube, footprint)
