@@ -1,4 +1,4 @@
-"""The FastAPI app factory (its lifespan opens the store, the simulation and the 3D studio) and the servers that run it."""
+"""The FastAPI app factory (its lifespan opens the store, simulation and 3D studio) and its servers."""
 
 from __future__ import annotations
 
