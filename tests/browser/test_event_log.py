@@ -24,7 +24,6 @@ from .studio_fixtures import (
     open_studio,
     serve_studio,
     train_generalizer,
-    wait_until_drawn,
 )
 from .support import wait_for
 
@@ -57,8 +56,7 @@ def test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close(
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, history = browser_page.page, server.front.notifier.history
-    _client, camera = open_studio(browser_page, server, HALF_RESOLUTION)
-    wait_until_drawn(page, server, camera)  # the first frames compile shaders; inputs wait until then
+    open_studio(browser_page, server, HALF_RESOLUTION)
     skill_id = server.skill_id(REACH)
     listed = server.get(f"/api/skills/{skill_id}/demonstrations")[0]
     first = server.get(f"/api/skills/{skill_id}/demonstrations/{listed['id']}")
@@ -109,8 +107,7 @@ def test_try_samples_shows_progress_until_its_result_replaces_it(
 ) -> None:
     page, front = browser_page.page, server.front
     front.replay_speed = 20.0  # the frames' playback is not what this test watches
-    _client, camera = open_studio(browser_page, server, HALF_RESOLUTION)
-    wait_until_drawn(page, server, camera)  # the first frames compile shaders; inputs wait until then
+    open_studio(browser_page, server, HALF_RESOLUTION)
     skill_id = server.skill_id("hit ball")
     generalizer_id = train_generalizer(server, skill_id, "stops (gpr)", "gpr", {"variance": 1.0})
     skill = page.get_by_label("Skill", exact=True)
