@@ -125,7 +125,8 @@ class SimActions:
 
     def fit_from_demos(self) -> SkillView:
         """Re-fit the selected skill from all its demonstrations (the recorded one is then part of it)."""
-        view = self.studio.skills.fit(_selected(self.skill_id))
+        with self.notifier.progress("Fitting from demos"):
+            view = self.studio.skills.fit(_selected(self.skill_id))
         self.correction.hide_demonstration()
         self.notifier.notify("Fitted", f"{view.name}: {view.n_demonstrations} demonstration(s)", "success")
         return view
