@@ -131,6 +131,10 @@ class SkillUpdate(RequestBody):
     arm: Identifier | None = Field(default=None, description="right or left")
 
 
+class SkillDuplicate(RequestBody):
+    name: Name = Field(description="The copy's name")
+
+
 class SkillConfigOut(OutBody):
     kind: SkillKind
     n_dims: int
@@ -172,7 +176,12 @@ class DemonstrationOut(OutBody):
     source: DemoSource
     n_steps: int
     duration: float
+    excluded: bool = Field(description="Kept, but left out of fitting")
     created_at: str
+
+
+class DemonstrationUpdate(RequestBody):
+    excluded: bool = Field(description="Leave the demonstration out of fitting (true) or take it in (false)")
 
 
 class DemonstrationDetail(DemonstrationOut):

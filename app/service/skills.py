@@ -12,6 +12,10 @@ base model before the store's write lock is taken; then one short transaction (S
 has its own change lock, so changes of different skills only queue for the store's writer.
 The via-points after a change are cached, so reading them costs no store query.
 
+A re-fit of a fitted skill is a revision too, holding the parameters before and after it:
+undo restores the skill as it was before the fit (weights and via-points), redo refits it.
+A skill's first fit is not undoable (before it there is no model to go back to).
+
 Models: each fitted skill has one immutable snapshot (the model with its via-points and its
 base model without them), replaced after every successful commit. Evaluations run outside the
 service's locks: a lock of the snapshot only (engine models cache lazily) and a short one around
@@ -63,9 +67,11 @@ from app.skills import (
 )
 from app.store import Demonstration, Skill, Store, ViaPoint, from_npy, to_npy
 from app.store.via_point_rows import (
+    Revision,
     record_revision,
     replace_via_point_rows,
-    revision_points,
+    revision,
+    set_params,
     set_revision,
     skill_revision,
     via_point_rows,
@@ -265,6 +271,51 @@ class Skills:
         self._events.publish("skill", {"id": skill_id})
         return view
 
+    def duplicate(self, skill_id: int, name: str) -> SkillView:
+        """A copy of a skill named ``name``: its configuration, place, fitted model, demonstrations
+        (with their ``excluded`` flags) and via-points (under new ids), without its undo history,
+        generalizers or executions. Its first revision is the copied via-points.
+
+        Raises:
+            ConflictError: The name is taken. NotFoundError: No such skill.
+        """
+        name = check_name(name)
+        try:
+            with self.store.transaction() as session:
+                original = self._skill(session, skill_id)
+                copy_row = Skill(
+                    name=name,
+                    kind=original.kind,
+                    scene=original.scene,
+                    arm=original.arm,
+                    config=dict(original.config),
+                    params=None if original.params is None else copy.deepcopy(dict(original.params)),
+                    revision=1,
+                )
+                session.add(copy_row)
+                session.flush()
+                session.add_all(
+                    Demonstration(
+                        skill_id=copy_row.id,
+                        name=d.name,
+                        source=d.source,
+                        times=d.times,
+                        values=d.values,
+                        excluded=d.excluded,
+                    )
+                    for d in original.demonstrations
+                )
+                points = [(None, _record(row).to_dict()) for row in original.via_points]
+                ids = replace_via_point_rows(session.connection(), copy_row.id, [], points)
+                stored = [{"id": i, **values} for i, (_, values) in zip(ids, points, strict=True)]
+                record_revision(session.connection(), copy_row.id, 1, Revision(stored))
+                session.flush()
+                view = self._view(session, copy_row)
+        except IntegrityError as error:
+            raise ConflictError(f"a skill named {name!r} exists already") from error
+        self._events.publish("skills", {"id": view.id})
+        return view
+
     def delete(self, skill_id: int) -> None:
         """Delete a skill with its demonstrations, via-points, generalizers and executions."""
         with self.store.transaction() as session:
@@ -324,6 +375,19 @@ class Skills:
             session.delete(self._demo(session, skill_id, demo_id))
         self._events.publish("skill", {"id": skill_id})
 
+    def set_excluded(self, skill_id: int, demo_id: int, excluded: bool) -> DemonstrationView:
+        """Leave a demonstration out of fitting (``excluded``) or take it in again; the fitted
+        model stays until the next fit."""
+        if not isinstance(excluded, bool):
+            raise ConfigError(f"excluded must be true or false, got {excluded!r}")
+        with self.store.transaction() as session:
+            row = self._demo(session, skill_id, demo_id)
+            row.excluded = excluded
+            session.flush()
+            view = self._demo_view(row)
+        self._events.publish("skill", {"id": skill_id})
+        return view
+
     def demo_arrays(self, skill_id: int) -> list[tuple[np.ndarray, np.ndarray]]:
         """Every demonstration of a skill as (times, values)."""
         with self.store.read() as session:
@@ -332,34 +396,45 @@ class Skills:
             ]
 
     def fit(self, skill_id: int) -> SkillView:
-        """(Re)learn a skill from all its demonstrations, keeping its via-points.
+        """(Re)learn a skill from its demonstrations not excluded, keeping its via-points.
 
+        A re-fit is a new revision (undo returns to the model before it); a first fit is not.
         The regression runs outside every lock; if the demonstrations change meanwhile, the fit
         is refused (ConflictError) rather than stored for a set it did not see.
 
         Raises:
-            ConflictError: The skill has no demonstrations, or they changed during the fit.
+            ConflictError: The skill has no demonstrations (or all are excluded), or they
+                changed during the fit.
             ViaPointError: A stored via-point cannot be met by the new model (nothing changes).
         """
         with self.store.read() as session:
             skill = self._skill(session, skill_id)
-            rows = list(skill.demonstrations)
+            rows = [r for r in skill.demonstrations if not r.excluded]
             if not rows:
-                raise ConflictError(f"skill {skill_id} has no demonstrations to fit; upload some first")
+                what = "all its demonstrations are excluded" if skill.demonstrations else "it has none"
+                raise ConflictError(
+                    f"skill {skill_id} has no demonstrations to fit ({what}); upload some first"
+                )
             config = SkillConfig.from_dict(skill.config)
-            seen = [r.id for r in rows]
+            seen = [(r.id, r.excluded) for r in skill.demonstrations]
             demos = [(from_npy(r.times), from_npy(r.values)) for r in rows]
         base = fit_model(config, demos)
         with self._change_lock(skill_id):
+            points = [_stored_dict(view) for view in self.via_points(skill_id)]
             with self.store.transaction() as session:
                 skill = self._skill(session, skill_id)
-                if [r.id for r in skill.demonstrations] != seen:
+                if [(r.id, r.excluded) for r in skill.demonstrations] != seen:
                     raise ConflictError(
                         f"the demonstrations of skill {skill_id} changed during the fit; fit again"
                     )
                 model = copy_model(base)
                 apply_via_points(model, [_record(row) for row in skill.via_points])
-                skill.params = base.to_dict()
+                previous, params = skill.params, base.to_dict()
+                if previous is not None:  # a re-fit: undoable
+                    fitted = Revision(points, params, copy.deepcopy(dict(previous)))
+                    record_revision(session.connection(), skill_id, skill.revision + 1, fitted)
+                    skill.revision += 1
+                skill.params = params
                 session.flush()
                 view = self._view(session, skill)
             self._cache(skill_id, model, base)
@@ -592,7 +667,7 @@ class Skills:
                     raise NotFoundError(f"no skill with id {skill_id}")
                 views = self._write(session, skill_id, stored, points)
                 record_revision(
-                    session.connection(), skill_id, revision + 1, [_stored_dict(view) for view in views]
+                    session.connection(), skill_id, revision + 1, Revision([_stored_dict(v) for v in views])
                 )
                 set_revision(session.connection(), skill_id, revision + 1)
             self._cache(skill_id, *planned, views=_by_phase(views))
@@ -627,8 +702,13 @@ class Skills:
         self._previews.invalidate(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
 
-    def _replanned(self, skill_id: int, points: Sequence[Keyed]) -> tuple[Model | None, Model | None]:
+    def _replanned(
+        self, skill_id: int, points: Sequence[Keyed], params: dict[str, Any] | None = None
+    ) -> tuple[Model | None, Model | None]:
         """The skill's model with ``points`` and its base, on a fresh copy (both None: not fitted).
+
+        Args:
+            params: Fitted parameters of a new base (None: the current base).
 
         Raises:
             ShapeError, ViaPointError: A point does not fit the skill or cannot be met.
@@ -636,12 +716,16 @@ class Skills:
         config = self.config(skill_id)
         for _, record in points:
             check_record(config, record)
-        snapshot = self._loaded(skill_id)
-        if snapshot is None:
-            return None, None
-        model = copy.deepcopy(snapshot.base)  # never evaluated, so no caches: 7x faster than copy_model
+        if params is not None:
+            base = model_from_params(config, params)
+        else:
+            snapshot = self._loaded(skill_id)
+            if snapshot is None:
+                return None, None
+            base = snapshot.base
+        model = copy.deepcopy(base)  # never evaluated, so no caches: 7x faster than copy_model
         apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
-        return model, snapshot.base
+        return model, base
 
     @staticmethod
     def _write(
@@ -666,28 +750,35 @@ class Skills:
         return [ViaPointView.of(i, record) for i, (_, record) in zip(ids, points, strict=True)]
 
     def _step_revision(self, skill_id: int, step: int) -> list[ViaPointView]:
+        """Move the undo cursor one revision (``step`` -1 or +1): its via-points and, past a
+        re-fit, the fitted parameters before (undo) or after it (redo)."""
         with self._change_lock(skill_id):
             stored = self.via_points(skill_id)
             with self.store.read() as session:
-                revision = skill_revision(session.connection(), skill_id)
-                if revision is None:
+                connection = session.connection()
+                current = skill_revision(connection, skill_id)
+                if current is None:
                     raise NotFoundError(f"no skill with id {skill_id}")
-                target = revision + step
+                target = current + step
                 if target < 0:
                     raise ConflictError("nothing to undo")
-                saved = revision_points(session.connection(), skill_id, target) if target > 0 else []
+                saved = revision(connection, skill_id, target) if target > 0 else Revision([])
+                crossed = revision(connection, skill_id, max(current, target))  # the step's revision
             if saved is None:
                 raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
+            params = None if crossed is None else crossed.params if step > 0 else crossed.previous_params
             # Revisions of schema version 1 hold no ids: those points get new ones.
-            points: list[Keyed] = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in saved]
-            planned = self._replanned(skill_id, points)
+            points: list[Keyed] = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in saved.points]
+            planned = self._replanned(skill_id, points, params)
             with self.store.transaction() as session:
                 if skill_revision(session.connection(), skill_id) is None:
                     raise NotFoundError(f"no skill with id {skill_id}")
                 views = _by_phase(self._write(session, skill_id, stored, points))
+                if params is not None:
+                    set_params(session.connection(), skill_id, params)
                 set_revision(session.connection(), skill_id, target)
             self._cache(skill_id, *planned, views=views)
-        self._events.publish("skill", {"id": skill_id})
+        self._events.publish("skill", {"id": skill_id, "fitted": params is not None})
         return list(views)
 
     @staticmethod
@@ -713,6 +804,7 @@ class Skills:
             source=row.source,
             n_steps=len(times),
             duration=float(times[-1] - times[0]),
+            excluded=row.excluded,
             created_at=row.created_at.isoformat(),
         )
 

@@ -45,13 +45,14 @@ class SkillView:
 
 @dataclass(frozen=True)
 class DemonstrationView:
-    """One demonstration's summary (``duration`` in [s])."""
+    """One demonstration's summary (``duration`` in [s]; an ``excluded`` one is not fitted)."""
 
     id: int
     name: str
     source: str
     n_steps: int
     duration: float
+    excluded: bool
     created_at: str
 
 

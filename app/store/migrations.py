@@ -57,11 +57,17 @@ def upgrade_schema(connection: Connection, tables: list[str]) -> int | None:
     return int(found)
 
 
+def _columns(connection: Connection, table: str) -> set[str]:
+    """The names of the columns ``table`` has in the database."""
+    return {row[1] for row in connection.exec_driver_sql(f'PRAGMA table_info("{table}")')}
+
+
 def _rebuild_with_autoincrement(connection: Connection) -> None:
     """Version 1 -> 2: every table is rebuilt with AUTOINCREMENT ids, rows and ids kept.
 
     SQLite cannot add AUTOINCREMENT to an existing table: each one is renamed, created anew from
-    the current models and refilled. The old indexes are dropped first (their names are reused).
+    the current models and refilled with the columns it had (later columns get their defaults).
+    The old indexes are dropped first (their names are reused).
     """
     tables = [table for table in Base.metadata.sorted_tables if table.name != SchemaInfo.__tablename__]
     indexes = connection.execute(
@@ -73,7 +79,8 @@ def _rebuild_with_autoincrement(connection: Connection) -> None:
         connection.exec_driver_sql(f'ALTER TABLE "{table.name}" RENAME TO "{table.name}_v1"')
     Base.metadata.create_all(connection, tables=tables)
     for table in tables:
-        columns = ", ".join(f'"{column.name}"' for column in table.columns)
+        old = _columns(connection, f"{table.name}_v1")
+        columns = ", ".join(f'"{column.name}"' for column in table.columns if column.name in old)
         connection.exec_driver_sql(
             f'INSERT INTO "{table.name}" ({columns}) SELECT {columns} FROM "{table.name}_v1"'
         )
@@ -81,5 +88,25 @@ def _rebuild_with_autoincrement(connection: Connection) -> None:
         connection.exec_driver_sql(f'DROP TABLE "{table.name}_v1"')
 
 
+def _add_exclusion_and_fit_revisions(connection: Connection) -> None:
+    """Version 2 -> 3: demonstrations get ``excluded`` (all included), revisions ``params`` and
+    ``previous_params`` (None: every older revision was a via-point change).
+
+    A column already there (a table rebuilt by the step from version 1) is left as it is.
+    """
+    added = {
+        "demonstrations": {"excluded": "BOOLEAN NOT NULL DEFAULT 0"},
+        "via_point_revisions": {"params": "JSON", "previous_params": "JSON"},
+    }
+    for table, columns in added.items():
+        present = _columns(connection, table)
+        for name, ddl in columns.items():
+            if name not in present:
+                connection.exec_driver_sql(f'ALTER TABLE "{table}" ADD COLUMN "{name}" {ddl}')
+
+
 #: The upgrade step from each older version to the next.
-_STEPS: dict[int, Callable[[Connection], None]] = {1: _rebuild_with_autoincrement}
+_STEPS: dict[int, Callable[[Connection], None]] = {
+    1: _rebuild_with_autoincrement,
+    2: _add_exclusion_and_fit_revisions,
+}

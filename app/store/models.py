@@ -16,14 +16,15 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from typing import Any
 
-from sqlalchemy import JSON, DateTime, Dialect, ForeignKey, UniqueConstraint
+from sqlalchemy import JSON, DateTime, Dialect, ForeignKey, UniqueConstraint, false
 from sqlalchemy.ext.mutable import MutableDict, MutableList
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 """Version of the tables below. Version 1 lacked AUTOINCREMENT (SQLite could hand a deleted row's id
-to a new row); :mod:`app.store.migrations` upgrades it, any other version is refused."""
+to a new row), version 2 the demonstrations' ``excluded`` flag and the fitted parameters of
+revisions; :mod:`app.store.migrations` upgrades both, any other version is refused."""
 
 _JSON_DICT = MutableDict.as_mutable(JSON(none_as_null=True))  # None is SQL NULL, not "null"
 _JSON_LIST = MutableList.as_mutable(JSON(none_as_null=True))
@@ -116,7 +117,8 @@ class Demonstration(Base):
     """One recorded trajectory of a skill.
 
     ``source`` is "bundled", "upload", "teach" or "api". ``times`` is the ``.npy`` of the
-    (n_steps,) sample times in [s], ``values`` that of the (n_steps, n_dims) samples.
+    (n_steps,) sample times in [s], ``values`` that of the (n_steps, n_dims) samples. An
+    ``excluded`` demonstration is kept but left out of fitting.
     """
 
     __tablename__ = "demonstrations"
@@ -128,6 +130,7 @@ class Demonstration(Base):
     source: Mapped[str]
     times: Mapped[bytes]
     values: Mapped[bytes]
+    excluded: Mapped[bool] = mapped_column(default=False, server_default=false())
     created_at: Mapped[datetime] = mapped_column(default=_utcnow)
 
     skill: Mapped[Skill] = relationship(back_populates="demonstrations")
@@ -165,6 +168,10 @@ class ViaPointRevision(Base):
     ``points`` holds one dict per via-point with its ``id`` and the :class:`ViaPoint` columns
     except timestamps (phase, position, orientation, sigmas, mode, source), so undo and redo
     restore every point under its own id. Revisions written by schema version 1 have no ``id``.
+
+    A re-fit is a revision too: ``params`` holds the skill's fitted parameters after it and
+    ``previous_params`` those before it (redo sets the first, undo the second); both are None
+    for a via-point change, which keeps the parameters.
     """
 
     __tablename__ = "via_point_revisions"
@@ -174,6 +181,8 @@ class ViaPointRevision(Base):
     skill_id: Mapped[int] = mapped_column(ForeignKey("skills.id", ondelete="CASCADE"))
     number: Mapped[int]
     points: Mapped[list[dict[str, Any]]] = mapped_column(_JSON_LIST)
+    params: Mapped[dict[str, Any] | None] = mapped_column(_JSON_DICT)
+    previous_params: Mapped[dict[str, Any] | None] = mapped_column(_JSON_DICT)
 
     skill: Mapped[Skill] = relationship(back_populates="revisions")
 

@@ -1,4 +1,4 @@
-"""A skill's via-point rows and undo revisions, written with SQLAlchemy Core.
+"""A skill's via-point rows and undo revisions (and its fitted parameters), written with SQLAlchemy Core.
 
 A via-point change rewrites a few rows of one skill many times a second while a user drags;
 these statements skip the ORM's unit of work (identity map, flush ordering, refreshes), are
@@ -10,6 +10,7 @@ built once and touch only the rows that change. Values are plain dicts with the
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from sqlalchemy import Connection, bindparam, delete, insert, select, update
@@ -37,12 +38,23 @@ _DROP_REVISIONS = delete(ViaPointRevision.__table__).where(
     _REVISIONS.skill_id == bindparam("skill"), _REVISIONS.number >= bindparam("number")
 )
 _INSERT_REVISION = insert(ViaPointRevision.__table__)
-_SELECT_REVISION_POINTS = select(_REVISIONS.points).where(
+_SELECT_REVISION_ROW = select(_REVISIONS.points, _REVISIONS.params, _REVISIONS.previous_params).where(
     _REVISIONS.skill_id == bindparam("skill"), _REVISIONS.number == bindparam("number")
 )
 _SET_REVISION = (
     update(Skill.__table__).where(_SKILLS.id == bindparam("skill")).values(revision=bindparam("number"))
 )
+_SET_PARAMS = update(Skill.__table__).where(_SKILLS.id == bindparam("skill"))
+
+
+@dataclass(frozen=True)
+class Revision:
+    """One stored revision: its via-points (dicts with ``id``) and, for a re-fit, the fitted
+    parameters after (``params``) and before it (``previous_params``); both None otherwise."""
+
+    points: list[dict[str, Any]]
+    params: dict[str, Any] | None = None
+    previous_params: dict[str, Any] | None = None
 
 
 def skill_revision(connection: Connection, skill_id: int) -> int | None:
@@ -93,15 +105,24 @@ def replace_via_point_rows(
     return ids
 
 
-def record_revision(connection: Connection, skill_id: int, number: int, points: list[dict[str, Any]]) -> None:
-    """Store ``points`` (dicts with ``id``) as revision ``number``, dropping later ones (a new branch)."""
+def record_revision(connection: Connection, skill_id: int, number: int, revision: Revision) -> None:
+    """Store ``revision`` as number ``number`` of the skill, dropping later ones (a new branch)."""
     connection.execute(_DROP_REVISIONS, {"skill": skill_id, "number": number})
-    connection.execute(_INSERT_REVISION, {"skill_id": skill_id, "number": number, "points": points})
+    row = {"skill_id": skill_id, "number": number, "points": revision.points}
+    connection.execute(
+        _INSERT_REVISION, {**row, "params": revision.params, "previous_params": revision.previous_params}
+    )
 
 
-def revision_points(connection: Connection, skill_id: int, number: int) -> list[dict[str, Any]] | None:
-    """The points of revision ``number`` of the skill, or None when it has no such revision."""
-    return connection.scalar(_SELECT_REVISION_POINTS, {"skill": skill_id, "number": number})
+def revision(connection: Connection, skill_id: int, number: int) -> Revision | None:
+    """Revision ``number`` of the skill, or None when it has no such revision."""
+    row = connection.execute(_SELECT_REVISION_ROW, {"skill": skill_id, "number": number}).first()
+    return None if row is None else Revision(row.points, row.params, row.previous_params)
+
+
+def set_params(connection: Connection, skill_id: int, params: dict[str, Any]) -> None:
+    """Make ``params`` the skill's fitted parameters (:attr:`Skill.params`)."""
+    connection.execute(_SET_PARAMS, {"skill": skill_id, "params": params})
 
 
 def set_revision(connection: Connection, skill_id: int, number: int) -> None:

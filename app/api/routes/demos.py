@@ -17,7 +17,14 @@ from starlette.concurrency import run_in_threadpool
 
 from app.api.deps import SettingsDep, StudioDep, limit_body
 from app.api.routes.skills import SkillId
-from app.api.schemas import MAX_ID, NOT_FOUND, DemonstrationDetail, DemonstrationOut, DemonstrationsIn
+from app.api.schemas import (
+    MAX_ID,
+    NOT_FOUND,
+    DemonstrationDetail,
+    DemonstrationOut,
+    DemonstrationsIn,
+    DemonstrationUpdate,
+)
 from app.io.demos import FORMATS, Demo, decode, demos_from_body, multipart_file
 from app.service.views import DemonstrationView
 
@@ -83,6 +90,17 @@ async def upload_demonstrations(
 @router.get("/{demo_id}", response_model=DemonstrationDetail, summary="One demonstration with its arrays")
 def get_demonstration(skill_id: SkillId, demo_id: DemoId, studio: StudioDep) -> DemonstrationDetail:
     return DemonstrationDetail.of(studio.skills.demonstration(skill_id, demo_id))
+
+
+@router.patch(
+    "/{demo_id}",
+    response_model=DemonstrationOut,
+    summary="Exclude a demonstration from fitting, or include it",
+)
+def update_demonstration(
+    skill_id: SkillId, demo_id: DemoId, body: DemonstrationUpdate, studio: StudioDep
+) -> DemonstrationView:
+    return studio.skills.set_excluded(skill_id, demo_id, body.excluded)
 
 
 @router.delete("/{demo_id}", status_code=204, summary="Delete a demonstration")

@@ -1,11 +1,11 @@
-"""Skills: create, list, rename, delete, fit, executions and the generated trajectory."""
+"""Skills: create, list, rename, duplicate, delete, fit, executions, the generated trajectory and its export."""
 
 from __future__ import annotations
 
 from typing import Annotated
 
 import msgspec
-from fastapi import APIRouter, Path, Response
+from fastapi import APIRouter, Path, Query, Response
 
 from app.api.deps import StudioDep
 from app.api.errors import finite_json
@@ -16,11 +16,14 @@ from app.api.schemas import (
     ExecutionOut,
     GenerateIn,
     SkillCreate,
+    SkillDuplicate,
     SkillOut,
     SkillUpdate,
     TrajectoryOut,
 )
+from app.io.trajectories import TrajectoryFormat, encode_trajectory
 from app.limits import MAX_OUTPUT_NUMBERS
+from app.service.skills import MAX_STEPS
 from app.service.views import SkillView, Trajectory
 
 router = APIRouter(prefix="/skills", tags=["skills"], responses={**NOT_FOUND, **CONFLICT})
@@ -47,6 +50,16 @@ def get_skill(skill_id: SkillId, studio: StudioDep) -> SkillView:
 @router.patch("/{skill_id}", response_model=SkillOut, summary="Rename a skill or move it to a scene or arm")
 def update_skill(skill_id: SkillId, body: SkillUpdate, studio: StudioDep) -> SkillView:
     return studio.skills.update(skill_id, name=body.name, scene=body.scene, arm=body.arm)
+
+
+@router.post(
+    "/{skill_id}/duplicate",
+    response_model=SkillOut,
+    status_code=201,
+    summary="Copy a skill with its model, demonstrations and via-points under a new name",
+)
+def duplicate_skill(skill_id: SkillId, body: SkillDuplicate, studio: StudioDep) -> SkillView:
+    return studio.skills.duplicate(skill_id, body.name)
 
 
 @router.delete("/{skill_id}", status_code=204, summary="Delete a skill with everything attached to it")
@@ -105,3 +118,25 @@ def generate(skill_id: SkillId, studio: StudioDep, body: GenerateIn | None = Non
     velocity = body.domain if body.velocity else None
     trajectory = studio.skills.generate(skill_id, body.n_steps, body.n_samples, body.seed, velocity)
     return Response(trajectory_json(trajectory), media_type="application/json")
+
+
+@router.get(
+    "/{skill_id}/trajectory",
+    summary="Download the generated motion as CSV, NPZ or JSON",
+    description=(
+        "Phase, time [s], mean, velocity per second and standard deviation at `steps` phases from "
+        "1 to 0 (see `app.io.trajectories` for the columns), as an attachment."
+    ),
+    response_class=Response,
+    responses={200: {"content": {"text/csv": {}, "application/octet-stream": {}, "application/json": {}}}},
+)
+def export_trajectory(
+    skill_id: SkillId,
+    studio: StudioDep,
+    file_format: Annotated[TrajectoryFormat, Query(alias="format", description="File format")] = "csv",
+    steps: Annotated[int, Query(ge=2, le=MAX_STEPS, description="Phases from 1 to 0")] = 101,
+) -> Response:
+    trajectory = studio.skills.generate(skill_id, steps, velocity="time")
+    file = encode_trajectory(trajectory, studio.skills.get(skill_id).name, file_format)
+    disposition = f'attachment; filename="{file.filename}"'
+    return Response(file.content, media_type=file.media_type, headers={"Content-Disposition": disposition})

@@ -198,7 +198,7 @@ def test_schema_version_is_checked(tmp_path: Path, store: Store) -> None:
     with store.transaction() as session:
         session.execute(text("UPDATE schema_info SET value = '99' WHERE key = 'version'"))
     store.close()
-    with pytest.raises(StoreError, match="schema version 99, this program needs 2"):
+    with pytest.raises(StoreError, match="schema version 99, this program needs 3"):
         Store(store.path)
     foreign = tmp_path / "foreign.sqlite3"
     with sqlite3.connect(foreign) as connection:
