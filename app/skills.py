@@ -26,7 +26,7 @@ from vmp.vmp import VMP
 #: definition; the REST schemas build their ``Literal``s from these).
 SkillKind = Literal["taskspace", "position"]
 ElementaryKind = Literal["linear", "minjerk", "optimized"]
-Source = Literal["drag", "correction", "api", "seed", "teach"]
+Source = Literal["drag", "button", "correction", "api", "seed", "teach"]
 DemoSource = Literal["api", "teach", "bundled"]
 KINDS: tuple[SkillKind, ...] = get_args(SkillKind)
 ELEMENTARY: tuple[ElementaryKind, ...] = get_args(ElementaryKind)
@@ -106,7 +106,8 @@ class ViaPointRecord:
         position_sigma: Tolerance (standard deviation) of the position in [m], >= 0 (0 = hard).
         orientation_sigma: Tolerance of the orientation in [rad], >= 0.
         mode: Insertion: "auto", "elementary" or "conditioning".
-        source: Where it came from: "drag", "correction", "api", "seed" or "teach".
+        source: Where it came from: "drag" (a gizmo), "button" ("Add via-point"), "correction",
+            "api", "seed" or "teach".
     """
 
     phase: float

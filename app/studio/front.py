@@ -7,6 +7,7 @@ event, so a change made through REST shows in every browser tab. Scene nodes:
     /sim/...                 the MuJoCo scene (:class:`~app.studio.scene_view.SceneView`)
     /replay/...              a task's scene while a replay of another scene plays
     /skill/...               mean, band, samples, gizmos (:mod:`app.studio.trajectory_view`)
+    /demos/demo_<id>         the skill's demonstrations, when drawn (:mod:`app.studio.demo_panel`)
     /hand/gizmo              the hand gizmo of stop-and-correct and teaching
     /generalize/...          task-parameter marker and modes (:mod:`app.studio.generalize_view`)
     /task/leader, /task/push the chapter-5 task's leader and the push tool (:mod:`app.studio.task_panel`)
@@ -191,6 +192,7 @@ class FrontEnd(SkillActions, SimActions):
             return
         self.playback.show_state(snapshot)
         self.tasks.show_state(snapshot)
+        self.skill_panel.plots.show_state(snapshot)
         now = time.perf_counter()
         if self._animating or now - self._last_pose < 1.0 / POSE_HZ:
             return

@@ -1,4 +1,4 @@
-"""GUI panels of the selected skill: the skill picker with its info and plot, and the via-points.
+"""GUI panels of the selected skill: the skill picker with its info, downloads and sub-panels, and the via-points.
 
 Panels only build controls and show what the front end hands them; every action goes to a
 :class:`~app.studio.front.FrontEnd` method on the front end's worker, errors shown as
@@ -13,24 +13,28 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
-import viser.uplot
 
 from app.errors import ConflictError
 from app.io.demos import FORMATS
+from app.io.trajectories import TRAJECTORY_FORMATS
 from app.service.views import SkillView, ViaPointView
 from app.skills import ViaPointChange
+from app.studio.demo_panel import DemoPanel
 from app.studio.drawing import SkillDrawing
+from app.studio.manage_panel import ManagePanel
+from app.studio.plot_panel import N_PLOT, PlotPanel
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
 
 NONE = "(none)"
 MODES = ("auto", "elementary", "conditioning")
-_COLOURS = ("#d62728", "#2ca02c", "#1f77b4", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
 
 
 class SkillPanel:
-    """The "Skill" folder (dropdown "Skill", "Show samples", info, "Upload demos") and the "Plot" folder."""
+    """The "Skill" folder (dropdown "Skill", "Show samples", info, "Upload demos", the trajectory
+    download) with the folders of the selected skill: "Manage skills" (:class:`ManagePanel`),
+    "Demonstrations" (:class:`DemoPanel`) and "Plot" (:class:`PlotPanel`)."""
 
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui = front, front.server.gui
@@ -46,20 +50,36 @@ class SkillPanel:
                 mime_type=",".join(FORMATS),  # the file chooser's filter
                 hint=f"Add the demonstrations of a {', '.join(FORMATS)} file to the skill",
             )
-        self.plot_folder = gui.add_folder("Plot", order=50)
-        self.plot: viser.GuiUplotHandle | None = None
-        self._plot_dims = 0
+            self.export_format = gui.add_dropdown("Export format", TRAJECTORY_FORMATS, initial_value="csv")
+            self.download = gui.add_button(
+                "Download trajectory",
+                icon=viser.Icon.DOWNLOAD,
+                disabled=True,
+                hint="Phase, time, mean, velocity and std of the generated motion",
+            )
+        self.manage = ManagePanel(front)
+        self.demos = DemoPanel(front)
+        self.plots = PlotPanel(front)
         self.dropdown.on_update(
             front.callback(lambda: front.select_skill(self._ids.get(self.dropdown.value)))
         )
         self.samples.on_update(front.callback(lambda: front.set_show_samples(self.samples.value)))
         self.upload.on_upload(self._on_upload)
+        self.download.on_click(self._on_download)
 
     async def _on_upload(self, event: viser.GuiEvent[viser.GuiUploadButtonHandle]) -> None:
         """Event loop: hand the uploaded file (name, bytes) to the worker."""
         file = event.target.value
         front = self.front
         front.worker.submit(front.notifier.guard, front.upload_demos, file.name, file.content)
+
+    async def _on_download(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
+        """Event loop: have the worker send the trajectory file to the browser that asked."""
+        front, client = self.front, event.client
+        if client is not None:
+            front.worker.submit(
+                front.notifier.guard, front.download_trajectory, client, self.export_format.value
+            )
 
     def set_skills(self, skills: list[SkillView]) -> None:
         """Offer these skills (the service's list)."""
@@ -73,13 +93,16 @@ class SkillPanel:
         label = NONE if skill_id is None else self._names.get(skill_id, NONE)
         self.front.quiet.assign(self.dropdown, label)
         self.upload.disabled = skill_id is None
+        self.manage.set_selected(None if skill_id is None else self._names.get(skill_id))
 
-    def show(self, drawing: SkillDrawing | None, message: str = "") -> None:
-        """Info text and plot of ``drawing`` (None: ``message`` only)."""
+    def show(self, skill_id: int | None, drawing: SkillDrawing | None, message: str = "") -> None:
+        """Info text, demonstrations and plot of ``skill_id`` drawn as ``drawing`` (None: not
+        drawn, ``message`` says why)."""
+        demos = self.demos.show(skill_id)
+        self.download.disabled = drawing is None
         if drawing is None:
             self.info.content = message or "No skill selected."
-            if self.plot is not None:
-                self.plot.visible = False
+            self.plots.show(None, demos, skill_id, 0.0)
             return
         n_points = sum(1 for r in drawing.via_points if 0.0 < r.phase < 1.0)
         self.info.content = (
@@ -87,35 +110,8 @@ class SkillPanel:
             + ("" if drawing.mean is not None else " · not drawn in 3D")
             + (f"\n\n{message}" if message else "")
         )
-        self._plot(drawing)
-
-    def _plot(self, drawing: SkillDrawing) -> None:
-        columns = 3 if drawing.kind == "taskspace" else drawing.values.shape[1]
-        names = ("x", "y", "z") if columns <= 3 else tuple(f"y{k}" for k in range(columns))
-        x = drawing.phase[::-1].astype(float)  # uPlot wants x ascending; the x scale runs 1 -> 0
-        data = (x, *(drawing.values[::-1, k].astype(float) for k in range(columns)))
-        if self.plot is not None and self._plot_dims == columns:
-            self.plot.data = data
-            self.plot.visible = True
-            return
-        if self.plot is not None:
-            self.plot.remove()
-        series: tuple[viser.uplot.Series, ...] = (
-            viser.uplot.Series(label="phase"),
-            *(
-                viser.uplot.Series(label=names[k], stroke=_COLOURS[k % len(_COLOURS)], width=2)
-                for k in range(columns)
-            ),
-        )
-        with self.plot_folder:
-            self.plot = self.front.server.gui.add_uplot(
-                data=data,
-                series=series,
-                title="Mean over phase",
-                scales={"x": viser.uplot.Scale(time=False, dir=-1)},
-                aspect=1.4,
-            )
-        self._plot_dims = columns
+        trajectory = self.front.studio.skills.generate(drawing.skill_id, N_PLOT, velocity="time")
+        self.plots.show(trajectory, demos, drawing.skill_id, drawing.duration)
 
 
 class ViaPointPanel:

@@ -1,10 +1,12 @@
-"""What the front end does with the selected skill: select, redraw, drag, edit via-points, upload demos.
+"""What the front end does with the selected skill: select, redraw, drag, edit via-points, manage
+skills and demonstrations, upload demos, download the trajectory.
 
 A mixin of :class:`~app.studio.front.FrontEnd` (which owns the attributes declared here). A drag
 "update" previews the re-planned mean through the service without storing anything and moves
 only the mean path; "end" stores the via-point, and the service's "skill" event redraws
 everything. An uploaded file is decoded by :mod:`app.io.demos`, as REST uploads and the CLI
-decode it. Every change goes through :class:`~app.service.Studio`.
+decode it; a downloaded trajectory is encoded by :mod:`app.io.trajectories`, as the REST route
+encodes it. Every change goes through :class:`~app.service.Studio`.
 """
 
 from __future__ import annotations
@@ -14,13 +16,16 @@ import time
 
 import numpy as np
 import numpy.typing as npt
+import viser
 from pydantic import ValidationError
 
 from app.errors import ConflictError, NotFoundError
 from app.io.demos import DemoFileError, decode
+from app.io.trajectories import TrajectoryFile, TrajectoryFormat, encode_trajectory
+from app.seed import reset_examples
 from app.service import Studio
-from app.service.views import DemonstrationView, ViaPointView
-from app.skills import ViaPointChange, ViaPointRecord
+from app.service.views import DemonstrationView, SkillView, ViaPointView
+from app.skills import SkillConfigDict, ViaPointChange, ViaPointRecord
 from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
 from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
@@ -48,12 +53,24 @@ class SkillActions:
     via_panel: ViaPointPanel
     generalize: GeneralizeView
     _lock: threading.RLock
+    #: Whether "Reset examples" trains the hit-ball generalizer (a background job; tests skip it).
+    train_examples: bool = True
+    #: A skill selected before it was fitted: the simulation takes it once it is.
+    _select_when_fitted: int | None = None
 
     def select_skill(self, skill_id: int | None) -> None:
-        """Draw ``skill_id`` and make it the simulation's skill (None: draw nothing)."""
+        """Draw ``skill_id`` and make it the simulation's skill (None: draw nothing); an unfitted
+        skill is only drawn, and goes to the simulation once it is fitted."""
         self.show_skill(skill_id)
-        if skill_id is not None:
+        self._select_when_fitted = None
+        if skill_id is None:
+            return
+        if not self.studio.has_simulation:
+            return
+        if self.studio.skills.get(skill_id).fitted:
             self.studio.select(skill_id)
+        else:
+            self._select_when_fitted = skill_id
 
     def show_skill(self, skill_id: int | None) -> None:
         """Draw ``skill_id`` without selecting it in the simulation."""
@@ -74,7 +91,7 @@ class SkillActions:
             if self.skill_id is None:
                 self.trajectory.clear()
                 self.via_panel.show([])
-                self.skill_panel.show(None)
+                self.skill_panel.show(None, None)
                 return
             try:
                 drawing = skill_drawing(
@@ -83,11 +100,13 @@ class SkillActions:
             except (ConflictError, NotFoundError) as error:
                 self.trajectory.clear()
                 self.via_panel.show([])
-                self.skill_panel.show(None, str(error))
+                self.skill_panel.show(self.skill_id, None, str(error))
                 return
             self.trajectory.show(drawing, self.show_samples)
             self.via_panel.show(drawing.via_points)
-            self.skill_panel.show(drawing)
+            self.skill_panel.show(self.skill_id, drawing)
+            if self._select_when_fitted == self.skill_id:  # fitted now: into the simulation
+                self.worker.submit(self.notifier.guard, self.select_skill, self.skill_id)
 
     # ------------------------------------------------------------------ dragging
     def gizmo_event(self, key: str, drag_phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
@@ -189,7 +208,7 @@ class SkillActions:
         value = self.studio.skills.mean(skill_id, [float(phase)])[0]
         position = tuple(float(v) for v in (value[:3] if taskspace else value))
         return self.studio.skills.add_via_point(
-            skill_id, ViaPointRecord(float(phase), position, source="drag")
+            skill_id, ViaPointRecord(float(phase), position, source="button")
         )
 
     def update_via_point(self, via_point_id: int, **changes: ViaPointChange) -> ViaPointView:
@@ -208,7 +227,57 @@ class SkillActions:
         """Redo the last undone via-point change."""
         return self.studio.skills.redo(self._need_skill())
 
+    # ------------------------------------------------------------------ skills
+    def create_skill(self, name: str, config: SkillConfigDict) -> SkillView:
+        """Create an unfitted skill (``config`` as :class:`~app.skills.SkillConfig` takes it) and
+        select it, to upload demonstrations to."""
+        view = self.studio.skills.create(name, config)
+        self.select_skill(view.id)
+        self.notifier.notify("Skill created", f"{view.name!r}: upload demonstrations, then fit", "success")
+        return view
+
+    def rename_skill(self, name: str) -> SkillView:
+        """Rename the selected skill."""
+        return self.studio.skills.update(self._need_skill(), name=name)
+
+    def duplicate_skill(self, name: str) -> SkillView:
+        """Copy the selected skill as ``name`` and select the copy."""
+        view = self.studio.skills.duplicate(self._need_skill(), name)
+        self.select_skill(view.id)
+        return view
+
+    def delete_skill(self, skill_id: int) -> None:
+        """Delete ``skill_id`` with everything attached to it (the GUI asks first)."""
+        name = self.studio.skills.get(skill_id).name
+        self.studio.skills.delete(skill_id)
+        self.notifier.notify("Skill deleted", repr(name))
+
+    def reset_examples(self) -> None:
+        """Replace the bundled example skills with fresh ones (other skills stay); the selected
+        skill stays unless it was an example, then the new reach example is selected."""
+        reset_examples(self.studio, train=self.train_examples)
+        skills = self.studio.skills.all()
+        if self.skill_id not in {s.id for s in skills}:
+            self.select_skill(next((s.id for s in skills if s.kind == "taskspace" and s.fitted), None))
+        self.notifier.notify("Examples reset", "The bundled example skills were seeded again", "success")
+
+    def download_trajectory(self, client: viser.ClientHandle, fmt: TrajectoryFormat) -> TrajectoryFile:
+        """Send the selected skill's generated motion as a ``fmt`` file to ``client``'s browser."""
+        skill_id = self._need_skill()
+        trajectory = self.studio.skills.generate(skill_id, N_STEPS, velocity="time")
+        file = encode_trajectory(trajectory, self.studio.skills.get(skill_id).name, fmt)
+        client.send_file_download(file.filename, file.content, save_immediately=True)
+        return file
+
     # ------------------------------------------------------------------ demonstrations
+    def set_demo_excluded(self, demo_id: int, excluded: bool) -> DemonstrationView:
+        """Leave a demonstration of the selected skill out of fitting, or take it in again."""
+        return self.studio.skills.set_excluded(self._need_skill(), demo_id, excluded)
+
+    def delete_demonstration(self, demo_id: int) -> None:
+        """Delete a demonstration of the selected skill."""
+        self.studio.skills.delete_demonstration(self._need_skill(), demo_id)
+
     def upload_demos(self, filename: str, data: bytes) -> list[DemonstrationView]:
         """Store the demonstrations of an uploaded file on the selected skill, all or none.
 

@@ -50,8 +50,17 @@ def test_draws_scene_skill_and_gizmos(front: FrontEnd, skill: SkillView) -> None
     assert gizmo_names(front) == {"/skill/gizmos/start", "/skill/gizmos/goal"}
     start = front.trajectory.gizmos["start"]
     np.testing.assert_allclose(start.position, pose_at(front, 1.0)[:3], atol=1e-9)
-    assert front.skill_panel.plot is not None
-    assert len(front.skill_panel.plot.data) == 4  # phase, x, y, z
+    plot = front.skill_panel.plots.plot
+    assert plot is not None
+    assert [series["label"] for series in plot.series] == [
+        "time (s)",
+        *[label for n in "xyz" for label in (n, f"{n} +2σ", f"{n} -2σ")],
+        "demo 1 x",
+        "demo 1 y",
+        "demo 1 z",
+        "playback",
+    ]
+    assert len(plot.data) == 14  # x, 3 x (mean, +2σ, -2σ), the demonstration's x, y, z, the marker
 
 
 def test_drag_update_redraws_the_mean_without_storing(
@@ -179,10 +188,11 @@ def test_gui_selects_skills_and_buttons_run_commands(
 ) -> None:
     other = studio.skills.create("second", {"kind": "taskspace"}, scene="reach", arm="right")
     assert "second" in front.skill_panel.dropdown.options  # the "skills" event
-    front.skill_panel.dropdown.value = "second"  # not fitted: drawn empty, selecting reports it
+    front.skill_panel.dropdown.value = "second"  # not fitted: drawn empty, the simulation keeps its skill
     assert front.worker.wait_idle()
     assert front.skill_id == other.id and front.trajectory.mean is None
-    assert front.notifier.history[-1][0] == "Error"
+    assert "is not fitted yet" in front.skill_panel.info.content
+    assert studio.simulation().skill_id == skill.id
     front.skill_panel.dropdown.value = skill.name
     assert front.worker.wait_idle()
     assert studio.simulation().skill_id == skill.id and front.trajectory.mean is not None
