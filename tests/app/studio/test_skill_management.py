@@ -13,13 +13,12 @@ import pytest
 from app.seed import EXAMPLE_SKILLS
 from app.service import Studio
 from app.service.views import DemonstrationData, DemonstrationView, SkillView, Trajectory
-from app.sim.loop import ControllerStatus, Snapshot
 from app.skills import ViaPointRecord
 from app.store import Store
 from app.studio.front import FrontEnd
 from app.studio.plot_panel import angles, marker_values, plot_data
 
-from .conftest import reach_demo
+from .conftest import reach_demo, wait_until
 
 
 def click(front: FrontEnd, button) -> None:
@@ -169,15 +168,19 @@ def test_download_sends_the_services_mean(studio: Studio, front: FrontEnd, skill
     np.testing.assert_array_equal(table[:, 2:9], studio.skills.generate(skill.id, 101).mean)
 
 
-def test_the_plot_marker_follows_the_playback(front: FrontEnd, skill: SkillView) -> None:
+def test_the_plot_marker_follows_the_playback(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
     plots = front.skill_panel.plots
     assert plots.data is not None and plots.plot is not None
-    status = ControllerStatus(phase=0.25, stage="playing")
-    snapshot = Snapshot(0.0, status, np.zeros(1), np.zeros((1, 7)), {}, 0)
-    plots._last_marker = 0.0  # the next snapshot is due
-    plots.show_state(snapshot)
-    marker = np.asarray(plots.plot.data[-1])
-    assert marker.sum() == 1.0 and plots.data.phases[int(np.argmax(marker))] == pytest.approx(0.25, abs=0.003)
+    studio.simulation().seek(0.25)
+
+    def marked_phase() -> float | None:
+        plot, data = plots.plot, plots.data
+        if plot is None or data is None or len(plot.data) != len(data.curves) + 2:
+            return None
+        marker = np.asarray(plot.data[-1])
+        return float(data.phases[int(np.argmax(marker))]) if marker.sum() == 1.0 else None
+
+    wait_until(lambda: marked_phase() == pytest.approx(0.25, abs=0.003), message="the marker at phase 0.25")
 
 
 def trajectory_of(kind: str, n: int = 5) -> Trajectory:
