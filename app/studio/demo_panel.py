@@ -30,8 +30,8 @@ DRAW_MODES: tuple[DrawMode, ...] = get_args(DrawMode)
 #: Colours of drawn demonstrations: used for fitting, and excluded.
 DEMO_COLOUR = (30, 140, 230)
 EXCLUDED_COLOUR = (150, 150, 150)
-#: Width of a drawn demonstration in [m].
-DEMO_THICKNESS = 0.002
+#: Width of a drawn demonstration in screen pixels (thin at every zoom).
+DEMO_THICKNESS = 2.0
 NONE = "(none)"
 
 
@@ -150,6 +150,10 @@ class DemoPanel:
                     if points is None or (drawn is not None and drawn[1] == colour):
                         continue
                     handle = scene.add_line_segments(
-                        f"{ROOT}/demo_{demo_id}", segments(points), colour, thickness=DEMO_THICKNESS
+                        f"{ROOT}/demo_{demo_id}",
+                        segments(points),
+                        colour,
+                        thickness=DEMO_THICKNESS,
+                        thickness_units="screen",
                     )
                     self.lines[demo_id] = (handle, colour)

@@ -31,7 +31,7 @@ class ManagePanel:
         self.front, gui = front, front.server.gui
         with gui.add_folder("Manage skills", order=5, expand_by_default=False):
             gui.add_markdown("**New skill**")
-            self.name = gui.add_text("Name", "new skill")
+            self.name = gui.add_text("Skill name", "new skill")
             self.kind = gui.add_dropdown("Kind", KINDS, initial_value=_DEFAULTS.kind)
             self.n_dims = gui.add_number(
                 "Dimensions", _DEFAULTS.n_dims, min=1, max=32, step=1, disabled=True, hint="3 for taskspace"
