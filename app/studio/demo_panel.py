@@ -27,8 +27,9 @@ if TYPE_CHECKING:
 ROOT = "/demos"
 DrawMode = Literal["none", "selected", "all"]
 DRAW_MODES: tuple[DrawMode, ...] = get_args(DrawMode)
-#: Colours of drawn demonstrations: used for fitting, and excluded.
-DEMO_COLOUR = (30, 140, 230)
+#: Colours of drawn demonstrations: used for fitting (purple, unlike the gizmos' axes, the
+#: orange mean and the grey samples), and excluded.
+DEMO_COLOUR = (150, 40, 210)
 EXCLUDED_COLOUR = (150, 150, 150)
 #: Width of a drawn demonstration in screen pixels (thin at every zoom).
 DEMO_THICKNESS = 2.0

@@ -163,11 +163,11 @@ def test_teach_a_new_skill_from_nothing(
     assert {handle.name for handle, _ in panel.lines.values()} == {f"/demos/demo_{d.id}" for d in demos}
     top = project(camera, higher[len(higher) // 2, :3], CANVAS)
 
-    def demo_blue(rgb: np.ndarray) -> np.ndarray:
+    def demo_colour(rgb: np.ndarray) -> np.ndarray:
         return np.abs(rgb - np.array(DEMO_COLOUR)).max(axis=1) < 60
 
     wait_for_pixels(
-        page, top, demo_blue, timeout=60.0, radius=4, message="the higher demonstration is not drawn"
+        page, top, demo_colour, timeout=60.0, radius=4, message="the higher demonstration is not drawn"
     )
     page.screenshot(path=str(SHOTS / f"{shot}_demos.png"))
 
