@@ -29,6 +29,7 @@ from app.errors import ConflictError, NotFoundError
 from app.sim.live_tasks import (
     LIVE_TASK_NAMES,
     LIVE_TASKS,
+    HandGrab,
     LeaderControl,
     LeaderRelease,
     LeaderViaPoints,
@@ -341,6 +342,20 @@ class Simulation:
         if not isinstance(task, LeaderViaPoints):
             raise ConflictError(f"the task {self._task!r} has no leader skill to add a via-point to")
         self._need_loop().call(lambda: task.add_via_point(point))
+
+    def grab_hand(self, displacement: npt.ArrayLike) -> None:
+        """Grip the running task's hand with a person's hand ``displacement`` (3,) [m] from where
+        the grip started (at most 10 cm, at most 40 N: :mod:`app.sim.grip`)."""
+        task = self._need_task()
+        if not isinstance(task, HandGrab):
+            raise ConflictError(f"the task {self._task!r} has no hand to grip")
+        self._need_loop().call(lambda: task.grab_hand(displacement))
+
+    def release_hand(self) -> None:
+        """Let go of the running task's hand."""
+        task = self._need_task()
+        if isinstance(task, HandGrab):
+            self._need_loop().call(task.release_hand)
 
     def push(self, body: str, force: npt.ArrayLike, duration: float = 0.5) -> None:
         """Push ``body`` of the running task's scene with ``force`` (3,) [N] for ``duration`` [s]."""

@@ -5,7 +5,8 @@
 their names from here. What a user can do to a running task beyond the loop's own commands is
 declared by the capability Protocols below, checked with ``isinstance``: moving the leader
 (:class:`LeaderControl`), releasing a dragged leader (:class:`LeaderRelease`) and adding a
-via-point to the leader's skill (:class:`LeaderViaPoints`).
+via-point to the leader's skill (:class:`LeaderViaPoints`) and gripping the hand with the
+studio's push tool (:class:`HandGrab`, every task).
 """
 
 from __future__ import annotations
@@ -36,21 +37,28 @@ class LiveTask:
         scene: Scene name (``Scene.load(scene)``).
         build: Builds the controller in a freshly loaded scene of that name.
         summary: One line for menus and ``--help``.
+        periodic: Whether the task repeats a cycle (its phase is then an angle in [rad]).
     """
 
     scene: str
     build: Callable[[Scene], Controller]
     summary: str
+    periodic: bool = False
 
 
 #: The live tasks by name.
 LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
     {
         "docking": LiveTask("reach", DockingTask, "dock the hand onto a target you drag (fig. 5.1)"),
-        "board-wiping": LiveTask("wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)"),
+        "board-wiping": LiveTask(
+            "wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)", periodic=True
+        ),
         "bimanual": LiveTask("bimanual", BimanualTask, "carry a board with both hands (fig. 5.9)"),
         "compliant-wiping": LiveTask(
-            "wiping", CompliantWipingTask, "adaptive force control yielding to a push (sec. 5.2)"
+            "wiping",
+            CompliantWipingTask,
+            "adaptive force control yielding to a push (sec. 5.2)",
+            periodic=True,
         ),
     }
 )
@@ -79,3 +87,14 @@ class LeaderViaPoints(Protocol):
 
     def add_via_point(self, point: PoseViaPoint) -> None:
         """Add ``point`` to the leader's skill (re-planned from the current state)."""
+
+
+@runtime_checkable
+class HandGrab(Protocol):
+    """A task whose hand a person grips and pulls (:class:`~app.sim.grip.HandGrip`)."""
+
+    def grab_hand(self, displacement: npt.ArrayLike) -> None:
+        """Grip the hand with a person's hand ``displacement`` (3,) [m] from where the grip started."""
+
+    def release_hand(self) -> None:
+        """Let go of the hand."""

@@ -2,16 +2,21 @@
 
 The "Chapter 5 tasks" folder starts a task of :data:`app.sim.live_tasks.LIVE_TASKS` (docking
 onto a target, wiping a moving board, bimanual carrying, compliant wiping) and shows its state,
-read from the simulation's snapshots only, a few times per second (stage, the follower's error in its leader's frame, and, for compliant
-wiping, the stiffness and the abnormal score). Two gizmos:
+read from the simulation's snapshots only, a few times per second (:func:`app.studio.task_readout.describe`:
+what the controller does and why, its figures with units, cycles of a periodic task). Two gizmos:
 
 * ``/task/leader``: the task's leader (the docking target, the board, the left hand); dragging
   it moves the leader, and the follower keeps its pose in the leader's frame (eq. 5.2);
 * "Add leader via-point" (bimanual carrying): a via-point on the leader's skill only, at the
   leader gizmo's position and the chosen phase; the follower keeps its pose on the leader;
-* ``/task/push``: a push tool on the right forearm, like MuJoCo's viewer perturbation: dragging
-  it away from the forearm applies a force proportional to the displacement
-  (:data:`PUSH_STIFFNESS`), released when the drag ends.
+* ``/task/push``: a push tool on the right hand, a person's hand gripping it: dragging the tool
+  away from the hand pulls the hand towards the tool with a spring-damper
+  (:class:`app.sim.grip.HandGrip`, ``xfrc_applied`` on the hand every control tick), bounded to
+  a person's push: the tool moves at most :data:`~app.sim.grip.PERSON_REACH` = 10 cm from where
+  the drag started (it stops at that distance on screen) and the force is at most
+  :data:`~app.sim.grip.PERSON_FORCE` = 40 N (a firm one-handed push, five times the wiping
+  force, well within what the stiff arm's actuators hold). The grip lets go when the drag ends,
+  and the tool returns to the hand.
 """
 
 from __future__ import annotations
@@ -22,18 +27,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import viser
 
+from app.sim.grip import bounded_reach
 from app.sim.live_tasks import LIVE_TASK_NAMES
 from app.sim.loop import Snapshot
+from app.studio.task_readout import describe
 from vmp.taskspace import PoseViaPoint
 
 if TYPE_CHECKING:
     from app.studio.front import FrontEnd
 
 LEADER_GIZMO, PUSH_GIZMO = "/task/leader", "/task/push"
-#: Force per displacement [N/m] of the push tool, and the body it pushes.
-PUSH_STIFFNESS, PUSH_BODY = 300.0, "right_forearm"
-#: Seconds a push lasts after the last drag event (renewed while dragging).
-PUSH_HOLD = 0.3
+#: The body the push tool grips.
+PUSH_BODY = "right_hand"
 READOUT_PERIOD = 0.25
 NONE = "(none)"
 
@@ -60,6 +65,7 @@ class TaskPanel:
         self.leader.on_update(self._on_leader)
         self.push.on_update(self._on_push)
         self._anchor = np.zeros(3)
+        self._dragging, self._stage = False, ""
         self._last = 0.0
 
     # ------------------------------------------------------------------ actions (worker thread)
@@ -74,6 +80,7 @@ class TaskPanel:
     def _stop(self) -> None:
         self.front.studio.stop_task()
         self.leader.visible = self.push.visible = False
+        self._stage = ""
         self.readout.content = "No task running."
 
     def add_leader_via_point(self) -> None:
@@ -86,16 +93,12 @@ class TaskPanel:
         self.front.notifier.notify("Leader via-point", f"at phase {point.x:.2f}")
 
     def show_gizmos(self) -> None:
-        """Put the leader gizmo on the task's leader and the push tool on the forearm."""
+        """Put the leader gizmo on the task's leader and the push tool on the hand (where it stays while not dragged)."""
         state = self.front.studio.simulation().state()
         if state.leader_pose is not None:
             leader = state.leader_pose
             self.leader.position, self.leader.wxyz = tuple(leader[:3]), tuple(leader[3:])
-        snapshot = self.front.studio.simulation().latest()
-        if snapshot is not None:
-            body = self.front.studio.simulation().scene.model.body(PUSH_BODY).id
-            self._anchor = np.array(snapshot.body_poses[body, :3])
-        self.push.position, self.push.wxyz = self._anchor.copy(), (1.0, 0.0, 0.0, 0.0)
+        self._put_push_on_hand()
         self.leader.visible = self.push.visible = True
 
     # ------------------------------------------------------------------ gizmos (viser's thread)
@@ -106,21 +109,34 @@ class TaskPanel:
             self.front.notifier.guard, self.front.studio.simulation().set_leader_pose, pose, coalesce="leader"
         )
 
-    def _on_push(self, event: Any) -> None:
+    def _put_push_on_hand(self, snapshot: Snapshot | None = None) -> None:
+        """The push tool (and the grip's anchor) on the hand of ``snapshot`` (default: the latest)."""
         sim = self.front.studio.simulation()
+        snapshot = sim.latest() if snapshot is None else snapshot
+        if snapshot is not None:
+            self._anchor = np.array(snapshot.body_poses[sim.scene.model.body(PUSH_BODY).id, :3])
+        self.push.position, self.push.wxyz = tuple(self._anchor), (1.0, 0.0, 0.0, 0.0)
+
+    def _on_push(self, event: Any) -> None:
+        """Drag start: the grip starts at the hand; drag: the person's hand is the tool (at most
+        :data:`~app.sim.grip.PERSON_REACH` away); drag end: let go, the tool back on the hand."""
+        sim, worker, guard = self.front.studio.simulation(), self.front.worker, self.front.notifier.guard
         if event.phase == "end":
-            force = np.zeros(3)
-            self.push.position = self._anchor.copy()
-        else:
-            force = PUSH_STIFFNESS * (np.asarray(event.target.position) - self._anchor)
-            force *= min(1.0, 150.0 / max(float(np.linalg.norm(force)), 1e-9))  # at most 150 N
-        self.front.worker.submit(
-            self.front.notifier.guard, sim.push, PUSH_BODY, force, PUSH_HOLD, coalesce="push"
-        )
+            self._dragging = False
+            worker.submit(guard, sim.release_hand, coalesce="push")
+            self._put_push_on_hand()
+            return
+        self._dragging = True
+        offset = np.asarray(event.target.position, dtype=float) - self._anchor
+        bounded = bounded_reach(offset)
+        if not np.allclose(bounded, offset):
+            self.push.position = tuple(self._anchor + bounded)  # the tool stops at the reach
+        worker.submit(guard, sim.grab_hand, bounded, coalesce="push")
 
     # ------------------------------------------------------------------ readout (sim thread)
     def show_state(self, snapshot: Snapshot) -> None:
-        """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds."""
+        """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds; the push
+        tool moves onto the hand when the stage changes (e.g. once the approach is over)."""
         studio = self.front.studio
         now = time.perf_counter()
         if not studio.has_simulation or now - self._last < READOUT_PERIOD:
@@ -129,13 +145,7 @@ class TaskPanel:
         if sim.task_name is None:
             return
         self._last = now
-        status = snapshot.status
-        lines = [f"**{sim.task_name}** · {status.stage} · t {snapshot.time:.1f} s"]
-        readout = status.readout
-        if "relative_position_error" in readout:
-            error = readout["relative_position_error"]
-            lines.append(f"follower error in the leader's frame: {1e3 * error:.1f} mm")
-        for key in ("stiffness", "abnormal_score", "normal_force", "contact_force"):
-            if key in readout:
-                lines.append(f"{key.replace('_', ' ')}: {readout[key]:.3g}")
-        self.readout.content = "  \n".join(lines)
+        if snapshot.status.stage != self._stage and not self._dragging:
+            self._stage = snapshot.status.stage
+            self._put_push_on_hand(snapshot)
+        self.readout.content = describe(sim.task_name, snapshot.status, snapshot.time)

@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
+from app.sim.grip import HandGrip
 from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
 from vmp import quaternion as quat
@@ -183,6 +184,7 @@ class LeaderFollowerTask:
         self.control_dt = self.substeps * scene.model.opt.timestep
         self.lead = positive("lead", lead, allow_zero=True)
         self.controller = TaskSpaceController(scene, self.arms, ik_dt=self.control_dt)
+        self.grip = HandGrip(scene, f"{self.arms[0]}_hand")
         self._time = 0.0
         self._state: LeaderFollowerState | None = None
 
@@ -194,6 +196,7 @@ class LeaderFollowerTask:
         self.controller.command(
             {arm: (pose[:3], pose[3:]) for arm, pose in desired.targets.items()}, desired.twists
         )
+        self.grip.apply()
         mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
         self._advance()
         self._publish()
@@ -215,8 +218,18 @@ class LeaderFollowerTask:
         }
         return ControllerStatus(state.phase, state.stage, state.leader_pose, MappingProxyType(readout))
 
+    def grab_hand(self, displacement: npt.ArrayLike) -> None:
+        """Grip the first arm's hand with a person's hand ``displacement`` (3,) [m] from where the
+        grip started (:class:`~app.sim.grip.HandGrip`), from the next tick on."""
+        self.grip.hold(displacement)
+
+    def release_hand(self) -> None:
+        """Let go of the hand."""
+        self.grip.release()
+
     def reset(self) -> None:
         """Reset the scene to the home keyframe and restart the task from there (time 0)."""
+        self.grip.release()
         self.scene.reset_home()
         self._restart()
         self._publish()

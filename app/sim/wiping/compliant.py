@@ -96,6 +96,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
+from app.sim.grip import grip_force
 from app.sim.scene import Scene
 from app.sim.wiping.board import BOARD_POSE, TOOL_IN_BOARD, WipingBoard, pose_rotation
 from app.sim.wiping.force_model import Predictor
@@ -260,7 +261,8 @@ class CompliantWiping:
         return self.board.board_pose()
 
     def _apply_gains(self, factor: float) -> None:
-        set_joint_gains(self.scene.model, self.actuators, factor * self.kp_joint, factor * self.kd_joint)
+        damping = max(factor, self.gains.min_damping)
+        set_joint_gains(self.scene.model, self.actuators, factor * self.kp_joint, damping * self.kd_joint)
 
     def _approach(self, seconds: float) -> None:
         """Move stiffly to 1 cm above the stroke's start with the tool aligned (not logged)."""
@@ -314,12 +316,7 @@ class CompliantWiping:
                 grab = self._grabs.setdefault(i, data.xipos[body].copy())
                 s = min((self.time - push.start) / (push.ramp * push.duration), 1.0)
                 hand = grab + np.asarray(push.displacement) * minimum_jerk(s)
-                velocity = np.zeros(6)
-                mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY, body, velocity, 0)
-                force = push.stiffness * (hand - data.xipos[body]) - push.damping * velocity[3:]
-                magnitude = float(np.linalg.norm(force))
-                if magnitude > push.max_force:
-                    force *= push.max_force / magnitude
+                force = grip_force(model, data, body, hand, push.stiffness, push.damping, push.max_force)
             data.xfrc_applied[body, :3] += force
             total += force
         return total
@@ -412,6 +409,13 @@ class CompliantWiping:
         self._velocities.append(velocity)
         self._forces.append(force)
         return hand, velocity, force
+
+    def windows(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The last (L, 3) velocity [m/s] and (L, 3) force [N] windows the predictor scored
+        (board frame, noisy), or None before L steps."""
+        if len(self._forces) < self.window:
+            return None
+        return np.array(self._velocities), np.array(self._forces)
 
     def _score(self) -> float:
         """The predictor's log-probability of the last force window (nan before L steps)."""

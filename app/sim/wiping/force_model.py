@@ -85,12 +85,21 @@ def predicted_normal_force(model: ForcePredictiveModel, log: WipingLog) -> tuple
     model's K components moment-matched); the first L - 1 steps are nan.
     """
     velocities, _ = log.windows(model.window)
-    mixture = model.predict(velocities)
+    mean, std = last_normal_force(model, velocities)
+    pad = np.full(model.window - 1, np.nan)
+    return np.concatenate([pad, mean]), np.concatenate([pad, std])
+
+
+def last_normal_force(
+    model: ForcePredictiveModel, velocity_windows: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """(m,) mean and (m,) std [N] of the normal force (board z) the model predicts at the last
+    sample of each of the (m, L, 3) velocity windows (its K components moment-matched)."""
+    mixture = model.predict(velocity_windows)
     m, k = mixture.means.shape[:2]
     means = mixture.means.reshape(m, k, model.window, 3)[:, :, -1, 2]
     variances = mixture.variances.reshape(m, k, model.window, 3)[:, :, -1, 2]
     weights = mixture.weights
     mean = np.sum(weights * means, axis=1)
     variance = np.sum(weights * (variances + means**2), axis=1) - mean**2
-    pad = np.full(model.window - 1, np.nan)
-    return np.concatenate([pad, mean]), np.concatenate([pad, np.sqrt(np.clip(variance, 0.0, None))])
+    return mean, np.sqrt(np.clip(variance, 0.0, None))

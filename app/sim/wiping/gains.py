@@ -11,6 +11,8 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from vmp.exceptions import ConfigError
+
 
 @dataclass(frozen=True)
 class ForceControlGains:
@@ -37,6 +39,9 @@ class ForceControlGains:
         hover: Height [m] of the sponge above the surface while re-engaging after compliance.
         engage_distance: In-plane tracking error [m] below which the force loop re-engages.
         engage_tilt: Tool tilt [rad] below which the force loop re-engages.
+        min_damping: Fraction of the actuators' joint damping kept however low the stiffness
+            (the damping scales with max(s, min_damping)); 0 leaves a compliant arm only the
+            joints' passive damping, 7 % of the actuators' at the shoulder.
     """
 
     force_kp: float = 0.008
@@ -55,6 +60,11 @@ class ForceControlGains:
     hover: float = 0.01
     engage_distance: float = 0.015
     engage_tilt: float = 0.05
+    min_damping: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.min_damping <= 1.0:
+            raise ConfigError(f"min_damping must lie in [0, 1], got {self.min_damping!r}")
 
 
 def joint_gains(model: mujoco.MjModel, actuators: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:

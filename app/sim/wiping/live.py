@@ -2,22 +2,29 @@
 
 :class:`CompliantWipingTask` is a :class:`~app.sim.loop.Controller` wrapping
 :class:`~app.sim.wiping.compliant.CompliantWiping`: one control tick per :meth:`~CompliantWipingTask.tick`,
-the board as the draggable leader. The studio's push tool (``data.xfrc_applied`` on the forearm,
-written by the loop) reaches the physics: the controller here keeps external forces instead of
-clearing them (it has no scripted pushes).
+the board as the draggable leader. The studio's push tool is a person's hand gripping the
+wiping hand (:class:`~app.sim.grip.HandGrip`: a spring-damper of at most 40 N towards a point at
+most 10 cm away, applied every tick, released when the drag ends); a push of the loop
+(``data.xfrc_applied`` written by the loop, e.g. over REST) reaches the physics too.
 
-The force predictive model and its detector are trained in a background thread
-(:class:`ForceModelTraining`, one per seed and process), as in
-:mod:`app.experiments.compliant_wiping` step 1 but small: :data:`TRAIN_SECONDS` of normal, stiff
-wiping (faster than real time), a model of :data:`TRAIN_STEPS` training steps, the detector
-calibrated on the last :data:`CALIBRATION` seconds. A task starts at once on the fallback, stiff
-wiping in normal mode without adaptation (readout ``model_ready`` 0), and attaches the model at
-the first tick after the training has finished (``model_ready`` 1; every task gets a fresh
-detector with the same calibration).
+The arm stays on the ground when it goes limp: gravity compensation (``gravcomp`` of the arm's
+bodies, the sponge as payload, see :mod:`~app.sim.wiping.compliant`) and a damping floor
+(:data:`LIVE_GAINS`: the joints keep half of the actuators' damping at zero stiffness, a
+viscous arm that yields to a push but is not thrown by it).
 
-With the one model of the thesis's fig. 5.13 a strong push takes the stiffness to zero; when
-the limp arm comes to rest off the board the model never saw such windows and the stiffness
-stays low (the method's dead lock, see the experiment). Restart the task to wipe again.
+The two force predictive models of fig. 5.13/5.14 are trained once per seed and process, in
+memory, in a background thread (:class:`ForceModelTraining`), the way
+:mod:`app.experiments.compliant_wiping` does it but small: :data:`TRAIN_SECONDS` of normal, stiff
+wiping train the first model (:data:`TRAIN_STEPS` steps) and calibrate the detector on the last
+:data:`CALIBRATION` seconds; a run with that model and a person's push (:data:`TRAINING_PUSH`)
+ends in the method's dead lock (the limp arm rests off the board, which the first model never
+saw); the windows of that failed recovery train the second model. The task starts at once on
+the fallback, stiff wiping without adaptation (readout ``model_ready`` 0), and attaches the
+mixture of both models at the first tick after the training has finished (``model_ready`` 1;
+every task gets a fresh detector with the same calibration). After a push the mixture finds the
+pushed, pressed sponge abnormal (stage "compliant"), the resting arm after the release normal
+(the second model), so the stiffness ramps up again (stage "recovering") and the hand returns
+over the stroke and presses again (stage "wiping").
 """
 
 from __future__ import annotations
@@ -25,31 +32,38 @@ from __future__ import annotations
 import logging
 import math
 import threading
+from collections.abc import Iterator
 from concurrent.futures import Future
+from contextlib import contextmanager
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 import numpy.typing as npt
+import torch
 
+from app.sim.grip import GRIP_DAMPING, GRIP_STIFFNESS, PERSON_FORCE, HandGrip
 from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
+from app.sim.wiping.board import BOARD_POSE, pose_rotation
 from app.sim.wiping.compliant import CompliantWiping
-from app.sim.wiping.force_model import detector_from_normal, fit_force_model
+from app.sim.wiping.force_model import detector_from_normal, fit_force_model, last_normal_force
+from app.sim.wiping.gains import ForceControlGains
 from app.sim.wiping.pattern import WipingPattern
+from app.sim.wiping.push import Push
 from app.sim.wiping.records import StepRecord
 from vmp.control import AbnormalScore
-from vmp.control.predictive import ForcePredictiveModel
+from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture
 
 logger = logging.getLogger(__name__)
 
-#: Normal wiping [s] recorded to train the model (after the controller's approach).
+#: Normal wiping [s] recorded to train the first model (after the controller's approach).
 TRAIN_SECONDS = 5.0
 #: Start [s] of the training data (the first touchdown is left out).
 SETTLE = 0.3
 #: Last seconds of the normal run held out to calibrate the detector (>= the horizon).
 CALIBRATION = 1.5
-#: Training steps of the force predictive model, its window L and the detector's horizon [s].
+#: Training steps of each force predictive model, its window L and the detector's horizon [s].
 TRAIN_STEPS, WINDOW, HORIZON, TOLERANCE = 100, 16, 1.0, 0.5
 #: F_d [N].
 TARGET_FORCE = 8.0
@@ -57,75 +71,151 @@ TARGET_FORCE = 8.0
 CONTROL_DT, APPROACH = 0.01, 1.5
 #: Records kept by the controller's log (at least this many, at most twice as many).
 LOG_LIMIT = 500
+#: Gains of the live task: the experiment's, with half the joint damping kept when limp.
+LIVE_GAINS = ForceControlGains(min_damping=0.5)
+#: The person's push that leads to the failed recovery the second model is trained on: a grip of
+#: the wiping hand as the studio's push tool makes it, 7 cm along the board and 7 cm into it.
+TRAINING_PUSH = Push(
+    start=1.0,
+    duration=1.5,
+    displacement=tuple(float(v) for v in pose_rotation(BOARD_POSE) @ np.array([0.0, 0.07, -0.07])),  # type: ignore[arg-type]
+    stiffness=GRIP_STIFFNESS,
+    damping=GRIP_DAMPING,
+    max_force=PERSON_FORCE,
+    body="right_hand",
+)
+#: Seconds of the failed recovery after the push (the second model's data).
+AFTER_PUSH = 2.5
+#: Simulated seconds between two evaluations of the models for the readout.
+EXPLAIN_PERIOD = 0.1
 
 
 @dataclass(frozen=True)
-class TrainedForceModel:
-    """What the adaptation needs: the stroke, the force predictive model, a calibrated detector."""
+class TrainedForceModels:
+    """What the adaptation needs: the stroke, the two force predictive models, a calibrated detector.
+
+    Attributes:
+        pattern: The stroke.
+        first: The model of normal wiping.
+        second: The model of the failed recovery after a push.
+        detector: The abnormal-score detector calibrated on normal wiping with the first model.
+        alarmed: Whether the training push made the first model's detector alarm (else the
+            second model saw no recovery and was trained on wiping).
+    """
 
     pattern: WipingPattern
-    model: ForcePredictiveModel
+    first: ForcePredictiveModel
+    second: ForcePredictiveModel
     detector: AbnormalScore
+    alarmed: bool
+
+    @property
+    def mixture(self) -> PredictiveMixture:
+        """Both models, their probabilities summed (fig. 5.14)."""
+        return PredictiveMixture([self.first, self.second])
 
 
 class _LiveWiping(CompliantWiping):
-    """The controller keeping the external forces the loop wrote (the studio's push)."""
+    """The controller applying the studio's grip and keeping the forces the loop wrote."""
+
+    grip: HandGrip | None = None
 
     def _apply_pushes(self) -> np.ndarray:
         if self.pushes:
             return super()._apply_pushes()
+        if self.grip is not None:
+            self.grip.apply()
         return np.asarray(self.scene.data.xfrc_applied[:, :3].sum(axis=0), dtype=float)
 
 
-def train_force_model(seed: int = 0) -> TrainedForceModel:
-    """Record normal wiping, fit the force predictive model and calibrate its detector (seconds)."""
-    import torch
+_torch_users = 0
+_torch_threads = 1
+_torch_lock = threading.Lock()
 
-    pattern = WipingPattern.learn(seed)
-    normal = CompliantWiping(Scene.load("wiping"), pattern, target_force=TARGET_FORCE, seed=seed).run(
-        TRAIN_SECONDS
-    )
-    split = TRAIN_SECONDS - CALIBRATION
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
+
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Run torch on one intra-op thread inside the block: the models are small and score one
+    window per tick; measured on 2 shared cores, one second of wiping with the models took 5.5 s
+    with torch's default 2 threads, 1.3 s with one. The setting is process-wide: the first of
+    overlapping blocks (any thread) lowers it, the last restores it."""
+    global _torch_users, _torch_threads
+    with _torch_lock:
+        if _torch_users == 0:
+            _torch_threads = torch.get_num_threads()
+            torch.set_num_threads(1)
+        _torch_users += 1
     try:
-        model = fit_force_model(normal.between(SETTLE, split), WINDOW, seed, n_steps=TRAIN_STEPS)
+        yield
     finally:
-        torch.set_num_threads(threads)
-    held_out = model.log_prob(*normal.between(split, TRAIN_SECONDS).windows(WINDOW))
-    detector = detector_from_normal(held_out, normal.records[1].time, HORIZON, TOLERANCE)
-    return TrainedForceModel(pattern, model, detector)
+        with _torch_lock:
+            _torch_users -= 1
+            if _torch_users == 0:
+                torch.set_num_threads(_torch_threads)
+
+
+def _fresh(detector: AbnormalScore) -> AbnormalScore:
+    """A detector with ``detector``'s calibration and nothing integrated yet."""
+    return AbnormalScore(detector.threshold, detector.horizon, detector.floor)
+
+
+def train_force_models(seed: int = 0) -> TrainedForceModels:
+    """The experiment's steps 1-4, small: normal wiping -> first model and detector; a push with
+    one model -> the failed recovery -> second model (seconds to a minute of CPU)."""
+    pattern = WipingPattern.learn(seed)
+
+    def wiping(**options: object) -> CompliantWiping:
+        return CompliantWiping(
+            Scene.load("wiping"), pattern, target_force=TARGET_FORCE, gains=LIVE_GAINS, seed=seed, **options
+        )
+
+    with one_torch_thread():
+        normal = wiping().run(TRAIN_SECONDS)
+        split = TRAIN_SECONDS - CALIBRATION
+        first = fit_force_model(normal.between(SETTLE, split), WINDOW, seed, n_steps=TRAIN_STEPS)
+        held_out = first.log_prob(*normal.between(split, TRAIN_SECONDS).windows(WINDOW))
+        detector = detector_from_normal(held_out, normal.records[1].time, HORIZON, TOLERANCE)
+        failed = wiping(predictor=first, detector=_fresh(detector), pushes=(TRAINING_PUSH,)).run(
+            TRAINING_PUSH.end + AFTER_PUSH
+        )
+        alarmed = "adaptive" in set(failed.array("mode"))
+        if not alarmed:
+            logger.warning("the training push did not alarm the detector; the second model learns wiping")
+        second = fit_force_model(
+            failed.between(TRAINING_PUSH.end, math.inf), WINDOW, seed + 1, n_steps=TRAIN_STEPS
+        )
+    return TrainedForceModels(pattern, first, second, detector, alarmed)
 
 
 class ForceModelTraining:
-    """:func:`train_force_model` for one seed, run once in a daemon thread.
+    """:func:`train_force_models` for one seed, run once in a daemon thread.
 
     Args:
-        seed: Seed of the stroke, the recording and the model.
+        seed: Seed of the stroke, the recordings and the models.
     """
 
     def __init__(self, seed: int) -> None:
         self.seed = seed
-        self._future: Future[TrainedForceModel] = Future()
+        self._future: Future[TrainedForceModels] = Future()
         thread = threading.Thread(target=self._train, name=f"ForceModelTraining-{seed}", daemon=True)
         thread.start()
 
     def _train(self) -> None:
         try:
-            self._future.set_result(train_force_model(self.seed))
+            self._future.set_result(train_force_models(self.seed))
         except Exception as error:  # reported by result()
-            logger.exception("training the force predictive model failed")
+            logger.exception("training the force predictive models failed")
             self._future.set_exception(error)
 
-    def ready(self) -> TrainedForceModel | None:
-        """The trained model once the training has finished, else None.
+    def ready(self) -> TrainedForceModels | None:
+        """The trained models once the training has finished, else None.
 
         Raises:
             Exception: The training's own error, if it failed.
         """
         return self._future.result() if self._future.done() else None
 
-    def wait(self, timeout: float | None = None) -> TrainedForceModel:
+    def wait(self, timeout: float | None = None) -> TrainedForceModels:
         """Block until the training has finished (at most ``timeout`` s) and return its result."""
         return self._future.result(timeout)
 
@@ -135,7 +225,7 @@ _trainings_lock = threading.Lock()
 
 
 def force_model_training(seed: int = 0) -> ForceModelTraining:
-    """The training for ``seed``, started at the first call in this process."""
+    """The training for ``seed``, started at the first call in this process (kept in memory)."""
     with _trainings_lock:
         if seed not in _trainings:
             _trainings[seed] = ForceModelTraining(seed)
@@ -149,20 +239,29 @@ def _finite(value: float) -> float:
 class CompliantWipingTask:
     """Adaptive force control of the wiping hand (sec. 5.2), a :class:`~app.sim.loop.Controller`.
 
-    Not thread-safe: another thread changes a running task through ``loop.call(...)``.
+        Not thread-safe: another thread changes a running task through ``loop.call(...)``.
 
-    :meth:`status` readout: ``stiffness`` (K_p / K_p,max), ``abnormal_score``, ``score``,
-    ``normal_force`` [N], ``target_force`` [N], ``tracking_error`` [m], ``mode`` (0 normal, 1
-    adaptive), ``threshold`` (the detector's, 0 before the model is ready), ``model_ready``
-    (0 or 1); finite floats. Stages: "approaching" (the first :data:`APPROACH` seconds, moving
-    stiffly over the stroke's start: done by the loop's ticks, not at construction, so a start
-    answers at once), "wiping" (pressing), "compliant" (stiffness below 1 %, adaptive mode) or
-    "re-engaging" (back to full stiffness, returning over the stroke).
-    Phase: the stroke angle [rad] (2 pi t / period, growing).
+        Stages: "approaching" (the first :data:`APPROACH` seconds, moving stiffly over the stroke's
+        start: done by the loop's ticks, not at construction, so a start answers at once),
+        "wiping" (stiff, pressing, tracking the stroke), "compliant" (the detector's adaptive mode:
+        the stiffness falls to zero and the arm yields) and "recovering" (normal mode again: the
+        stiffness rises, the hand returns over the stroke before it presses again).
+        Phase: the stroke angle [rad] (2 pi t / period, growing).
 
-    Args:
-        scene: A freshly loaded ``wiping`` scene.
-        seed: Seed of the stroke, the model and the sensor noise.
+        :meth:`status` readout, finite floats: ``stiffness`` (K_p / K_p,max), ``abnormal_score``,
+        ``threshold`` (the detector's; both 0 before the models are ready), ``score`` (log p of the
+        last force window under the mixture), ``normal_force`` and ``target_force`` [N],
+        ``predicted_force`` [N] (the first model's mean normal force for the last window) and
+        ``force_error`` [N] (measured minus predicted), ``explained_by`` (0 none yet, 1 the wiping
+        model, 2 the recovery model: the model giving the last window the higher probability),
+        ``push_force`` [N] (external force on the arm), ``tracking_error`` [m] (in the board plane),
+        ``stage_time`` [s] (time in the current stage), ``recovery_time`` [s] (of the last recovery:
+    from the end of the push on the compliant arm back to stiff wiping; 0 before one), ``mode`` (0 normal, 1 adaptive),
+        ``model_ready`` (0 or 1), ``period`` [s] (the stroke's).
+
+        Args:
+            scene: A freshly loaded ``wiping`` scene.
+            seed: Seed of the stroke, the models and the sensor noise.
     """
 
     name = "compliant-wiping"
@@ -171,77 +270,128 @@ class CompliantWipingTask:
         self.scene, self.seed = scene, seed
         self.training = force_model_training(seed)
         self.pattern = WipingPattern.learn(seed)
+        self.grip = HandGrip(scene, "right_hand")
+        self.control_dt = CONTROL_DT
+        self._restart()
+
+    def _restart(self) -> None:
+        self.models: TrainedForceModels | None = None
         self.detector: AbnormalScore | None = None
         self._record: StepRecord | None = None
-        self.wiping = self._controller()
-        self.control_dt = self.wiping.dt
-
-    def _controller(self) -> _LiveWiping:
         self._approach_steps = round(APPROACH / CONTROL_DT)
-        return _LiveWiping(
+        self._stage, self._stage_since = "approaching", 0.0
+        self._released: float | None = None  # when the push on the compliant arm ended [s]
+        self._recovery = 0.0
+        self._explained: tuple[float, float, float] = (0.0, 0.0, 0.0)  # predicted, explained_by, time
+        self.wiping = _LiveWiping(
             self.scene,
             self.pattern,
+            gains=LIVE_GAINS,
             target_force=TARGET_FORCE,
             seed=self.seed,
             log_limit=LOG_LIMIT,
             control_dt=CONTROL_DT,
             approach=0.0,
         )
+        self.wiping.grip = self.grip
+        self.control_dt = self.wiping.dt
 
     def _attach(self) -> None:
         trained = self.training.ready()
         if trained is not None:
-            template = trained.detector
-            self.detector = AbnormalScore(template.threshold, template.horizon, template.floor)
-            self.wiping.attach_predictor(trained.model, self.detector)
+            self.models, self.detector = trained, _fresh(trained.detector)
+            self.wiping.attach_predictor(trained.mixture, self.detector)
 
     def tick(self) -> None:
-        """One control tick (10 ms); attaches the model as soon as it is trained."""
+        """One control tick (10 ms); attaches the models as soon as they are trained."""
         if self._approach_steps > 0:
             self._approach_steps -= 1
+            self.grip.apply()
             self.wiping.approach_step()
-            return
-        if self.detector is None:
-            self._attach()
-        self._record = self.wiping.step()
+        else:
+            if self.detector is None:
+                self._attach()
+            with one_torch_thread():
+                self._record = self.wiping.step()
+        now, stage = float(self.scene.data.time), self._current_stage()
+        pushed = self._record is not None and bool(np.any(self._record.push))
+        if stage == "compliant" and not pushed and self._released is None:
+            self._released = now
+        if stage != self._stage:
+            if stage == "wiping" and self._stage == "recovering" and self._released is not None:
+                self._recovery, self._released = now - self._released, None
+            self._stage, self._stage_since = stage, now
+
+    def _current_stage(self) -> str:
+        wiping = self.wiping
+        if self._approach_steps > 0:
+            return "approaching"
+        if wiping.schedule.mode == "adaptive":
+            return "compliant"
+        return "wiping" if wiping.engaged else "recovering"
 
     def reset(self) -> None:
-        """Back to the home keyframe and a fresh controller (with the model if trained)."""
+        """Back to the home keyframe and a fresh controller (with the models if trained)."""
+        self.grip.release()
         self.scene.reset_home()
-        self.detector, self._record = None, None
-        self.wiping = self._controller()
+        self._restart()
         self._attach()
 
     def set_leader_pose(self, pose: npt.ArrayLike) -> None:
         """Move the board to (7,) ``pose``; the stroke follows it (CC-MP)."""
         self.wiping.board.set_board_pose(pose)
 
+    def grab_hand(self, displacement: npt.ArrayLike) -> None:
+        """Grip the wiping hand with a person's hand ``displacement`` (3,) [m] from where the grip
+        started (:class:`~app.sim.grip.HandGrip`), from the next tick on."""
+        self.grip.hold(displacement)
+
+    def release_hand(self) -> None:
+        """Let go of the wiping hand."""
+        self.grip.release()
+
+    def _explain(self) -> tuple[float, float]:
+        """The first model's predicted normal force [N] for the last window and which model
+        explains the window better (0, 1 or 2), re-evaluated every :data:`EXPLAIN_PERIOD` s."""
+        predicted, explained_by, at = self._explained
+        models, windows, now = self.models, self.wiping.windows(), float(self.wiping.time)
+        if models is None or windows is None or (now - at < EXPLAIN_PERIOD and explained_by > 0):
+            return predicted, explained_by
+        velocities, forces = windows[0][None], windows[1][None]
+        with one_torch_thread():
+            mean, _ = last_normal_force(models.first, velocities)
+            first = float(models.first.log_prob(velocities, forces)[0])
+            second = float(models.second.log_prob(velocities, forces)[0])
+        self._explained = (_finite(float(mean[0])), 1.0 if first >= second else 2.0, now)
+        return self._explained[0], self._explained[1]
+
     def status(self) -> ControllerStatus:
         """Stroke phase, stage, board pose and the readout of the class docstring."""
         wiping, record, detector = self.wiping, self._record, self.detector
-        factor = float(wiping.schedule.factor)
-        if self._approach_steps > 0:
-            stage = "approaching"
-        elif wiping.engaged:
-            stage = "wiping"
-        elif factor < 0.01:
-            stage = "compliant"
-        else:
-            stage = "re-engaging"
+        predicted, explained_by = self._explain()
+        normal_force = 0.0 if record is None else float(record.normal_force)
+        push = 0.0 if record is None else float(np.linalg.norm(record.push))
         readout = {
-            "stiffness": factor,
+            "stiffness": float(wiping.schedule.factor),
             "abnormal_score": 0.0 if detector is None else _finite(detector.value),
-            "score": 0.0 if record is None else _finite(record.score),
-            "normal_force": 0.0 if record is None else float(record.normal_force),
-            "target_force": float(wiping.target_force),
-            "tracking_error": 0.0 if record is None else float(record.tracking_error),
-            "mode": 1.0 if wiping.schedule.mode == "adaptive" else 0.0,
             "threshold": 0.0 if detector is None else _finite(detector.threshold),
+            "score": 0.0 if record is None else _finite(record.score),
+            "normal_force": normal_force,
+            "target_force": float(wiping.target_force),
+            "predicted_force": predicted,
+            "force_error": normal_force - predicted if self.models is not None else 0.0,
+            "explained_by": explained_by,
+            "push_force": push,
+            "tracking_error": 0.0 if record is None else float(record.tracking_error),
+            "stage_time": float(self.scene.data.time) - self._stage_since,
+            "recovery_time": self._recovery,
+            "mode": 1.0 if wiping.schedule.mode == "adaptive" else 0.0,
             "model_ready": 0.0 if detector is None else 1.0,
+            "period": float(wiping.pattern.period),
         }
         return ControllerStatus(
             phase=2.0 * math.pi * float(wiping.time) / float(wiping.pattern.period),
-            stage=stage,
+            stage=self._stage,
             leader_pose=frozen(wiping.board.board_pose()),
             readout=MappingProxyType(readout),
         )

@@ -6,6 +6,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from app.sim.grip import PERSON_FORCE, PERSON_REACH
 from app.studio.task_panel import PUSH_BODY
 from tests.support.waiting import wait_for
 
@@ -23,11 +24,17 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
         lambda: np.allclose(studio.simulation().state().leader_pose[:3], moved, atol=1e-3)
     )  # smoothed target
     body = studio.simulation().scene.model.body(PUSH_BODY).id
-    panel.push.position = tuple(panel._anchor + np.array([0.0, 0.0, 0.1]))
+    anchor = panel._anchor.copy()
+    panel.push.position = tuple(anchor + np.array([0.0, 0.0, 0.3]))  # three times the reach
     panel._on_push(SimpleNamespace(target=panel.push, phase="update"))
-    wait_for(lambda: np.allclose(studio.simulation().scene.data.xfrc_applied[body, :3], [0.0, 0.0, 30.0]))
+    np.testing.assert_allclose(
+        panel.push.position, anchor + np.array([0.0, 0.0, PERSON_REACH])
+    )  # the tool stops
+    xfrc = studio.simulation().scene.data.xfrc_applied
+    wait_for(lambda: xfrc[body, 2] > 1.0)  # pulled up, towards the tool
+    assert np.linalg.norm(xfrc[body, :3]) <= PERSON_FORCE + 1e-9
     panel._on_push(SimpleNamespace(target=panel.push, phase="end"))
-    wait_for(lambda: not np.any(studio.simulation().scene.data.xfrc_applied[body]))
+    wait_for(lambda: not np.any(xfrc[body]))
     panel._stop()
     assert studio.simulation().task_name is None and not panel.leader.visible
 
