@@ -82,7 +82,7 @@ def describe(name: LiveTaskName, status: ControllerStatus, time: float) -> str:
     """Markdown lines of task ``name``'s status at simulation ``time`` [s]."""
     readout = status.readout
     lines = [f"**{name}** · {status.stage} · {progress(name, status.phase)} · t {time:.1f} s"]
-    if name == "compliant-wiping":
+    if "force_error" in readout:  # compliant wiping's (a snapshot of the task before has not)
         lines += [compliant_state(status.stage, readout), compliant_figures(readout)]
     else:
         lines += leader_follower_figures(readout)

@@ -11,7 +11,7 @@
   :mod:`~app.sim.wiping.records` (sensor noise and the step log), :mod:`~app.sim.wiping.push`
   (scripted pushes) and :mod:`~app.sim.wiping.force_model` (the force predictive model and its
   detector); :mod:`~app.sim.wiping.live` runs it as the studio's live task
-  (:class:`CompliantWipingTask`, the model trained in the background).
+  (:class:`CompliantWipingTask`, its two force models trained in the background).
 """
 
 from app.sim.wiping.board import BOARD_POSE, TOOL_IN_BOARD, WipingBoard, pose_rotation

@@ -56,6 +56,8 @@ added to the gravity model as a payload (``body_gravcomp`` of the welded sponge 
 for a welded body is what the joint torques J^T m g of a payload-aware controller do). Without
 it the limp arm sinks 4.6 cm in 1 s under the sponge's 23 g; with it the joints drift below
 1e-10 rad in 1 s. While compliant the PIDs' integrals and the alignment correction are reset.
+With ``gains.min_damping`` > 0 the joints keep that fraction of the actuators' damping however
+low the stiffness (the studio's live task: half), a viscous arm that yields without being thrown.
 
 Force coupling (optional, thesis eq. 5.6-5.9): with a :class:`vmp.control.ForceCoupling` c
 over the stroke's board (x, y) s, the commanded depth in contact is c(s) + u, u the force PID's

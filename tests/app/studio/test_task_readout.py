@@ -79,3 +79,10 @@ def test_leader_follower_tasks_show_their_error_in_millimetres():
     assert describe("docking", docking, 3.0) == (
         "**docking** · docking · 60 % done · t 3.0 s  \nfollower error in the leader's frame: 12.3 mm"
     )
+
+
+def test_a_snapshot_of_the_task_before_a_switch_is_described_without_compliant_figures():
+    board = ControllerStatus(0.0, "approach", None, MappingProxyType({"contact_force": 0.0}))
+    assert describe("compliant-wiping", board, 0.5) == (
+        "**compliant-wiping** · approach · cycle 1, 0 % · t 0.5 s  \ncontact force 0.0 N"
+    )
