@@ -27,16 +27,17 @@ from .studio_fixtures import (
     HALF_RESOLUTION,
     RENDER_TIMEOUT,
     StudioServer,
-    click_now,
     open_studio,
     serve_studio,
-    wait_until_drawn,
 )
-from .support import Gizmo, arrow_grab, hover_until, wait_for
+from .support import Gizmo, animation_frames, arrow_grab, hover_until, wait_for
 
 SHOTS = Path("/tmp/vmp-shots")
 #: Milliseconds Playwright's ``expect`` waits (the software-rendered page is slow).
 EXPECT_MS = 60_000
+#: Milliseconds a click or a screenshot may wait for the page (on a loaded machine a software-rendered
+#: frame has taken more than Playwright's 30 s default).
+PAGE_MS = 120_000
 #: Each task and the stages its snapshots show once it runs.
 TASKS = {
     "docking": ("approaching", "docked"),
@@ -51,20 +52,32 @@ def server(tmp_path: Path) -> Iterator[StudioServer]:
         yield running
 
 
-def shot(page, name: str) -> None:
+def shot(page, name: str, readout=None) -> None:
+    """Save a screenshot, the panel scrolled to ``readout`` (a locator of its text) if given."""
+    if readout is not None:
+        readout.scroll_into_view_if_needed(timeout=PAGE_MS)
     SHOTS.mkdir(parents=True, exist_ok=True)
-    page.screenshot(path=str(SHOTS / f"test_tasks_panel_{name}.png"))
+    page.screenshot(path=str(SHOTS / f"test_tasks_panel_{name}.png"), timeout=PAGE_MS)
 
 
-def start_from_panel(page, server: StudioServer, name: str, stages: tuple[str, ...]) -> None:
-    """Choose ``name`` in the panel's Task dropdown and click Start task, with the mouse."""
+def click(page, locator) -> None:
+    """Click the middle of ``locator`` with the mouse (scrolled into view first)."""
+    locator.scroll_into_view_if_needed(timeout=PAGE_MS)
+    box = locator.bounding_box(timeout=PAGE_MS)
+    assert box is not None, f"{locator} is not displayed"
+    page.mouse.click(box["x"] + box["width"] / 2.0, box["y"] + box["height"] / 2.0)
+
+
+def start_from_panel(page, server: StudioServer, name: str, stages: tuple[str, ...]):
+    """Choose ``name`` in the panel's Task dropdown and click Start task, with the mouse; the
+    locator of the readout's first line once it shows the task running."""
     dropdown = page.get_by_label("Task", exact=True)
-    click_now(page, dropdown)
+    click(page, dropdown)
     option = page.get_by_role("option", name=name, exact=True)
     expect(option).to_be_visible(timeout=EXPECT_MS)
-    click_now(page, option)
+    click(page, option)
     expect(dropdown).to_have_value(name, timeout=EXPECT_MS)
-    click_now(page, page.get_by_role("button", name="Start task"))
+    click(page, page.get_by_role("button", name="Start task"))
     sim = server.studio.simulation
 
     def running() -> bool:
@@ -72,21 +85,23 @@ def start_from_panel(page, server: StudioServer, name: str, stages: tuple[str, .
         return sim().task_name == name and snapshot is not None and snapshot.status.stage in stages
 
     wait_for(running, timeout=60.0, message=lambda: f"{name} did not reach {stages}: {sim().state()}")
-    shown = re.compile(f"{re.escape(name)} · ({'|'.join(stages)})")
-    expect(page.get_by_text(shown)).to_be_visible(timeout=EXPECT_MS)
+    shown = page.get_by_text(re.compile(f"{re.escape(name)} · ({'|'.join(stages)})"))
+    expect(shown).to_be_visible(timeout=EXPECT_MS)
+    return shown
 
 
 def test_tasks_panel_runs_every_task_and_the_pushed_arm_recovers(
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, front, studio = browser_page.page, server.front, server.studio
-    training = live.force_model_training(0)  # what the task's first start does
     _, camera = open_studio(browser_page, server, HALF_RESOLUTION)
-    wait_until_drawn(page, server, camera)
-    click_now(page, page.get_by_text("Chapter 5 tasks", exact=True))
+    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
+    training = live.force_model_training(0)  # what the task's first start does
+    folder = page.get_by_text("Chapter 5 tasks", exact=True)
+    expect(folder).to_be_visible(timeout=EXPECT_MS)
+    click(page, folder)
     for name, stages in TASKS.items():
-        start_from_panel(page, server, name, stages)
-        shot(page, name)
+        shot(page, name, start_from_panel(page, server, name, stages))
 
     training.wait(120)
     start_from_panel(page, server, "compliant-wiping", ("approaching", "wiping"))
@@ -98,8 +113,9 @@ def test_tasks_panel_runs_every_task_and_the_pushed_arm_recovers(
         timeout=60.0,
         message=lambda: f"compliant wiping did not wipe with its models: {sim.state()}",
     )
-    expect(page.get_by_text("stiff: tracking,")).to_be_visible(timeout=EXPECT_MS)
-    shot(page, "compliant-wiping")
+    stiff = page.get_by_text("stiff: tracking,")
+    expect(stiff).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "compliant-wiping", stiff)
     body = sim.scene.model.body(PUSH_BODY).id
     tool = front.tasks.push
     wait_for(lambda: np.linalg.norm(np.asarray(tool.position) - seen[-1].body_poses[body, :3]) < 0.03)
@@ -108,7 +124,7 @@ def test_tasks_panel_runs_every_task_and_the_pushed_arm_recovers(
     grab = arrow_grab(camera, push, [Gizmo.from_handle(front.tasks.leader)], viewport=CANVAS, axes=(1, 2))
     hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
     before = len(seen)
-    drawn_before = np.asarray(front.scene_view.frames[body].position)
+    hand_before = seen[-1].body_poses[body, :3]
     page.mouse.down()
     for k in (1, 2, 3):  # to 1.5 times the reach: the tool stops at the reach
         page.mouse.move(*grab.end_px(k / 3 * 1.5 * PERSON_REACH * grab.pixels_per_metre))
@@ -117,20 +133,23 @@ def test_tasks_panel_runs_every_task_and_the_pushed_arm_recovers(
         timeout=30.0,
         message=lambda: f"the held push did not make the arm compliant: {dict(seen[-1].status.readout)}",
     )
-    expect(page.get_by_text("compliant: force")).to_be_visible(timeout=EXPECT_MS)
-    shot(page, "compliant")
+    compliant = page.get_by_text("compliant: force")
+    expect(compliant).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "compliant", compliant)
     offset = np.asarray(tool.position) - push.position
     assert np.linalg.norm(offset) == pytest.approx(PERSON_REACH, abs=1e-6)  # the tool stopped
-    drawn = np.asarray(front.scene_view.frames[body].position)
-    assert float((drawn - drawn_before) @ grab.direction) > 0.02  # the drawn hand follows the push
+    hand = seen[-1].body_poses[body, :3]
+    assert float((hand - hand_before) @ grab.direction) > 0.02  # the limp hand follows the push
     page.mouse.up()
     released = len(seen)
 
-    expect(page.get_by_text("recovering:")).to_be_visible(timeout=EXPECT_MS)
-    shot(page, "recovering")
+    recovering = page.get_by_text("recovering:")
+    expect(recovering).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "recovering")  # at once: the stage lasts under a second; the panel is scrolled already
     wait_for(lambda: seen[-1].status.stage == "wiping", timeout=30.0)
-    expect(page.get_by_text("stiff: tracking,")).to_be_visible(timeout=EXPECT_MS)
-    shot(page, "stiff_again")
+    again = page.get_by_text("stiff again")
+    expect(again).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "stiff_again", again)
 
     pushed = seen[before:]
     stages = [s.status.stage for s in pushed]
