@@ -5,7 +5,8 @@
 their names from here. What a user can do to a running task beyond the loop's own commands is
 declared by the capability Protocols below, checked with ``isinstance``: moving the leader
 (:class:`LeaderControl`), releasing a dragged leader (:class:`LeaderRelease`) and adding a
-via-point to the leader's skill (:class:`LeaderViaPoints`).
+via-point to the leader's skill (:class:`LeaderViaPoints`) and gripping the hand with the
+studio's push tool (:class:`HandGrab`, every task).
 """
 
 from __future__ import annotations
@@ -86,3 +87,14 @@ class LeaderViaPoints(Protocol):
 
     def add_via_point(self, point: PoseViaPoint) -> None:
         """Add ``point`` to the leader's skill (re-planned from the current state)."""
+
+
+@runtime_checkable
+class HandGrab(Protocol):
+    """A task whose hand a person grips and pulls (:class:`~app.sim.grip.HandGrip`)."""
+
+    def grab_hand(self, displacement: npt.ArrayLike) -> None:
+        """Grip the hand with a person's hand ``displacement`` (3,) [m] from where the grip started."""
+
+    def release_hand(self) -> None:
+        """Let go of the hand."""
