@@ -3,8 +3,9 @@
 viser draws every transform control with the same red, green and blue arrows; what tells the
 kinds apart is a small marker of the kind's colour and shape at the gizmo's origin and a label
 (both child nodes of the gizmo, so they move with it, also while the browser drags it), and the
-gizmo's own size. The label sits in the gizmo's negative octant, where no arrow, plane slider or
-rotator is drawn. A highlighted marker (the selected via-point) is larger and lighter.
+gizmo's own size. The label hangs below the marker (world -z, re-aimed by
+:meth:`StyledGizmo.set_pose` when the gizmo turns), so it covers neither the marker nor the arrows
+of an upright gizmo. A highlighted marker (the selected via-point) is larger and lighter.
 
 Node layout under a gizmo ``name``::
 
@@ -45,7 +46,6 @@ class GizmoStyle:
         scale: Length of the gizmo's arrows in [m].
         line_width: Width of the gizmo's lines in [px].
         label: The label's text (a via-point's is its number instead).
-        label_offset: (3,) where the label sits in the gizmo's frame [m].
     """
 
     colour: Rgb
@@ -54,7 +54,11 @@ class GizmoStyle:
     scale: float
     line_width: float
     label: str
-    label_offset: tuple[float, float, float] = (-0.02, -0.02, -0.02)
+
+    @property
+    def label_drop(self) -> float:
+        """How far below the gizmo's origin the label hangs, in [m]: clear of the highlighted marker."""
+        return HIGHLIGHT_SIZE * self.size + 0.01
 
     def highlighted(self) -> tuple[Rgb, float]:
         """The (colour, size) of the marker when it is highlighted."""
@@ -65,13 +69,13 @@ class GizmoStyle:
 
 
 STYLES: dict[GizmoKind, GizmoStyle] = {
-    "start": GizmoStyle((0, 160, 180), "icosphere", 0.018, 0.12, 2.5, "start"),
-    "goal": GizmoStyle((40, 40, 48), "box", 0.016, 0.12, 2.5, "goal"),
-    "via": GizmoStyle((130, 60, 220), "icosphere", 0.014, 0.09, 2.0, "via"),
-    "hand": GizmoStyle((255, 160, 0), "box", 0.018, 0.10, 3.0, "hand"),
-    "leader": GizmoStyle((150, 90, 40), "box", 0.02, 0.15, 2.5, "leader"),
-    "push": GizmoStyle((200, 0, 70), "icosphere", 0.02, 0.10, 2.5, "push"),
-    "target": GizmoStyle((255, 0, 200), "disc", 0.045, 0.25, 4.0, "target", (0.0, -0.07, 0.03)),
+    "start": GizmoStyle((0, 160, 180), "icosphere", 0.022, 0.12, 2.5, "start"),
+    "goal": GizmoStyle((40, 40, 48), "box", 0.02, 0.12, 2.5, "goal"),
+    "via": GizmoStyle((130, 60, 220), "icosphere", 0.016, 0.09, 2.0, "via"),
+    "hand": GizmoStyle((255, 160, 0), "box", 0.022, 0.10, 3.0, "hand"),
+    "leader": GizmoStyle((150, 90, 40), "box", 0.024, 0.15, 2.5, "leader"),
+    "push": GizmoStyle((200, 0, 70), "icosphere", 0.024, 0.10, 2.5, "push"),
+    "target": GizmoStyle((255, 0, 200), "disc", 0.045, 0.25, 4.0, "target"),
 }
 
 Marker = viser.IcosphereHandle | viser.BoxHandle | viser.CylinderHandle
@@ -123,11 +127,21 @@ class StyledGizmo:
         )
         self.marker: Marker = _add_marker(scene, f"{name}/marker", style)
         self.label = scene.add_label(
-            f"{name}/label",
-            style.label if label is None else label,
-            position=style.label_offset,
-            anchor="top-right",
+            f"{name}/label", style.label if label is None else label, anchor="top-center"
         )
+        self._aim_label()
+
+    def set_pose(self, position: npt.ArrayLike, wxyz: npt.ArrayLike) -> None:
+        """Move the gizmo to ``position`` (3,) [m] and ``wxyz`` (4,), its label still below it."""
+        self.handle.position = np.asarray(position, dtype=float)
+        self.handle.wxyz = np.asarray(wxyz, dtype=float)
+        self._aim_label()
+
+    def _aim_label(self) -> None:
+        wxyz = np.asarray(self.handle.wxyz, dtype=float)
+        w, x, y, z = wxyz / np.linalg.norm(wxyz)
+        down_in_gizmo = -2.0 * np.array([x * z - w * y, y * z + w * x, 0.5 - x * x - y * y])  # R^T (0, 0, -1)
+        self.label.position = self.style.label_drop * down_in_gizmo
 
     def highlight(self, on: bool) -> None:
         """Draw the marker larger and lighter (True) or as its kind's style (False)."""

@@ -96,7 +96,8 @@ class CorrectionPanel:
         }
         for name, action in actions.items():
             self.buttons[name].on_click(front.callback(action))
-        self.gizmo = StyledGizmo(front.server.scene, HAND_GIZMO, "hand", visible=False).handle
+        self.styled = StyledGizmo(front.server.scene, HAND_GIZMO, "hand", visible=False)
+        self.gizmo = self.styled.handle
         self.gizmo.on_update(self._on_update)
 
     @property
@@ -106,8 +107,7 @@ class CorrectionPanel:
 
     def show_hand(self, pose: np.ndarray) -> None:
         """Show the gizmo at the hand pose (7,) [x, y, z, qw, qx, qy, qz], HAND_OFFSET above the hand."""
-        self.gizmo.position = np.asarray(pose[:3], dtype=float) + HAND_OFFSET
-        self.gizmo.wxyz = np.asarray(pose[3:7], dtype=float)
+        self.styled.set_pose(np.asarray(pose[:3], dtype=float) + HAND_OFFSET, pose[3:7])
         self.gizmo.visible = True
 
     def hide_hand(self) -> None:

@@ -170,8 +170,7 @@ class TrajectoryView:
                 styled = self._add_gizmo(key, drawing, handle.position, handle.wxyz)
                 self.styled[key], self.gizmos[key] = styled, styled.handle
             else:
-                gizmo.position = handle.position
-                gizmo.wxyz = handle.wxyz
+                self.styled[key].set_pose(handle.position, handle.wxyz)
             self.styled[key].highlight(handle.phase == self.highlighted)
 
     def _remove_gizmo(self, key: str) -> None:

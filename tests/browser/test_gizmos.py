@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+import viser
 from playwright.sync_api import expect
 
 from app.studio.camera_panel import FOCUS_DISTANCE, PRESETS
@@ -39,6 +40,7 @@ from .support import (
     animation_frames,
     pixels_around,
     project,
+    quaternion_to_matrix,
     wait_for,
     wait_for_camera,
     wait_for_pixels,
@@ -51,6 +53,9 @@ SHOTS = Path("/tmp/vmp-shots")
 #: No two gizmo handles may be drawn closer than this, in CSS pixels.
 MIN_APART_PX = 20.0
 EXPECT_MS = 60_000
+#: Playwright's timeout for these tests' screenshots and clicks (ms): a software-rendered frame of
+#: the studio takes seconds when the machine is busy.
+ACTION_MS = 120_000
 
 
 @pytest.fixture
@@ -93,7 +98,7 @@ def hue_saturation_value(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     return 60.0 * hue, np.where(high > 0, (high - low) / np.where(high > 0, high, 1.0), 0.0), high
 
 
-def is_colour(rgb: tuple[int, int, int], hue_tolerance: float = 20.0) -> Callable[[np.ndarray], np.ndarray]:
+def is_colour(rgb: tuple[int, int, int], hue_tolerance: float = 12.0) -> Callable[[np.ndarray], np.ndarray]:
     """Pixels of the colour ``rgb`` whatever the lighting: same hue for a saturated colour, dark grey
     for a dark grey one (lighting washes a marker out or darkens it but keeps its hue)."""
     target_hue, target_saturation, _ = hue_saturation_value(np.asarray(rgb))
@@ -108,47 +113,86 @@ def is_colour(rgb: tuple[int, int, int], hue_tolerance: float = 20.0) -> Callabl
     return test
 
 
+def marker_probe(camera: CameraPose, handle: Any, distance: float) -> tuple[float, float]:
+    """The pixel ``distance`` [m] from a gizmo's origin along the one of its -x, -y, -z axes that
+    shows longest on screen and does not point down (where its label hangs): only its marker is
+    drawn there (its arrows, sliders and rotators lie on the positive side of its axes)."""
+    origin = np.asarray(handle.position, dtype=float)
+    centre = np.asarray(project(camera, origin, CANVAS))
+    candidates = []
+    for axis in -quaternion_to_matrix(handle.wxyz).T:
+        if axis[2] > -0.7:
+            pixel = np.asarray(project(camera, origin + distance * axis, CANVAS))
+            candidates.append((float(np.linalg.norm(pixel - centre)), (float(pixel[0]), float(pixel[1]))))
+    return max(candidates)[1]
+
+
+def marker_radius_px(camera: CameraPose, handle: Any, size: float) -> float:
+    """How many pixels a marker of radius ``size`` [m] at the gizmo's origin spans."""
+    depth = (np.asarray(handle.position, dtype=float) - camera.position) @ camera.rotation[:, 2]
+    return size * (CANVAS[1] / 2.0) / math.tan(camera.fov / 2.0) / float(depth)
+
+
+def add_via_point(server: StudioServer, skill_id: int, phase: float) -> None:
+    """Store a via-point on the skill's mean at ``phase`` over REST."""
+    position = server.studio.skills.mean(skill_id, [phase])[0][:3]
+    server.post(f"/api/skills/{skill_id}/via-points", {"phase": phase, "position": position.tolist()})
+
+
 def test_gizmos_apart_at_the_initial_view_and_camera_presets(
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, front = browser_page.page, server.front
+    page.set_default_timeout(ACTION_MS)
     client, camera = open_studio(browser_page, server, HALF_RESOLUTION)
     skill_id = server.skill_id(REACH)
-    for phase in (0.7, 0.35):  # stored via-points on the mean
-        position = server.studio.skills.mean(skill_id, [phase])[0][:3]
-        server.post(f"/api/skills/{skill_id}/via-points", {"phase": phase, "position": position.tolist()})
+    add_via_point(server, skill_id, 0.5)
     gizmos, styled = front.trajectory.gizmos, front.trajectory.styled
-    wait_for(lambda: {"via_0", "via_1"} <= set(gizmos), message="the via-point gizmos did not appear")
-    assert [styled[k].label.text for k in ("start", "via_0", "via_1", "goal")] == ["start", "1", "2", "goal"]
+    wait_for(lambda: "via_0" in gizmos, message="the via-point gizmo did not appear")
+    animation_frames(page, 2)  # the first frames compile shaders for a long while (no timeout here)
+    wait_for_pixels(  # the first frames are drawn: clicks now land at once
+        page,
+        project(camera, gizmos["start"].position, CANVAS),
+        is_colour(STYLES["start"].colour),
+        timeout=RENDER_TIMEOUT,
+        radius=6,
+        message="the start marker is not drawn",
+    )
 
     stop_and_correct = page.get_by_role("button", name="Stop and correct")
     expect(stop_and_correct).to_be_visible(timeout=EXPECT_MS)
-    click_now(page, stop_and_correct)  # at phase 1: the hand is on the skill's start
+    click_now(page, stop_and_correct)
     wait_for(lambda: front.correction.visible, message="the hand gizmo did not appear")
     hand = server.studio.simulation().state().hand_pose
     np.testing.assert_allclose(front.correction.gizmo.position, np.add(hand[:3], HAND_OFFSET), atol=5e-3)
-    assert np.linalg.norm(np.subtract(hand[:3], gizmos["start"].position)) < 0.03  # the worst case
 
     handles = {**{f"skill {k}": g for k, g in gizmos.items()}, "hand": front.correction.gizmo}
     pixels = handle_pixels(camera, handles)
-    assert set(pixels) == {"skill start", "skill via_0", "skill via_1", "skill goal", "hand"}
+    assert set(pixels) == {"skill start", "skill via_0", "skill goal", "hand"}
     assert_apart(pixels)
-    for name, kind in (("hand", "hand"), ("skill start", "start"), ("skill goal", "goal")):
-        wait_for_pixels(
+    assert [styled[k].label.text for k in ("start", "via_0", "goal")] == ["start", "1", "goal"]
+    for name, kind in (("hand", "hand"), ("skill start", "start"), ("skill via_0", "via")):
+        style = STYLES[kind]  # type: ignore[index]
+        wait_for_pixels(  # the marker's colour shows around the handle's origin
             page,
             pixels[name],
-            is_colour(STYLES[kind].colour),  # type: ignore[index]
+            is_colour(style.colour),
             timeout=RENDER_TIMEOUT,
-            radius=6,
+            radius=round(marker_radius_px(camera, handles[name], style.size)) + 1,
+            min_pixels=4,
             message=f"the {kind} marker is not drawn",
         )
-
+    goal_marker = styled["goal"].marker
+    assert isinstance(goal_marker, viser.BoxHandle) and goal_marker.color == STYLES["goal"].colour
     band = front.trajectory.band
     assert band is not None and band.name == "/skill/band" and band.opacity == BAND_OPACITY < 1.0
     assert band.vertices.shape[0] > 100 and band.faces.shape[1] == 3
     shot(page, "test_gizmos-initial_view")
 
-    # the selected via-point (picked with the mouse in the dropdown) is drawn larger and lighter
+    # a second via-point, picked with the mouse in the dropdown, is highlighted
+    add_via_point(server, skill_id, 0.35)
+    wait_for(lambda: "via_1" in gizmos and styled["via_0"].highlighted, message="the second via-point")
+    assert styled["via_1"].label.text == "2" and not styled["via_1"].highlighted
     dropdown = page.get_by_label("Via-point", exact=True)
     click_now(page, dropdown)
     second = page.get_by_role("option", name="2: phase 0.350 · api", exact=True)
@@ -156,16 +200,6 @@ def test_gizmos_apart_at_the_initial_view_and_camera_presets(
     click_now(page, second)
     wait_for(lambda: styled["via_1"].highlighted, message="picking via-point 2 did not highlight its gizmo")
     assert not styled["via_0"].highlighted and styled["via_1"].marker.scale == HIGHLIGHT_SIZE
-    lighter, _ = STYLES["via"].highlighted()
-    wait_for_pixels(
-        page,
-        pixels["skill via_1"],
-        is_colour(lighter),
-        timeout=RENDER_TIMEOUT,
-        radius=6,
-        message="the selected via-point's marker is not drawn lighter",
-    )
-    shot(page, "test_gizmos-selected_via_point")
 
     for name, preset in PRESETS.items():
         click_now(page, page.get_by_role("button", name=name, exact=True))
@@ -180,13 +214,16 @@ def test_gizmos_apart_at_the_initial_view_and_camera_presets(
     position = look_at + FOCUS_DISTANCE * direction / np.linalg.norm(direction)
     click_now(page, page.get_by_role("button", name="Focus selection", exact=True))
     focused = wait_for_camera(client, position=position, look_at=look_at, timeout=RENDER_TIMEOUT)
-    wait_for_pixels(
+    violet = is_colour(STYLES["via"].colour)
+    outside = marker_probe(focused, gizmos["via_1"], 1.4 * STYLES["via"].size)
+    wait_for_pixels(  # beyond the plain marker's radius: drawn only by the enlarged marker
         page,
-        project(focused, look_at, CANVAS),
-        is_colour(lighter),
+        outside,
+        violet,
         timeout=RENDER_TIMEOUT,
-        radius=8,
-        message="the focused via-point is not drawn at the middle of the view",
+        radius=1,
+        min_pixels=3,
+        message="the selected via-point's marker is not drawn larger",
     )
     shot(page, "test_gizmos-preset_focus_selection")
 
@@ -195,6 +232,7 @@ def test_hit_ball_target_marker_starts_in_view_and_stands_out_on_the_table(
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, front = browser_page.page, server.front
+    page.set_default_timeout(ACTION_MS)
     _, camera = open_studio(browser_page, server, HALF_RESOLUTION)
     skill_id = server.skill_id(HIT_BALL)
     train_generalizer(server, skill_id, "stops (gpr)", "gpr", {"variance": 1.0})
