@@ -144,9 +144,7 @@ def test_focus_looks_at_the_selected_via_point_else_the_middle_of_the_path(
 def test_labels_hang_below_their_marker_however_the_gizmo_is_turned(front: FrontEnd) -> None:
     pose = front.stop_and_correct()  # the hand gizmo takes the hand's orientation
     for styled in (*front.trajectory.styled.values(), front.correction.styled):
-        rotation = np.array([viser.transforms.SO3(np.asarray(styled.handle.wxyz)).as_matrix()])[
-            0
-        ]  # R_world_gizmo
+        rotation = viser.transforms.SO3(np.asarray(styled.handle.wxyz)).as_matrix()  # R_world_gizmo
         below = rotation @ np.asarray(styled.label.position)
         np.testing.assert_allclose(below, [0.0, 0.0, -styled.style.label_drop], atol=1e-12)
     assert abs(float(np.asarray(pose[3:7]) @ (1.0, 0.0, 0.0, 0.0))) < 0.99  # really turned
