@@ -40,7 +40,6 @@ from .support import (
     animation_frames,
     pixels_around,
     project,
-    quaternion_to_matrix,
     wait_for,
     wait_for_camera,
     wait_for_pixels,
@@ -98,7 +97,9 @@ def hue_saturation_value(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.nd
     return 60.0 * hue, np.where(high > 0, (high - low) / np.where(high > 0, high, 1.0), 0.0), high
 
 
-def is_colour(rgb: tuple[int, int, int], hue_tolerance: float = 12.0) -> Callable[[np.ndarray], np.ndarray]:
+def is_colour(
+    rgb: tuple[int, int, int], hue_tolerance: float = 12.0, min_saturation: float = 0.3
+) -> Callable[[np.ndarray], np.ndarray]:
     """Pixels of the colour ``rgb`` whatever the lighting: same hue for a saturated colour, dark grey
     for a dark grey one (lighting washes a marker out or darkens it but keeps its hue)."""
     target_hue, target_saturation, _ = hue_saturation_value(np.asarray(rgb))
@@ -108,23 +109,9 @@ def is_colour(rgb: tuple[int, int, int], hue_tolerance: float = 12.0) -> Callabl
         if target_saturation < 0.3:
             return (value < 0.4) & (saturation < 0.4)
         off = np.abs((hue - target_hue + 180.0) % 360.0 - 180.0)
-        return (off < hue_tolerance) & (saturation > 0.3) & (value > 0.3)
+        return (off < hue_tolerance) & (saturation > min_saturation) & (value > 0.3)
 
     return test
-
-
-def marker_probe(camera: CameraPose, handle: Any, distance: float) -> tuple[float, float]:
-    """The pixel ``distance`` [m] from a gizmo's origin along the one of its -x, -y, -z axes that
-    shows longest on screen and does not point down (where its label hangs): only its marker is
-    drawn there (its arrows, sliders and rotators lie on the positive side of its axes)."""
-    origin = np.asarray(handle.position, dtype=float)
-    centre = np.asarray(project(camera, origin, CANVAS))
-    candidates = []
-    for axis in -quaternion_to_matrix(handle.wxyz).T:
-        if axis[2] > -0.7:
-            pixel = np.asarray(project(camera, origin + distance * axis, CANVAS))
-            candidates.append((float(np.linalg.norm(pixel - centre)), (float(pixel[0]), float(pixel[1]))))
-    return max(candidates)[1]
 
 
 def marker_radius_px(camera: CameraPose, handle: Any, size: float) -> float:
@@ -214,18 +201,29 @@ def test_gizmos_apart_at_the_initial_view_and_camera_presets(
     position = look_at + FOCUS_DISTANCE * direction / np.linalg.norm(direction)
     click_now(page, page.get_by_role("button", name="Focus selection", exact=True))
     focused = wait_for_camera(client, position=position, look_at=look_at, timeout=RENDER_TIMEOUT)
-    violet = is_colour(STYLES["via"].colour)
-    outside = marker_probe(focused, gizmos["via_1"], 1.4 * STYLES["via"].size)
-    wait_for_pixels(  # beyond the plain marker's radius: drawn only by the enlarged marker
-        page,
-        outside,
-        violet,
-        timeout=RENDER_TIMEOUT,
-        radius=1,
-        min_pixels=3,
-        message="the selected via-point's marker is not drawn larger",
-    )
+    animation_frames(page, 2)
     shot(page, "test_gizmos-preset_focus_selection")
+    violet = is_colour(STYLES["via"].colour, min_saturation=0.15)  # the highlight is lighter
+    plain_px = marker_radius_px(focused, gizmos["via_1"], STYLES["via"].size)
+    reach = round(HIGHLIGHT_SIZE * plain_px)
+    offsets = np.arange(-reach, reach + 1)
+    centre = project(focused, look_at, CANVAS)
+    first = np.subtract(project(focused, gizmos["via_0"].position, CANVAS), centre)
+    dx, dy = np.meshgrid(offsets, offsets)
+    beyond = (np.hypot(dx, dy) > plain_px + 2.0) & (np.hypot(dx - first[0], dy - first[1]) > plain_px + 2.0)
+    beyond = beyond.reshape(-1)  # (n,): beyond the plain size of via-point 2 and clear of via-point 1
+
+    def enlarged() -> int:  # pixels of the marker's colour where only the enlarged marker reaches
+        return int((violet(pixels_around(page, centre, reach)) & beyond).sum())
+
+    wait_for(
+        lambda: enlarged() >= 30,
+        timeout=RENDER_TIMEOUT,
+        interval=0.1,
+        message=lambda: (
+            f"the selected via-point's marker is not drawn beyond {plain_px:.1f} px: {enlarged()}"
+        ),
+    )
 
 
 def test_hit_ball_target_marker_starts_in_view_and_stands_out_on_the_table(
