@@ -59,11 +59,12 @@ def main() -> None:
         home[3:],
         rng,
     )
-    # Pick and place: above the cube, over the obstacle, down into the tray.
+    # Pick and place: the lower finger on the cube, over the obstacle with the carried cube clear
+    # of it, down into the tray.
     place = hand_demos(
         np.array([0.40, -0.23, 0.85]),
-        np.array([0.40, -0.51, 0.85]),
-        rng.uniform(0.16, 0.22, 5),
+        np.array([0.40, -0.54, 0.85]),
+        rng.uniform(0.24, 0.30, 5),
         home[3:],
         rng,
     )

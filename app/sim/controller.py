@@ -17,7 +17,7 @@ task gain of 1 the commanded joints are the IK solution of the next tick's desir
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import mink
@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from app.sim.grasp import Grasp
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 from vmp.exceptions import QuaternionError
@@ -177,6 +178,7 @@ def execute(
     duration: float | None = None,
     hold: float = 0.5,
     approach: float = 2.0,
+    observe: Callable[[Scene], None] | None = None,
 ) -> Execution:
     """Play ``skill`` with ``arm`` from its start pose to its goal in simulated time.
 
@@ -186,6 +188,10 @@ def execute(
     for ``hold`` seconds. MuJoCo steps at the model's timestep, the controller every
     ``control_dt`` (rounded to whole steps).
 
+    In a scene with a "grasp" weld on ``arm``'s hand (:class:`~app.sim.grasp.Grasp`, a weld,
+    not a simulated gripper: the hands have fixed fingers), the object is welded to the hand at
+    the start of the motion if the hand touches it, and let go when the phase reaches 0.
+
     Args:
         scene: Loaded scene, in the state to start from (e.g. after ``reset_home()``).
         skill: Fitted task-space VMP (poses in the world frame, metres).
@@ -194,6 +200,8 @@ def execute(
         duration: Motion duration T in [s]; default ``skill.duration`` (others rescale time).
         hold: Time in [s] the goal is held after the motion ends.
         approach: Maximum time in [s] to reach the start pose.
+        observe: Called with ``scene`` after each recorded control period (e.g. to log an
+            object's path).
 
     Returns:
         The record of the played motion and hold.
@@ -212,6 +220,9 @@ def execute(
             break
         controller.command({arm: (start[:3], start[3:])})
         mujoco.mj_step(model, data, substeps)
+    grasp = Grasp.of(scene, arm)
+    if grasp is not None:
+        grasp.attach()
     times = np.arange(round((phase.duration + hold) / control_dt) + 1) * control_dt
     x = phase.phase(times)
     desired = skill.mean(x)
@@ -220,6 +231,10 @@ def execute(
     actual = np.empty_like(desired)
     for k in range(len(times)):
         actual[k] = site_pose(scene, arm)
+        if grasp is not None and x[k] <= 0.0:
+            grasp.release()
         controller.command({arm: (desired[k, :3], desired[k, 3:])}, {arm: twists[k]})
         mujoco.mj_step(model, data, substeps)
+        if observe is not None:
+            observe(scene)
     return Execution(times=times, desired=desired, actual=actual)

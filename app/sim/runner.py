@@ -15,6 +15,10 @@ While playing, the phase advances ``speed`` times faster than nominal, slowed by
 (eq. 2.26) when ``alpha_error`` > 0. Per tick the skill's mean pose and velocity come from a
 :class:`~app.sim.skill_table.SkillTable` (the skill sampled once on a fine phase grid), not
 from the general VMP evaluation.
+
+In a scene with a "grasp" weld on the arm's hand (:class:`~app.sim.grasp.Grasp`: a weld, not a
+simulated gripper), the object the hand touches is welded to it when the skill starts from
+x = 1 and let go when the phase reaches 0.
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
+from app.sim.grasp import Grasp
 from app.sim.loop import ControllerStatus
 from app.sim.scene import Scene
 from app.sim.skill_table import SkillTable
@@ -70,6 +75,7 @@ class SkillRunner:
         self.control_dt = self.substeps * scene.model.opt.timestep
         self.alpha_error = positive("alpha_error", alpha_error, allow_zero=True)
         self.controller = TaskSpaceController(scene, (arm,), ik_dt=self.control_dt)
+        self._grasp = Grasp.of(scene, arm)
         self._x, self._speed, self._rate_scale, self._state = 1.0, 1.0, 0.0, "idle"
         self._held = site_pose(scene, arm)
         self.skill: TaskSpaceVMP | None = None
@@ -91,6 +97,7 @@ class SkillRunner:
             self.scene.arm(arm)
             self.arm = arm
             self.controller = TaskSpaceController(self.scene, (arm,), ik_dt=self.control_dt)
+            self._grasp = Grasp.of(self.scene, arm)
             self._held, self._state = site_pose(self.scene, arm), "idle"
         self.skill = skill
         self._table = None if skill is None else SkillTable(skill)
@@ -107,6 +114,8 @@ class SkillRunner:
             raise RuntimeError("there is no skill to play: select one first")
         if self._x == 0.0:
             self._x = 1.0
+        if self._x == 1.0 and self._grasp is not None:
+            self._grasp.attach()
         self._state = "playing"
 
     def resume(self) -> None:
@@ -228,3 +237,5 @@ class SkillRunner:
             self._x = phase.step(self._x, self.control_dt * self._speed, error, self.alpha_error)
             if self._x == 0.0:
                 self._state = "finished"
+                if self._grasp is not None:
+                    self._grasp.release()

@@ -49,4 +49,11 @@
         friction="1 0.01 0.001"/>
     </body>
   </worldbody>
+
+  <!-- A weld-based grasp (the hands have fixed fingers): app.sim.grasp turns it on, in the pose the
+       cube then has relative to the hand, when the right hand touches the cube at the start of a
+       skill, and off when the skill ends. -->
+  <equality>
+    <weld name="grasp" body1="right_hand" body2="cube" relpose="0 0 0 1 0 0 0" active="false"/>
+  </equality>
 </mujoco>

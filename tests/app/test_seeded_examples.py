@@ -12,7 +12,9 @@ import pytest
 from app.seed import seed_examples
 from app.service import Studio
 from app.sim.controller import execute
-from app.sim.scene import Scene
+from app.sim.grasp import Grasp
+from app.sim.runner import SkillRunner
+from app.sim.scene import Scene, resolve_scene
 from app.store import Store
 from vmp.taskspace import TaskSpaceVMP
 
@@ -90,13 +92,75 @@ def tray_footprint(scene: Scene) -> np.ndarray:
     )
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the humanoid's hands cannot hold the cube: the scene has no grasp (a weld the skill turns on "
-    "at the cube and off over the tray) and the runner no gripper command, so the hand passes over it",
-)
-def test_pick_and_place_moves_the_cube_onto_the_tray(seeded: Studio) -> None:
-    scene, _ = played(seeded, "pick and place")
+def pick_and_place(studio: Studio) -> tuple[TaskSpaceVMP, str]:
+    """The seeded "pick and place" skill and its arm."""
+    skill = next(s for s in studio.skills.all() if s.name == "pick and place")
+    model = studio.skills.model(skill.id)
+    assert isinstance(model, TaskSpaceVMP)
+    return model, skill.arm
+
+
+def carried(scene: Scene, skill: TaskSpaceVMP, arm: str) -> np.ndarray:
+    """(n, 3) cube positions [m] after each control period of ``skill`` played by ``execute``."""
+    cube = scene.model.body("cube").id
+    path: list[np.ndarray] = []
+    execute(scene, skill, arm=arm, observe=lambda s: path.append(s.data.xpos[cube].copy()))
+    return np.array(path)
+
+
+def cube_speed(scene: Scene) -> float:
+    """Norm of the cube's (6,) velocity [m/s and rad/s]."""
+    dof = scene.model.jnt_dofadr[scene.model.joint("cube_joint").id]
+    return float(np.linalg.norm(scene.data.qvel[dof : dof + 6]))
+
+
+def test_pick_and_place_moves_the_cube_over_the_obstacle_onto_the_tray(seeded: Studio) -> None:
+    skill, arm = pick_and_place(seeded)
+    scene = Scene.load("pick_place")
+    path = carried(scene, skill, arm)
+    footprint = tray_footprint(scene)
+    assert np.all(footprint[:, 0] < path[-1, :2]) and np.all(path[-1, :2] < footprint[:, 1]), (
+        path[-1],
+        footprint,
+    )
+    obstacle, size = geom(scene, "obstacle_geom")
+    half = float(scene.model.geom_size[scene.model.geom("cube_geom").id][2])
+    top = obstacle[2] + size[2]
+    assert path[:, 2].max() - half > top  # measured: its bottom 13.7 cm above the top
+    over = np.abs(path[:, 1] - obstacle[1]) < size[1] + half  # the cube's y-range meets the obstacle's
+    assert over.any() and np.all(path[over, 2] - half > top)  # measured: 4.6 cm clear at least
+    assert cube_speed(scene) < 0.01  # measured 0.005 (m/s, rad/s): resting in the tray
+    assert not scene.data.eq_active[scene.model.equality("grasp").id]  # let go at the goal
+
+
+def test_the_studios_play_carries_the_cube_onto_the_tray_too(seeded: Studio) -> None:
+    skill, arm = pick_and_place(seeded)
+    scene = Scene.load("pick_place")
+    runner = SkillRunner(scene, skill, arm=arm)
+    for _ in range(200):  # idle: the hand moves to the skill's start, onto the cube
+        runner.tick()
+    runner.play()
+    grasp = scene.model.equality("grasp").id
+    assert scene.data.eq_active[grasp]
+    while runner.state == "playing":
+        runner.tick()
+    assert runner.state == "finished" and not scene.data.eq_active[grasp]
+    for _ in range(50):
+        runner.tick()
     cube = scene.data.xpos[scene.model.body("cube").id]
     footprint = tray_footprint(scene)
     assert np.all(footprint[:, 0] < cube[:2]) and np.all(cube[:2] < footprint[:, 1]), (cube, footprint)
+
+
+def test_a_scene_without_the_grasp_weld_plays_as_before_leaving_the_cube(seeded: Studio) -> None:
+    skill, arm = pick_and_place(seeded)
+    scene = Scene.load("pick_place")
+    spec = mujoco.MjSpec.from_file(str(resolve_scene("pick_place")))
+    spec.delete(spec.equality("grasp"))
+    model = spec.compile()
+    bare = Scene(model, mujoco.MjData(model), scene.config, scene.arms, scene.home_key)
+    bare.reset_home()
+    start = bare.data.xpos[model.body("cube").id].copy()
+    path = carried(bare, skill, arm)
+    assert model.neq == 0 and Grasp.of(bare, arm) is None
+    assert np.linalg.norm(path - start, axis=1).max() < 0.01  # the hand passes over it
