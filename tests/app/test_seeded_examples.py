@@ -129,7 +129,7 @@ def test_pick_and_place_moves_the_cube_over_the_obstacle_onto_the_tray(seeded: S
     assert path[:, 2].max() - half > top  # measured: its bottom 13.7 cm above the top
     over = np.abs(path[:, 1] - obstacle[1]) < size[1] + half  # the cube's y-range meets the obstacle's
     assert over.any() and np.all(path[over, 2] - half > top)  # measured: 4.6 cm clear at least
-    assert cube_speed(scene) < 0.01  # measured 0.005 (m/s, rad/s): resting in the tray
+    assert cube_speed(scene) < 0.01  # measured 0.004 (m/s and rad/s): resting in the tray
     assert not scene.data.eq_active[scene.model.equality("grasp").id]  # let go at the goal
 
 
@@ -142,14 +142,18 @@ def test_the_studios_play_carries_the_cube_onto_the_tray_too(seeded: Studio) -> 
     runner.play()
     grasp = scene.model.equality("grasp").id
     assert scene.data.eq_active[grasp]
+    cube, highest = scene.data.xpos[scene.model.body("cube").id], 0.0
     while runner.state == "playing":
         runner.tick()
+        highest = max(highest, float(cube[2]))
     assert runner.state == "finished" and not scene.data.eq_active[grasp]
     for _ in range(50):
         runner.tick()
-    cube = scene.data.xpos[scene.model.body("cube").id]
     footprint = tray_footprint(scene)
     assert np.all(footprint[:, 0] < cube[:2]) and np.all(cube[:2] < footprint[:, 1]), (cube, footprint)
+    assert highest > 1.0  # measured 1.05 m: carried over the obstacle (top at 0.89 m)
+    runner.reset()
+    assert np.allclose(cube, scene.model.body("cube").pos) and not scene.data.eq_active[grasp]
 
 
 def test_a_scene_without_the_grasp_weld_plays_as_before_leaving_the_cube(seeded: Studio) -> None:
