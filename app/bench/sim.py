@@ -44,7 +44,7 @@ from vmp.elementary import minimum_jerk
 from vmp.taskspace import TaskSpaceVMP
 
 ARMS = ("left", "right")
-SCENE, CONTROL_DT, SNAPSHOT_HZ, TARGET = "reach", 0.01, 30.0, 10.0
+SCENE, CONTROL_DT, SNAPSHOT_HZ, TARGET = "table", 0.01, 30.0, 10.0
 #: Most seconds ``POST /api/sim/task/start`` may take for compliant wiping.
 TASK_START_TARGET = 1.0
 

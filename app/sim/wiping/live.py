@@ -280,7 +280,8 @@ class CompliantWipingTask:
         self._record: StepRecord | None = None
         self._approach_steps = round(APPROACH / CONTROL_DT)
         self._stage, self._stage_since = "approaching", 0.0
-        self._released: float | None = None  # when the push on the compliant arm ended [s]
+        self._released: float | None = None  # when the last push ended [s]
+        self._pushed = False  # whether the last tick was pushed
         self._recovery = 0.0
         self._explained: tuple[float, float, float] = (0.0, 0.0, 0.0)  # predicted, explained_by, time
         self.wiping = _LiveWiping(
@@ -315,8 +316,9 @@ class CompliantWipingTask:
                 self._record = self.wiping.step()
         now, stage = float(self.scene.data.time), self._current_stage()
         pushed = self._record is not None and bool(np.any(self._record.push))
-        if stage == "compliant" and not pushed and self._released is None:
+        if self._pushed and not pushed:  # the person let go (the arm may be recovering already)
             self._released = now
+        self._pushed = pushed
         if stage != self._stage:
             if stage == "wiping" and self._stage == "recovering" and self._released is not None:
                 self._recovery, self._released = now - self._released, None

@@ -7,7 +7,6 @@ wiping (readout ``model_ready`` 0) and adapts once the model is attached (``mode
 from __future__ import annotations
 
 import json
-import time
 
 import numpy as np
 import pytest
@@ -34,9 +33,8 @@ def readout(sim: Simulation) -> dict[str, float]:
 
 def test_start_answers_before_the_model_is_trained(sim, monkeypatch):
     monkeypatch.setattr(compliant_task, "_trainings", {})  # a fresh process: nothing trained yet
-    began = time.perf_counter()
     sim.start_task("compliant-wiping")
-    assert time.perf_counter() - began < 1.0  # training takes seconds; it runs in the background
+    assert compliant_task._trainings[0].ready() is None  # returned while the models still train
     first = readout(sim)
     assert first["model_ready"] == 0.0 and first["threshold"] == 0.0
     wait_for(lambda: sim.state().state == "wiping")  # after the stiff approach, on the fallback

@@ -25,7 +25,7 @@ ANGLE_TOL = np.deg2rad(3.0)  # [rad]
 
 @pytest.fixture
 def scene() -> Scene:
-    return Scene.load("reach")
+    return Scene.load("table")  # free space in front of the hands
 
 
 def offset_pose(pose: np.ndarray, shift: list[float], rotvec: list[float]) -> np.ndarray:

@@ -31,7 +31,7 @@ from vmp.taskspace import PoseViaPoint
 
 @pytest.fixture
 def runner() -> SkillRunner:
-    scene = Scene.load("reach")
+    scene = Scene.load("table")  # free space in front of the hands
     home = site_pose(scene, "right")
     skill = reaching_skill(home, offset_pose(home, [0.10, 0.0, -0.10], [0.0, 0.3, 0.0]))
     return SkillRunner(scene, skill)

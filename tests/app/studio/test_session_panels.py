@@ -113,8 +113,9 @@ def test_a_new_skill_is_taught_recorded_and_fitted_from_the_panels(
     studio: Studio, front: FrontEnd, skill: SkillView
 ) -> None:
     new = studio.skills.create("new", {"kind": "taskspace"}, scene="reach", arm="right")
-    assert front.notifier.guard(front.select_skill, new.id) is None  # shown; not fitted: not selectable
-    assert front.notifier.history[-1][0] == "Error" and "not fitted" in front.notifier.history[-1][1]
+    front.select_skill(new.id)  # drawn; not fitted: the simulation keeps its skill until it is
+    assert front.skill_id == new.id and studio.simulation().skill_id != new.id
+    assert not [n for n in front.notifier.history if n[2] == "error"]
     wait_until(lambda: enabled(front) == {"Reset", "Speed", "Record demo"}, message="only Record demo")
     front.record_demo()
     sim = studio.simulation()
