@@ -71,7 +71,7 @@ class GizmoStyle:
 STYLES: dict[GizmoKind, GizmoStyle] = {
     "start": GizmoStyle((0, 160, 180), "icosphere", 0.022, 0.12, 2.5, "start"),
     "goal": GizmoStyle((40, 40, 48), "box", 0.02, 0.12, 2.5, "goal"),
-    "via": GizmoStyle((130, 60, 220), "icosphere", 0.016, 0.09, 2.0, "via"),
+    "via": GizmoStyle((130, 60, 220), "icosphere", 0.016, 0.12, 2.5, "via"),
     "hand": GizmoStyle((255, 160, 0), "box", 0.022, 0.15, 3.0, "hand"),
     "leader": GizmoStyle((150, 90, 40), "box", 0.024, 0.15, 2.5, "leader"),
     "push": GizmoStyle((200, 0, 70), "icosphere", 0.024, 0.10, 2.5, "push"),

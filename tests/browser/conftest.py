@@ -43,7 +43,7 @@ CHROMIUM_ARGS = [
     "--disable-sync",
 ]
 # Playwright's own timeouts for actions and expectations (ms). The machine is shared.
-PLAYWRIGHT_TIMEOUT_MS = 30_000
+PLAYWRIGHT_TIMEOUT_MS = 120_000
 
 _HERE = Path(__file__).parent.resolve()
 

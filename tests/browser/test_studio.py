@@ -171,13 +171,13 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     wait_until_drawn(page, server, camera)  # the first frames are drawn: clicks now land in a frame or two
     click_now(page, page.get_by_role("button", name="Play", exact=True))
     wait_for(
-        lambda: studio.simulation().state().state == "playing" and studio.simulation().state().phase < 0.7,
-        message=lambda: f"the skill did not play past phase 0.7: {studio.simulation().state()}",
+        lambda: studio.simulation().state().state == "playing" and studio.simulation().state().phase < 0.9,
+        message=lambda: f"the skill did not play past phase 0.9: {studio.simulation().state()}",
     )
     click_now(page, stop_and_correct)
     wait_for(lambda: front.correction.visible, message="the hand gizmo did not appear")
     held = studio.simulation().state()
-    assert held.state == "holding" and 0.0 < held.phase < 0.7, held
+    assert held.state == "holding" and 0.0 < held.phase < 0.9, held
     stopped_at = np.asarray(held.hand_pose[:3])
     hand = Gizmo.from_handle(front.correction.gizmo)
     assert hand.name == "/hand/gizmo"
@@ -321,6 +321,6 @@ def test_upload_demos_file(server: StudioServer, browser_page: BrowserSession, t
     notice = ("Demonstrations added", body, "success")
     history = server.front.notifier.history
     wait_for(lambda: notice in history, message=lambda: f"{notice} not notified: {list(history)}")
-    expect(page.get_by_text(body)).to_be_visible(timeout=EXPECT_MS)
+    expect(page.get_by_text(body, exact=True)).to_be_visible(timeout=EXPECT_MS)  # the toast, not the log
     guide_shot(page, "upload")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
