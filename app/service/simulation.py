@@ -253,16 +253,7 @@ class Simulation:
     # ------------------------------------------------------------------ the skill runner
     def play(self) -> None:
         """Play the active skill from the current phase."""
-        runner = self._skill_runner()
-        if self._skill_id is None:
-            raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
-        if self._unplayable is not None:
-            raise ConflictError(self._unplayable)
-        try:
-            self._need_loop().call(runner.play)
-        except RuntimeError as error:
-            raise ConflictError(str(error)) from error
-        self._start_run()
+        self._run(self._skill_runner().play)
 
     def resume(self) -> None:
         """Continue the skill from the phase where it was stopped (paused or held mid-motion).
@@ -271,13 +262,20 @@ class Simulation:
             ConflictError: No skill is active, or it was not stopped mid-motion (the message
                 names its state and phase).
         """
-        runner = self._skill_runner()
+        self._run(self._skill_runner().resume)
+
+    def _run(self, start: Callable[[], None]) -> None:
+        """Run the runner's ``start`` (play or resume) on the loop and record the run.
+
+        Raises:
+            ConflictError: No playable skill is active, or the runner refuses (its message).
+        """
         if self._skill_id is None:
             raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
         if self._unplayable is not None:
             raise ConflictError(self._unplayable)
         try:
-            self._need_loop().call(runner.resume)
+            self._need_loop().call(start)
         except RuntimeError as error:
             raise ConflictError(str(error)) from error
         self._start_run()
