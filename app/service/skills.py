@@ -27,7 +27,8 @@ from __future__ import annotations
 
 import copy
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
@@ -195,6 +196,15 @@ def trajectory(model: Model, kind: str, n_steps: int, velocity: VelocityDomain |
     )
 
 
+@contextmanager
+def _unique_name(name: str | None) -> Iterator[None]:
+    """Turns the store's refusal of a second skill named ``name`` into a ConflictError."""
+    try:
+        yield
+    except IntegrityError as error:
+        raise ConflictError(f"a skill named {name!r} exists already") from error
+
+
 class Skills:
     """Skills, their demonstrations and via-points, with undo/redo; thread-safe.
 
@@ -236,14 +246,11 @@ class Skills:
         check_place(scene, arm)
         if checked.kind == "taskspace" and arm is None:
             arm = "right"
-        try:
-            with self.store.transaction() as session:
-                skill = Skill(name=name, kind=checked.kind, scene=scene, arm=arm, config=checked.to_dict())
-                session.add(skill)
-                session.flush()
-                view = self._view(session, skill)
-        except IntegrityError as error:
-            raise ConflictError(f"a skill named {name!r} exists already") from error
+        with _unique_name(name), self.store.transaction() as session:
+            skill = Skill(name=name, kind=checked.kind, scene=scene, arm=arm, config=checked.to_dict())
+            session.add(skill)
+            session.flush()
+            view = self._view(session, skill)
         self._events.publish("skills", {"id": view.id})
         return view
 
@@ -254,19 +261,16 @@ class Skills:
         if scene is not None or arm is not None:
             current = self.get(skill_id)
             check_place(scene or current.scene, arm or current.arm)
-        try:
-            with self.store.transaction() as session:
-                skill = self._skill(session, skill_id)
-                if name is not None:
-                    skill.name = check_name(name)
-                if scene is not None:
-                    skill.scene = scene
-                if arm is not None:
-                    skill.arm = arm
-                session.flush()
-                view = self._view(session, skill)
-        except IntegrityError as error:
-            raise ConflictError(f"a skill named {name!r} exists already") from error
+        with _unique_name(name), self.store.transaction() as session:
+            skill = self._skill(session, skill_id)
+            if name is not None:
+                skill.name = check_name(name)
+            if scene is not None:
+                skill.scene = scene
+            if arm is not None:
+                skill.arm = arm
+            session.flush()
+            view = self._view(session, skill)
         self._events.publish("skills", {"id": skill_id})
         self._events.publish("skill", {"id": skill_id})
         return view
@@ -280,39 +284,36 @@ class Skills:
             ConflictError: The name is taken. NotFoundError: No such skill.
         """
         name = check_name(name)
-        try:
-            with self.store.transaction() as session:
-                original = self._skill(session, skill_id)
-                copy_row = Skill(
-                    name=name,
-                    kind=original.kind,
-                    scene=original.scene,
-                    arm=original.arm,
-                    config=dict(original.config),
-                    params=None if original.params is None else copy.deepcopy(dict(original.params)),
-                    revision=1,
+        with _unique_name(name), self.store.transaction() as session:
+            original = self._skill(session, skill_id)
+            copy_row = Skill(
+                name=name,
+                kind=original.kind,
+                scene=original.scene,
+                arm=original.arm,
+                config=dict(original.config),
+                params=None if original.params is None else copy.deepcopy(dict(original.params)),
+                revision=1,
+            )
+            session.add(copy_row)
+            session.flush()
+            session.add_all(
+                Demonstration(
+                    skill_id=copy_row.id,
+                    name=d.name,
+                    source=d.source,
+                    times=d.times,
+                    values=d.values,
+                    excluded=d.excluded,
                 )
-                session.add(copy_row)
-                session.flush()
-                session.add_all(
-                    Demonstration(
-                        skill_id=copy_row.id,
-                        name=d.name,
-                        source=d.source,
-                        times=d.times,
-                        values=d.values,
-                        excluded=d.excluded,
-                    )
-                    for d in original.demonstrations
-                )
-                points = [(None, _record(row).to_dict()) for row in original.via_points]
-                ids = replace_via_point_rows(session.connection(), copy_row.id, [], points)
-                stored = [{"id": i, **values} for i, (_, values) in zip(ids, points, strict=True)]
-                record_revision(session.connection(), copy_row.id, 1, Revision(stored))
-                session.flush()
-                view = self._view(session, copy_row)
-        except IntegrityError as error:
-            raise ConflictError(f"a skill named {name!r} exists already") from error
+                for d in original.demonstrations
+            )
+            points = [(None, _record(row).to_dict()) for row in original.via_points]
+            ids = replace_via_point_rows(session.connection(), copy_row.id, [], points)
+            stored = [{"id": i, **values} for i, (_, values) in zip(ids, points, strict=True)]
+            record_revision(session.connection(), copy_row.id, 1, Revision(stored))
+            session.flush()
+            view = self._view(session, copy_row)
         self._events.publish("skills", {"id": view.id})
         return view
 
