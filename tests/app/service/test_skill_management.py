@@ -19,15 +19,6 @@ def demo(offset: float = 0.0, n: int = 60, duration: float = 1.5) -> tuple[np.nd
 
 
 @pytest.fixture
-def studio(tmp_path):
-    store = Store(tmp_path / "s.db")
-    studio = Studio(store, simulate=False)
-    yield studio
-    studio.close()
-    store.close()
-
-
-@pytest.fixture
 def skill(studio: Studio) -> int:
     """A fitted 2-D skill of three demonstrations (offsets 0, 0.2, 0.4) with one via-point."""
     view = studio.skills.create("path", {"kind": "position", "n_dims": 2, "n_kernels": 8})

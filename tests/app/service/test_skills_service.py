@@ -20,15 +20,6 @@ def demo(n: int = 80, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
 
 
 @pytest.fixture
-def studio(tmp_path):
-    store = Store(tmp_path / "s.db")
-    studio = Studio(store, simulate=False)
-    yield studio
-    studio.close()
-    store.close()
-
-
-@pytest.fixture
 def skill(studio):
     view = studio.skills.create("curve", {"kind": "position", "n_dims": 3, "n_kernels": 10})
     studio.skills.add_demonstrations(view.id, [("a", *demo()), ("b", *demo(offset=0.1))])
