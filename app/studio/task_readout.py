@@ -9,24 +9,17 @@ mm, s, stiffness as a percentage of its maximum) and the progress: cycles of a p
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 
 from app.sim.live_tasks import LIVE_TASKS, LiveTaskName
 from app.sim.loop import ControllerStatus
-
-
-def cycle_progress(angle: float) -> str:
-    """ "cycle k, p %" of a periodic task at its phase ``angle`` [rad] (0 at the first cycle's start)."""
-    turns = max(float(angle), 0.0) / (2.0 * math.pi)
-    cycle = math.floor(turns)
-    return f"cycle {cycle + 1}, {100.0 * (turns - cycle):.0f} %"
+from app.studio.readouts import progress_text
 
 
 def progress(name: LiveTaskName, phase: float) -> str:
     """The task's progress: cycles of a periodic task, else the share done (phase x runs 1 -> 0)."""
     if LIVE_TASKS[name].periodic:
-        return cycle_progress(phase)
+        return progress_text(phase, periodic=True)
     return f"{100.0 * (1.0 - min(max(phase, 0.0), 1.0)):.0f} % done"
 
 

@@ -8,7 +8,8 @@ from types import MappingProxyType
 import pytest
 
 from app.sim.loop import ControllerStatus
-from app.studio.task_readout import cycle_progress, describe, progress
+from app.studio.readouts import progress_text
+from app.studio.task_readout import describe, progress
 
 COMPLIANT = {
     "stiffness": 0.0,
@@ -35,8 +36,8 @@ def status(stage: str, phase: float, **readout: float) -> ControllerStatus:
 
 
 def test_periodic_tasks_count_cycles_and_discrete_ones_the_share_done():
-    assert cycle_progress(0.0) == "cycle 1, 0 %"
-    assert cycle_progress(2 * math.pi * 2.42) == "cycle 3, 42 %"
+    assert progress_text(0.0, periodic=True) == "cycle 1, 0 %"
+    assert progress_text(2 * math.pi * 2.42, periodic=True) == "cycle 3, 42 %"
     assert progress("board-wiping", 2 * math.pi * 13.99) == "cycle 14, 99 %"
     assert progress("docking", 0.25) == "75 % done"
 
