@@ -18,9 +18,14 @@ class PortInUseError(Exception):
 
 
 def _bound(host: str, port: int, option: str) -> socket.socket:
-    """A TCP socket bound to ``(host, port)`` as servers bind (reusing a closed connection's port)."""
+    """A TCP socket bound to ``(host, port)`` as servers bind (reusing a closed connection's port).
+
+    Its protocol is named (``IPPROTO_TCP``, not the default 0): asyncio sets ``TCP_NODELAY`` only
+    on accepted sockets that say so, and without it every small response waits ~40 ms for the
+    client's delayed ACK (Nagle).
+    """
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         sock.bind((host, port))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import socket
 import threading
 from collections.abc import Iterator
@@ -86,3 +87,26 @@ def test_the_banner_says_nothing_moved_when_viser_got_its_port(tmp_path: Path) -
     assert banner(settings.model_copy(update={"viser_port": 0}), 8000, 43567).splitlines()[1] == (
         "3D studio: http://127.0.0.1:43567"
     )
+
+
+def test_an_accepted_connection_sends_without_nagle() -> None:
+    """asyncio turns Nagle off only on sockets whose protocol is IPPROTO_TCP: with proto 0 a
+    small response waited ~40 ms for the client's delayed ACK (generate p50 48 ms vs 2.7 ms)."""
+    listening = listen("127.0.0.1", 0, "--port")
+    port = listening.getsockname()[1]
+    nodelay: list[int] = []
+
+    async def main() -> None:
+        def accepted(_reader: asyncio.StreamReader, writer: asyncio.StreamWriter) -> None:
+            nodelay.append(writer.get_extra_info("socket").getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY))
+            writer.close()
+
+        server = await asyncio.start_server(accepted, sock=listening)
+        async with server:
+            _, writer = await asyncio.open_connection("127.0.0.1", port)
+            while not nodelay:
+                await asyncio.sleep(0.01)
+            writer.close()
+
+    asyncio.run(asyncio.wait_for(main(), 10.0))
+    assert nodelay == [1]
