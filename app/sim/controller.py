@@ -10,6 +10,11 @@ Dofs that are not controlled (free joints of loose objects, the head, an arm lef
 by a :class:`mink.DofFreezingTask` passed as an equality constraint, i.e. zero IK velocity: the
 remaining dofs solve the same QP as on a robot-only model, so one configuration fits every scene.
 
+Holding still costs no QP: the solution depends only on the measured joints and the frame
+targets, so when neither moved since the last solve (joints within :data:`STILL_QPOS` rad, the
+targets equal) the last joint command is written again. A push, a new target or a reset moves
+them and the next tick solves again.
+
 Feed-forward: a desired twist (linear [m/s], world-frame angular [rad/s]) moves the frame
 target one step ahead, ``p + v * ik_dt`` and ``exp(omega * ik_dt) * q``, so with the default
 task gain of 1 the commanded joints are the IK solution of the next tick's desired pose.
@@ -33,6 +38,10 @@ from vmp.phase import LinearPhase
 from vmp.taskspace import TaskSpaceVMP
 
 Target = tuple[npt.ArrayLike, npt.ArrayLike]
+
+#: Largest joint change in [rad] since the last solve that still counts as not moved (a resting
+#: arm drifts by about 1e-12 rad per tick).
+STILL_QPOS = 1e-9
 
 
 def site_pose(scene: Scene, arm: str) -> np.ndarray:
@@ -98,6 +107,9 @@ class TaskSpaceController:
         controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
         frozen = [i for i in range(model.nv) if i not in controlled]
         self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
+        #: QPs solved so far (a held pose solves none after the first).
+        self.solves = 0
+        self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # qpos, targets, command
 
     def command(
         self, targets: Mapping[str, Target], velocities: Mapping[str, npt.ArrayLike] | None = None
@@ -113,10 +125,9 @@ class TaskSpaceController:
             (sum of n_joints,) commanded joint positions in [rad], arms in ``self.arms`` order.
         """
         data = self.scene.data
-        self.configuration.update(data.qpos)
-        for arm in self.arms:
+        goals = np.empty((len(self.arms), 7))  # mink.SE3 layout: [qw, qx, qy, qz, x, y, z]
+        for target, arm in zip(goals, self.arms, strict=True):
             position, wxyz = (np.asarray(v, dtype=float) for v in targets[arm])
-            target = np.empty(7)  # mink.SE3 layout: [qw, qx, qy, qz, x, y, z]
             if velocities is not None and arm in velocities:
                 twist = np.asarray(velocities[arm], dtype=float)
                 position = position + twist[:3] * self.ik_dt
@@ -126,6 +137,11 @@ class TaskSpaceController:
             if mujoco.mju_normalize4(target[:4]) == 0.0:
                 raise QuaternionError(f"target orientation of arm {arm!r} is a zero quaternion")
             target[4:] = position
+        last = self._last
+        if last is not None and np.array_equal(goals, last[1]) and _still(data.qpos, last[0]):
+            return self._write(last[2])
+        self.configuration.update(data.qpos)
+        for target, arm in zip(goals, self.arms, strict=True):
             self.frame_tasks[arm].set_target(mink.SE3(target))
         velocity = mink.solve_ik(
             self.configuration,
@@ -136,13 +152,26 @@ class TaskSpaceController:
             limits=self.limits,
             constraints=self.constraints,
         )
+        self.solves += 1
         q = self.configuration.integrate(velocity, self.ik_dt)
-        commanded = []
+        commanded = np.concatenate([q[self.scene.arm(arm).qpos] for arm in self.arms])
+        self._last = (data.qpos.copy(), goals, commanded)
+        return self._write(commanded)
+
+    def _write(self, commanded: np.ndarray) -> np.ndarray:
+        """Writes the arms' joint command (``command``'s layout) into ``data.ctrl``; returns a copy."""
+        start = 0
         for arm in self.arms:
             indices = self.scene.arm(arm)
-            data.ctrl[indices.actuators] = q[indices.qpos]
-            commanded.append(q[indices.qpos])
-        return np.concatenate(commanded)
+            stop = start + len(indices.qpos)
+            self.scene.data.ctrl[indices.actuators] = commanded[start:stop]
+            start = stop
+        return commanded.copy()
+
+
+def _still(qpos: np.ndarray, before: np.ndarray) -> bool:
+    """Whether no joint moved by more than :data:`STILL_QPOS` since ``before``."""
+    return bool(np.max(np.abs(qpos - before), initial=0.0) <= STILL_QPOS)
 
 
 @dataclass(frozen=True)

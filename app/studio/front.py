@@ -182,7 +182,11 @@ class FrontEnd(SkillActions, SimActions):
         elif topic == "replay" and not self.generalize.busy:
             outcome = "success" if payload.get("success") else "failure"
             self.notifier.notify(f"Replay: {outcome}", f"after {payload.get('tries', 1)} tries")
-        self.playback.refresh_controls(reload=True)  # the selected skill or the simulation may have changed
+        # another skill's change leaves the selected skill's summary as it was: no store read
+        selected_changed = topic in ("skills", "sim") or (
+            topic == "skill" and payload.get("id") == self.skill_id
+        )
+        self.playback.refresh_controls(reload=selected_changed)
 
     def _on_scene(self, scene: Scene) -> None:
         with self._scene_lock:

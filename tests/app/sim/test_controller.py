@@ -127,3 +127,29 @@ def test_zero_target_quaternion_is_refused_with_the_arm_named(scene: Scene) -> N
     controller = TaskSpaceController(scene, ("right",))
     with pytest.raises(QuaternionError, match="arm 'right' is a zero quaternion"):
         controller.command({"right": (site_pose(scene, "right")[:3], np.zeros(4))})
+
+
+def test_a_held_pose_is_commanded_without_solving_until_the_arm_moves(scene: Scene) -> None:
+    controller = TaskSpaceController(scene, ("right",))
+    home = site_pose(scene, "right")  # held at home, as the idle runner holds it: the joints rest
+    drive(scene, controller, {"right": home})
+    solves = controller.solves
+    held = []
+    for _ in range(50):
+        held.append(controller.command({"right": (home[:3], home[3:])}))
+        mujoco.mj_step(scene.model, scene.data, 5)
+    assert controller.solves == solves
+    np.testing.assert_array_equal(scene.data.ctrl[scene.arm("right").actuators], held[-1])
+    fresh = TaskSpaceController(scene, ("right",)).command({"right": (home[:3], home[3:])})
+    np.testing.assert_allclose(held[-1], fresh, atol=1e-9)  # the command a solve gives now
+    assert_at(scene, "right", home, position_tol=1e-4)
+
+    joint = scene.arm("right").qpos[0]
+    scene.data.qpos[joint] += 0.01  # a push moves a joint by 0.01 rad
+    mujoco.mj_forward(scene.model, scene.data)
+    pushed = controller.command({"right": (home[:3], home[3:])})
+    assert controller.solves == solves + 1
+    assert abs(pushed[0] - held[-1][0]) < 1e-4  # solved from the pushed joints: it pulls them back
+    moved = offset_pose(home, [0.0, 0.01, 0.0], [0.0, 0.0, 0.0])
+    controller.command({"right": (moved[:3], moved[3:])})  # a new target: solved again
+    assert controller.solves == solves + 2
