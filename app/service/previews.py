@@ -7,6 +7,7 @@ import threading
 import numpy as np
 
 from app.skills import Model, ViaPointRecord, add_record, copy_model
+from vmp.taskspace import TaskSpaceVMP
 
 
 class DragPreviews:
@@ -24,7 +25,9 @@ class DragPreviews:
     def mean(
         self, skill_id: int, generation: int, base: Model, record: ViaPointRecord, phases: np.ndarray
     ) -> np.ndarray:
-        """(n, d) mean at ``phases`` of ``base`` (generation ``generation``) with ``record`` inserted.
+        """Mean at ``phases`` of ``base`` (generation ``generation``) with ``record`` inserted:
+        (n, 3) positions of a task-space skill (a drag moves and draws positions only, so its
+        orientation part is never evaluated), (n, d) values of a position skill.
 
         Raises:
             ViaPointError: ``record`` cannot be met (the scratch copy is dropped).
@@ -39,7 +42,9 @@ class DragPreviews:
             except Exception:
                 del self._copies[skill_id]
                 raise
-            return scratch.mean(phases)
+            return (
+                scratch.position.mean(phases) if isinstance(scratch, TaskSpaceVMP) else scratch.mean(phases)
+            )
 
     def invalidate(self, skill_id: int) -> None:
         """Drop the scratch copy of ``skill_id`` (its drag ended or the skill changed)."""

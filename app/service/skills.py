@@ -599,7 +599,8 @@ class Skills:
         return result
 
     def preview(self, skill_id: int, record: ViaPointRecord, n_steps: int = 100) -> np.ndarray:
-        """Mean (n_steps, d) with ``record`` added, without storing it (live drag re-planning).
+        """Mean with ``record`` added, without storing it (live drag re-planning): (n_steps, 3)
+        positions of a task-space skill, (n_steps, d) values of a position skill.
 
         Uses one private scratch copy per dragged skill (:class:`DragPreviews`), so a drag's
         updates cost one re-plan each; it is dropped when the skill changes.

@@ -11,9 +11,9 @@ by a :class:`mink.DofFreezingTask` passed as an equality constraint, i.e. zero I
 remaining dofs solve the same QP as on a robot-only model, so one configuration fits every scene.
 
 Holding still costs no QP: the solution depends only on the measured joints and the frame
-targets, so when neither moved since the last solve (joints within :data:`STILL_QPOS` rad, the
-targets equal) the last joint command is written again. A push, a new target or a reset moves
-them and the next tick solves again.
+targets, so when neither moved since the last solve (no joint by more than :data:`STILL_QPOS`,
+the targets equal) the last joint command is written again. A push, a new target or a reset
+moves them and the next tick solves again.
 
 Feed-forward: a desired twist (linear [m/s], world-frame angular [rad/s]) moves the frame
 target one step ahead, ``p + v * ik_dt`` and ``exp(omega * ik_dt) * q``, so with the default
@@ -39,9 +39,11 @@ from vmp.taskspace import TaskSpaceVMP
 
 Target = tuple[npt.ArrayLike, npt.ArrayLike]
 
-#: Largest joint change in [rad] since the last solve that still counts as not moved (a resting
-#: arm drifts by about 1e-12 rad per tick).
-STILL_QPOS = 1e-9
+#: Largest joint change in [rad] since the last solve that still counts as not moved: an arm
+#: resting at its home posture drifts by 1e-12 rad per tick, one holding another pose creeps
+#: towards home through the posture task's null space by about 4e-7 rad per tick, which then
+#: solves every 25th tick (1e-5 rad at the joints is about 6 um at the hand).
+STILL_QPOS = 1e-5
 
 
 def site_pose(scene: Scene, arm: str) -> np.ndarray:

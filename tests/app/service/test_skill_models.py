@@ -77,6 +77,23 @@ def test_a_drag_preview_stores_nothing_and_starts_again_after_a_change(studio):
     assert studio.skills.mean(skill, x)[5, 1] != pytest.approx(2.0)
 
 
+def test_a_task_space_drag_preview_is_the_position_part_of_the_stored_result(studio):
+    t = np.linspace(0.0, 1.0, 60)
+    half_turn = np.column_stack([np.cos(0.4 * t), np.zeros_like(t), np.zeros_like(t), np.sin(0.4 * t)])
+    poses = np.column_stack([0.3 + 0.2 * t, 0.1 * np.sin(np.pi * t), 0.9 + 0.0 * t, half_turn])
+    skill = studio.skills.create("pose", {"kind": "taskspace", "n_kernels": 8}).id
+    studio.skills.add_demonstrations(skill, [("demo", t, poses)])
+    studio.skills.fit(skill)
+    record = ViaPointRecord(0.5, (0.45, 0.2, 1.0), source="drag")
+    preview = studio.skills.preview(skill, record, 21)
+    assert preview.shape == (21, 3)
+    np.testing.assert_allclose(preview[10], record.position, atol=1e-9)
+    studio.skills.end_preview(skill)
+    studio.skills.add_via_point(skill, record)
+    stored = studio.skills.generate(skill, 21).mean  # (21, 7) poses
+    np.testing.assert_allclose(preview, np.asarray(stored)[:, :3], atol=1e-9)
+
+
 def test_extreme_via_points_are_refused_by_the_service(studio):
     skill = fitted(studio.skills)
     with pytest.raises(ViaPointError, match=rf"position_sigma must lie in \[0, {MAX_SIGMA:g}\], got 1e\+308"):

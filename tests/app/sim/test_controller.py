@@ -153,3 +153,15 @@ def test_a_held_pose_is_commanded_without_solving_until_the_arm_moves(scene: Sce
     moved = offset_pose(home, [0.0, 0.01, 0.0], [0.0, 0.0, 0.0])
     controller.command({"right": (moved[:3], moved[3:])})  # a new target: solved again
     assert controller.solves == solves + 2
+
+
+def test_a_pose_held_away_from_home_solves_rarely_and_stays_on_target(scene: Scene) -> None:
+    controller = TaskSpaceController(scene, ("right",))
+    goal = offset_pose(site_pose(scene, "right"), [0.05, 0.0, -0.05], [0.0, 0.2, 0.0])
+    drive(scene, controller, {"right": goal})  # the posture task still creeps in the null space
+    solves = controller.solves
+    for _ in range(200):
+        controller.command({"right": (goal[:3], goal[3:])})
+        mujoco.mj_step(scene.model, scene.data, 5)
+    assert 1 <= controller.solves - solves <= 20  # the creep solves again now and then, not each tick
+    assert_at(scene, "right", goal, position_tol=1e-4)
