@@ -152,6 +152,28 @@ def pixels_around(page: Any, point_px: Sequence[float], radius: int = 4) -> np.n
     return screenshot_rgb(page, clip).reshape(-1, 3)
 
 
+def path_pixels(
+    page: Any,
+    along: np.ndarray,
+    is_match: Callable[[np.ndarray], np.ndarray],
+    viewport: Sequence[float],
+    reach: int = 5,
+) -> int:
+    """Pixels passing ``is_match`` within ``reach`` px of a path projected to (n, 2) pixels.
+
+    A thin line in the 3D view is hidden in parts (by the robot, the ladder's rungs): this counts
+    its colour anywhere along it, in one screenshot of the path's bounding box.
+    """
+    low = np.maximum(np.floor(along.min(axis=0)) - reach, 0.0)
+    high = np.minimum(np.ceil(along.max(axis=0)) + reach, np.asarray(viewport, dtype=float))
+    clip = {"x": low[0], "y": low[1], "width": high[0] - low[0], "height": high[1] - low[1]}
+    rows, columns = np.nonzero(is_match(screenshot_rgb(page, clip)))
+    if rows.size == 0:
+        return 0
+    found = np.column_stack([columns, rows]) + low  # (m, 2) canvas pixels of the colour
+    return int((np.linalg.norm(found[:, None, :] - along[None, :, :], axis=2).min(axis=1) <= reach).sum())
+
+
 def _camera_received(client: Any) -> bool:
     # viser's camera properties assert until the first camera message arrived.
     return client.camera._state.update_timestamp != 0.0

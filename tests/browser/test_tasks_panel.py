@@ -1,0 +1,168 @@
+"""The chapter-5 panel end to end, with the real mouse: start each task from the panel, push the
+compliant-wiping arm with the push tool and watch the readout go compliant, recovering, stiff.
+
+The force models of compliant wiping train once per process, at the first start of the task;
+the test asks for them (the same call the task makes) while it runs the other three tasks, so
+that the push need not wait for the training. Screenshots go to ``/tmp/vmp-shots/``.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+from app.sim.grip import PERSON_FORCE, PERSON_REACH
+from app.sim.loop import Snapshot
+from app.sim.wiping import live
+from app.studio.task_panel import PUSH_BODY
+
+from .conftest import BrowserSession
+from .studio_fixtures import (
+    CANVAS,
+    HALF_RESOLUTION,
+    RENDER_TIMEOUT,
+    StudioServer,
+    open_studio,
+    serve_studio,
+)
+from .support import Gizmo, animation_frames, arrow_grab, hover_until, wait_for
+
+SHOTS = Path("/tmp/vmp-shots")
+#: Milliseconds Playwright's ``expect`` waits (the software-rendered page is slow).
+EXPECT_MS = 60_000
+#: Milliseconds a click or a screenshot may wait for the page (on a loaded machine a software-rendered
+#: frame has taken more than Playwright's 30 s default).
+PAGE_MS = 120_000
+#: Each task and the stages its snapshots show once it runs.
+TASKS = {
+    "docking": ("approaching", "docked"),
+    "board-wiping": ("approach", "wiping"),
+    "bimanual": ("playing", "finished"),
+}
+
+
+@pytest.fixture
+def server(tmp_path: Path) -> Iterator[StudioServer]:
+    with serve_studio(tmp_path) as running:
+        yield running
+
+
+def shot(page, name: str, readout=None) -> None:
+    """Save a screenshot, the panel scrolled to ``readout`` (a locator of its text) if given."""
+    if readout is not None:
+        readout.scroll_into_view_if_needed(timeout=PAGE_MS)
+    SHOTS.mkdir(parents=True, exist_ok=True)
+    page.screenshot(path=str(SHOTS / f"test_tasks_panel_{name}.png"), timeout=PAGE_MS)
+
+
+def click(page, locator) -> None:
+    """Click the middle of ``locator`` with the mouse (scrolled into view first)."""
+    locator.scroll_into_view_if_needed(timeout=PAGE_MS)
+    box = locator.bounding_box(timeout=PAGE_MS)
+    assert box is not None, f"{locator} is not displayed"
+    page.mouse.click(box["x"] + box["width"] / 2.0, box["y"] + box["height"] / 2.0)
+
+
+def start_from_panel(page, server: StudioServer, name: str, stages: tuple[str, ...]):
+    """Choose ``name`` in the panel's Task dropdown and click Start task, with the mouse; the
+    locator of the readout's first line once it shows the task running."""
+    dropdown = page.get_by_label("Task", exact=True)
+    click(page, dropdown)
+    option = page.get_by_role("option", name=name, exact=True)
+    expect(option).to_be_visible(timeout=EXPECT_MS)
+    click(page, option)
+    expect(dropdown).to_have_value(name, timeout=EXPECT_MS)
+    click(page, page.get_by_role("button", name="Start task"))
+    sim = server.studio.simulation
+
+    def running() -> bool:
+        snapshot = sim().latest()
+        return sim().task_name == name and snapshot is not None and snapshot.status.stage in stages
+
+    wait_for(running, timeout=60.0, message=lambda: f"{name} did not reach {stages}: {sim().state()}")
+    shown = page.get_by_text(re.compile(f"{re.escape(name)} · ({'|'.join(stages)})"))
+    expect(shown).to_be_visible(timeout=EXPECT_MS)
+    return shown
+
+
+def test_tasks_panel_runs_every_task_and_the_pushed_arm_recovers(
+    server: StudioServer, browser_page: BrowserSession
+) -> None:
+    page, front, studio = browser_page.page, server.front, server.studio
+    _, camera = open_studio(browser_page, server, HALF_RESOLUTION)
+    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
+    training = live.force_model_training(0)  # what the task's first start does
+    folder = page.get_by_text("Chapter 5 tasks", exact=True)
+    expect(folder).to_be_visible(timeout=EXPECT_MS)
+    click(page, folder)
+    for name, stages in TASKS.items():
+        shot(page, name, start_from_panel(page, server, name, stages))
+
+    training.wait(120)
+    start_from_panel(page, server, "compliant-wiping", ("approaching", "wiping"))
+    sim = studio.simulation()
+    seen: list[Snapshot] = []
+    sim.on_snapshot(seen.append)
+    wait_for(
+        lambda: seen and seen[-1].status.stage == "wiping" and seen[-1].status.readout["model_ready"] == 1.0,
+        timeout=60.0,
+        message=lambda: f"compliant wiping did not wipe with its models: {sim.state()}",
+    )
+    stiff = page.get_by_text("stiff: tracking,")
+    expect(stiff).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "compliant-wiping", stiff)
+    body = sim.scene.model.body(PUSH_BODY).id
+    tool = front.tasks.push
+    wait_for(lambda: np.linalg.norm(np.asarray(tool.position) - seen[-1].body_poses[body, :3]) < 0.03)
+
+    push = Gizmo.from_handle(tool)
+    grab = arrow_grab(camera, push, [Gizmo.from_handle(front.tasks.leader)], viewport=CANVAS, axes=(1, 2))
+    hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
+    before = len(seen)
+    hand_before = seen[-1].body_poses[body, :3]
+    page.mouse.down()
+    for k in (1, 2, 3):  # to 1.5 times the reach: the tool stops at the reach
+        page.mouse.move(*grab.end_px(k / 3 * 1.5 * PERSON_REACH * grab.pixels_per_metre))
+    wait_for(
+        lambda: seen[-1].status.stage == "compliant",
+        timeout=30.0,
+        message=lambda: f"the held push did not make the arm compliant: {dict(seen[-1].status.readout)}",
+    )
+    compliant = page.get_by_text("compliant: force")
+    expect(compliant).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "compliant", compliant)
+    offset = np.asarray(tool.position) - push.position
+    assert np.linalg.norm(offset) == pytest.approx(PERSON_REACH, abs=1e-6)  # the tool stopped
+    hand = seen[-1].body_poses[body, :3]
+    assert float((hand - hand_before) @ grab.direction) > 0.02  # the limp hand follows the push
+    page.mouse.up()
+    released = len(seen)
+
+    recovering = page.get_by_text("recovering:")
+    expect(recovering).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "recovering")  # at once: the stage lasts under a second; the panel is scrolled already
+    wait_for(lambda: seen[-1].status.stage == "wiping", timeout=30.0)
+    again = page.get_by_text("stiff again")
+    expect(again).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "stiff_again", again)
+
+    pushed = seen[before:]
+    stages = [s.status.stage for s in pushed]
+    changes = [s for i, s in enumerate(stages) if i == 0 or s != stages[i - 1]]
+    assert changes == ["wiping", "compliant", "recovering", "wiping"], changes
+    assert max(s.status.readout["push_force"] for s in pushed) <= PERSON_FORCE + 1e-9
+    peak = max(s.status.readout["tracking_error"] for s in pushed)
+    release_time = next(s.time for s in pushed[released - before :] if s.status.readout["push_force"] == 0.0)
+    back = next(s.time for s in pushed[released - before :] if s.status.stage == "wiping")
+    print(
+        f"push in the studio: peak tracking error {1e3 * peak:.0f} mm, stiff {back - release_time:.2f} s after"
+    )
+    assert peak < 0.13 and back - release_time < 2.0
+    np.testing.assert_allclose(
+        tool.position, seen[-1].body_poses[body, :3], atol=0.03
+    )  # tool back on the hand
