@@ -66,6 +66,7 @@ class TaskPanel:
         self._anchor = np.zeros(3)
         self._dragging, self._stage = False, ""
         self._last = 0.0
+        self._shown: str | None = None  # the stage the readout shows
 
     # ------------------------------------------------------------------ actions (worker thread)
     def _start(self) -> None:
@@ -134,16 +135,17 @@ class TaskPanel:
 
     # ------------------------------------------------------------------ readout (sim thread)
     def show_state(self, snapshot: Snapshot) -> None:
-        """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds; the push
-        tool moves onto the hand when the stage changes (e.g. once the approach is over)."""
+        """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds and at once
+        when the stage changes (a recovery lasts under a second); the push tool moves onto the
+        hand when the stage changes (e.g. once the approach is over)."""
         studio = self.front.studio
-        now = time.perf_counter()
-        if not studio.has_simulation or now - self._last < READOUT_PERIOD:
+        now, stage = time.perf_counter(), snapshot.status.stage
+        if not studio.has_simulation or (now - self._last < READOUT_PERIOD and stage == self._shown):
             return
         sim = studio.simulation()
         if sim.task_name is None:
             return
-        self._last = now
+        self._last, self._shown = now, stage
         if snapshot.status.stage != self._stage and not self._dragging:
             self._stage = snapshot.status.stage
             self._put_push_on_hand(snapshot)
