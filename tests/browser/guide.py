@@ -17,10 +17,15 @@ from typing import Any
 #: Every picture of the guide: file stem -> what it shows (the guide's caption).
 GUIDE_SHOTS: dict[str, str] = {
     "studio": "The 3D studio as it opens: the seeded reach skill, its start and goal gizmos, the panels",
-    "drag": "A via-point dragged along one arrow: the mean re-plans through it",
-    "correct": "Stop and correct: the robot halted mid-motion, the hand gizmo on the hand",
+    "create": "Manage skills: a new task-space skill named and given 15 kernels before Create skill",
     "upload": "Demonstrations uploaded from a file, the notification saying how many",
+    "demos": "Both uploaded demonstrations drawn in the scene after Fit from demos",
+    "record": "Recording a demonstration by dragging the hand: the live path and the indicator",
+    "drag": "A via-point dragged along one arrow: the mean re-plans through it",
+    "correct": "Stop and correct: the robot halted mid-motion, the hand gizmo above the hand",
+    "plot": "The Plot folder: every dimension's mean and ±2σ against time, with the demonstrations",
     "replay": "A generalised motion replayed for a new target",
+    "tasks": "Chapter 5 tasks: compliant wiping with its force models, the push tool on the hand",
 }
 
 #: Environment variable naming the folder the pictures are written to.

@@ -21,6 +21,7 @@ from app.studio.gizmo_style import HAND_OFFSET
 from app.studio.sim_panels import RECORD_DEMO, RECORD_PATH
 
 from .conftest import BrowserSession
+from .guide import guide_shot
 from .studio_fixtures import (
     CANVAS,
     HALF_RESOLUTION,
@@ -180,6 +181,7 @@ def test_controls_follow_the_state_and_a_recording_keeps_the_drag(
     page.screenshot(
         path=str(SHOTS / "test_controls_follow_the_state_and_a_recording_keeps_the_drag-recording.png")
     )
+    guide_shot(page, "record")
 
     before = len(studio.skills.demonstrations(skill_id))
     duration_before = server.get(f"/api/skills/{skill_id}")["duration"]

@@ -20,6 +20,7 @@ from playwright.sync_api import expect
 from app.studio.demo_panel import DEMO_COLOUR
 
 from .conftest import BrowserSession
+from .guide import guide_shot
 from .studio_fixtures import (
     CANVAS,
     HALF_RESOLUTION,
@@ -135,6 +136,7 @@ def test_teach_a_new_skill_from_nothing(
         lambda: front.skill_panel.manage.n_kernels.value == 15, message="the kernels field did not reach 15"
     )
     page.screenshot(path=str(SHOTS / f"{shot}_form.png"))
+    guide_shot(page, "create")
     click_button(page, "Create skill")
     created = wait_for(
         lambda: next((s for s in studio.skills.all() if s.name == NAME), None), message="no skill created"
@@ -174,6 +176,7 @@ def test_teach_a_new_skill_from_nothing(
         message="the higher demonstration is not drawn",
     )
     page.screenshot(path=str(SHOTS / f"{shot}_demos.png"))
+    guide_shot(page, "demos")
 
     # ---- exclude the higher one, fit again, undo the fit
     choose(page, "Demonstration", panel.dropdown.options[1])
@@ -207,6 +210,7 @@ def test_teach_a_new_skill_from_nothing(
     chart.evaluate("element => element.scrollIntoView({block: 'center'})")
     expect(chart).to_be_visible(timeout=EXPECT_MS)
     page.screenshot(path=str(SHOTS / f"{shot}_plot.png"))
+    guide_shot(page, "plot")
 
     # ---- download the trajectory as CSV: the service's mean
     with page.expect_download(timeout=EXPECT_MS) as download:

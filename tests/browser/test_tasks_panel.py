@@ -22,6 +22,7 @@ from app.sim.wiping import live
 from app.studio.task_panel import PUSH_BODY
 
 from .conftest import BrowserSession
+from .guide import guide_shot
 from .studio_fixtures import (
     HALF_RESOLUTION,
     StudioServer,
@@ -114,6 +115,7 @@ def test_tasks_panel_runs_every_task_and_compliant_wiping_with_its_models(
     stiff = page.get_by_text("stiff: tracking,")
     expect(stiff).to_be_visible(timeout=EXPECT_MS)
     shot(page, "compliant-wiping", stiff)
+    guide_shot(page, "tasks")
     body = sim.scene.model.body(PUSH_BODY).id
     tool = front.tasks.push
     wait_for(lambda: np.linalg.norm(np.asarray(tool.position) - seen[-1].body_poses[body, :3]) < 0.03)
