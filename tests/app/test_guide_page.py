@@ -35,4 +35,6 @@ def test_every_picture_is_made_and_is_a_jpeg() -> None:
 def test_every_caption_is_the_registered_one() -> None:
     page = guide_page()
     for name, caption in GUIDE_SHOTS.items():
-        assert f"<figcaption>{caption}.</figcaption>" in page, f"the caption of {name!r} differs from GUIDE_SHOTS"
+        assert f"<figcaption>{caption}.</figcaption>" in page, (
+            f"the caption of {name!r} differs from GUIDE_SHOTS"
+        )
