@@ -66,7 +66,6 @@ class TaskPanel:
         self._anchor = np.zeros(3)
         self._dragging, self._stage = False, ""
         self._last = 0.0
-        self._shown: str | None = None  # the stage the readout shows
 
     # ------------------------------------------------------------------ actions (worker thread)
     def _start(self) -> None:
@@ -137,16 +136,18 @@ class TaskPanel:
     def show_state(self, snapshot: Snapshot) -> None:
         """The task's stage and figures, at most every :data:`READOUT_PERIOD` seconds and at once
         when the stage changes (a recovery lasts under a second); the push tool moves onto the
-        hand when the stage changes (e.g. once the approach is over)."""
+        hand when the stage changes while it is not dragged (once the approach is over, once the
+        arm is back after a push)."""
         studio = self.front.studio
         now, stage = time.perf_counter(), snapshot.status.stage
-        if not studio.has_simulation or (now - self._last < READOUT_PERIOD and stage == self._shown):
+        if not studio.has_simulation or (now - self._last < READOUT_PERIOD and stage == self._stage):
             return
         sim = studio.simulation()
         if sim.task_name is None:
             return
-        self._last, self._shown = now, stage
-        if snapshot.status.stage != self._stage and not self._dragging:
-            self._stage = snapshot.status.stage
-            self._put_push_on_hand(snapshot)
+        self._last = now
+        if stage != self._stage:  # kept while dragged too: a change after the release still counts
+            self._stage = stage
+            if not self._dragging:
+                self._put_push_on_hand(snapshot)
         self.readout.content = describe(sim.task_name, snapshot.status, snapshot.time)

@@ -89,22 +89,19 @@ def start_from_panel(page, server: StudioServer, name: str, stages: tuple[str, .
     return shown
 
 
-def test_tasks_panel_runs_every_task_and_compliant_wiping_with_its_models(
-    server: StudioServer, browser_page: BrowserSession
-) -> None:
-    page, front, studio = browser_page.page, server.front, server.studio
-    open_studio(browser_page, server, HALF_RESOLUTION)
-    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
-    training = live.force_model_training(0)  # what the task's first start does
-    folder = page.get_by_text("Chapter 5 tasks", exact=True)
-    expect(folder).to_be_visible(timeout=EXPECT_MS)
-    click(page, folder)
-    for name, stages in TASKS.items():
-        shot(page, name, start_from_panel(page, server, name, stages))
+def on_hand(tool, snapshots: list[Snapshot], body: int) -> bool:
+    """Whether the push tool stands where one of ``snapshots`` had the hand (the panel puts it
+    there from a snapshot when the stage changes)."""
+    return min(np.linalg.norm(np.asarray(tool.position) - s.body_poses[body, :3]) for s in snapshots) < 1e-9
 
+
+def wipe_with_models(page, server: StudioServer, training) -> tuple[list[Snapshot], int]:
+    """Start compliant wiping from the panel once its force models are trained; returns the
+    snapshots from then on (growing) and the body id of the pushed hand, once the readout says
+    it tracks stiffly and the push tool sits on the hand."""
     training.wait(120)
     start_from_panel(page, server, "compliant-wiping", ("approaching", "wiping"))
-    sim = studio.simulation()
+    sim = server.studio.simulation()
     seen: list[Snapshot] = []
     sim.on_snapshot(seen.append)
     wait_for(
@@ -115,8 +112,27 @@ def test_tasks_panel_runs_every_task_and_compliant_wiping_with_its_models(
     stiff = page.get_by_text("stiff: tracking,")
     expect(stiff).to_be_visible(timeout=EXPECT_MS)
     shot(page, "compliant-wiping", stiff)
-    guide_shot(page, "tasks")
     body = sim.scene.model.body(PUSH_BODY).id
-    tool = front.tasks.push
-    wait_for(lambda: np.linalg.norm(np.asarray(tool.position) - seen[-1].body_poses[body, :3]) < 0.03)
-    assert tool.visible and front.tasks.leader.visible  # the push tool on the hand, the board's gizmo
+    tool = server.front.tasks.push
+    wait_for(lambda: on_hand(tool, seen, body), message="the push tool was not put on the hand")
+    return seen, body
+
+
+def test_tasks_panel_runs_every_task_and_compliant_wiping_with_its_models(
+    server: StudioServer, browser_page: BrowserSession
+) -> None:
+    page, front = browser_page.page, server.front
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
+    training = live.force_model_training(0)  # what the task's first start does
+    folder = page.get_by_text("Chapter 5 tasks", exact=True)
+    expect(folder).to_be_visible(timeout=EXPECT_MS)
+    click(page, folder)
+    for name, stages in TASKS.items():
+        shot(page, name, start_from_panel(page, server, name, stages))
+
+    wipe_with_models(page, server, training)
+    guide_shot(page, "tasks")
+    assert (
+        front.tasks.push.visible and front.tasks.leader.visible
+    )  # the push tool on the hand, the board's gizmo

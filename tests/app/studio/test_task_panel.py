@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
 
 from app.sim.grip import PERSON_FORCE, PERSON_REACH
+from app.sim.loop import Snapshot
 from app.studio.task_panel import PUSH_BODY
 from tests.support.waiting import wait_for
 
@@ -53,4 +55,32 @@ def test_a_leader_via_point_from_the_panel_moves_only_the_leader_skill(front):
     wait_for(lambda: any(phase < 0.5 for phase, _ in seen), timeout=60)
     phase, leader = min(seen, key=lambda item: abs(item[0] - 0.5))
     assert abs(phase - 0.5) < 0.02 and np.linalg.norm(leader[:3] - lifted) < 0.005
+    panel._stop()
+
+
+def test_after_a_push_the_tool_is_put_back_on_the_hand_at_the_next_stage_change(front):
+    """Stages that change while the tool is dragged still count: back to the stage before the
+    push (compliant and recovering both began during the drag), the tool moves onto the hand."""
+    studio, panel = front.studio, front.tasks
+    panel.dropdown.value = "docking"
+    panel._start()
+    sim = studio.simulation()
+    body = sim.scene.model.body(PUSH_BODY).id
+    latest = wait_for(sim.latest)
+    before = latest.status.stage
+
+    def snapshot(stage: str, hand_shift: float) -> Snapshot:
+        poses = latest.body_poses.copy()
+        poses[body, :3] += [0.0, hand_shift, 0.0]
+        return replace(latest, status=replace(latest.status, stage=stage), body_poses=poses)
+
+    panel._on_push(SimpleNamespace(target=panel.push, phase="update"))  # the person grips the tool
+    for stage in ("compliant", "recovering"):
+        panel.show_state(snapshot(stage, 0.05))
+    held = np.array(panel.push.position)  # a copy: the handle keeps its own array
+    panel._on_push(SimpleNamespace(target=panel.push, phase="end"))
+    back = snapshot(before, 0.10)  # the hand has wiped on by 10 cm meanwhile
+    panel.show_state(back)
+    np.testing.assert_allclose(panel.push.position, back.body_poses[body, :3], atol=1e-12)
+    assert not np.allclose(panel.push.position, held)
     panel._stop()
