@@ -109,6 +109,16 @@ def _browser_env(root: Path) -> dict[str, str]:
 
 
 @pytest.fixture
+def server(tmp_path: Path) -> Iterator[Any]:
+    """A running studio with the seeded examples (:class:`~tests.browser.studio_fixtures.StudioServer`);
+    tests list it before ``browser_page``, so the page closes before the server stops."""
+    from .studio_fixtures import serve_studio  # it imports this module
+
+    with serve_studio(tmp_path) as running:
+        yield running
+
+
+@pytest.fixture
 def browser_page(playwright_instance: Any) -> Iterator[BrowserSession]:
     """A fresh page in its own persistent Chromium profile, closed after the test.
 

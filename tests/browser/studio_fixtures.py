@@ -218,3 +218,16 @@ def train_generalizer(
     assert last[0]["status"] == "done", last[0]
     assert server.get(f"/api/generalizers/{created['id']}")["trained"]
     return int(created["id"])
+
+
+def write_csv(path: Path, times: np.ndarray, poses: np.ndarray) -> Path:
+    """Write (n,) times and (n, 7) poses as the CSV "Upload demos" takes (a t column, then x..qz)."""
+    np.savetxt(
+        path,
+        np.column_stack([times, poses]),
+        fmt="%.17g",
+        delimiter=",",
+        header="t,x,y,z,qw,qx,qy,qz",
+        comments="",
+    )
+    return path

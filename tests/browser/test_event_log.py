@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import re
 import tempfile
-from collections.abc import Iterator
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 from playwright.sync_api import expect
 
 from app.studio.generalize_view import N_TRY
@@ -22,7 +20,6 @@ from .studio_fixtures import (
     StudioServer,
     click_now,
     open_studio,
-    serve_studio,
     train_generalizer,
 )
 from .support import wait_for
@@ -43,13 +40,6 @@ def toasts(page: Any, text: str) -> list[dict[str, float]]:
         " return {x: r.x, y: r.y, width: r.width, height: r.height}; })"
     )
     return [box for box in boxes if box["width"] > 0 and box["x"] < CANVAS[0] / 2]
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    """The studio with the seeded examples (listed before ``browser_page``)."""
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close(

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -32,7 +32,6 @@ from .studio_fixtures import (
     StudioServer,
     click_now,
     open_studio,
-    serve_studio,
     slider_thumb,
     train_generalizer,
 )
@@ -56,13 +55,6 @@ EXPECT_MS = 60_000
 #: Playwright's timeout for these tests' screenshots and clicks (ms): a software-rendered frame of
 #: the studio takes seconds when the machine is busy.
 ACTION_MS = 120_000
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    """The studio with the seeded examples (listed before ``browser_page``)."""
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def shot(page: Any, name: str) -> None:

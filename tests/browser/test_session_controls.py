@@ -9,7 +9,6 @@ Screenshots go to :data:`SHOTS` (outside the repository).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +28,6 @@ from .studio_fixtures import (
     StudioServer,
     click_now,
     open_studio,
-    serve_studio,
     slider_thumb,
     wait_until_drawn,
 )
@@ -53,12 +51,6 @@ BUTTONS = (
 )
 #: Seconds of simulated waiting after the drag, trimmed from the demonstration.
 IDLE = 5.0
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def button(page: Any, name: str) -> Any:

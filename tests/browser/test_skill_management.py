@@ -9,12 +9,10 @@ demonstrations and the plot are saved to :data:`SHOTS`.
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pytest
 from playwright.sync_api import expect
 
 from app.studio.demo_panel import DEMO_COLOUR
@@ -27,8 +25,8 @@ from .studio_fixtures import (
     StudioServer,
     click_now,
     open_studio,
-    serve_studio,
     wait_until_drawn,
+    write_csv,
 )
 from .support import path_pixels, project, wait_for
 from .test_studio import EXPECT_MS, REACH, unexpected_console_errors
@@ -39,13 +37,6 @@ NAME = "my reach"
 #: Playwright's timeout for actions and screenshots here: the software-rendered page answers
 #: between frames, which take seconds while other browsers share the machine's two cores.
 SLOW_MS = 120_000
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    """The studio with the seeded examples (listed before ``browser_page``)."""
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def label_locator(page: Any, label: str) -> Any:
@@ -92,18 +83,6 @@ def click_button(page: Any, name: str) -> None:
     button = page.get_by_role("button", name=name, exact=True)
     expect(button).to_be_enabled(timeout=EXPECT_MS)
     press(page, button)
-
-
-def write_csv(path: Path, times: np.ndarray, poses: np.ndarray) -> Path:
-    np.savetxt(
-        path,
-        np.column_stack([times, poses]),
-        fmt="%.17g",
-        delimiter=",",
-        header="t,x,y,z,qw,qx,qy,qz",
-        comments="",
-    )
-    return path
 
 
 def upload(page: Any, path: Path) -> None:

@@ -11,7 +11,6 @@ the software-rendered frames cheaper; the first test loads the plain URL.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -30,11 +29,11 @@ from .studio_fixtures import (
     StudioServer,
     click_now,
     open_studio,
-    serve_studio,
     slider_thumb,
     train_generalizer,
     wait_for_via_point,
     wait_until_drawn,
+    write_csv,
 )
 from .support import Gizmo, arrow_grab, drag_from_here, hover_until, offset_along_line, wait_for
 
@@ -65,13 +64,6 @@ EXPECT_MS = 60_000
 def unexpected_console_errors(session: BrowserSession) -> list[str]:
     """The page's console errors that are not in :data:`BENIGN_CONSOLE_ERRORS`."""
     return [e for e in session.console_errors if not any(p.search(e) for p in BENIGN_CONSOLE_ERRORS)]
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    """The studio with the seeded examples (tests list it before ``browser_page``)."""
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def test_studio_page_loads_and_connects(server: StudioServer, browser_page: BrowserSession) -> None:
@@ -294,15 +286,7 @@ def test_upload_demos_file(server: StudioServer, browser_page: BrowserSession, t
     first = server.get(f"/api/skills/{skill_id}/demonstrations/{before[0].id}")
     times, poses = np.asarray(first["times"]), np.asarray(first["values"])
     poses[:, 2] += 0.03  # the same reach, 3 cm higher
-    path = tmp_path / "higher reach.csv"
-    np.savetxt(
-        path,
-        np.column_stack([times, poses]),
-        fmt="%.17g",
-        delimiter=",",
-        header="t,x,y,z,qw,qx,qy,qz",
-        comments="",
-    )
+    path = write_csv(tmp_path / "higher reach.csv", times, poses)
 
     button = page.get_by_role("button", name="Upload demos")
     expect(button).to_be_visible(timeout=EXPECT_MS)

@@ -10,11 +10,9 @@ Screenshots go to ``/tmp/vmp-shots/``.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
-import pytest
 from playwright.sync_api import expect
 
 from app.sim.loop import Snapshot
@@ -27,7 +25,6 @@ from .studio_fixtures import (
     HALF_RESOLUTION,
     StudioServer,
     open_studio,
-    serve_studio,
 )
 from .support import animation_frames, wait_for
 
@@ -43,12 +40,6 @@ TASKS = {
     "board-wiping": ("approach", "wiping"),
     "bimanual": ("playing", "finished"),
 }
-
-
-@pytest.fixture
-def server(tmp_path: Path) -> Iterator[StudioServer]:
-    with serve_studio(tmp_path) as running:
-        yield running
 
 
 def shot(page, name: str, readout=None) -> None:
