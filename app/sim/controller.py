@@ -109,6 +109,9 @@ class TaskSpaceController:
         controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
         frozen = [i for i in range(model.nv) if i not in controlled]
         self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
+        arm_indices = [scene.arm(arm) for arm in self.arms]
+        self._qpos = np.concatenate([indices.qpos for indices in arm_indices])  # command's layout
+        self._actuators = np.concatenate([indices.actuators for indices in arm_indices])
         #: QPs solved so far (a held pose solves none after the first).
         self.solves = 0
         self._last: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # qpos, targets, command
@@ -156,18 +159,13 @@ class TaskSpaceController:
         )
         self.solves += 1
         q = self.configuration.integrate(velocity, self.ik_dt)
-        commanded = np.concatenate([q[self.scene.arm(arm).qpos] for arm in self.arms])
+        commanded = q[self._qpos]
         self._last = (data.qpos.copy(), goals, commanded)
         return self._write(commanded)
 
     def _write(self, commanded: np.ndarray) -> np.ndarray:
         """Writes the arms' joint command (``command``'s layout) into ``data.ctrl``; returns a copy."""
-        start = 0
-        for arm in self.arms:
-            indices = self.scene.arm(arm)
-            stop = start + len(indices.qpos)
-            self.scene.data.ctrl[indices.actuators] = commanded[start:stop]
-            start = stop
+        self.scene.data.ctrl[self._actuators] = commanded
         return commanded.copy()
 
 
