@@ -15,7 +15,7 @@ import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import wait as wait_futures
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from app.errors import ConflictError, NotFoundError
@@ -100,7 +100,11 @@ class Jobs:
     def start(
         self, kind: str, name: str, work: Work, on_end: Callable[[JobView], None] | None = None
     ) -> JobView:
-        """Queue ``work``; ``on_end(view)`` runs in the job's thread when it ends (also if cancelled)."""
+        """Queue ``work``; ``on_end(view)`` runs when it ends (also if cancelled).
+
+        ``on_end`` sees the final status and runs before the job shows as ended, so whoever polls
+        the job until it ends also sees what ``on_end`` stored (a generalizer's status).
+        """
         with self._lock:
             job = _Job(next(self._ids), kind, name)
             self._jobs[job.id] = job
@@ -124,9 +128,7 @@ class Jobs:
             except Exception as failure:  # reported through the job's status
                 logger.exception("%s job %r failed", kind, name)
                 result, status, error = None, "failed", f"{type(failure).__name__}: {failure}"
-            self._end(job, status, result, error)
-            if on_end is not None:
-                on_end(job.view())
+            self._end(job, status, result, error, on_end)
 
         job.future = self._pool.submit(run)
         job.future.add_done_callback(lambda future: self._on_cancelled(job, future, on_end))
@@ -175,17 +177,28 @@ class Jobs:
         wait_futures(futures, timeout=timeout)
         self._pool.shutdown(wait=False, cancel_futures=True)
 
-    def _end(self, job: _Job, status: str, result: Any, error: str | None) -> None:
+    def _end(
+        self,
+        job: _Job,
+        status: str,
+        result: Any,
+        error: str | None,
+        on_end: Callable[[JobView], None] | None,
+    ) -> None:
         with self._lock:
-            job.status, job.result, job.error, job.finished = status, result, error, time.time()
-            if status == "done":
-                job.progress = 1.0
+            progress = 1.0 if status == "done" else job.progress
+            ended = replace(job.view(), status=status, progress=progress, result=result, error=error)
+        try:
+            if on_end is not None:
+                on_end(replace(ended, finished=time.time()))
+        finally:
+            with self._lock:
+                job.status, job.result, job.error, job.progress = status, result, error, progress
+                job.finished = time.time()
 
     def _on_cancelled(
         self, job: _Job, future: Future[None], on_end: Callable[[JobView], None] | None
     ) -> None:
         """End a job cancelled while queued (its work never ran)."""
         if future.cancelled():
-            self._end(job, "cancelled", None, None)
-            if on_end is not None:
-                on_end(job.view())
+            self._end(job, "cancelled", None, None, on_end)

@@ -146,6 +146,8 @@ def screenshot_rgb(page: Any, clip: dict[str, float] | None = None) -> np.ndarra
 
 def pixels_around(page: Any, point_px: Sequence[float], radius: int = 4) -> np.ndarray:
     """RGB pixels of the square of half-size ``radius`` around ``point_px``, shape (n, 3)."""
+    if radius < 0 or not all(math.isfinite(float(c)) for c in point_px):
+        raise ValueError(f"no pixels around {tuple(point_px)} with radius {radius}")
     x = max(0.0, round(float(point_px[0])) - radius)
     y = max(0.0, round(float(point_px[1])) - radius)
     clip = {"x": x, "y": y, "width": 2.0 * radius + 1, "height": 2.0 * radius + 1}
@@ -204,7 +206,9 @@ def wait_for_camera(
 ) -> CameraPose:
     """Wait until the client reports a camera at ``position`` looking at ``look_at``.
 
-    Returns a :class:`CameraPose` snapshot of that camera for :func:`project`.
+    Returns a :class:`CameraPose` snapshot of that camera for :func:`project`. viser's camera
+    setters change the server's copy field by field (position, then look-at, then the
+    orientation), so a snapshot is taken only once its orientation looks at its look-at point.
     """
 
     def matches() -> CameraPose | None:
@@ -215,7 +219,13 @@ def wait_for_camera(
             return None
         if look_at is not None and not np.allclose(camera.look_at, look_at, atol=atol):
             return None
-        return CameraPose.from_camera(camera)
+        pose = CameraPose.from_camera(camera)
+        forward = np.asarray(camera.look_at, dtype=float) - pose.position
+        if np.linalg.norm(forward) > 1e-6 and pose.rotation[:, 2] @ forward < (1.0 - 1e-4) * np.linalg.norm(
+            forward
+        ):
+            return None  # the orientation of an earlier pose: not updated yet
+        return pose
 
     return wait_for(
         matches,

@@ -91,10 +91,10 @@ def wipe_with_models(page, server: StudioServer, training) -> tuple[list[Snapsho
     snapshots from then on (growing) and the body id of the pushed hand, once the readout says
     it tracks stiffly and the push tool sits on the hand."""
     training.wait(120)
-    start_from_panel(page, server, "compliant-wiping", ("approaching", "wiping"))
     sim = server.studio.simulation()
     seen: list[Snapshot] = []
-    sim.on_snapshot(seen.append)
+    sim.on_snapshot(seen.append)  # before the start: the approach may end before the start returns
+    start_from_panel(page, server, "compliant-wiping", ("approaching", "wiping"))
     wait_for(
         lambda: seen and seen[-1].status.stage == "wiping" and seen[-1].status.readout["model_ready"] == 1.0,
         timeout=60.0,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 
 import pytest
 
@@ -73,3 +74,21 @@ def test_a_failing_job_reports_its_error_and_close_cancels_what_runs():
     assert started.wait(5.0)
     jobs.close(timeout=5.0)
     assert jobs.get(job.id).status == "cancelled"
+
+
+def test_on_end_runs_before_the_job_shows_as_ended():
+    """A poller that waits for the job's end sees what on_end stored (no window between them)."""
+    jobs = Jobs(max_workers=1)
+    seen: list[tuple[str, str]] = []  # (status on_end was given, status a poller saw meanwhile)
+    stored: dict[str, str] = {}
+
+    def on_end(view: JobView) -> None:
+        seen.append((view.status, jobs.get(view.id).status))
+        time.sleep(0.05)  # a slow store write
+        stored["status"] = view.status
+
+    job = jobs.start("train", "one", lambda report: {"ok": True}, on_end=on_end)
+    ended = wait_for(lambda: jobs.get(job.id) if jobs.get(job.id).status == "done" else None)
+    assert stored == {"status": "done"}  # on_end's effect is there as soon as the job shows done
+    assert seen == [("done", "running")]
+    assert ended.progress == 1.0 and ended.result == {"ok": True} and ended.finished is not None
