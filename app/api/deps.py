@@ -1,4 +1,5 @@
-"""Dependencies of the routes: the studio, the settings, the bearer token and the body limit.
+"""Dependencies of the routes: the studio, the settings, the bearer token, the body limit and
+the engine lane.
 
 The dependencies are ``async`` (they only read ``app.state``), so resolving them never costs a
 hop through the thread pool.
@@ -7,6 +8,7 @@ hop through the thread pool.
 from __future__ import annotations
 
 import hmac
+from collections.abc import AsyncIterator
 from typing import Annotated
 
 from fastapi import Depends, HTTPException, Request
@@ -66,3 +68,20 @@ async def limit_body(request: Request, settings: SettingsDep) -> None:
 def body_too_large(limit: int) -> HTTPException:
     """The 413 of a body over ``limit`` bytes."""
     return HTTPException(413, detail=f"the request body is larger than the limit of {limit} bytes")
+
+
+#: Requests doing engine work (re-planning, sampling, fitting, store writes) at the same time.
+ENGINE_LANE_WIDTH = 1
+
+
+async def _engine_work() -> AsyncIterator[None]:
+    yield
+
+
+#: The engine lane: routes that compute take a place in it for as long as their function runs;
+#: the others (reads from caches, simulation commands, jobs) do not wait for it. Engine work
+#: holds the interpreter lock, so threads running it side by side only share one core and
+#: stretch every request they slice; queued one after another, the same requests end sooner
+#: on average and the slowest much sooner (``vmp-studio bench studio``: mixed-load p99).
+#: Waiting for a place costs no worker thread. One object, so every route shares the limit.
+ENGINE_LANE = Depends(_engine_work, scope="function", max_concurrency=ENGINE_LANE_WIDTH)

@@ -15,7 +15,7 @@ from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from app.api.deps import SettingsDep, StudioDep, limit_body
+from app.api.deps import ENGINE_LANE, SettingsDep, StudioDep, limit_body
 from app.api.routes.skills import SkillId
 from app.api.schemas import (
     MAX_ID,
@@ -42,9 +42,9 @@ def list_demonstrations(skill_id: SkillId, studio: StudioDep) -> list[Demonstrat
 
 @router.post(
     "",
+    dependencies=[Depends(limit_body), ENGINE_LANE],
     response_model=list[DemonstrationOut],
     status_code=201,
-    dependencies=[Depends(limit_body)],
     summary="Add demonstrations (all or none)",
 )
 def add_demonstrations(
@@ -54,7 +54,7 @@ def add_demonstrations(
 
 
 @router.post(
-    "/upload",
+    "/upload",  # not in the engine lane: it reads a body that may stream slowly
     response_model=list[DemonstrationOut],
     status_code=201,
     summary="Upload demonstrations as a .json, .csv or .npz file",
@@ -94,6 +94,7 @@ def get_demonstration(skill_id: SkillId, demo_id: DemoId, studio: StudioDep) -> 
 
 @router.patch(
     "/{demo_id}",
+    dependencies=[ENGINE_LANE],
     response_model=DemonstrationOut,
     summary="Exclude a demonstration from fitting, or include it",
 )
@@ -103,7 +104,7 @@ def update_demonstration(
     return studio.skills.set_excluded(skill_id, demo_id, body.excluded)
 
 
-@router.delete("/{demo_id}", status_code=204, summary="Delete a demonstration")
+@router.delete("/{demo_id}", dependencies=[ENGINE_LANE], status_code=204, summary="Delete a demonstration")
 def delete_demonstration(skill_id: SkillId, demo_id: DemoId, studio: StudioDep) -> Response:
     studio.skills.delete_demonstration(skill_id, demo_id)
     return Response(status_code=204)

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path, Response
 
-from app.api.deps import StudioDep
+from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.errors import finite_json
 from app.api.schemas import (
     CONFLICT,
@@ -72,6 +72,7 @@ def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: Stud
 
 @router.post(
     "/{generalizer_id}/query",
+    dependencies=[ENGINE_LANE],
     response_model=QueryOut,
     summary="The mixture over the skill's weights for one query, with each mode's path",
 )

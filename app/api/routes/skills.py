@@ -7,7 +7,7 @@ from typing import Annotated
 import msgspec
 from fastapi import APIRouter, Path, Query, Response
 
-from app.api.deps import StudioDep
+from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.errors import finite_json
 from app.api.schemas import (
     CONFLICT,
@@ -54,6 +54,7 @@ def update_skill(skill_id: SkillId, body: SkillUpdate, studio: StudioDep) -> Ski
 
 @router.post(
     "/{skill_id}/duplicate",
+    dependencies=[ENGINE_LANE],
     response_model=SkillOut,
     status_code=201,
     summary="Copy a skill with its model, demonstrations and via-points under a new name",
@@ -68,7 +69,12 @@ def delete_skill(skill_id: SkillId, studio: StudioDep) -> Response:
     return Response(status_code=204)
 
 
-@router.post("/{skill_id}/fit", response_model=SkillOut, summary="(Re)learn from all demonstrations")
+@router.post(
+    "/{skill_id}/fit",
+    dependencies=[ENGINE_LANE],
+    response_model=SkillOut,
+    summary="(Re)learn from all demonstrations",
+)
 def fit_skill(skill_id: SkillId, studio: StudioDep) -> SkillView:
     return studio.skills.fit(skill_id)
 
@@ -103,6 +109,7 @@ def trajectory_json(trajectory: Trajectory) -> bytes:
 
 @router.post(
     "/{skill_id}/generate",
+    dependencies=[ENGINE_LANE],
     response_model=TrajectoryOut,
     summary="The skill's trajectory through its via-points",
     description=(
@@ -122,6 +129,7 @@ def generate(skill_id: SkillId, studio: StudioDep, body: GenerateIn | None = Non
 
 @router.get(
     "/{skill_id}/trajectory",
+    dependencies=[ENGINE_LANE],
     summary="Download the generated motion as CSV, NPZ or JSON",
     description=(
         "Phase, time [s], mean, velocity per second and standard deviation at `steps` phases from "

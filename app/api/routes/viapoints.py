@@ -12,7 +12,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path, Response
 from fastapi.concurrency import run_in_threadpool
 
-from app.api.deps import StudioDep
+from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.routes.skills import SkillId
 from app.api.schemas import CONFLICT, MAX_ID, NOT_FOUND, ViaPointIn, ViaPointOut, ViaPointUpdate
 from app.service.views import ViaPointView
@@ -33,6 +33,7 @@ async def list_via_points(skill_id: SkillId, studio: StudioDep) -> list[ViaPoint
 
 @router.post(
     "",
+    dependencies=[ENGINE_LANE],
     response_model=ViaPointOut,
     status_code=201,
     summary="Add a via-point (replacing the one at the same phase)",
@@ -50,7 +51,12 @@ async def add_via_point(skill_id: SkillId, body: ViaPointIn, studio: StudioDep) 
     return await run_in_threadpool(studio.skills.add_via_point, skill_id, record)
 
 
-@router.patch("/{via_point_id}", response_model=ViaPointOut, summary="Change fields of a via-point")
+@router.patch(
+    "/{via_point_id}",
+    dependencies=[ENGINE_LANE],
+    response_model=ViaPointOut,
+    summary="Change fields of a via-point",
+)
 async def update_via_point(
     skill_id: SkillId, via_point_id: ViaPointId, body: ViaPointUpdate, studio: StudioDep
 ) -> ViaPointView:
@@ -60,17 +66,27 @@ async def update_via_point(
     return await run_in_threadpool(studio.skills.update_via_point, skill_id, via_point_id, **changes)
 
 
-@router.delete("/{via_point_id}", status_code=204, summary="Delete a via-point")
+@router.delete("/{via_point_id}", dependencies=[ENGINE_LANE], status_code=204, summary="Delete a via-point")
 async def delete_via_point(skill_id: SkillId, via_point_id: ViaPointId, studio: StudioDep) -> Response:
     await run_in_threadpool(studio.skills.delete_via_point, skill_id, via_point_id)
     return Response(status_code=204)
 
 
-@router.post("/undo", response_model=list[ViaPointOut], summary="Undo the last via-point change")
+@router.post(
+    "/undo",
+    dependencies=[ENGINE_LANE],
+    response_model=list[ViaPointOut],
+    summary="Undo the last via-point change",
+)
 async def undo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return await run_in_threadpool(studio.skills.undo, skill_id)
 
 
-@router.post("/redo", response_model=list[ViaPointOut], summary="Redo the change undone last")
+@router.post(
+    "/redo",
+    dependencies=[ENGINE_LANE],
+    response_model=list[ViaPointOut],
+    summary="Redo the change undone last",
+)
 async def redo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return await run_in_threadpool(studio.skills.redo, skill_id)
