@@ -156,6 +156,8 @@ class SkillOut(OutBody):
     n_demonstrations: int
     n_via_points: int
     revision: int
+    can_undo: bool = Field(description="Whether undo has a via-point revision to return to")
+    can_redo: bool = Field(description="Whether redo has an undone revision to re-apply")
     created_at: str
     updated_at: str
 

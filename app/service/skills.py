@@ -66,7 +66,7 @@ from app.skills import (
     fit_model,
     model_from_params,
 )
-from app.store import Demonstration, Skill, Store, ViaPoint, from_npy, to_npy
+from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, from_npy, to_npy
 from app.store.via_point_rows import (
     Revision,
     record_revision,
@@ -134,7 +134,7 @@ def _by_phase(views: Sequence[ViaPointView]) -> tuple[ViaPointView, ...]:
     return tuple(sorted(views, key=lambda view: -view.phase))
 
 
-def _skill_view(skill: Skill, n_demos: int, n_via_points: int) -> SkillView:
+def _skill_view(skill: Skill, n_demos: int, n_via_points: int, latest_revision: int) -> SkillView:
     return SkillView(
         id=skill.id,
         name=skill.name,
@@ -147,6 +147,8 @@ def _skill_view(skill: Skill, n_demos: int, n_via_points: int) -> SkillView:
         n_demonstrations=n_demos,
         n_via_points=n_via_points,
         revision=skill.revision,
+        can_undo=skill.revision > 0,
+        can_redo=latest_revision > skill.revision,
         created_at=skill.created_at.isoformat(),
         updated_at=skill.updated_at.isoformat(),
     )
@@ -814,7 +816,10 @@ class Skills:
     def _view(session: Session, skill: Skill) -> SkillView:
         n_demos = session.scalar(select(func.count()).where(Demonstration.skill_id == skill.id)) or 0
         n_points = session.scalar(select(func.count()).where(ViaPoint.skill_id == skill.id)) or 0
-        return _skill_view(skill, n_demos, n_points)
+        latest = session.scalar(
+            select(func.max(ViaPointRevision.number)).where(ViaPointRevision.skill_id == skill.id)
+        )
+        return _skill_view(skill, n_demos, n_points, latest or 0)
 
 
 def check_place(scene: str | None, arm: str | None) -> None:

@@ -26,6 +26,8 @@ class SkillView:
     Attributes:
         config: How its model is built. duration: Its duration in [s] once fitted.
         revision: Number of its current via-point revision (undo/redo steps through them).
+        can_undo, can_redo: Whether :meth:`~app.service.skills.Skills.undo` or ``redo`` has a
+            revision to step to (the front end enables its buttons by them).
     """
 
     id: int
@@ -39,6 +41,8 @@ class SkillView:
     n_demonstrations: int
     n_via_points: int
     revision: int
+    can_undo: bool
+    can_redo: bool
     created_at: str
     updated_at: str
 

@@ -165,7 +165,8 @@ class Handle:
 class SkillDrawing:
     """Everything drawn for one skill; ``mean``/``band``/``samples`` are None/empty if not drawable.
 
-    ``band`` is the tube of :func:`band_tube` about ``mean``.
+    ``band`` is the tube of :func:`band_tube` about ``mean``; ``can_undo``/``can_redo`` say whether
+    the skill's via-point history has a step back or forward.
     """
 
     skill_id: int
@@ -180,6 +181,8 @@ class SkillDrawing:
     samples: list[np.ndarray] = field(default_factory=list)
     handles: list[Handle] = field(default_factory=list)
     via_points: list[ViaPointView] = field(default_factory=list)
+    can_undo: bool = False
+    can_redo: bool = False
 
     def index(self, phase: float) -> int:
         """Index of the drawn step nearest to ``phase``."""
@@ -230,4 +233,6 @@ def skill_drawing(skills: Skills, skill_id: int, n_steps: int = N_STEPS, n_sampl
         samples=[s for s in samples or [] if s is not None],
         handles=handles,
         via_points=sorted(records, key=lambda r: -r.phase),
+        can_undo=info.can_undo,
+        can_redo=info.can_redo,
     )

@@ -133,8 +133,8 @@ class ViaPointPanel:
             self.delete = gui.add_button("Delete via-point", disabled=True, color="red")
             self.new_phase = gui.add_slider("New via-point phase", 0.0, 1.0, 0.01, 0.5)
             self.add = gui.add_button("Add via-point", hint="At the new phase, on the mean")
-            self.undo = gui.add_button("Undo")
-            self.redo = gui.add_button("Redo")
+            self.undo = gui.add_button("Undo", disabled=True)
+            self.redo = gui.add_button("Redo", disabled=True)
         self.dropdown.on_update(front.quiet.wrap(lambda _: self._pick(self._labels.get(self.dropdown.value))))
         self.phase.on_update(
             front.callback(lambda: self._change(phase=self.phase.value), coalesce="vp-phase")
@@ -148,9 +148,11 @@ class ViaPointPanel:
         self.undo.on_click(front.callback(front.undo))
         self.redo.on_click(front.callback(front.redo))
 
-    def show(self, records: list[ViaPointView]) -> None:
-        """List ``records`` (stored via-points, phase 1 -> 0), keeping the selection by phase."""
+    def show(self, records: list[ViaPointView], can_undo: bool = False, can_redo: bool = False) -> None:
+        """List ``records`` (stored via-points, phase 1 -> 0), keeping the selection by phase;
+        Undo and Redo are enabled when the skill's history has a step back or forward."""
         self.records = list(records)
+        self.undo.disabled, self.redo.disabled = not can_undo, not can_redo
         self._labels = {f"{i + 1}: phase {r.phase:.3f} · {r.source}": r for i, r in enumerate(self.records)}
         pick = None
         if self.records:

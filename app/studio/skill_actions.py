@@ -103,7 +103,7 @@ class SkillActions:
                 self.skill_panel.show(self.skill_id, None, str(error))
                 return
             self.trajectory.show(drawing, self.show_samples)
-            self.via_panel.show(drawing.via_points)
+            self.via_panel.show(drawing.via_points, can_undo=drawing.can_undo, can_redo=drawing.can_redo)
             self.skill_panel.show(self.skill_id, drawing)
             if self._select_when_fitted == self.skill_id:  # fitted now: into the simulation
                 self.worker.submit(self.notifier.guard, self.select_skill, self.skill_id)

@@ -57,10 +57,11 @@ def test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close(
     before = server.get(f"/api/skills/{skill_id}")
     mean_before = np.asarray(server.post(f"/api/skills/{skill_id}/generate", {"n_steps": 3})["positions"])
     undo = page.get_by_role("button", name="Undo", exact=True)
-    expect(undo).to_be_visible(timeout=EXPECT_MS)
+    expect(undo).to_be_disabled(timeout=EXPECT_MS)  # nothing to undo yet
 
-    click_now(page, undo)  # nothing to undo: an error
-    failure = ("Error", "nothing to undo", "error")
+    click_now(page, page.get_by_text("Chapter 5 tasks", exact=True))
+    click_now(page, page.get_by_role("button", name="Start task"))  # no task chosen: an error
+    failure = ("Error", "choose a task in the 'Task' dropdown first", "error")
     wait_for(lambda: failure in history, message=lambda: f"{failure} not notified: {list(history)}")
     wait_for(lambda: toasts(page, failure[1]), page=page, message="no error notification drawn")
     assert server.via_points(skill_id) == [] and server.get(f"/api/skills/{skill_id}") == before
@@ -83,7 +84,8 @@ def test_the_log_keeps_a_failure_and_a_success_after_their_toasts_close(
     entries.last.scroll_into_view_if_needed()
     texts = [" ".join(text.split()) for text in entries.all_inner_texts()]
     assert re.fullmatch(rf"\d\d:\d\d:\d\d · success · Fitted {re.escape(success[1])}", texts[0]), texts
-    assert re.fullmatch(r"\d\d:\d\d:\d\d · error · Error nothing to undo", texts[1]), texts  # newest first
+    older_entry = rf"\d\d:\d\d:\d\d · error · Error {re.escape(failure[1])}"
+    assert re.fullmatch(older_entry, texts[1]), texts  # newest first
     boxes = [entries.nth(k).bounding_box() for k in range(2)]
     assert all(box is not None and box["x"] > CANVAS[0] / 2 for box in boxes)  # in the GUI panel
     SHOTS.mkdir(exist_ok=True)

@@ -166,13 +166,19 @@ def test_teach_a_new_skill_from_nothing(
         lambda: [d.excluded for d in studio.skills.demonstrations(created.id)] == [False, True],
         message="the higher demonstration was not excluded",
     )
+    undo, redo = (page.get_by_role("button", name=name, exact=True) for name in ("Undo", "Redo"))
+    expect(undo).to_be_disabled(timeout=EXPECT_MS)  # a first fit is not undoable
+    expect(redo).to_be_disabled(timeout=EXPECT_MS)
     click_button(page, "Fit from demos")
     wait_for(lambda: studio.skills.model(created.id).to_dict() != fitted, message="no second fit")
     assert studio.skills.get(created.id).revision == 1
+    expect(undo).to_be_enabled(timeout=EXPECT_MS)
     click_button(page, "Undo")
     wait_for(lambda: studio.skills.get(created.id).revision == 0, message="the fit was not undone")
     assert studio.skills.model(created.id).to_dict() == fitted
     assert studio.skills.via_points(created.id) == []
+    expect(undo).to_be_disabled(timeout=EXPECT_MS)
+    expect(redo).to_be_enabled(timeout=EXPECT_MS)  # the re-fit can come back
 
     # ---- the plot: mean +-2 sigma and both demonstrations' curves (the excluded one is not fitted)
     plots = front.skill_panel.plots

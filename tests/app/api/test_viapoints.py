@@ -188,3 +188,27 @@ def test_extreme_via_points_are_refused_at_the_door(client: TestClient, body: di
     assert stored(client, skill["id"]) == before
     generated = ok(client.post(f"/api/skills/{skill['id']}/generate", json={"n_steps": 5}))
     assert len(generated["mean"]) == 5  # the skill still works
+
+
+def test_a_skill_says_whether_undo_and_redo_have_a_step(client: TestClient) -> None:
+    skill = fitted_position_skill(client)
+    url = f"/api/skills/{skill['id']}"
+
+    def steps() -> tuple[bool, bool]:
+        view = ok(client.get(url))
+        return view["can_undo"], view["can_redo"]
+
+    assert (skill["can_undo"], skill["can_redo"]) == (False, False)  # a first fit is not undoable
+    ok(client.post(f"{url}/via-points", json={"phase": 0.5, "position": [0.3, 1.7]}), 201)
+    ok(client.post(f"{url}/via-points", json={"phase": 0.25, "position": [0.8, 0.2]}), 201)
+    assert steps() == (True, False)
+    ok(client.post(f"{url}/via-points/undo"))
+    assert steps() == (True, True)
+    ok(client.post(f"{url}/via-points/undo"))
+    assert steps() == (False, True)
+    assert "nothing to undo" in ok(client.post(f"{url}/via-points/undo"), 409)["detail"]
+    ok(client.post(f"{url}/via-points/redo"))
+    assert steps() == (True, True)
+    ok(client.post(f"{url}/via-points", json={"phase": 0.75, "position": [0.1, 0.1]}), 201)
+    assert steps() == (True, False)  # a change after an undo drops the undone branch
+    assert "nothing to redo" in ok(client.post(f"{url}/via-points/redo"), 409)["detail"]

@@ -113,17 +113,26 @@ def test_dragging_the_goal_stores_a_via_point_at_phase_0(
 def test_service_changes_show_up_and_undo_removes_them(
     studio: Studio, front: FrontEnd, skill: SkillView
 ) -> None:
+    panel = front.via_panel
+
+    def buttons() -> tuple[bool, bool]:  # (Undo, Redo) enabled
+        return not panel.undo.disabled, not panel.redo.disabled
+
+    assert buttons() == (False, False)  # nothing to undo or redo: both greyed out
     pose = pose_at(front, 0.3)
     position = tuple(pose[:3] + np.array([0.0, 0.0, 0.04]))
     studio.skills.add_via_point(skill.id, ViaPointRecord(0.3, position, source="api"))  # as REST would
     assert "/skill/gizmos/via_0" in gizmo_names(front)
     np.testing.assert_allclose(front.trajectory.gizmos["via_0"].position, position, atol=1e-9)
-    assert front.via_panel.selected is not None and front.via_panel.selected.phase == 0.3
+    assert panel.selected is not None and panel.selected.phase == 0.3
+    assert buttons() == (True, False)
     front.undo()
     assert gizmo_names(front) == {"/skill/gizmos/start", "/skill/gizmos/goal"}
     assert studio.skills.via_points(skill.id) == []
+    assert buttons() == (False, True)
     front.redo()
     assert "/skill/gizmos/via_0" in gizmo_names(front)
+    assert buttons() == (True, False)
 
 
 def test_via_point_panel_edits_through_the_service(studio: Studio, front: FrontEnd, skill: SkillView) -> None:
