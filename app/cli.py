@@ -53,11 +53,21 @@ def bench(
     ] = "engine",
     repeats: Annotated[int, typer.Option(min=3, help="Timed repetitions per case (medians).")] = 15,
     quick: Annotated[bool, typer.Option(help="Small sizes, for a smoke test.")] = False,
+    out: Annotated[
+        Path | None, typer.Option(help="Also write the figures and the machine's load to this JSON file.")
+    ] = None,
 ) -> None:
-    """Time the engine against peers and baselines measured in the same run; prints medians and ratios."""
+    """Time the engine against peers and baselines measured in the same run; prints medians and ratios.
+
+    Piped or written to a file, the tables are plain text wide enough not to cut a cell.
+    """
     if name not in BENCHMARKS:
         raise typer.BadParameter(f"unknown benchmark {name!r}; choose one of {sorted(BENCHMARKS)}")
-    import_module(f"app.bench.{name}").run(repeats=repeats, quick=quick)
+    figures = import_module(f"app.bench.{name}").run(repeats=repeats, quick=quick)
+    if out is not None:
+        from app.bench.output import write_figures
+
+        write_figures(out, name, figures)
 
 
 @app.command(epilog="Experiments:\n\n" + choices(experiment_summaries()))

@@ -17,11 +17,11 @@ import numpy as np
 from movement_primitives.dmp import DMP
 from movement_primitives.promp import ProMP
 from rich import box
-from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
 from app.bench.load import load_average
+from app.bench.output import console as bench_console
 from vmp import VMP, ViaPoint
 from vmp.elementary import minimum_jerk
 
@@ -242,7 +242,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     sizes = QUICK if quick else FULL
-    console = Console()
+    console = bench_console()
     timers = _timers(sizes)
     with Progress(console=console, transient=True) as progress:
         medians = _medians_ms(timers, repeats, progress)

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from rich import box
-from rich.console import Console
 from rich.progress import Progress
 from rich.table import Table
 
 from app.bench.load import load_average
+from app.bench.output import console as bench_console
 from vmp import VMP
 from vmp.datasets.obstacles import ObstacleCheck, ObstacleWorld
 from vmp.datasets.obstacles import make_demos as make_obstacle_demos
@@ -150,7 +150,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     """
     started = load_average()
     sizes = QUICK if quick else FULL
-    console = Console()
+    console = bench_console()
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     cases = _cases(sizes)

@@ -27,10 +27,10 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 from rich import box
-from rich.console import Console
 from rich.table import Table
 
 from app.bench.load import load_average
+from app.bench.output import console as bench_console
 from app.service.simulation import Simulation
 from app.sim.controller import Target, TaskSpaceController, site_pose
 from app.sim.loop import SimulationLoop, Snapshot
@@ -212,7 +212,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     started = load_average()
     if repeats < 1:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
-    sizes, console = QUICK if quick else FULL, Console()
+    sizes, console = QUICK if quick else FULL, bench_console()
     scene = Scene.load(SCENE)
     skills, seconds = reaching_skills(scene), sizes.sim_seconds
     timers: dict[str, Callable[[], float]] = {

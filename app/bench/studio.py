@@ -34,11 +34,11 @@ import numpy as np
 import psutil
 import viser
 from rich import box
-from rich.console import Console
 from rich.table import Table
 from websockets.sync.client import ClientConnection, connect
 
 from app.bench.load import load_average
+from app.bench.output import console as bench_console
 from app.main import free_port, serve_in_thread
 from app.settings import Settings
 
@@ -242,9 +242,10 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         table.add_column(column, justify="left" if column == "figure" else "right")
     for figure in results["0 clients"]:
         table.add_row(figure, *(f"{r[figure]:.3g}" for r in results.values()), targets.get(figure, "-"))
-    Console().print(table)
-    Console().print(f"at the end: {load_average()}")
-    Console().print(
+    console = bench_console()
+    console.print(table)
+    console.print(f"at the end: {load_average()}")
+    console.print(
         f"{n} drag events and {n} sequential generate calls per column; drag = server-side, from the "
         "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "
         "client = observed by an httpx keep-alive client over loopback; mixed: "

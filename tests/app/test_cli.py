@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -67,3 +68,22 @@ def test_a_viser_host_off_loopback_needs_the_opt_in(tmp_path: Path) -> None:
     assert Settings(viser_host="0.0.0.0", viser_port=None, db=tmp_path / "s.db").viser_port is None
     result = runner.invoke(app, ["serve", "--viser-host", "0.0.0.0", "--db", str(tmp_path / "s.db")])
     assert result.exit_code == 2 and "--expose-viser" in result.output
+
+
+def test_a_piped_benchmark_prints_whole_rows_and_writes_its_figures(tmp_path: Path) -> None:
+    """Piped output (here: captured, no terminal, no COLUMNS) is not cut to 80 columns."""
+    from app.bench.engine import QUICK, _rows
+
+    out = tmp_path / "engine.json"
+    result = runner.invoke(app, ["bench", "engine", "--quick", "--repeats", "3", "--out", str(out)], env={})
+    assert result.exit_code == 0, result.output
+    assert "…" not in result.output
+    for header in ("ours (median, ms)", "peer/floor (median, ms)"):  # at 80 columns each wraps over 3 lines
+        assert header in result.output
+    for case in (row.case for row in _rows(QUICK)):  # each row whole on one line, verdict last
+        (line,) = [line for line in result.output.splitlines() if line.strip().startswith(case + " ")]
+        assert line.rstrip().endswith(("yes", "no", "-")), line
+    report = json.loads(out.read_text())
+    assert report["benchmark"] == "engine" and report["load"].startswith("load average")
+    assert set(report["figures"]) >= {row.ours for row in _rows(QUICK)}
+    assert all(isinstance(ms, float) and ms > 0 for ms in report["figures"].values())
