@@ -814,12 +814,15 @@ class Skills:
 
     @staticmethod
     def _view(session: Session, skill: Skill) -> SkillView:
-        n_demos = session.scalar(select(func.count()).where(Demonstration.skill_id == skill.id)) or 0
-        n_points = session.scalar(select(func.count()).where(ViaPoint.skill_id == skill.id)) or 0
-        latest = session.scalar(
-            select(func.max(ViaPointRevision.number)).where(ViaPointRevision.skill_id == skill.id)
+        counts = select(  # one query: demonstrations, via-points and the latest revision
+            select(func.count()).where(Demonstration.skill_id == skill.id).scalar_subquery(),
+            select(func.count()).where(ViaPoint.skill_id == skill.id).scalar_subquery(),
+            select(func.max(ViaPointRevision.number))
+            .where(ViaPointRevision.skill_id == skill.id)
+            .scalar_subquery(),
         )
-        return _skill_view(skill, n_demos, n_points, latest or 0)
+        n_demos, n_points, latest = session.execute(counts).one()
+        return _skill_view(skill, n_demos or 0, n_points or 0, latest or 0)
 
 
 def check_place(scene: str | None, arm: str | None) -> None:
