@@ -63,7 +63,6 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     grab = arrow_grab(camera, push, [Gizmo.from_handle(front.tasks.leader)], viewport=CANVAS, axes=(1,))
     hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
     before = len(seen)
-    hand_before = seen[-1].body_poses[body, :3]
     page.evaluate(WATCH_READOUT)
     page.mouse.down()
     for k in (1, 2, 3):  # to 1.5 times the reach: the tool stops at the reach
@@ -86,9 +85,12 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     )
     page.mouse.up()  # let go at once: a long hold lets the wiping target run away from the hand
     released = len(seen)
-    hand = seen[released - 1].body_poses[body, :3]
-    gave_way = float((hand - hand_before) @ grab.direction)
-    assert gave_way > 0.005, gave_way  # the limp hand gave way along the push
+    while_held = seen[before:released]
+    compliant_error = max(
+        s.status.readout["tracking_error"] for s in while_held if s.status.stage == "compliant"
+    )
+    # the limp hand leaves the wiping target (a hand position alone would not show it: it wipes along y)
+    assert compliant_error > 0.02, compliant_error
 
     def shown_stages() -> list[str]:  # the stages the page showed, in order, each once
         lines = page.evaluate("() => window.readoutLines")
@@ -115,7 +117,7 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     back = next(s.time for s in after if s.status.stage == "wiping")
     peak = max(s.status.readout["tracking_error"] for s in pushed)
     print(
-        f"push in the studio: held {release_time - pressed:.2f} s, hand gave way {1e3 * gave_way:.0f} mm, peak tracking error "
+        f"push in the studio: held {release_time - pressed:.2f} s, tracking error while compliant and held {1e3 * compliant_error:.0f} mm, peak tracking error "
         f"{1e3 * peak:.0f} mm, stiff {back - release_time:.2f} s after the release"
     )
     assert peak < MAX_PUSH_ERROR and back - release_time < MAX_RECOVERY
