@@ -91,6 +91,7 @@ def test_a_recording_keeps_the_drag_and_trims_the_waiting(studio: Studio) -> Non
     wait_sim(sim, 4.0)
     recorded = sim.state().time - began
     taught = studio.stop_teaching("drag")
+    stopped = sim.state().time - began  # the recording ended between the two readings
 
     demo = taught.demonstration
     assert not sim.recording and taught.skill_id == skill
@@ -99,7 +100,8 @@ def test_a_recording_keeps_the_drag_and_trims_the_waiting(studio: Studio) -> Non
     assert 0.9 < demo.summary.duration < 1.6, demo.summary.duration
     assert taught.idle_before == pytest.approx(dragged - began, abs=0.1)
     assert taught.idle_after > 3.0
-    assert taught.idle_before + demo.summary.duration + taught.idle_after == pytest.approx(recorded, abs=0.1)
+    total = taught.idle_before + demo.summary.duration + taught.idle_after
+    assert recorded - 0.1 <= total <= stopped + 0.1, (recorded, total, stopped)  # the parts add up
     assert demo.summary.source == "teach" and demo.summary.n_steps == len(demo.times)
     assert demo.times[0] == 0.0 and demo.times[-1] == pytest.approx(demo.summary.duration)
     assert np.linalg.norm(demo.values[0, :3] - start[:3]) < 0.0025  # from where the hand rested
