@@ -10,6 +10,7 @@ from typing import Annotated
 
 import typer
 
+from app.bench.output import write_figures
 from app.experiments.report import EXPERIMENTS
 
 app = typer.Typer(
@@ -65,8 +66,6 @@ def bench(
         raise typer.BadParameter(f"unknown benchmark {name!r}; choose one of {sorted(BENCHMARKS)}")
     figures = import_module(f"app.bench.{name}").run(repeats=repeats, quick=quick)
     if out is not None:
-        from app.bench.output import write_figures
-
         write_figures(out, name, figures)
 
 

@@ -187,14 +187,15 @@ class Jobs:
     ) -> None:
         with self._lock:
             progress = 1.0 if status == "done" else job.progress
-            ended = replace(job.view(), status=status, progress=progress, result=result, error=error)
+            changes = {"status": status, "progress": progress, "result": result, "error": error}
+            ended = replace(job.view(), **changes, finished=time.time())  # the view on_end gets and stores
         try:
             if on_end is not None:
-                on_end(replace(ended, finished=time.time()))
+                on_end(ended)
         finally:
             with self._lock:
-                job.status, job.result, job.error, job.progress = status, result, error, progress
-                job.finished = time.time()
+                job.status, job.progress, job.finished = ended.status, ended.progress, ended.finished
+                job.result, job.error = ended.result, ended.error
 
     def _on_cancelled(
         self, job: _Job, future: Future[None], on_end: Callable[[JobView], None] | None

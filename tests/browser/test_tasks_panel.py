@@ -86,6 +86,19 @@ def on_hand(tool, snapshots: list[Snapshot], body: int) -> bool:
     return min(np.linalg.norm(np.asarray(tool.position) - s.body_poses[body, :3]) for s in snapshots) < 1e-9
 
 
+def open_tasks_panel(browser_page: BrowserSession, server: StudioServer):
+    """Open the studio, start training the force models (what the task's first start does) and
+    unfold the "Chapter 5 tasks" folder with the mouse; returns the viser client and the training."""
+    page = browser_page.page
+    client, _ = open_studio(browser_page, server, HALF_RESOLUTION)
+    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
+    training = live.force_model_training(0)
+    folder = page.get_by_text("Chapter 5 tasks", exact=True)
+    expect(folder).to_be_visible(timeout=EXPECT_MS)
+    click(page, folder)
+    return client, training
+
+
 def wipe_with_models(page, server: StudioServer, training) -> tuple[list[Snapshot], int]:
     """Start compliant wiping from the panel once its force models are trained; returns the
     snapshots from then on (growing) and the body id of the pushed hand, once the readout says
@@ -113,12 +126,7 @@ def test_tasks_panel_runs_every_task_and_compliant_wiping_with_its_models(
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, front = browser_page.page, server.front
-    open_studio(browser_page, server, HALF_RESOLUTION)
-    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
-    training = live.force_model_training(0)  # what the task's first start does
-    folder = page.get_by_text("Chapter 5 tasks", exact=True)
-    expect(folder).to_be_visible(timeout=EXPECT_MS)
-    click(page, folder)
+    _, training = open_tasks_panel(browser_page, server)
     for name, stages in TASKS.items():
         shot(page, name, start_from_panel(page, server, name, stages))
 

@@ -13,13 +13,12 @@ import pytest
 from playwright.sync_api import expect
 
 from app.sim.grip import PERSON_FORCE, PERSON_REACH
-from app.sim.wiping import live
 from app.studio.camera_panel import PRESETS
 
 from .conftest import BrowserSession
-from .studio_fixtures import CANVAS, HALF_RESOLUTION, RENDER_TIMEOUT, StudioServer, open_studio
+from .studio_fixtures import CANVAS, RENDER_TIMEOUT, StudioServer
 from .support import Gizmo, animation_frames, arrow_grab, hover_until, wait_for, wait_for_camera
-from .test_tasks_panel import EXPECT_MS, click, on_hand, shot, wipe_with_models
+from .test_tasks_panel import EXPECT_MS, click, on_hand, open_tasks_panel, shot, wipe_with_models
 
 #: Installs a MutationObserver logging, into ``window.readoutLines``, each new line of the GUI
 #: text that names a compliant-wiping stage (a stage shown for a fraction of a second is kept).
@@ -44,12 +43,7 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     server: StudioServer, browser_page: BrowserSession
 ) -> None:
     page, front = browser_page.page, server.front
-    client, _ = open_studio(browser_page, server, HALF_RESOLUTION)
-    animation_frames(page, 2)  # the first frames (shader compilation) are drawn: inputs land now
-    training = live.force_model_training(0)  # what the task's first start does
-    folder = page.get_by_text("Chapter 5 tasks", exact=True)
-    expect(folder).to_be_visible(timeout=EXPECT_MS)
-    click(page, folder)
+    client, training = open_tasks_panel(browser_page, server)
     seen, body = wipe_with_models(page, server, training)
     tool = front.tasks.push
 
