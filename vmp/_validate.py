@@ -5,6 +5,8 @@ Arrays are checked once where they enter; inner code trusts them.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import numpy.typing as npt
 
@@ -39,7 +41,7 @@ def finite_array(name: str, value: npt.ArrayLike, ndim: int | None = None) -> np
         raise ShapeError(f"{name} must be a numeric array, got {type(value).__name__}") from error
     if ndim is not None and array.ndim != ndim:
         raise ShapeError(f"{name} must have {ndim} dimension(s), got shape {array.shape}")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         bad = np.argwhere(~np.isfinite(array))[0]
         raise NonFiniteError(
             f"{name} must be finite, got {array[tuple(bad)]} at index {tuple(int(i) for i in bad)}"
@@ -61,20 +63,38 @@ def vector(name: str, value: npt.ArrayLike, size: int) -> np.ndarray:
 
 
 def phases(name: str, value: npt.ArrayLike, low: float = 0.0, high: float = 1.0) -> np.ndarray:
-    """Return phases as a 1-D float array inside ``[low, high]``.
+    """Return phases as a new 1-D float array inside ``[low, high]``.
 
     A scalar becomes an array of one element. Values within 1e-12 of a bound are clipped to it.
 
     Raises:
         PhaseRangeError: If a phase lies outside ``[low, high]``.
     """
-    array = np.atleast_1d(finite_array(name, value))
-    if array.ndim != 1:
+    array = finite_array(name, value)
+    if array.ndim == 0:
+        array = array.reshape(1)
+    elif array.ndim != 1:
         raise ShapeError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
-    if array.size and (array.min() < low - _PHASE_TOLERANCE or array.max() > high + _PHASE_TOLERANCE):
+    if not array.size:
+        return array.copy()
+    smallest, largest = array.min(), array.max()
+    if smallest < low - _PHASE_TOLERANCE or largest > high + _PHASE_TOLERANCE:
         offender = array[np.argmax((array < low - _PHASE_TOLERANCE) | (array > high + _PHASE_TOLERANCE))]
         raise PhaseRangeError(f"{name} must lie in [{low}, {high}], got {offender}")
-    return np.clip(array, low, high)
+    return np.clip(array, low, high) if smallest < low or largest > high else array.copy()
+
+
+def phase(name: str, value: object, low: float = 0.0, high: float = 1.0) -> float:
+    """One phase as a float inside ``[low, high]`` (within 1e-12 of a bound: clipped to it).
+
+    Raises:
+        PhaseRangeError: If it lies outside ``[low, high]``.
+    """
+    if isinstance(value, (float, int, np.floating, np.integer)) and not isinstance(value, bool):
+        number = float(value)
+        if math.isfinite(number) and low <= number <= high:
+            return number
+    return float(phases(name, value, low, high)[0])
 
 
 def positive(name: str, value: float, allow_zero: bool = False) -> float:

@@ -10,6 +10,12 @@ the knots' own noise E (soft via-points). Hence for every dimension d
 with z_d = [w_d; e_d] jointly Gaussian. Start, goal and hard elementary via-points are met by
 every sample, since R_0 vanishes there. Conditioning via-points (eq. 3.19) observe this same
 affine model, so they and the elementary knots are satisfied together in one linear solve.
+
+Everything but the via-points' values is shared in a :class:`Frame`: the knots' phases, the
+prior, the conditioning phases and noise, hence the rows R_r(x) at any queried phases, the
+conditioning gain and the posterior covariance (which do not depend on the observed values).
+A drag that moves one via-point builds only a new :class:`AffineTrajectory` on the same frame:
+a few products with the cached gain.
 """
 
 from __future__ import annotations
@@ -19,111 +25,240 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from vmp import gaussian
+from vmp._cache import LRU
 from vmp.basis import Basis
 from vmp.elementary import Elementary
 from vmp.viapoint import ViaPoint
 
+_ATTRIBUTES = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
+_ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries the same grid)
 
-class AffineTrajectory:
-    """Trajectory distribution y = a(x) + R(x) z, z ~ N(mean, cov), built from via-points.
+
+class Design:
+    """The rows of the affine map at any phases, for fixed knots.
 
     Args:
         basis: Kernel basis (N kernels).
-        elementary: Elementary trajectory with K value knots (and M inputs).
-        knot_points: The via-points defining the knots, in the elementary's knot order.
-        weight_mean: (D N,) prior mean of the weights, dimension-major.
-        weight_cov: (D N, D N) prior covariance of the weights.
-        conditioning: Via-points observed through the shape modulation.
+        elementary: Elementary trajectory with K value knots and M inputs.
+        psi: Kernel matrix at phases and derivative order, (n, N) (a cache of the owner's).
     """
 
     def __init__(
-        self,
-        basis: Basis,
-        elementary: Elementary,
-        knot_points: Sequence[ViaPoint],
-        weight_mean: np.ndarray,
-        weight_cov: np.ndarray,
-        conditioning: Sequence[ViaPoint] = (),
-        psi: Callable[[np.ndarray, int], np.ndarray] | None = None,
+        self, basis: Basis, elementary: Elementary, psi: Callable[[np.ndarray, int], np.ndarray] | None = None
     ) -> None:
         self.basis = basis
-        self._psi = psi or basis.__call__
-        self._rows_cache: dict[tuple[int, bytes], tuple[np.ndarray, np.ndarray]] = {}
         self.elementary = elementary
-        n_kernels, n_dims = basis.n_kernels, elementary.n_dims
+        self._psi = psi or basis.__call__
         self.n_knots = len(elementary.knots)
+        self.width = basis.n_kernels + self.n_knots
         layout = elementary.input_layout()
-        self._q = np.zeros((len(layout), n_kernels))  # (M, N)
-        self._u = np.zeros((len(layout), n_dims))  # (M, D)
-        knot_x = np.array([p.x for p in knot_points])
-        attributes = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
-        for order, (name, attribute) in enumerate(attributes.items()):
-            rows = [row for row, (kind, _) in enumerate(layout) if kind == name]
+        self.layout = [(_ATTRIBUTES[kind], k) for kind, k in layout]  # (ViaPoint attribute, knot)
+        self._q = np.zeros((len(layout), basis.n_kernels))  # (M, N)
+        for order, kind in enumerate(_ATTRIBUTES):
+            rows = [row for row, (name, _) in enumerate(layout) if name == kind]
             if rows:
-                knots = [layout[row][1] for row in rows]
-                self._q[rows] = basis(knot_x[knots], order)
-                self._u[rows] = np.stack([getattr(knot_points[k], attribute) for k in knots])
-        width = n_kernels + self.n_knots
-        self.mean_z = np.zeros((width, n_dims))  # column d is the mean of z_d
-        self.mean_z[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
-        self._prior_cov = (weight_cov, np.array([np.asarray(p.sigma) ** 2 for p in knot_points]))
-        self._cov: np.ndarray | None = None
-        self._factor: np.ndarray | None = None  # low-rank square root of cov, built on first sample
-        if conditioning:
-            self._condition(conditioning)
+                self._q[rows] = basis(elementary.x_knots[[layout[row][1] for row in rows]], order)
+        self._rows: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(_ROWS_CACHED)
 
     @property
     def n_dims(self) -> int:
         return self.elementary.n_dims
 
-    def rows(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map.
+    def at(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """At phases x: c_r (n, D), [psi_r - B_r Q, B_r] (n, N + M) and R_r (n, N + K).
 
-        The last few phase arrays queried are cached (a viewer re-queries the same grid).
+        The last few phase arrays queried are cached, read-only.
         """
         key = (order, x.tobytes())
-        cached = self._rows_cache.get(key)
-        if cached is not None:
-            return cached
-        b, c = self.elementary.design(x, order)
-        phi = self._psi(x, order) - b @ self._q  # (n, N)
-        result = (b @ self._u + c, np.hstack([phi, b[:, : self.n_knots]]))
-        for array in result:
-            array.setflags(write=False)
-        if len(self._rows_cache) >= 4:
-            self._rows_cache.pop(next(iter(self._rows_cache)))
-        self._rows_cache[key] = result
-        return result
+        cached = self._rows.get(key)
+        if cached is None:
+            b, c = self.elementary.design(x, order)
+            n_kernels = self.basis.n_kernels
+            joined = np.empty((x.size, n_kernels + b.shape[1]))
+            np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
+            joined[:, n_kernels:] = b
+            cached = (c, joined, joined[:, : self.width])
+            for array in cached:
+                array.setflags(write=False)
+            self._rows.put(key, cached)
+        return cached
 
-    def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
-        """(n, D) mean of the r-th phase derivative."""
-        offset, rows = self.rows(x, order)
-        return offset + rows @ self.mean_z
+
+class Frame:
+    """The value-independent part of a compiled VMP: design, prior and conditioning phases.
+
+    Args:
+        design: The rows for the knots.
+        knot_sigma: (K, D) standard deviations of the knots (soft elementary via-points).
+        weight_mean: (D N,) prior mean of the weights, dimension-major.
+        weight_cov: (D N, D N) prior covariance of the weights.
+        conditioning_x: (J,) phases of the conditioning via-points.
+        conditioning_sigma: (J, D) their standard deviations.
+    """
+
+    def __init__(
+        self,
+        design: Design,
+        knot_sigma: np.ndarray,
+        weight_mean: np.ndarray,
+        weight_cov: np.ndarray,
+        conditioning_x: np.ndarray,
+        conditioning_sigma: np.ndarray,
+    ) -> None:
+        self.design = design
+        self.basis = design.basis
+        self.n_knots, self.width, self.layout = design.n_knots, design.width, design.layout
+        n_kernels, n_dims = self.basis.n_kernels, design.n_dims
+        self.prior_mean = np.zeros((self.width, n_dims))  # column d is the prior mean of z_d
+        self.prior_mean[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
+        self._weight_cov = weight_cov
+        self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(self.n_knots, n_dims) ** 2
+        self._cov: np.ndarray | None = None
+        self._blocks: np.ndarray | None = None
+        self._factor: np.ndarray | None = None
+        self.conditioning_x = conditioning_x
+        self._observed: gaussian.Observed | None = None
+        self._prediction: tuple[np.ndarray, np.ndarray] | None = None
+        if conditioning_x.size:
+            self._observed = self._observe(conditioning_x, np.asarray(conditioning_sigma, dtype=float))
+
+    @property
+    def n_dims(self) -> int:
+        return self.design.n_dims
+
+    @property
+    def prior_cov(self) -> np.ndarray:
+        """(D (N + K), D (N + K)) prior covariance of vec(z), dimension-major."""
+        n_kernels, n_dims, width = self.basis.n_kernels, self.n_dims, self.width
+        cov = np.zeros((n_dims, width, n_dims, width))
+        cov[:, :n_kernels, :, :n_kernels] = self._weight_cov.reshape(n_dims, n_kernels, n_dims, n_kernels)
+        knots = n_kernels + np.arange(self.n_knots)
+        for d in range(n_dims if self.n_knots else 0):
+            cov[d, knots, d, knots] = self._knot_var[:, d]
+        return cov.reshape(n_dims * width, n_dims * width)
 
     @property
     def cov(self) -> np.ndarray:
-        """(D (N + K), D (N + K)) covariance of vec(z), dimension-major; built on first use."""
+        """Posterior covariance of vec(z) given the conditioning via-points; built on first use."""
         if self._cov is None:
-            self._cov = self._prior_covariance()
+            prior = self.prior_cov
+            self._cov = prior if self._observed is None else self._observed.posterior_cov(prior)
         return self._cov
+
+    @property
+    def blocks(self) -> np.ndarray:
+        """(D, N + K, N + K) blocks of :attr:`cov` on the diagonal: each dimension's own."""
+        if self._blocks is None:
+            n_dims, width = self.n_dims, self.width
+            diagonal = np.arange(n_dims)
+            self._blocks = self.cov.reshape(n_dims, width, n_dims, width)[diagonal, :, diagonal, :]
+        return self._blocks
+
+    @property
+    def factor(self) -> np.ndarray:
+        """Low-rank square root of :attr:`cov`, built on first use."""
+        if self._factor is None:
+            self._factor = gaussian.low_rank_factor(self.cov)
+        return self._factor
+
+    def posterior_mean(self, u: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """(N + K, D) mean of z given the knot inputs ``u`` (M, D) and conditioning targets (J, D).
+
+        Raises:
+            ViaPointError: A hard conditioning via-point lies where the prior has no variance.
+        """
+        if self._observed is None:
+            return self.prior_mean
+        if self._prediction is None:  # the prior's y(x_j) without the inputs' term, and B(x_j)
+            c, joined, rows = self.design.at(self.conditioning_x)
+            self._prediction = (c + rows @ self.prior_mean, joined[:, self.basis.n_kernels :])
+        predicted, inputs = self._prediction
+        residual = (targets - predicted - inputs @ u).T.ravel()
+        shift = self._observed.shift(residual, self._observe_shift)
+        return self.prior_mean + shift.reshape(self.n_dims, self.width).T
+
+    def _observe_shift(self, delta: np.ndarray) -> np.ndarray:
+        """O delta: the change (D J,) at the conditioning via-points of a change (D W,) of z."""
+        rows = self.design.at(self.conditioning_x)[2]
+        return (rows @ delta.reshape(self.n_dims, self.width).T).T.ravel()
+
+    def _observe(self, x: np.ndarray, sigma: np.ndarray) -> gaussian.Observed:
+        """The conditioning solve at phases x, from the block structure of the prior.
+
+        O = I_D (x) R_J observes every dimension through the same rows, and the weights' prior is
+        the only block coupling dimensions, so the cross covariance cov O^T takes one product of
+        the (D N D, N) weight covariance with the (N, J) kernel rows: no (D W)^2 matrix is formed.
+        """
+        n_kernels, n_dims, width = self.basis.n_kernels, self.n_dims, self.width
+        _, _, rows = self.design.at(x)
+        n_points = x.size
+        cross = np.zeros((n_dims, width, n_dims, n_points))  # cov O^T, (d, w) x (e, j)
+        weights = self._weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels) @ rows[:, :n_kernels].T
+        cross[:, :n_kernels] = weights.reshape(n_dims, n_kernels, n_dims, n_points)
+        knot_rows = rows[:, n_kernels:]  # (J, K)
+        for d in range(n_dims if self.n_knots else 0):
+            cross[d, n_kernels:, d] = self._knot_var[:, d, None] * knot_rows.T
+        cross = cross.reshape(n_dims * width, n_dims * n_points)
+        # O cross, rows ordered (d, j): row (d, j) is R_J[j] applied to block d of cross.
+        innovation = np.einsum("jw,dwk->djk", rows, cross.reshape(n_dims, width, -1))
+        noise = (sigma**2).T.ravel()  # (D J,), dimension-major
+        return gaussian.Observed(cross, innovation.reshape(n_dims * n_points, -1), np.diag(noise))
+
+
+class AffineTrajectory:
+    """Trajectory distribution y = a(x) + R(x) z, z ~ N(mean, cov), for given via-point values.
+
+    Args:
+        frame: The shared value-independent part.
+        knot_points: The via-points defining the knots, in the elementary's knot order.
+        conditioning: The via-points observed through the shape modulation, at the frame's
+            conditioning phases.
+    """
+
+    def __init__(self, frame: Frame, knot_points: Sequence[ViaPoint], conditioning: Sequence[ViaPoint] = ()):
+        self.frame = frame
+        self.u = np.array([getattr(knot_points[k], attribute) for attribute, k in frame.layout]).reshape(
+            len(frame.layout), frame.n_dims
+        )
+        targets = np.array([p.y for p in conditioning]) if conditioning else None
+        self.mean_z = frame.posterior_mean(self.u, targets) if targets is not None else frame.prior_mean
+        # y = c + [psi - B Q, B] [w; u + e]: the knots' noise enters like their inputs.
+        n_kernels = frame.basis.n_kernels
+        self._joined_mean = np.concatenate([self.mean_z[:n_kernels], self.u])
+        self._joined_mean[n_kernels : n_kernels + frame.n_knots] += self.mean_z[n_kernels:]
+
+    @property
+    def n_dims(self) -> int:
+        return self.frame.n_dims
+
+    @property
+    def cov(self) -> np.ndarray:
+        """(D (N + K), D (N + K)) covariance of vec(z), dimension-major."""
+        return self.frame.cov
+
+    def rows(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """Offsets a_r(x) (n, D) and shared rows R_r(x) (n, N + K) of the affine map."""
+        c, joined, rows = self.frame.design.at(x, order)
+        return c + joined[:, self.frame.basis.n_kernels :] @ self.u, rows
+
+    def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, D) mean of the r-th phase derivative."""
+        c, joined, _ = self.frame.design.at(x, order)
+        out = joined @ self._joined_mean
+        out += c
+        return out
 
     def variance(self, x: np.ndarray, order: int = 0) -> np.ndarray:
         """(n, D) marginal variance of the r-th phase derivative (without observation noise)."""
-        _, rows = self.rows(x, order)
-        width = rows.shape[1]
-        out = np.empty((x.size, self.n_dims))
-        for d in range(self.n_dims):
-            block = self.cov[d * width : (d + 1) * width, d * width : (d + 1) * width]
-            out[:, d] = np.einsum("nk,kl,nl->n", rows, block, rows)
-        return np.clip(out, 0.0, None)
+        _, _, rows = self.frame.design.at(x, order)
+        out = np.sum((rows @ self.frame.blocks) * rows, axis=2).T  # (D, n, W) * (n, W) summed over W
+        return np.maximum(out, 0.0)
 
     def sample(self, x: np.ndarray, n: int, rng: np.random.Generator, order: int = 0) -> np.ndarray:
         """(n, len(x), D) trajectories of the r-th phase derivative drawn from the distribution."""
         offset, rows = self.rows(x, order)
         width = rows.shape[1]
-        if self._factor is None:
-            self._factor = gaussian.low_rank_factor(self.cov)
-        draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng, self._factor)
+        draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng, self.frame.factor)
         draws = draws.reshape(n, self.n_dims, width)
         # One product (n_x, width) @ (width, n * D) with the offset added in place, returned as
         # an (n, n_x, D) view: the large result is never copied.
@@ -131,30 +266,3 @@ class AffineTrajectory:
         flat = flat.reshape(x.size, n, self.n_dims)
         flat += offset[:, None, :]
         return flat.transpose(1, 0, 2)
-
-    def _prior_covariance(self) -> np.ndarray:
-        weight_cov, knot_var = self._prior_cov
-        n_kernels, n_dims = self.basis.n_kernels, self.n_dims
-        width = n_kernels + self.n_knots
-        cov = np.zeros((n_dims, width, n_dims, width))
-        cov[:, :n_kernels, :, :n_kernels] = weight_cov.reshape(n_dims, n_kernels, n_dims, n_kernels)
-        knots = n_kernels + np.arange(self.n_knots)
-        for d in range(n_dims if self.n_knots else 0):
-            cov[d, knots, d, knots] = knot_var[:, d]
-        return cov.reshape(n_dims * width, n_dims * width)
-
-    def _condition(self, points: Sequence[ViaPoint]) -> None:
-        """Condition z on y(x_j) = y_j + noise for every conditioning via-point (eq. 3.19)."""
-        x = np.array([p.x for p in points])
-        offset, rows = self.rows(x)  # (J, D), (J, width)
-        n_points, width = rows.shape
-        n_dims = self.n_dims
-        observation = np.zeros((n_points * n_dims, n_dims * width))
-        for d in range(n_dims):
-            observation[d * n_points : (d + 1) * n_points, d * width : (d + 1) * width] = rows
-        targets = np.stack([p.y for p in points])  # (J, D)
-        value = (targets - offset).T.ravel()
-        noise = np.diag((np.stack([np.asarray(p.sigma) for p in points]) ** 2).T.ravel())
-        mean, cov = gaussian.condition(self.mean_z.T.ravel(), self.cov, observation, value, noise)
-        self.mean_z = mean.reshape(n_dims, width).T
-        self._cov = cov

@@ -7,6 +7,8 @@ standard Gaussian conditioning of thesis eq. 2.32 / 3.19.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
@@ -15,6 +17,112 @@ from vmp.exceptions import ViaPointError
 
 # Relative size below which an innovation direction counts as having no variance.
 _RANK_TOLERANCE = 1e-12
+# Reciprocal condition number above which the innovation is factorised by Cholesky; below it,
+# the eigendecomposition finds the directions without variance (with _RANK_TOLERANCE).
+_CHOLESKY_RCOND = 1e-9
+# Above this reciprocal condition number one solve leaves a relative round-off below 1e-11.
+_UNREFINED_RCOND = 1e-4
+
+
+class Observed:
+    """Conditioning of z ~ N(mean, cov) on ``O z + eps = value`` for one fixed O and noise.
+
+    The gain and the posterior covariance do not depend on the observed value, so a frame
+    whose via-points move but keep their phases reuses one factorisation of the innovation
+    for every new value (:meth:`shift`).
+
+    Args:
+        cross: (n, m) cross covariance cov @ O.T.
+        innovation: (m, m) O @ cov @ O.T, without the noise.
+        noise: (m, m) covariance R of eps (zeros for hard constraints).
+    """
+
+    def __init__(self, cross: np.ndarray, innovation: np.ndarray, noise: np.ndarray) -> None:
+        self.cross = cross
+        self.noise = noise
+        total = innovation + noise
+        self.innovation = 0.5 * (total + total.T)
+        self._cholesky: np.ndarray | None = None
+        self._inverse: np.ndarray | None = None  # pseudo-inverse, when the innovation is near singular
+        self._null: np.ndarray | None = None  # (m, m - rank) directions without variance
+        self._gain: np.ndarray | None = None
+        self._refinements = 2
+        if self.innovation.size:
+            factor, info = scipy.linalg.lapack.dpotrf(self.innovation, lower=1, clean=1)
+            if info == 0:
+                norm = np.abs(self.innovation).sum(axis=0).max()
+                rcond, info = scipy.linalg.lapack.dpocon(factor, norm, uplo="L")
+                if info == 0 and rcond > _CHOLESKY_RCOND:
+                    self._cholesky = factor
+                    self._refinements = 0 if rcond > _UNREFINED_RCOND else 2
+        if self._cholesky is None:
+            self._pseudo_inverse()
+
+    def _pseudo_inverse(self) -> None:
+        scale = max(float(np.max(np.abs(np.diag(self.innovation)), initial=0.0)), 1e-300)
+        eigval, eigvec = np.linalg.eigh(self.innovation)
+        keep = eigval > _RANK_TOLERANCE * scale
+        self._null = eigvec[:, ~keep]
+        self._inverse = (eigvec[:, keep] / eigval[keep]) @ eigvec[:, keep].T
+
+    def solve(self, residual: np.ndarray) -> np.ndarray:
+        """S^+ residual for the innovation S, (m,) or (m, k)."""
+        if self._cholesky is not None:
+            return scipy.linalg.lapack.dpotrs(self._cholesky, residual, lower=1)[0]
+        assert self._inverse is not None
+        return self._inverse @ residual
+
+    @property
+    def gain(self) -> np.ndarray:
+        """(n, m) Kalman gain cov O^T S^+."""
+        if self._gain is None:
+            self._gain = self.solve(np.ascontiguousarray(self.cross.T)).T
+        return self._gain
+
+    def shift(self, residual: np.ndarray, observe: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """(n,) change of the mean for the residual ``value - O mean`` (m,).
+
+        Args:
+            residual: The observed value minus the prior's prediction of it.
+            observe: The map d -> O d, (n,) -> (m,).
+
+        Raises:
+            ViaPointError: A hard observation falls in a direction where the prior has no
+                variance, so that no parameter vector can meet it.
+        """
+        if self._null is not None and self._null.size:
+            lost = self._null.T @ residual
+            scale = 1.0 + float(np.max(np.abs(residual), initial=0.0))
+            if np.max(np.abs(lost)) > 1e-9 * scale:
+                raise ViaPointError(
+                    "cannot condition on this via-point: the learned distribution has no variance "
+                    f"there (residual {np.max(np.abs(lost)):.3g}); insert it through the elementary "
+                    "trajectory (mode='elementary') or learn from more than one demonstration"
+                )
+        if not self._refinements:
+            return self.gain @ residual
+        weights = self.solve(residual)
+        delta = self.cross @ weights
+        # Iterative refinement: when the innovation is ill-conditioned (strongly correlated
+        # dimensions, little variance left), one pass leaves a round-off residual of order
+        # cond(innovation) * eps; each further pass multiplies it by that factor again. The
+        # exact solution observes value - R S^+ residual. Well-conditioned ones need no pass.
+        expected = residual - self.noise @ weights
+        for _ in range(self._refinements):
+            delta += self.cross @ self.solve(expected - observe(delta))
+        return delta
+
+    def posterior_cov(self, cov: np.ndarray) -> np.ndarray:
+        """(n, n) posterior covariance of the prior ``cov`` this observation was built from.
+
+        Joseph form, expanded: (I - K O) cov (I - K O)^T + K R K^T. Unlike cov - K O cov, it
+        stays positive semi-definite, and its round-off at the observations is of second order
+        in the error of K, which matters when the innovation is ill-conditioned.
+        """
+        gain = self.gain
+        spread = gain @ self.cross.T  # (n, n)
+        post = cov - spread - spread.T + gain @ self.innovation @ gain.T
+        return 0.5 * (post + post.T)
 
 
 def condition(
@@ -41,35 +149,9 @@ def condition(
             has no variance, so that no parameter vector can meet it.
     """
     cross = cov @ observation.T  # (n, m)
-    innovation = observation @ cross + noise  # (m, m)
-    innovation = 0.5 * (innovation + innovation.T)
-    residual = value - observation @ mean
-    scale = max(float(np.max(np.abs(np.diag(innovation)), initial=0.0)), 1e-300)
-    eigval, eigvec = np.linalg.eigh(innovation)
-    keep = eigval > _RANK_TOLERANCE * scale
-    # Components of the residual that no variance can explain make the request infeasible.
-    lost = eigvec[:, ~keep].T @ residual
-    if lost.size and np.max(np.abs(lost)) > 1e-9 * (1.0 + np.max(np.abs(value), initial=0.0)):
-        raise ViaPointError(
-            "cannot condition on this via-point: the learned distribution has no variance "
-            f"there (residual {np.max(np.abs(lost)):.3g}); insert it through the elementary "
-            "trajectory (mode='elementary') or learn from more than one demonstration"
-        )
-    inv = (eigvec[:, keep] / eigval[keep]) @ eigvec[:, keep].T  # pseudo-inverse (m, m)
-    gain = cross @ inv  # (n, m)
-    post_mean = mean + gain @ residual
-    # Iterative refinement: when the innovation is ill-conditioned (strongly correlated
-    # dimensions, little variance left), one pass leaves a round-off residual of order
-    # cond(innovation) * eps; each further pass multiplies it by that factor again.
-    for _ in range(2):
-        post_mean = post_mean + gain @ (value - observation @ post_mean - noise @ (inv @ residual))
-    # Joseph form, expanded: (I - K O) cov (I - K O)^T + K R K^T. Unlike cov - K O cov, it stays
-    # positive semi-definite, and its round-off at the observations is of second order in the
-    # error of K, which matters when the innovation is ill-conditioned.
-    spread = gain @ cross.T  # (n, n)
-    post_cov = cov - spread - spread.T + gain @ innovation @ gain.T
-    post_cov = 0.5 * (post_cov + post_cov.T)
-    return post_mean, post_cov
+    observed = Observed(cross, observation @ cross, noise)
+    shift = observed.shift(value - observation @ mean, lambda delta: observation @ delta)
+    return mean + shift, observed.posterior_cov(cov)
 
 
 def sqrt_psd(cov: np.ndarray) -> np.ndarray:

@@ -65,6 +65,6 @@ class DiscretePrimitive:
             name = "start" if x == 1.0 else "goal"
             raise NotFittedError(f"the {self.label} has no {name}: call fit() or set_{name}() first")
         cached = self._demo_ends.get(x)
-        if cached is None or not np.array_equal(cached.y, demo):
+        if cached is None or cached.y.tobytes() != np.asarray(demo, dtype=float).tobytes():
             cached = self._demo_ends[x] = ViaPoint(x, demo)
         return cached

@@ -9,12 +9,13 @@ online re-planning uses to continue from the robot's current state without a jum
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
-from vmp._validate import finite_array, phases
+from vmp._validate import finite_array, phase
 from vmp.exceptions import ConfigError, ShapeError
 
 InsertionMode = Literal["auto", "elementary", "conditioning"]
@@ -41,21 +42,31 @@ class ViaPoint:
     phase_acceleration: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "x", float(phases("via-point phase x", self.x)[0]))
-        y = np.atleast_1d(finite_array("via-point y", self.y))
+        object.__setattr__(self, "x", phase("via-point phase x", self.x))
+        y = finite_array("via-point y", self.y)
         if y.ndim != 1:
-            raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
-        sigma = finite_array("via-point sigma", self.sigma)
-        if sigma.ndim == 0:
-            sigma = np.full(y.shape, float(sigma))
+            y = np.atleast_1d(y)
+            if y.ndim != 1:
+                raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
+        elif y is self.y and y.flags.writeable:
+            y = y.copy()  # frozen below: never the caller's array
+        if isinstance(self.sigma, (float, int)) and math.isfinite(self.sigma):
+            sigma = np.full(y.shape, float(self.sigma))
+        else:
+            sigma = finite_array("via-point sigma", self.sigma)
+            if sigma.ndim == 0:
+                sigma = np.full(y.shape, float(sigma))
+            elif sigma is self.sigma and sigma.flags.writeable:
+                sigma = sigma.copy()
         if sigma.shape != y.shape:
             raise ShapeError(f"via-point sigma must be a scalar or of shape {y.shape}, got {sigma.shape}")
-        if np.any(sigma < 0):
+        if (sigma < 0).any():
             raise ConfigError(f"via-point sigma must be >= 0, got {sigma.tolist()}")
         for name in ("phase_velocity", "phase_acceleration"):
             value = getattr(self, name)
             if value is not None:
                 array = finite_array(f"via-point {name}", value, ndim=1)
+                array = array.copy() if array is value and array.flags.writeable else array
                 if array.shape != y.shape:
                     raise ShapeError(f"via-point {name} must have shape {y.shape}, got {array.shape}")
                 array.setflags(write=False)

@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from vmp._cache import LRU
 from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
-from vmp.affine import AffineTrajectory
+from vmp.affine import AffineTrajectory, Design, Frame
 from vmp.config import VMPConfig
 from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
 from vmp.elementary import (
@@ -36,6 +37,8 @@ from vmp.phase import LinearPhase
 from vmp.primitive import DiscretePrimitive
 from vmp.serialization import read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
+
+_CACHED = 8  # kernel matrices, designs and frames kept (see VMP._frame)
 
 
 class VMP(DiscretePrimitive):
@@ -74,9 +77,13 @@ class VMP(DiscretePrimitive):
         self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
         self._state_x: float | None = None
         self._model: AffineTrajectory | None = None
-        self._base: tuple[tuple[Any, ...], AffineTrajectory] | None = None  # (key, model)
+        self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
+        self._base_key: tuple[Any, ...] = ()
+        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
         self._weights_version = 0
-        self._psi_cache: dict[tuple[int, bytes], np.ndarray] = {}
+        self._psi_cache: LRU[np.ndarray] = LRU(_CACHED)
+        self._frames: LRU[Frame] = LRU(_CACHED)
+        self._designs: LRU[Design] = LRU(_CACHED)
 
     # ------------------------------------------------------------------ properties
     @property
@@ -434,6 +441,8 @@ class VMP(DiscretePrimitive):
         """Call after the weight distribution changed: drops every cached model."""
         self._weights_version += 1
         self._model = None
+        self._frames.clear()
+        self._bands.clear()
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
         kind = self.config.elementary
@@ -469,41 +478,102 @@ class VMP(DiscretePrimitive):
             return []
         base = self._base_model()
         x = np.array([p.x for p in points])
-        means = base.mean(x)
-        variances = base.variance(x) + self.config.sigma_f**2
+        key = (self._base_key, x.tobytes())
+        band = self._bands.get(key)
+        if band is None:  # a drag asks again at the same phases
+            band = self._bands.put(key, (base.mean(x), base.variance(x) + self.config.sigma_f**2))
+        means, variances = band
+        if self.config.auto_rule == "band":
+            values = np.array([p.y for p in points])
+            inside_band = (np.abs(values - means) <= self.config.n_sigma * np.sqrt(variances)).all(axis=1)
+            return ["conditioning" if inside else "elementary" for inside in inside_band.tolist()]
         modes = []
         for point, mean, variance in zip(points, means, variances, strict=True):
-            if self.config.auto_rule == "band":
-                inside = bool(np.all(np.abs(point.y - mean) <= self.config.n_sigma * np.sqrt(variance)))
+            total = variance + np.asarray(point.sigma) ** 2
+            if np.any(total == 0):
+                inside = bool(np.all(point.y == mean))
             else:
-                total = variance + np.asarray(point.sigma) ** 2
-                if np.any(total == 0):
-                    inside = bool(np.all(point.y == mean))
-                else:
-                    log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
-                    inside = bool(log_density > np.log(self.config.density_threshold))
+                log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
+                inside = bool(log_density > np.log(self.config.density_threshold))
             modes.append("conditioning" if inside else "elementary")
         return modes
 
-    def _knots(self, points: list[ViaPoint]) -> Elementary:
-        """The elementary trajectory through ``points`` (sorted from x = 1 to x = 0)."""
+    def _elementary(self, knots: list[Knot]) -> Elementary:
+        """The elementary trajectory through ``knots`` (sorted from x = 1 to x = 0)."""
         kind = self.config.elementary
         if kind == "zero":
             return ZeroElementary([], self.n_dims)
         if kind == "linear":
-            return LinearElementary(
-                [Knot(p.x, p.phase_velocity is not None, p.phase_acceleration is not None) for p in points],
-                self.n_dims,
-            )
+            return LinearElementary(knots, self.n_dims)
         if kind == "optimized":
             return OptimizedElementary(
-                [Knot(p.x, velocity=p.phase_velocity is not None) for p in points],
+                knots,
                 self.n_dims,
                 demonstrated=self._demonstrated_elementary,
                 order=self.config.optimize_order,
                 n_grid=self.config.optimize_grid,
             )
-        return MinJerkElementary(self._minjerk_knots(points), self.n_dims)
+        return MinJerkElementary(knots, self.n_dims)
+
+    def _knots(self, points: list[ViaPoint]) -> list[Knot]:
+        """The elementary's knots at ``points`` (sorted from x = 1 to x = 0)."""
+        kind = self.config.elementary
+        if kind == "zero":
+            return []
+        if kind == "minjerk":
+            return self._minjerk_knots(points)
+        return [
+            Knot(p.x, p.phase_velocity is not None, kind == "linear" and p.phase_acceleration is not None)
+            for p in points
+        ]
+
+    def _frame(self, points: list[ViaPoint], conditioning: list[ViaPoint]) -> Frame:
+        """The shared value-independent part for these knot points and conditioning via-points.
+
+        Cached by everything it depends on but the via-points' values: a drag that moves a
+        via-point (keeping its phase and mode) reuses the frame, its rows and its gain. The
+        knots' reference derivatives follow the start and goal values where intermediate
+        minjerk knots take them from the start-goal trajectory, and "optimized" follows H_D.
+        """
+        kind = self.config.elementary
+        key: tuple[Any, ...] = (
+            self._weights_version,
+            tuple(
+                (p.x, p.phase_velocity is None, p.phase_acceleration is None, np.asarray(p.sigma).tobytes())
+                for p in points
+            ),
+            tuple((p.x, np.asarray(p.sigma).tobytes()) for p in conditioning),
+        )
+        if kind == "optimized" or (kind == "minjerk" and len(points) > 2):
+            key += tuple(p.y.tobytes() for p in self._end_points())
+        frame = self._frames.get(key)
+        if frame is None:
+            knots = self._knots(points)
+            design_key: tuple[Any, ...] = tuple(
+                (
+                    k.x,
+                    k.velocity,
+                    k.acceleration,
+                    None if k.reference_velocity is None else k.reference_velocity.tobytes(),
+                    None if k.reference_acceleration is None else k.reference_acceleration.tobytes(),
+                )
+                for k in knots
+            )
+            if kind == "optimized":  # its constant part follows H_D
+                design_key += (self._demonstrated_elementary(np.array([1.0, 0.0])).tobytes(),)
+            design = self._designs.get(design_key)
+            if design is None:
+                design = self._designs.put(design_key, Design(self.basis, self._elementary(knots), self._psi))
+            frame = Frame(
+                design,
+                np.array([p.sigma for p in points]),
+                self.weight_mean,
+                self.weight_cov,
+                np.array([p.x for p in conditioning]),
+                np.array([p.sigma for p in conditioning]),
+            )
+            self._frames.put(key, frame)
+        return frame
 
     def _minjerk_knots(self, points: list[ViaPoint]) -> list[Knot]:
         """Knots whose unfixed derivatives follow the trajectory before their via-point was added.
@@ -555,21 +625,16 @@ class VMP(DiscretePrimitive):
         """
         ends = self._end_points()
         key = (self._weights_version, *((p.y.tobytes(), np.asarray(p.sigma).tobytes()) for p in ends))
-        if self._base is None or self._base[0] != key:
-            model = AffineTrajectory(
-                self.basis, self._knots(ends), ends, self.weight_mean, self.weight_cov, psi=self._psi
-            )
-            self._base = (key, model)
-        return self._base[1]
+        if self._base is None or self._base_key != key:
+            self._base, self._base_key = AffineTrajectory(self._frame(ends, []), ends), key
+        return self._base
 
     def _psi(self, x: np.ndarray, order: int) -> np.ndarray:
         """Kernel matrix at phases x (n, N), cached for the last few phase arrays queried."""
         key = (order, x.tobytes())
         values = self._psi_cache.get(key)
         if values is None:
-            if len(self._psi_cache) >= 8:
-                self._psi_cache.pop(next(iter(self._psi_cache)))
-            values = self._psi_cache[key] = self.basis(x, order)
+            values = self._psi_cache.put(key, self.basis(x, order))
             values.setflags(write=False)
         return values
 
@@ -583,13 +648,5 @@ class VMP(DiscretePrimitive):
                 else:
                     conditioning.append(point)
             ordered = [knots[x] for x in sorted(knots, reverse=True)]
-            self._model = AffineTrajectory(
-                self.basis,
-                self._knots(ordered),
-                ordered,
-                self.weight_mean,
-                self.weight_cov,
-                conditioning,
-                psi=self._psi,
-            )
+            self._model = AffineTrajectory(self._frame(ordered, conditioning), ordered, conditioning)
         return self._model
