@@ -84,7 +84,7 @@ def phases(name: str, value: npt.ArrayLike, low: float = 0.0, high: float = 1.0)
     return np.clip(array, low, high) if smallest < low or largest > high else array.copy()
 
 
-def phase(name: str, value: object, low: float = 0.0, high: float = 1.0) -> float:
+def phase(name: str, value: npt.ArrayLike, low: float = 0.0, high: float = 1.0) -> float:
     """One phase as a float inside ``[low, high]`` (within 1e-12 of a bound: clipped to it).
 
     Raises:

@@ -192,15 +192,14 @@ class Frame:
         n_kernels, n_dims, width = self.basis.n_kernels, self.n_dims, self.width
         _, _, rows = self.design.at(x)
         n_points = x.size
-        cross = np.zeros((n_dims, width, n_dims, n_points))  # cov O^T, (d, w) x (e, j)
+        blocks = np.zeros((n_dims, width, n_dims, n_points))  # cov O^T, (d, w) x (e, j)
         weights = self._weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels) @ rows[:, :n_kernels].T
-        cross[:, :n_kernels] = weights.reshape(n_dims, n_kernels, n_dims, n_points)
-        knot_rows = rows[:, n_kernels:]  # (J, K)
-        for d in range(n_dims if self.n_knots else 0):
-            cross[d, n_kernels:, d] = self._knot_var[:, d, None] * knot_rows.T
-        cross = cross.reshape(n_dims * width, n_dims * n_points)
+        blocks[:, :n_kernels] = weights.reshape(n_dims, n_kernels, n_dims, n_points)
+        diagonal = np.arange(n_dims)  # the knots' noise is independent per dimension
+        blocks[diagonal, n_kernels:, diagonal] = self._knot_var.T[:, :, None] * rows[:, n_kernels:].T
+        cross = blocks.reshape(n_dims * width, n_dims * n_points)
         # O cross, rows ordered (d, j): row (d, j) is R_J[j] applied to block d of cross.
-        innovation = np.einsum("jw,dwk->djk", rows, cross.reshape(n_dims, width, -1))
+        innovation = rows @ cross.reshape(n_dims, width, -1)  # (D, J, D J)
         noise = (sigma**2).T.ravel()  # (D J,), dimension-major
         return gaussian.Observed(cross, innovation.reshape(n_dims * n_points, -1), np.diag(noise))
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -79,12 +80,14 @@ class SquaredExponentialBasis(Basis):
         if self.width is not None:
             positive("width", self.width)
 
-    @property
+    @cached_property
     def centres(self) -> np.ndarray:
-        """(n_kernels,) kernel centres."""
-        return np.linspace(self.centre_low, self.centre_high, self.n_kernels)
+        """(n_kernels,) kernel centres (read-only)."""
+        centres = np.linspace(self.centre_low, self.centre_high, self.n_kernels)
+        centres.setflags(write=False)
+        return centres
 
-    @property
+    @cached_property
     def sigma(self) -> float:
         """Kernel standard deviation actually used."""
         if self.width is not None:
@@ -152,10 +155,12 @@ class CosineExponentialBasis(Basis):
         if self.concentration is not None:
             positive("concentration", self.concentration)
 
-    @property
+    @cached_property
     def centres(self) -> np.ndarray:
-        """(n_kernels,) kernel centres in radians."""
-        return np.linspace(0.0, 2.0 * np.pi, self.n_kernels, endpoint=False)
+        """(n_kernels,) kernel centres in radians (read-only)."""
+        centres = np.linspace(0.0, 2.0 * np.pi, self.n_kernels, endpoint=False)
+        centres.setflags(write=False)
+        return centres
 
     @property
     def h(self) -> float:

@@ -195,35 +195,38 @@ class MinJerkElementary(_Segmented):
         lengths = -np.diff(self.x_knots)  # (K - 1,) segment lengths L
         # Per segment: the six Hermite data (p0, p0', p0'', p1, p1', p1'') in the local parameter
         # as map (6, n_inputs) @ u + constant (6, n_dims); dp/ds = -L h'(x), d2p/ds2 = L^2 h''(x).
-        self._maps = np.zeros((lengths.size, 6, self.n_inputs))
-        self._constants = np.zeros((lengths.size, 6, n_dims))
+        maps = np.zeros((lengths.size, 6, self.n_inputs))
+        constants = np.zeros((lengths.size, 6, n_dims))
         for segment, length in enumerate(lengths):
             for end, offset in ((0, 0), (1, 3)):
                 k = segment + end
                 knot = self.knots[k]
-                self._maps[segment, offset, rows[("value", k)]] = 1.0
+                maps[segment, offset, rows[("value", k)]] = 1.0
                 for derivative, name, scale in ((1, "velocity", -length), (2, "acceleration", length**2)):
                     if getattr(knot, name):
-                        self._maps[segment, offset + derivative, rows[(name, k)]] = scale
+                        maps[segment, offset + derivative, rows[(name, k)]] = scale
                     else:
-                        self._constants[segment, offset + derivative] = scale * getattr(
+                        constants[segment, offset + derivative] = scale * getattr(
                             knot, f"reference_{name}"
                         )
+        self._joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c]
+        self._split = maps.shape[2]
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         k, s, length = self._segments(x)
         basis = _quintic_hermite(s, order) * (-1.0 / length[:, None]) ** order  # d/dx = -1/L d/ds
-        b = np.empty((x.size, self.n_inputs))
-        c = np.empty((x.size, self.n_dims))
-        if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
-            edges = np.searchsorted(k, np.arange(self._maps.shape[0] + 1))
-            groups: list[slice | np.ndarray] = [slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)]
+        if self._joined.shape[0] == 1:  # start and goal only: one segment
+            out = basis @ self._joined[0]
         else:
-            groups = [np.flatnonzero(k == j) for j in range(self._maps.shape[0])]
-        for segment, rows in enumerate(groups):
-            b[rows] = basis[rows] @ self._maps[segment]
-            c[rows] = basis[rows] @ self._constants[segment]
-        return b, c
+            out = np.empty((x.size, self._joined.shape[2]))
+            if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
+                edges = np.searchsorted(k, np.arange(self._joined.shape[0] + 1))
+                groups: list[slice | np.ndarray] = [slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)]
+            else:
+                groups = [np.flatnonzero(k == j) for j in range(self._joined.shape[0])]
+            for segment, rows in enumerate(groups):
+                out[rows] = basis[rows] @ self._joined[segment]
+        return out[:, : self._split], out[:, self._split :]
 
 
 class OptimizedElementary(_Segmented):

@@ -40,13 +40,13 @@ class Observed:
     def __init__(self, cross: np.ndarray, innovation: np.ndarray, noise: np.ndarray) -> None:
         self.cross = cross
         self.noise = noise
-        total = innovation + noise
-        self.innovation = 0.5 * (total + total.T)
+        self.innovation = innovation + noise  # LAPACK reads its lower triangle only
         self._cholesky: np.ndarray | None = None
         self._inverse: np.ndarray | None = None  # pseudo-inverse, when the innovation is near singular
         self._null: np.ndarray | None = None  # (m, m - rank) directions without variance
         self._gain: np.ndarray | None = None
         self._refinements = 2
+        self._shifted = False
         if self.innovation.size:
             factor, info = scipy.linalg.lapack.dpotrf(self.innovation, lower=1, clean=1)
             if info == 0:
@@ -99,7 +99,10 @@ class Observed:
                     f"there (residual {np.max(np.abs(lost)):.3g}); insert it through the elementary "
                     "trajectory (mode='elementary') or learn from more than one demonstration"
                 )
-        if not self._refinements:
+        if not self._refinements:  # the gain once a second value comes (a drag), else one solve
+            if self._gain is None and not self._shifted:
+                self._shifted = True
+                return self.cross @ self.solve(residual)
             return self.gain @ residual
         weights = self.solve(residual)
         delta = self.cross @ weights

@@ -50,7 +50,7 @@ class ViaPoint:
                 raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
         elif y is self.y and y.flags.writeable:
             y = y.copy()  # frozen below: never the caller's array
-        if isinstance(self.sigma, (float, int)) and math.isfinite(self.sigma):
+        if isinstance(self.sigma, (float, int)) and math.isfinite(self.sigma) and self.sigma >= 0:
             sigma = np.full(y.shape, float(self.sigma))
         else:
             sigma = finite_array("via-point sigma", self.sigma)
@@ -58,10 +58,10 @@ class ViaPoint:
                 sigma = np.full(y.shape, float(sigma))
             elif sigma is self.sigma and sigma.flags.writeable:
                 sigma = sigma.copy()
-        if sigma.shape != y.shape:
-            raise ShapeError(f"via-point sigma must be a scalar or of shape {y.shape}, got {sigma.shape}")
-        if (sigma < 0).any():
-            raise ConfigError(f"via-point sigma must be >= 0, got {sigma.tolist()}")
+            if sigma.shape != y.shape:
+                raise ShapeError(f"via-point sigma must be a scalar or of shape {y.shape}, got {sigma.shape}")
+            if (sigma < 0).any():
+                raise ConfigError(f"via-point sigma must be >= 0, got {sigma.tolist()}")
         for name in ("phase_velocity", "phase_acceleration"):
             value = getattr(self, name)
             if value is not None:

@@ -8,6 +8,7 @@ targets; nothing is asserted.
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import time
 from collections.abc import Callable
@@ -28,6 +29,7 @@ from vmp.elementary import minimum_jerk
 N_DIMS = 7
 N_KERNELS = 20
 VIA_PHASES = (0.75, 0.5, 0.25)  # x = 1 - t / T
+DRAG_STEPS = 200  # the studio's drag preview draws fewer steps than a generated trajectory
 
 
 @dataclass(frozen=True)
@@ -45,24 +47,32 @@ QUICK = Sizes(n_demos=30, n_steps=100, n_samples=20)  # 30 demos: enough rank to
 
 @dataclass(frozen=True)
 class Row:
-    """One table row: our timer against a peer's (speed-up) or the floor's (slow-down).
+    """One table row: our timer against a peer's (speed-up), the floor's (slow-down) or a limit.
 
     Attributes:
         case: Label of the row.
         ours: Key of our timer.
-        other: Key of the peer's or the floor's timer.
+        other: Key of the peer's or the floor's timer; None for a row with a time limit.
         target: Minimum speed-up peer / ours, or with ``floor`` maximum slow-down ours / floor.
         floor: Whether ``other`` is the numpy floor.
+        limit_ms: Maximum median time of ours in ms (a row without ``other``).
     """
 
     case: str
     ours: str
-    other: str
+    other: str | None = None
     target: float | None = None
     floor: bool = False
+    limit_ms: float | None = None
 
     def cells(self, medians: dict[str, float]) -> tuple[str, ...]:
         """The table cells: case, ours, peer or floor, ratio, target, met."""
+        if self.other is None:
+            if self.limit_ms is None:
+                raise ValueError(f"row {self.case!r} has neither a peer nor a time limit")
+            ours = medians[self.ours]
+            met = "yes" if ours <= self.limit_ms else "no"
+            return (self.case, _number(ours), "-", "-", f"<= {self.limit_ms:g} ms", met)
         ours, other = medians[self.ours], medians[self.other]
         ratio = ours / other if self.floor else other / ours
         timings = (self.case, _number(ours), _number(other), f"{_number(ratio)}x")
@@ -96,25 +106,62 @@ def make_demos(sizes: Sizes, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray
     return demos
 
 
+def _via_point_sets(vmp: VMP, count: int = 64) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``count`` sets of 3 (phases, values) near VIA_PHASES, each inside the 2-sigma band.
+
+    Timers cycle through them, so every call solves at phases not solved just before: the
+    engine's caches of the previous solve do not apply (only a drag, which keeps its phase,
+    reuses them).
+    """
+    rng = np.random.default_rng(2)
+    sets = []
+    for _ in range(count):
+        xs = np.array(VIA_PHASES) + rng.uniform(-0.02, 0.02, len(VIA_PHASES))
+        sets.append((xs, vmp.mean(xs) + 0.5 * vmp.std(xs)))  # inside the band: "auto" conditions
+    return sets
+
+
 def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
     """Fitted models and the timed callables, keyed by name."""
     demos = make_demos(sizes)
     x = np.linspace(1.0, 0.0, sizes.n_steps)
+    x_drag = np.linspace(1.0, 0.0, DRAG_STEPS)
     t_unit = 1.0 - x  # the ProMP's normalised time; copied per call, its basis divides in place
+    t_drag = 1.0 - x_drag
     rng = np.random.default_rng(1)
 
     vmp = VMP(N_DIMS, N_KERNELS).fit(demos)
     query = VMP(N_DIMS, N_KERNELS).fit(demos)
-    xs = np.array(VIA_PHASES)
-    values = vmp.mean(xs) + 0.5 * vmp.std(xs)  # inside the 2-sigma band: "auto" conditions
+    sets = _via_point_sets(vmp)
+    turn = itertools.count()
 
-    def add_via_points(mode: str) -> VMP:
+    def next_set() -> tuple[np.ndarray, np.ndarray]:
+        return sets[next(turn) % len(sets)]
+
+    def add_via_points(mode: str, one_by_one: bool = False) -> VMP:
+        xs, values = next_set()
+        points = [ViaPoint(phase, y) for phase, y in zip(xs, values, strict=True)]
         vmp.clear_via_points()
-        vmp.add_via_points([ViaPoint(phase, y) for phase, y in zip(VIA_PHASES, values, strict=True)], mode)
+        if one_by_one:
+            for point in points:
+                vmp.add_via_point(point, mode)
+        else:
+            vmp.add_via_points(points, mode)
         return vmp
 
     if {mode for _, mode in add_via_points("auto").via_points} != {"conditioning"}:
         raise RuntimeError(f"'auto' did not condition the via-points: {vmp.via_points}")
+
+    dragged = VMP(N_DIMS, N_KERNELS).fit(demos)
+    drag_x, drag_values = sets[0]
+    dragged.add_via_points([ViaPoint(phase, y) for phase, y in zip(drag_x, drag_values, strict=True)])
+    drag_offsets = 0.01 * np.sin(np.arange(50))[:, None] * np.ones(N_DIMS)  # a 1 cm wobble
+
+    def drag() -> np.ndarray:
+        """One drag event: the middle via-point moves, re-solve, the preview's mean."""
+        offset = drag_offsets[next(turn) % len(drag_offsets)]
+        dragged.add_via_point(ViaPoint(drag_x[1], drag_values[1] + offset))
+        return dragged.mean(x_drag)
 
     promp = ProMP(N_DIMS, N_KERNELS)
 
@@ -122,9 +169,9 @@ def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
         weights = np.array([promp.weights(t / t[-1], y) for t, y in demos])
         return promp.from_weight_distribution(weights.mean(axis=0), np.cov(weights, rowvar=False))
 
-    def promp_condition() -> ProMP:
+    def promp_condition(xs: np.ndarray, values: np.ndarray) -> ProMP:
         conditioned = promp
-        for phase, y in zip(VIA_PHASES, values, strict=True):
+        for phase, y in zip(xs, values, strict=True):
             conditioned = conditioned.condition_position(y, t=1.0 - phase, t_max=1.0)
         return conditioned
 
@@ -152,11 +199,14 @@ def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
         "promp.fit": promp_fit,
         "dmp.imitate": lambda: dmp.imitate(t0, y0),
         "vmp.generate.auto": lambda: add_via_points("auto").mean(x),
+        "vmp.generate.auto.one_by_one": lambda: add_via_points("auto", one_by_one=True).mean(x),
         "vmp.generate.elementary": lambda: add_via_points("elementary").mean(x),
-        "promp.generate": lambda: promp_condition().mean_trajectory(t_unit.copy()),
+        "promp.generate": lambda: promp_condition(*next_set()).mean_trajectory(t_unit.copy()),
         "dmp.generate": dmp_generate,
+        "vmp.drag": drag,
+        "promp.drag": lambda: promp_condition(*next_set()).mean_trajectory(t_drag.copy()),
         "vmp.condition": lambda: add_via_points("conditioning"),
-        "promp.condition": promp_condition,
+        "promp.condition": lambda: promp_condition(*next_set()),
         "vmp.mean": lambda: query.mean(x),
         "vmp.sample": lambda: query.sample(x, sizes.n_samples, rng),
         "promp.sample": lambda: promp.sample_trajectories(
@@ -175,11 +225,17 @@ def _rows(sizes: Sizes) -> list[Row]:
     return [
         Row(f"fit {sizes.n_demos} demos vs ProMP", "vmp.fit", "promp.fit"),
         Row("fit vs DMP (1 demo)", "vmp.fit", "dmp.imitate"),
-        Row("gen 3 vp auto vs ProMP", "vmp.generate.auto", "promp.generate", 2.0),
+        Row("gen 3 vp auto, time", "vmp.generate.auto", limit_ms=0.25),
+        Row("gen 3 vp auto vs ProMP", "vmp.generate.auto", "promp.generate", 4.0),
         Row("gen 3 vp auto vs DMP*", "vmp.generate.auto", "dmp.generate", 100.0),
-        Row("gen 3 vp elem vs ProMP", "vmp.generate.elementary", "promp.generate", 2.0),
+        Row("gen 3 vp auto 1 by 1, time", "vmp.generate.auto.one_by_one", limit_ms=0.25),
+        Row("gen 3 vp auto 1 by 1 vs ProMP", "vmp.generate.auto.one_by_one", "promp.generate", 4.0),
+        Row("gen 3 vp auto 1 by 1 vs DMP*", "vmp.generate.auto.one_by_one", "dmp.generate", 100.0),
+        Row("gen 3 vp elem vs ProMP", "vmp.generate.elementary", "promp.generate", 4.0),
         Row("gen 3 vp elem vs DMP*", "vmp.generate.elementary", "dmp.generate", 100.0),
-        Row("condition 3 vp vs ProMP", "vmp.condition", "promp.condition"),
+        Row(f"drag 1 vp, {DRAG_STEPS} steps, time", "vmp.drag", limit_ms=0.1),
+        Row(f"drag 1 vp, {DRAG_STEPS} steps vs ProMP", "vmp.drag", "promp.drag"),
+        Row("condition 3 vp vs ProMP", "vmp.condition", "promp.condition", 1.0),
         Row(f"sample {n} vs ProMP", "vmp.sample", "promp.sample"),
         Row("mean vs floor", "vmp.mean", "floor.mean", 10.0, floor=True),
         Row("mean vs floor+exp", "vmp.mean", "floor.mean+psi", 10.0, floor=True),
@@ -257,10 +313,14 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     console.print(table)
     notes = [
         "ratio: peer / ours (speed-up) against a peer; ours / floor (slow-down) against the floor.",
-        "ours: fit = VMP.fit; gen = clear_via_points + add_via_points(3) (one solve; auto -> conditioning, or "
-        "elementary) + mean; condition = 3 conditioning via-points with the solve; mean and sample "
-        "query the fitted VMP without via-points.",
-        "ProMP: fit = weights per demo + Gaussian fit; gen = 3 x condition_position + mean_trajectory.",
+        "ours: fit = VMP.fit; gen = 3 new ViaPoints + clear_via_points + add_via_points(3) (one solve; auto "
+        "-> conditioning, or elementary) or 3 x add_via_point (1 by 1: a solve each) + mean; each call "
+        "takes the next of 64 phase sets, so no solve is reused; condition = the same without the mean; "
+        f"drag = the middle of 3 via-points moves (a new ViaPoint, same phase) + mean of {DRAG_STEPS} steps, "
+        "which reuses what the move leaves unchanged; mean and sample query the fitted VMP without "
+        "via-points.",
+        "ProMP: fit = weights per demo + Gaussian fit; gen = 3 x condition_position + mean_trajectory "
+        f"(drag: of {DRAG_STEPS} steps).",
         "* the DMP cannot take intermediate via-points: it is timed for a new goal only "
         f"(configure + open_loop, {sizes.n_steps} steps, rk4-cython); its imitate learns one demo.",
         f"floor: Psi @ W with Psi ({sizes.n_steps}, {N_KERNELS}), W ({N_KERNELS}, {N_DIMS}) for mean, "
