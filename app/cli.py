@@ -22,6 +22,7 @@ app = typer.Typer(
 BENCHMARKS: dict[str, str] = {
     "engine": "fit, generate, condition and sample: our VMP against ProMP/DMP peers and the numpy floor",
     "generalize": "MDN training time and query latency, LOO-EM against plain EM",
+    "human": "quality on real human drawings (LASA): held-out error against ProMP, far via-point, new goal",
     "sim": "real-time factor of the two-arm humanoid under task-space IK, and rollout rate",
     "studio": "drag-to-redraw time, REST generate latency and throughput, memory of a live studio",
 }
@@ -52,13 +53,16 @@ def bench(
     name: Annotated[
         str, typer.Argument(metavar="BENCHMARK", help="Benchmark to run (listed below).")
     ] = "engine",
-    repeats: Annotated[int, typer.Option(min=3, help="Timed repetitions per case (medians).")] = 15,
+    repeats: Annotated[
+        int,
+        typer.Option(min=3, help="Timed repetitions per case (medians); the human benchmark times nothing."),
+    ] = 15,
     quick: Annotated[bool, typer.Option(help="Small sizes, for a smoke test.")] = False,
     out: Annotated[
         Path | None, typer.Option(help="Also write the figures and the machine's load to this JSON file.")
     ] = None,
 ) -> None:
-    """Time the engine against peers and baselines measured in the same run; prints medians and ratios.
+    """Measure the engine against peers and baselines in the same run; prints medians and ratios.
 
     Piped or written to a file, the tables are plain text wide enough not to cut a cell.
     """
