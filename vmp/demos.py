@@ -88,7 +88,13 @@ def line_through_ends(demo: PhaseDemo) -> np.ndarray:
     return goal[None, :] + (start - goal)[None, :] * demo.x[:, None]
 
 
-def regress_weights(basis: Basis, x: np.ndarray, target: np.ndarray, regularization: float) -> np.ndarray:
+def regress_weights(
+    basis: Basis,
+    x: np.ndarray,
+    target: np.ndarray,
+    regularization: float,
+    pinned: npt.ArrayLike | None = None,
+) -> np.ndarray:
     """Ridge regression w = (Psi^T Psi + lambda I)^-1 Psi^T target (eq. 3.7).
 
     Args:
@@ -96,13 +102,24 @@ def regress_weights(basis: Basis, x: np.ndarray, target: np.ndarray, regularizat
         x: (n_steps,) phases.
         target: (n_steps, n_dims) values to fit.
         regularization: lambda >= 0.
+        pinned: Phases at which the fit is held at exactly zero, or None. With a VMP's target
+            Y - H, which vanishes at the start and the goal, pinning (1, 0) makes f vanish there
+            too, so the virtual via-points of eq. 3.9 are the start and goal themselves and the
+            mean reproduces H + Psi w: the same least squares under those equality constraints.
 
     Returns:
         (N, n_dims) weights, one column per dimension.
     """
     psi = basis(x)  # (n, N)
     gram = psi.T @ psi + regularization * np.eye(basis.n_kernels)
-    return scipy.linalg.solve(gram, psi.T @ target, assume_a="pos")
+    if pinned is None:
+        return scipy.linalg.solve(gram, psi.T @ target, assume_a="pos")
+    factor = scipy.linalg.cho_factor(gram)
+    weights = scipy.linalg.cho_solve(factor, psi.T @ target)
+    constraint = basis(np.atleast_1d(np.asarray(pinned, dtype=float)))  # (p, N)
+    # w - G^-1 C^T (C G^-1 C^T)^-1 C w: the closest weights in the G-norm with C w = 0
+    spread = scipy.linalg.cho_solve(factor, constraint.T)  # G^-1 C^T (N, p)
+    return weights - spread @ np.linalg.solve(constraint @ spread, constraint @ weights)
 
 
 def weight_statistics(weights: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:

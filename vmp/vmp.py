@@ -23,7 +23,7 @@ from vmp._cache import LRU
 from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
 from vmp.affine import AffineTrajectory, Design, Frame
 from vmp.config import VMPConfig
-from vmp.demos import Demonstration, line_through_ends, regress_weights, to_phase, weight_statistics
+from vmp.demos import Demonstration, PhaseDemo, line_through_ends, regress_weights, to_phase, weight_statistics
 from vmp.elementary import (
     Elementary,
     Knot,
@@ -103,15 +103,7 @@ class VMP(DiscretePrimitive):
             demos' mean start and goal. Via-points already added are kept.
         """
         phase_demos = to_phase(demos, self.n_dims)
-        weights = []
-        for demo in phase_demos:
-            elementary = (
-                np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
-            )
-            weights.append(
-                regress_weights(self.basis, demo.x, demo.y - elementary, self.config.regularization)
-            )
-        self.weight_mean, self.weight_cov = weight_statistics(weights)
+        self.weight_mean, self.weight_cov = weight_statistics([self._shape_weights(d) for d in phase_demos])
         self.demo_start = np.mean([d.y[0] for d in phase_demos], axis=0)
         self.demo_goal = np.mean([d.y[-1] for d in phase_demos], axis=0)
         self.n_demos = len(phase_demos)
@@ -128,14 +120,22 @@ class VMP(DiscretePrimitive):
         Returns:
             (n_demos, n_dims * n_kernels) weights, dimension-major.
         """
-        rows = []
-        for demo in to_phase(demos, self.n_dims):
-            elementary = (
-                np.zeros_like(demo.y) if self.config.elementary == "zero" else line_through_ends(demo)
-            )
-            weights = regress_weights(self.basis, demo.x, demo.y - elementary, self.config.regularization)
-            rows.append(weights.T.ravel())
-        return np.stack(rows)
+        return np.stack([self._shape_weights(d).T.ravel() for d in to_phase(demos, self.n_dims)])
+
+    def _shape_weights(self, demo: PhaseDemo) -> np.ndarray:
+        """(N, n_dims) weights of one demo's shape modulation (eq. 3.7).
+
+        Fitted to the demo minus its straight line, with f held at zero at the start and the
+        goal: the virtual via-points of eq. 3.9 are then the demo's own ends, and the mean
+        reproduces line + psi w (which the minjerk elementary with the line's slopes is).
+        Unpinned, f's errors at the ends move the elementary's knots, and the minimum-jerk
+        segment spreads them over the whole motion. The "zero" elementary (a ProMP) fits y.
+        """
+        if self.config.elementary == "zero":
+            return regress_weights(self.basis, demo.x, demo.y, self.config.regularization)
+        return regress_weights(
+            self.basis, demo.x, demo.y - line_through_ends(demo), self.config.regularization, pinned=(1.0, 0.0)
+        )
 
     def set_weight_distribution(self, mean: npt.ArrayLike, cov: npt.ArrayLike | None = None) -> None:
         """Replace the learned weight distribution (e.g. by a generalizer's prediction).

@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 
-def wavy_demos(n_demos: int = 5, n_dims: int = 2, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Smooth demos with different durations and lengths, varying amplitude (a band to learn)."""
+def wavy_demos(
+    n_demos: int = 5, n_dims: int = 2, seed: int = 0, independent: bool = False
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Smooth demos with different durations and lengths, varying amplitude (a band to learn).
+
+    The amplitude is shared by every dimension (a rank-one band), or drawn for each with
+    ``independent``.
+    """
     rng = np.random.default_rng(seed)
     demos = []
     for i in range(n_demos):
@@ -15,10 +21,10 @@ def wavy_demos(n_demos: int = 5, n_dims: int = 2, seed: int = 0) -> list[tuple[n
         n_steps = 120 + 17 * i
         t = np.linspace(0.0, duration, n_steps)
         s = t / duration
-        amplitude = 1.0 + 0.3 * rng.standard_normal()
+        amplitude = 1.0 + 0.3 * rng.standard_normal(n_dims if independent else 1)
         columns = [
             s * (1 + d)
-            + amplitude * np.sin(np.pi * s * (d + 1)) * (0.5 + 0.2 * d)
+            + amplitude[d if independent else 0] * np.sin(np.pi * s * (d + 1)) * (0.5 + 0.2 * d)
             + 0.02 * rng.standard_normal()
             for d in range(n_dims)
         ]

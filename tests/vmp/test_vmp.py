@@ -246,7 +246,8 @@ def test_weights_for_generalization(demos: list) -> None:
     np.testing.assert_allclose(vmp.mean(x), batch[2], atol=1e-12)
 
 
-def test_add_via_points_is_one_solve_and_all_or_nothing(demos: list, one_demo: list) -> None:
+def test_add_via_points_is_one_solve_and_all_or_nothing(one_demo: list) -> None:
+    demos = wavy_demos(independent=True)  # a 2-D band: the second via-point can be conditioned
     vmp = fitted("minjerk", demos)
     points = [ViaPoint(0.3, [9.0, 9.0]), ViaPoint(0.6, vmp.mean([0.6])[0])]
     single = fitted("minjerk", demos)
@@ -258,3 +259,19 @@ def test_add_via_points_is_one_solve_and_all_or_nothing(demos: list, one_demo: l
     with pytest.raises(ViaPointError, match="no variance"):
         lonely.add_via_points([ViaPoint(0.3, [1.0, 1.0]), ViaPoint(0.6, [2.0, 0.0])], mode="conditioning")
     assert lonely.via_points == []
+
+
+def test_fit_holds_the_shape_at_zero_at_start_and_goal(demos: list) -> None:
+    """f(1) = f(0) = 0: the mean is the demos' line plus psi w, whatever the elementary kind.
+
+    Unpinned, f's regression errors at the ends move the elementary's knots, and the linear and
+    minjerk elementary trajectories spread them differently over the motion.
+    """
+    means = {}
+    for kind in ("linear", "minjerk", "optimized"):
+        vmp = VMP(2, n_kernels=15, elementary=kind).fit(demos)
+        shape = vmp.basis(np.array([1.0, 0.0])) @ vmp.weight_mean.reshape(2, -1).T
+        np.testing.assert_allclose(shape, 0.0, atol=1e-12)
+        means[kind] = vmp.mean(X)
+    np.testing.assert_allclose(means["minjerk"], means["linear"], atol=1e-10)
+    np.testing.assert_allclose(means["optimized"], means["linear"], atol=1e-6)  # a spline on a grid
