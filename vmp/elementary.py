@@ -206,9 +206,7 @@ class MinJerkElementary(_Segmented):
                     if getattr(knot, name):
                         maps[segment, offset + derivative, rows[(name, k)]] = scale
                     else:
-                        constants[segment, offset + derivative] = scale * getattr(
-                            knot, f"reference_{name}"
-                        )
+                        constants[segment, offset + derivative] = scale * getattr(knot, f"reference_{name}")
         self._joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c]
         self._split = maps.shape[2]
 
@@ -221,7 +219,9 @@ class MinJerkElementary(_Segmented):
             out = np.empty((x.size, self._joined.shape[2]))
             if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
                 edges = np.searchsorted(k, np.arange(self._joined.shape[0] + 1))
-                groups: list[slice | np.ndarray] = [slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)]
+                groups: list[slice | np.ndarray] = [
+                    slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)
+                ]
             else:
                 groups = [np.flatnonzero(k == j) for j in range(self._joined.shape[0])]
             for segment, rows in enumerate(groups):

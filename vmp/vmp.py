@@ -23,7 +23,14 @@ from vmp._cache import LRU
 from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
 from vmp.affine import AffineTrajectory, Design, Frame
 from vmp.config import VMPConfig
-from vmp.demos import Demonstration, PhaseDemo, line_through_ends, regress_weights, to_phase, weight_statistics
+from vmp.demos import (
+    Demonstration,
+    PhaseDemo,
+    line_through_ends,
+    regress_weights,
+    to_phase,
+    weight_statistics,
+)
 from vmp.elementary import (
     Elementary,
     Knot,
@@ -134,7 +141,11 @@ class VMP(DiscretePrimitive):
         if self.config.elementary == "zero":
             return regress_weights(self.basis, demo.x, demo.y, self.config.regularization)
         return regress_weights(
-            self.basis, demo.x, demo.y - line_through_ends(demo), self.config.regularization, pinned=(1.0, 0.0)
+            self.basis,
+            demo.x,
+            demo.y - line_through_ends(demo),
+            self.config.regularization,
+            pinned=(1.0, 0.0),
         )
 
     def set_weight_distribution(self, mean: npt.ArrayLike, cov: npt.ArrayLike | None = None) -> None:
