@@ -23,6 +23,7 @@ from __future__ import annotations
 import csv
 import io
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Literal, get_args
 
@@ -41,6 +42,7 @@ _MEDIA_TYPES: dict[TrajectoryFormat, str] = {
     "json": "application/json",
 }
 _POSE = ("x", "y", "z", "qw", "qx", "qy", "qz")
+_ROWS_PER_PIECE = 4096  # rows encoded at a time: their Python floats are all a body holds at once
 _TWIST = ("x", "y", "z", "rx", "ry", "rz")
 
 
@@ -118,3 +120,43 @@ def _csv(arrays: dict[str, np.ndarray], names: tuple[tuple[str, ...], ...]) -> b
     writer.writerow(["phase", "time", *names[0], *names[1], *names[2]])
     writer.writerows([f"{v:.17g}" for v in row] for row in table.tolist())
     return text.getvalue().encode()
+
+
+def generated_json(trajectory: Trajectory) -> Iterator[bytes]:
+    """The JSON body of a generated trajectory (``TrajectoryOut`` of the REST API), in pieces.
+
+    Keys: phase, time, mean, std, samples, velocity (if generated), positions (the position part
+    of the mean) and, for a taskspace skill, poses (the whole mean). Each piece encodes at most
+    :data:`_ROWS_PER_PIECE` rows, so 100 samples of 10,000 steps never exist as Python floats
+    all at once (they would take about 4 times the arrays' memory, and stay resident).
+    """
+    yield b'{"phase":' + msgspec.json.encode(trajectory.phase.tolist())
+    yield b',"time":' + msgspec.json.encode(trajectory.time.tolist())
+    yield b',"mean":'
+    yield from _rows_json(trajectory.mean)
+    yield b',"std":'
+    yield from _rows_json(trajectory.std)
+    yield b',"samples":['
+    for index, sample in enumerate(trajectory.samples):
+        if index:
+            yield b","
+        yield from _rows_json(sample)
+    yield b"]"
+    if trajectory.velocity is not None:
+        yield b',"velocity":'
+        yield from _rows_json(trajectory.velocity)
+    yield b',"positions":'
+    yield from _rows_json(trajectory.positions)
+    if trajectory.kind == "taskspace":
+        yield b',"poses":'
+        yield from _rows_json(trajectory.mean)
+    yield b"}"
+
+
+def _rows_json(array: np.ndarray) -> Iterator[bytes]:
+    """A 2-D array as one JSON list of row lists, in pieces of :data:`_ROWS_PER_PIECE` rows."""
+    yield b"["
+    for start in range(0, len(array), _ROWS_PER_PIECE):
+        piece = msgspec.json.encode(array[start : start + _ROWS_PER_PIECE].tolist())
+        yield piece[1:-1] if start == 0 else b"," + piece[1:-1]
+    yield b"]"

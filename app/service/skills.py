@@ -596,7 +596,8 @@ class Skills:
         if result is None:
             with snapshot.lock:
                 samples = snapshot.model.sample(base.phase, n_samples, seed)
-            result = replace(base, samples=frozen(samples))
+            samples.setflags(write=False)  # a new array the engine holds no reference to: no copy
+            result = replace(base, samples=samples)
             self._trajectories.put(key, result)
         return result
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import msgspec
 from fastapi import APIRouter, Path, Query, Response
+from fastapi.responses import StreamingResponse
 
 from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.errors import finite_json
@@ -21,10 +21,10 @@ from app.api.schemas import (
     SkillUpdate,
     TrajectoryOut,
 )
-from app.io.trajectories import TrajectoryFormat, encode_trajectory
+from app.io.trajectories import TrajectoryFormat, encode_trajectory, generated_json
 from app.limits import MAX_OUTPUT_NUMBERS
 from app.service.skills import MAX_STEPS
-from app.service.views import SkillView, Trajectory
+from app.service.views import SkillView
 
 router = APIRouter(prefix="/skills", tags=["skills"], responses={**NOT_FOUND, **CONFLICT})
 
@@ -89,22 +89,8 @@ def list_executions(skill_id: SkillId, studio: StudioDep) -> list[ExecutionOut]:
     ]
 
 
-def trajectory_json(trajectory: Trajectory) -> bytes:
-    """The JSON body of ``trajectory`` (see :class:`TrajectoryOut`), encoded once."""
-    body = {
-        "phase": trajectory.phase.tolist(),
-        "time": trajectory.time.tolist(),
-        "mean": trajectory.mean.tolist(),
-        "std": trajectory.std.tolist(),
-        "samples": trajectory.samples.tolist(),
-    }
-    if trajectory.velocity is not None:
-        body["velocity"] = trajectory.velocity.tolist()
-    if trajectory.kind == "taskspace":
-        body["positions"], body["poses"] = [row[:3] for row in body["mean"]], body["mean"]
-    else:
-        body["positions"] = body["mean"]
-    return msgspec.json.encode(body)  # about 7 times faster than json.dumps on these nested lists
+#: Numbers above which a generated trajectory is streamed rather than sent as one body.
+STREAMED_NUMBERS = 200_000
 
 
 @router.post(
@@ -124,7 +110,10 @@ def generate(skill_id: SkillId, studio: StudioDep, body: GenerateIn | None = Non
     body = body or GenerateIn()
     velocity = body.domain if body.velocity else None
     trajectory = studio.skills.generate(skill_id, body.n_steps, body.n_samples, body.seed, velocity)
-    return Response(trajectory_json(trajectory), media_type="application/json")
+    pieces = generated_json(trajectory)
+    if trajectory.samples.size + trajectory.mean.size <= STREAMED_NUMBERS:
+        return Response(b"".join(pieces), media_type="application/json")
+    return StreamingResponse(pieces, media_type="application/json")  # encoded as it is sent
 
 
 @router.get(

@@ -179,3 +179,20 @@ def test_a_generate_above_the_output_ceiling_is_422_naming_the_product(client: T
     )
     schema = ok(client.get("/openapi.json"))["components"]["schemas"]["GenerateIn"]
     assert str(MAX_OUTPUT_NUMBERS) in schema["description"]
+
+
+def test_a_large_generate_streams_the_services_arrays(client: TestClient) -> None:
+    """10,000 steps and 20 samples of a 2-D skill (420,000 numbers) go out as a streamed body."""
+    skill = fitted_position_skill(client)
+    response = client.post(
+        f"/api/skills/{skill['id']}/generate", json={"n_steps": 10_000, "n_samples": 20, "seed": 3}
+    )
+    assert response.status_code == 200, response.text
+    assert "content-length" not in response.headers  # streamed: encoded while it is sent
+    out = response.json()
+    service = client.app.state.studio.skills.generate(skill["id"], 10_000, 20, 3)  # type: ignore[attr-defined]
+    for name in ("phase", "time", "mean", "std", "samples"):
+        np.testing.assert_array_equal(np.array(out[name]), getattr(service, name), err_msg=name)
+    assert out["positions"] == out["mean"]
+    small = client.post(f"/api/skills/{skill['id']}/generate", json={"n_steps": 21})
+    assert int(small.headers["content-length"]) == len(small.content)  # small bodies go in one piece
