@@ -2,8 +2,9 @@
 
 One run on the same seeded 7-D demonstrations times fitting, generating with via-points,
 conditioning and sampling for ``vmp`` and for ``movement_primitives`` (ProMP and DMP), and the
-bare numpy products Psi @ W of the same sizes. Medians and ratios are printed beside the
-targets; nothing is asserted.
+bare numpy products Psi @ W of the same sizes; the orientation VMP's conditioning, which no
+peer has, is held against times. Medians and ratios are printed beside the targets; nothing
+is asserted.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from rich.table import Table
 
 from app.bench.load import load_average
 from app.bench.output import console as bench_console
-from vmp import VMP, ViaPoint
+from vmp import VMP, OrientationVMP, ViaPoint
+from vmp import quaternion as quat
 from vmp.elementary import minimum_jerk
 
 N_DIMS = 7
@@ -45,24 +47,31 @@ QUICK = Sizes(n_demos=30, n_steps=100, n_samples=20)  # 30 demos: enough rank to
 
 @dataclass(frozen=True)
 class Row:
-    """One table row: our timer against a peer's (speed-up) or the floor's (slow-down).
+    """One table row: our timer against a peer's (speed-up), the floor's (slow-down), or a time.
 
     Attributes:
         case: Label of the row.
         ours: Key of our timer.
-        other: Key of the peer's or the floor's timer.
-        target: Minimum speed-up peer / ours, or with ``floor`` maximum slow-down ours / floor.
+        other: Key of the peer's or the floor's timer; None for an absolute target.
+        target: Minimum speed-up peer / ours, or with ``floor`` maximum slow-down ours / floor;
+            without ``other``, the most ours may take in ms.
         floor: Whether ``other`` is the numpy floor.
     """
 
     case: str
     ours: str
-    other: str
+    other: str | None
     target: float | None = None
     floor: bool = False
 
     def cells(self, medians: dict[str, float]) -> tuple[str, ...]:
         """The table cells: case, ours, peer or floor, ratio, target, met."""
+        if self.other is None:  # an absolute target, in ms
+            spent = medians[self.ours]
+            if self.target is None:
+                return (self.case, _number(spent), "-", "-", "-", "-")
+            verdict = "yes" if spent <= self.target else "no"
+            return (self.case, _number(spent), "-", "-", f"<= {self.target:g} ms", verdict)
         ours, other = medians[self.ours], medians[self.other]
         ratio = ours / other if self.floor else other / ours
         timings = (self.case, _number(ours), _number(other), f"{_number(ratio)}x")
@@ -169,6 +178,65 @@ def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
     }
 
 
+# Orientation VMP conditioning (issue 14): absolute targets, no peer has orientation via-points.
+
+ORIENTATION_VIA_PHASES = (0.75, 0.5, 0.25)
+ORIENTATION_FAR = 0.8  # [rad] off the mean: the elementary via-point that takes the most Newton steps
+
+
+def make_orientation_demos(sizes: Sizes, seed: int = 0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Smooth rotations (unit quaternions): a minimum-jerk turn plus two random wobbles each."""
+    rng = np.random.default_rng(seed)
+    base = quat.exp(rng.uniform(-0.5, 0.5, 3))
+    demos = []
+    for _ in range(sizes.n_demos):
+        n_steps = int(rng.integers(sizes.n_steps // 2, sizes.n_steps + 1))
+        t = np.linspace(0.0, rng.uniform(1.5, 2.5), n_steps)
+        s = (t / t[-1])[:, None]
+        wobble = 0.3 * rng.standard_normal((2, 1, 3))  # [rad]
+        rotvec = minimum_jerk(s) * [1.2, 0.4, -0.8] + np.sin(np.pi * s) * wobble[0]
+        rotvec = rotvec + np.sin(2.0 * np.pi * s) * wobble[1]
+        demos.append((t, quat.multiply(base, quat.exp(rotvec))))
+    return demos
+
+
+def _orientation_timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
+    """Conditioning an OrientationVMP: 3 conditioning via-points; a far elementary one and 2.
+
+    Targets lie on a drawn sample (inside the learned distribution). The timed call takes the
+    last conditioning via-point out and puts it back: one conditioning solve with all of them.
+    """
+    demos = make_orientation_demos(sizes)
+    models = {}
+    for name, phases in (("near", ORIENTATION_VIA_PHASES), ("far", ORIENTATION_VIA_PHASES[::2])):
+        model = OrientationVMP(N_KERNELS).fit(demos)
+        if name == "far":
+            axis = np.array([0.3, 0.8, -0.52]) / np.linalg.norm([0.3, 0.8, -0.52])
+            mean = model.mean([0.5])[0]
+            model.add_via_point(ViaPoint(0.5, quat.multiply(mean, quat.exp(ORIENTATION_FAR * axis))))
+        targets = model.sample(np.array(phases), 1, rng=3)[0]
+        for phase, target in zip(phases, targets, strict=True):
+            model.add_via_point(ViaPoint(phase, target), mode="conditioning")
+        models[name] = model
+
+    def condition(model: OrientationVMP) -> OrientationVMP:
+        point = model.remove_via_point(ORIENTATION_VIA_PHASES[-1])
+        model.add_via_point(point, mode="conditioning")
+        return model
+
+    return {
+        "orientation.condition": lambda: condition(models["near"]),
+        "orientation.condition.far": lambda: condition(models["far"]),
+    }
+
+
+def _orientation_rows() -> list[Row]:
+    return [
+        Row("orientation condition 3 vp", "orientation.condition", None, 1.0),
+        Row("orientation condition 2 vp + far elem", "orientation.condition.far", None, 1.0),
+    ]
+
+
 def _rows(sizes: Sizes) -> list[Row]:
     """The table rows; targets from the issue (DMP rows: a new goal only, see the notes)."""
     n = sizes.n_samples
@@ -185,6 +253,7 @@ def _rows(sizes: Sizes) -> list[Row]:
         Row("mean vs floor+exp", "vmp.mean", "floor.mean+psi", 10.0, floor=True),
         Row(f"sample {n} vs floor", "vmp.sample", "floor.sample", 2.0, floor=True),
         Row(f"sample {n} vs floor+exp", "vmp.sample", "floor.sample+psi", 2.0, floor=True),
+        *_orientation_rows(),
     ]
 
 
@@ -243,7 +312,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         raise ValueError(f"repeats must be >= 1, got {repeats}")
     sizes = QUICK if quick else FULL
     console = bench_console()
-    timers = _timers(sizes)
+    timers = {**_timers(sizes), **_orientation_timers(sizes)}
     with Progress(console=console, transient=True) as progress:
         medians = _medians_ms(timers, repeats, progress)
 
@@ -265,6 +334,9 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         f"(configure + open_loop, {sizes.n_steps} steps, rk4-cython); its imitate learns one demo.",
         f"floor: Psi @ W with Psi ({sizes.n_steps}, {N_KERNELS}), W ({N_KERNELS}, {N_DIMS}) for mean, "
         f"({N_KERNELS}, {N_DIMS} x {sizes.n_samples}) for sample; +exp also computes Psi.",
+        "orientation: OrientationVMP (20 kernels) conditioned on 3 via-points on a drawn sample (x = 0.75, "
+        f"0.5, 0.25), or on 2 (0.75, 0.25) beside an elementary one {ORIENTATION_FAR:g} rad off the mean at "
+        "0.5; timed: remove + re-add the last one (one solve); targets in ms, no peer.",
         f"The machine is shared and noisy: medians of {repeats} interleaved repetitions after a warm-up.",
     ]
     info = blas_info()

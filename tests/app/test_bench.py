@@ -36,6 +36,14 @@ def test_quick_run_prints_the_table(
     for header in ("case", "ours (median, ms)", "peer/floor (median, ms)", "ratio", "target", "met"):
         assert header in out
     for row in _rows(QUICK):
+        if row.other is None:  # an absolute target: case, ours (ms), -, -, "<= 1 ms", met
+            assert row.target is not None
+            pattern = rf"^\s*{re.escape(row.case)}\s+({NUMBER})\s+-\s+-\s+<= {row.target:g} ms\s+(yes|no)\s*$"
+            match = re.search(pattern, out, flags=re.MULTILINE)
+            assert match, f"row {row.case!r} missing or malformed in\n{out}"
+            assert float(match[1]) == pytest.approx(medians[row.ours], rel=6e-3)
+            assert match[2] == ("yes" if medians[row.ours] <= row.target else "no"), row.case
+            continue
         # case, ours (ms), peer/floor (ms), ratio ("12.3x"), target, met
         pattern = (
             rf"^\s*{re.escape(row.case)}\s+({NUMBER})\s+({NUMBER})\s+({NUMBER})x\s+(\S.*?)\s+(yes|no|-)\s*$"

@@ -308,3 +308,201 @@ def test_bad_inputs_raise_with_clear_messages() -> None:
         model.mean([0.5, 1.5])
     with pytest.raises(ConfigError, match="n must be an integer >= 1, got 0"):
         model.sample(X, 0)
+
+
+# Conditioning beside elementary via-points (issue 14): the mode of a nonlinear constraint.
+
+
+def split_points(model: OrientationVMP) -> tuple[list[ViaPoint], list[ViaPoint]]:
+    """The knots (start, elementary via-points, goal; x from 1 to 0) and the conditioning via-points."""
+    knots = {p.x: p for p in (model._end_point(1.0), model._end_point(0.0))}
+    knots.update({p.x: p for p, mode in model.via_points if mode == "elementary"})
+    soft = [p for p, mode in model.via_points if mode == "conditioning"]
+    return [knots[x] for x in sorted(knots, reverse=True)], soft
+
+
+def wanted(model: OrientationVMP, knots: list[ViaPoint], soft: list[ViaPoint], w: np.ndarray) -> np.ndarray:
+    """vec(h(x*)^-1 q*) (q_w >= 0) at the soft via-points, component-major, for weights (..., 3N).
+
+    Through the whole elementary trajectory (``_elementary``), not the solver's own map.
+    """
+    xs = np.array([p.x for p in knots])
+    h = model._elementary(knots, model._vector(xs, w))(np.array([p.x for p in soft]))
+    offset = quat.multiply(quat.conjugate(h), np.stack([p.y for p in soft]))
+    vector = np.where(offset[..., :1] < 0.0, -1.0, 1.0) * offset[..., 1:]
+    return np.swapaxes(vector, -1, -2).reshape(*vector.shape[:-2], -1)
+
+
+def constraint(model: OrientationVMP, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """c(w) = O w - t(w) of the conditioning via-points and its Jacobian dc/dw.
+
+    t depends on w through v at the knots, R w: dc/dw = O - (dt/dv) R, dt/dv by central
+    differences along the rows of R (the directions in w that move one knot component).
+    """
+    knots, soft = split_points(model)
+    observation = model._observation(np.array([p.x for p in soft]))
+    rows = model._observation(np.array([p.x for p in knots]))  # (3K, 3N)
+    step = 1e-6 * np.linalg.pinv(rows).T  # (3K, 3N): R step_i = 1e-6 e_i
+    t_of = wanted(model, knots, soft, np.concatenate([w[None], w + step, w - step]))
+    jacobian = (t_of[1 : len(rows) + 1] - t_of[len(rows) + 1 :]).T / 2e-6  # (3m, 3K)
+    return observation @ w - t_of[0], observation - jacobian @ rows
+
+
+def iterated_linearisation(model: OrientationVMP, iterations: int = 300) -> np.ndarray:
+    """The earlier solver: condition the prior on c linearised at the last mean, again and again."""
+    from vmp.gaussian import condition
+
+    _, soft = split_points(model)
+    noise = np.diag(np.tile([(0.5 * float(np.asarray(p.sigma)[0])) ** 2 for p in soft], 3))
+    mean = model.weight_mean
+    for _ in range(iterations):
+        value, linear = constraint(model, mean)
+        updated = condition(model.weight_mean, model.weight_cov, linear, linear @ mean - value, noise)[0]
+        mean, moved = updated, np.max(np.abs(updated - mean))
+        if moved < 1e-14:
+            break
+    return mean
+
+
+def assert_conditioned_mode(model: OrientationVMP, rtol: float = 1e-7) -> None:
+    """The defining equations: hard via-points met, and w - mu = Sigma L^T lambda (stationarity).
+
+    With hard via-points only, the mode of the prior restricted to c(w) = 0 is where w - mu
+    lies in the range of Sigma L^T, L = dc/dw there (Lagrange); a root of c that is not the
+    mode leaves a residual.
+    """
+    fitted = model._compiled()
+    points = [p for p, _ in model.via_points]
+    x = np.array([p.x for p in points])
+    assert distance(model.mean(x), np.stack([p.y for p in points])).max() < 1e-9
+    value, linear = constraint(model, fitted.mean)
+    np.testing.assert_allclose(value, 0.0, atol=1e-12)
+    deviation = fitted.mean - model.weight_mean
+    span = model.weight_cov @ linear.T
+    multipliers = np.linalg.lstsq(span, deviation, rcond=None)[0]
+    assert np.linalg.norm(span @ multipliers - deviation) <= rtol * np.linalg.norm(deviation)
+
+
+def far_with_conditioning(progress: str, angle: float, soft_phases: tuple[float, ...]) -> OrientationVMP:
+    """12 demos, an elementary via-point ``angle`` [rad] off the mean at x = 0.5, hard conditioning
+    via-points on a sample of that model (inside its distribution) at ``soft_phases``."""
+    model = OrientationVMP(progress=progress).fit(orientation_demos(12))
+    axis = np.array([0.3, 0.8, -0.52]) / np.linalg.norm([0.3, 0.8, -0.52])
+    model.add_via_point(ViaPoint(0.5, quat.multiply(model.mean([0.5])[0], quat.exp(angle * axis))))
+    x = np.array(soft_phases)
+    targets = model.sample(x, 1, rng=3)[0]
+    for phase, target in zip(x, targets, strict=True):
+        model.add_via_point(ViaPoint(phase, target), mode="conditioning")
+    return model
+
+
+@pytest.fixture
+def newton_steps(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Counts the conditioning solver's Newton steps (one entry per step)."""
+    from vmp import orientation
+
+    steps: list[int] = []
+    newton = orientation._Conditioning._newton
+
+    def counted(self: object, *args: object) -> object:
+        steps.append(1)
+        return newton(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(orientation._Conditioning, "_newton", counted)
+    return steps
+
+
+@pytest.mark.parametrize("progress", PROGRESS)
+@pytest.mark.parametrize("angle", [0.8, 1.5, 2.5])
+@pytest.mark.parametrize("soft_phases", [(0.7, 0.3), (0.55, 0.3)], ids=["apart", "beside"])
+def test_conditioning_beside_a_far_elementary_via_point_converges(
+    progress: str, angle: float, soft_phases: tuple[float, ...], newton_steps: list[int]
+) -> None:
+    model = far_with_conditioning(progress, angle, soft_phases)
+    assert [mode for _, mode in model.via_points] == ["conditioning", "elementary", "conditioning"]
+    model._model, newton_steps[:] = None, []
+    model._compiled()  # one solve with both conditioning via-points
+    assert 0 < len(newton_steps) <= 25  # measured 4-18; the quintic 0.8 rad cases take the most
+    assert_conditioned_mode(model)  # stationarity measured to 5e-12 relative
+    knots = np.array([1.0, 0.5, 0.0])
+    wanted_knots = model.mean(knots)
+    assert distance(model.sample(knots, 20, rng=8), wanted_knots[None]).max() < 1e-9
+    assert_unit_and_continuous(model.mean(X))
+    assert np.all(np.isfinite(model.std(X))) and model.std(X).max() < 0.5
+
+
+@pytest.mark.parametrize("progress", PROGRESS)
+def test_conditioning_equals_the_iterated_linearisation_where_that_converges(progress: str) -> None:
+    model = OrientationVMP(progress=progress).fit(orientation_demos())
+    model.add_via_point(ViaPoint(0.3, quat.exp([0.2, 0.3, 0.4])))  # about 80 degrees off the mean
+    x = np.array([0.8, 0.55])
+    targets = quat.multiply(model.mean(x), quat.exp(0.5 * model.std(x)))
+    model.add_via_point(ViaPoint(0.8, targets[0]), mode="conditioning")
+    model.add_via_point(ViaPoint(0.55, targets[1], sigma=0.05), mode="conditioning")
+    reference = iterated_linearisation(model)
+    np.testing.assert_allclose(model._compiled().mean, reference, rtol=0, atol=1e-9)  # measured 4e-12
+    assert distance(model.mean([0.8])[0], targets[0]) < 1e-9
+
+
+def test_conditioning_reaches_unlikely_targets_beside_a_far_elementary_via_point(
+    newton_steps: list[int],
+) -> None:
+    """Each target inside the one-sigma band per axis, but jointly far out: continuation gets there.
+
+    The iterated linearisation cycled here for its 200 iterations (0.3 s) and gave up.
+    """
+    model = OrientationVMP().fit(orientation_demos(12))
+    axis = np.array([0.3, 0.8, -0.52]) / np.linalg.norm([0.3, 0.8, -0.52])
+    model.add_via_point(ViaPoint(0.5, quat.multiply(model.mean([0.5])[0], quat.exp(0.8 * axis))))
+    x = np.array([0.7, 0.3])
+    targets = quat.multiply(model.mean(x), quat.exp(model.std(x) * [1.0, -0.5, 0.7]))
+    for phase, target in zip(x, targets, strict=True):
+        model.add_via_point(ViaPoint(phase, target), mode="conditioning")
+    model._model, newton_steps[:] = None, []
+    model._compiled()
+    assert len(newton_steps) <= 50  # the cap; measured 30
+    assert_conditioned_mode(model, rtol=1e-5)
+
+
+def test_conditioning_that_cannot_be_met_raises_and_leaves_the_model() -> None:
+    """Three hard orientation via-points are 9 constraints; 8 demos span 7 directions of weights."""
+    model = OrientationVMP().fit(orientation_demos())
+    rng = np.random.default_rng(11)
+    model.add_via_point(ViaPoint(0.75, quat.normalize(rng.standard_normal(4))), mode="conditioning")
+    model.add_via_point(ViaPoint(0.5, quat.normalize(rng.standard_normal(4))), mode="conditioning")
+    before = model.mean(X)
+    with pytest.raises(ViaPointError, match="the learned distribution has no variance there"):
+        model.add_via_point(ViaPoint(0.25, quat.normalize(rng.standard_normal(4))), mode="conditioning")
+    assert [p.x for p, _ in model.via_points] == [0.75, 0.5]
+    np.testing.assert_array_equal(model.mean(X), before)
+
+
+def test_conditioning_that_continuation_cannot_reach_raises_within_the_step_cap(
+    newton_steps: list[int],
+) -> None:
+    """Jointly unlikely targets beside a 2.5 rad elementary via-point: no mode connected to the prior's."""
+    model = OrientationVMP().fit(orientation_demos(12))
+    axis = np.array([0.3, 0.8, -0.52]) / np.linalg.norm([0.3, 0.8, -0.52])
+    model.add_via_point(ViaPoint(0.5, quat.multiply(model.mean([0.5])[0], quat.exp(2.5 * axis))))
+    x = np.array([0.7, 0.3])
+    targets = quat.multiply(model.mean(x), quat.exp(model.std(x) * [1.0, -0.5, 0.7]))
+    model.add_via_point(ViaPoint(0.7, targets[0]), mode="conditioning")
+    newton_steps.clear()
+    with pytest.raises(ViaPointError, match="conditioning on the orientation via-points"):
+        model.add_via_point(ViaPoint(0.3, targets[1]), mode="conditioning")
+    assert len(newton_steps) <= 50  # _MAX_STEPS; measured 21 (the iterated linearisation: 200, 0.3 s)
+    assert [p.x for p, _ in model.via_points] == [0.7, 0.5]
+
+
+@pytest.mark.parametrize("progress", PROGRESS)
+def test_solver_map_is_the_elementary_trajectory_at_the_via_points(progress: str) -> None:
+    from vmp.orientation import _SoftMap
+
+    model = far_with_conditioning(progress, 1.5, (0.7, 0.3))
+    knots, soft = split_points(model)
+    xs = np.array([p.x for p in knots])
+    weights = model.weight_mean + 0.3 * np.random.default_rng(5).standard_normal((7, model.weight_mean.size))
+    v = model._vector(xs, weights)  # (7, K, 3)
+    np.testing.assert_allclose(
+        _SoftMap(model, knots, soft)(v), wanted(model, knots, soft, weights), atol=1e-12
+    )
