@@ -80,6 +80,7 @@ _DIRECT_STEPS = 12  # Newton steps allowed straight to the targets before contin
 _STAGE_STEPS = 8  # Newton steps allowed per continuation stage
 _STAGE_TOLERANCE = 1e-3  # relative step that ends an intermediate stage (the last one: 1e-10)
 _MIN_STAGE = 1.0 / 64.0  # smallest continuation stage, in fractions of the way to the targets
+_SAMPLE_NUMBERS = 20_000  # phases x samples evaluated at a time by sample()
 _FORMAT = "vmp.OrientationVMP"
 
 
@@ -609,16 +610,27 @@ class OrientationVMP(DiscretePrimitive):
         cov = gain @ model.cov @ gain.transpose(0, 2, 1)
         return np.sqrt(np.clip(np.diagonal(cov, axis1=1, axis2=2), 0.0, None))
 
-    def sample(self, x: npt.ArrayLike, n: int, rng: SeedLike = None) -> np.ndarray:
-        """(n, len(x), 4) sampled orientation trajectories (unit, no sign jumps), seeded by ``rng``."""
+    def sample(
+        self, x: npt.ArrayLike, n: int, rng: SeedLike = None, out: np.ndarray | None = None
+    ) -> np.ndarray:
+        """(n, len(x), 4) sampled orientation trajectories (unit, no sign jumps), seeded by ``rng``.
+
+        Evaluated a few samples at a time, so the work arrays stay small beside the result;
+        ``out`` (n, len(x), 4), if given, receives it (e.g. a view into a pose array).
+        """
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
         x = phases("x", x)
         model = self._compiled()
         generator = as_generator(rng)
         weights = sample_gaussian(model.mean, model.cov, int(n), generator)  # (n, 3N)
-        h = self._elementary(model.knots, self._vector(model.h.xs, weights))  # each sample's own h
-        return quat.multiply(h(x), self._offset(x, weights))
+        result = np.empty((int(n), x.size, 4)) if out is None else out
+        chunk = max(1, _SAMPLE_NUMBERS // max(x.size, 1))
+        for start in range(0, int(n), chunk):
+            part = weights[start : start + chunk]
+            h = self._elementary(model.knots, self._vector(model.h.xs, part))  # each sample's own h
+            result[start : start + chunk] = quat.multiply(h(x), self._offset(x, part))
+        return result
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict of lists and numbers (exact round trip through :meth:`from_dict`)."""

@@ -281,9 +281,12 @@ class TaskSpaceVMP:
         if not isinstance(n, (int, np.integer)) or n < 1:
             raise ConfigError(f"number of samples n must be an integer >= 1, got {n!r}")
         generator = as_generator(rng)
-        return np.concatenate(
-            [self.position.sample(x, n, generator), self.orientation.sample(x, n, generator)], axis=-1
-        )
+        positions = self.position.sample(x, n, generator)
+        poses = np.empty((*positions.shape[:2], 7))
+        poses[..., :3] = positions
+        del positions
+        self.orientation.sample(x, n, generator, out=poses[..., 3:])
+        return poses
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict of both parts (exact round trip through :meth:`from_dict`)."""

@@ -195,3 +195,24 @@ def test_replan_rolls_back_the_position_when_the_orientation_fails(model: TaskSp
     np.testing.assert_array_equal(model.mean(X), before)
     model.replan(0.6, [0.5, 0.0, 0.2], None, [PoseViaPoint(0.3, position=[0.7, 0.1, 0.4])], "conditioning")
     np.testing.assert_allclose(model.mean([0.3])[0, :3], [0.7, 0.1, 0.4], atol=1e-6)
+
+
+def test_samples_are_both_parts_drawn_in_turn_and_need_little_beside_the_result(model: TaskSpaceVMP) -> None:
+    """Positions, then orientations from one generator; evaluated a few samples at a time, the
+    work arrays stay below the result's size (they were about 5 times it)."""
+    import tracemalloc
+
+    x = np.linspace(1.0, 0.0, 5000)
+    generator = np.random.default_rng(4)
+    positions = model.position.sample(x, 2, generator)
+    orientations = model.orientation.sample(x, 2, generator)
+    np.testing.assert_array_equal(model.sample(x, 2, 4), np.concatenate([positions, orientations], axis=-1))
+    tracemalloc.start()
+    try:
+        poses = model.sample(x, 30, 5)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert poses.shape == (30, 5000, 7)
+    assert peak < 2 * poses.nbytes, f"peak {peak / 1e6:.1f} MB for a {poses.nbytes / 1e6:.1f} MB result"
+    np.testing.assert_allclose(np.linalg.norm(poses[..., 3:], axis=-1), 1.0, atol=1e-12)
