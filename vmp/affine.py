@@ -147,11 +147,12 @@ class Frame:
 
     @property
     def blocks(self) -> np.ndarray:
-        """(D, N + K, N + K) blocks of :attr:`cov` on the diagonal: each dimension's own."""
+        """(N + K, D (N + K)): the blocks of :attr:`cov` on its diagonal (each dimension's own), side by side."""
         if self._blocks is None:
             n_dims, width = self.n_dims, self.width
             diagonal = np.arange(n_dims)
-            self._blocks = self.cov.reshape(n_dims, width, n_dims, width)[diagonal, :, diagonal, :]
+            blocks = self.cov.reshape(n_dims, width, n_dims, width)[diagonal, :, diagonal, :]  # (D, W, W)
+            self._blocks = np.ascontiguousarray(blocks.transpose(1, 0, 2).reshape(width, n_dims * width))
         return self._blocks
 
     @property
@@ -199,7 +200,8 @@ class Frame:
         blocks[diagonal, n_kernels:, diagonal] = self._knot_var.T[:, :, None] * rows[:, n_kernels:].T
         cross = blocks.reshape(n_dims * width, n_dims * n_points)
         # O cross, rows ordered (d, j): row (d, j) is R_J[j] applied to block d of cross.
-        innovation = rows @ cross.reshape(n_dims, width, -1)  # (D, J, D J)
+        by_rows = cross.reshape(n_dims, width, -1).transpose(1, 0, 2).reshape(width, -1)  # (W, D D J)
+        innovation = (rows @ by_rows).reshape(n_points, n_dims, -1).transpose(1, 0, 2)  # (D, J, D J)
         noise = (sigma**2).T.ravel()  # (D J,), dimension-major
         return gaussian.Observed(cross, innovation.reshape(n_dims * n_points, -1), np.diag(noise))
 
@@ -250,7 +252,9 @@ class AffineTrajectory:
     def variance(self, x: np.ndarray, order: int = 0) -> np.ndarray:
         """(n, D) marginal variance of the r-th phase derivative (without observation noise)."""
         _, _, rows = self.frame.design.at(x, order)
-        out = np.sum((rows @ self.frame.blocks) * rows, axis=2).T  # (D, n, W) * (n, W) summed over W
+        n_dims, width = self.n_dims, self.frame.width
+        spread = (rows @ self.frame.blocks).reshape(x.size, n_dims, width)  # R_r Sigma_d per dimension
+        out = np.einsum("ndw,nw->nd", spread, rows)
         return np.maximum(out, 0.0)
 
     def sample(self, x: np.ndarray, n: int, rng: np.random.Generator, order: int = 0) -> np.ndarray:
