@@ -32,6 +32,7 @@ from vmp.viapoint import ViaPoint
 
 _ATTRIBUTES = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
 _ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries the same grid)
+_POINTWISE = 8  # arrays up to this many phases (via-points) also cache each phase's rows
 
 
 class Design:
@@ -59,6 +60,7 @@ class Design:
             if rows:
                 self._q[rows] = basis(elementary.x_knots[[layout[row][1] for row in rows]], order)
         self._rows: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(_ROWS_CACHED)
+        self._points: LRU[tuple[np.ndarray, np.ndarray]] = LRU(4 * _POINTWISE)  # rows of single phases
 
     @property
     def n_dims(self) -> int:
@@ -67,21 +69,35 @@ class Design:
     def at(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """At phases x: c_r (n, D), [psi_r - B_r Q, B_r] (n, N + M) and R_r (n, N + K).
 
-        The last few phase arrays queried are cached, read-only.
+        The last few phase arrays queried are cached, read-only, and so are the rows of the last
+        few phases of short arrays (the via-points'), from which a short array is put together.
         """
         key = (order, x.tobytes())
         cached = self._rows.get(key)
         if cached is None:
-            b, c = self.elementary.design(x, order)
-            n_kernels = self.basis.n_kernels
-            joined = np.empty((x.size, n_kernels + b.shape[1]))
-            np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
-            joined[:, n_kernels:] = b
+            found = [self._points.get((order, phase)) for phase in x.tolist()] if x.size <= _POINTWISE else []
+            points = [point for point in found if point is not None]
+            if points and len(points) == x.size:  # via-points added one by one
+                c = np.concatenate([point[0] for point in points])
+                joined = np.concatenate([point[1] for point in points])
+            else:
+                c, joined = self._compute(x, order)
+                if x.size <= _POINTWISE:
+                    for row, phase in enumerate(x.tolist()):
+                        self._points.put((order, phase), (c[row : row + 1], joined[row : row + 1]))
             cached = (c, joined, joined[:, : self.width])
             for array in cached:
                 array.setflags(write=False)
             self._rows.put(key, cached)
         return cached
+
+    def _compute(self, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+        b, c = self.elementary.design(x, order)
+        n_kernels = self.basis.n_kernels
+        joined = np.empty((x.size, n_kernels + b.shape[1]))
+        np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
+        joined[:, n_kernels:] = b
+        return c, joined
 
 
 class Frame:

@@ -127,6 +127,8 @@ class _Segmented(Elementary):
 
     def _segments(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Segment index k (between knots k and k+1), local parameter s and segment length."""
+        if len(self.knots) == 2:  # start and goal only: x = 1 - s on one segment of length 1
+            return np.zeros(x.size, dtype=np.intp), 1.0 - x, np.ones(x.size)
         # knots descend; segment k spans [x_{k+1}, x_k]
         k = np.clip(np.searchsorted(-self.x_knots, -x, side="right") - 1, 0, len(self.knots) - 2)
         length = self.x_knots[k] - self.x_knots[k + 1]
@@ -169,11 +171,6 @@ for _ in range(2):
     _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
 
 
-def _quintic_hermite(s: np.ndarray, order: int) -> np.ndarray:
-    """(n, 6) quintic Hermite basis functions (or their s-derivatives) at s in [0, 1]."""
-    return np.vander(s, 6, increasing=True) @ _HERMITE[order].T
-
-
 class MinJerkElementary(_Segmented):
     """Minimum-jerk quintic segments (eq. 3.16-3.18).
 
@@ -207,25 +204,31 @@ class MinJerkElementary(_Segmented):
                         maps[segment, offset + derivative, rows[(name, k)]] = scale
                     else:
                         constants[segment, offset + derivative] = scale * getattr(knot, f"reference_{name}")
-        self._joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c]
+        joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c] of the Hermite data
+        # [B_r | c_r](x) = powers(s) @ polynomials[r][k]: the Hermite basis (d/dx = -1/L d/ds) folded in
+        self._polynomials = [
+            np.stack([_HERMITE[r].T @ joined[k] * (-1.0 / length) ** r for k, length in enumerate(lengths)])
+            for r in range(3)
+        ]
         self._split = maps.shape[2]
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        k, s, length = self._segments(x)
-        basis = _quintic_hermite(s, order) * (-1.0 / length[:, None]) ** order  # d/dx = -1/L d/ds
-        if self._joined.shape[0] == 1:  # start and goal only: one segment
-            out = basis @ self._joined[0]
+        k, s, _ = self._segments(x)
+        powers = np.vander(s, 6, increasing=True)  # (n, 6): 1, s, ..., s^5
+        polynomials = self._polynomials[order]
+        if polynomials.shape[0] == 1:  # start and goal only: one segment
+            out = powers @ polynomials[0]
         else:
-            out = np.empty((x.size, self._joined.shape[2]))
+            out = np.empty((x.size, polynomials.shape[2]))
             if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
-                edges = np.searchsorted(k, np.arange(self._joined.shape[0] + 1))
+                edges = np.searchsorted(k, np.arange(polynomials.shape[0] + 1))
                 groups: list[slice | np.ndarray] = [
                     slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)
                 ]
             else:
-                groups = [np.flatnonzero(k == j) for j in range(self._joined.shape[0])]
+                groups = [np.flatnonzero(k == j) for j in range(polynomials.shape[0])]
             for segment, rows in enumerate(groups):
-                out[rows] = basis[rows] @ self._joined[segment]
+                out[rows] = powers[rows] @ polynomials[segment]
         return out[:, : self._split], out[:, self._split :]
 
 
