@@ -204,18 +204,23 @@ class MinJerkElementary(_Segmented):
                         maps[segment, offset + derivative, rows[(name, k)]] = scale
                     else:
                         constants[segment, offset + derivative] = scale * getattr(knot, f"reference_{name}")
-        joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c] of the Hermite data
-        # [B_r | c_r](x) = powers(s) @ polynomials[r][k]: the Hermite basis (d/dx = -1/L d/ds) folded in
-        self._polynomials = [
-            np.stack([_HERMITE[r].T @ joined[k] * (-1.0 / length) ** r for k, length in enumerate(lengths)])
-            for r in range(3)
-        ]
+        self._joined = np.concatenate([maps, constants], axis=2)  # (S, 6, M + D): [B | c] of the Hermite data
+        self._lengths = lengths
+        self._polynomials: dict[int, np.ndarray] = {}
         self._split = maps.shape[2]
+
+    def _polynomial(self, order: int) -> np.ndarray:
+        """(S, 6, M + D): [B_r | c_r](x) = powers(s) @ this[k], the Hermite basis folded in (d/dx = -1/L d/ds)."""
+        polynomial = self._polynomials.get(order)
+        if polynomial is None:
+            scale = (-1.0 / self._lengths[:, None, None]) ** order
+            polynomial = self._polynomials[order] = scale * (_HERMITE[order].T @ self._joined)
+        return polynomial
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         k, s, _ = self._segments(x)
         powers = np.vander(s, 6, increasing=True)  # (n, 6): 1, s, ..., s^5
-        polynomials = self._polynomials[order]
+        polynomials = self._polynomial(order)
         if polynomials.shape[0] == 1:  # start and goal only: one segment
             out = powers @ polynomials[0]
         else:
