@@ -32,6 +32,8 @@ N_DIMS = 7
 N_KERNELS = 20
 VIA_PHASES = (0.75, 0.5, 0.25)  # x = 1 - t / T
 DRAG_STEPS = 200  # the studio's drag preview draws fewer steps than a generated trajectory
+DRAG_EVENTS = 10  # a drag is a stream of events: timed 10 in a row, reported per event
+PER_EVENT = {"vmp.drag": DRAG_EVENTS, "promp.drag": DRAG_EVENTS}  # timers of several calls
 
 
 @dataclass(frozen=True)
@@ -160,10 +162,20 @@ def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
     drag_offsets = 0.01 * np.sin(np.arange(50))[:, None] * np.ones(N_DIMS)  # a 1 cm wobble
 
     def drag() -> np.ndarray:
-        """One drag event: the middle via-point moves, re-solve, the preview's mean."""
-        offset = drag_offsets[next(turn) % len(drag_offsets)]
-        dragged.add_via_point(ViaPoint(drag_x[1], drag_values[1] + offset))
-        return dragged.mean(x_drag)
+        """DRAG_EVENTS drag events in a row: the middle via-point moves, re-solve, the preview's mean."""
+        for offset in drag_offsets[next(turn) % 5 :: 5][:DRAG_EVENTS]:
+            dragged.add_via_point(ViaPoint(drag_x[1], drag_values[1] + offset))
+            mean = dragged.mean(x_drag)
+        return mean
+
+    def promp_drag() -> np.ndarray:
+        """The peer's equivalent of DRAG_EVENTS drag events: conditioning anew and the mean each."""
+        xs, values = sets[0]
+        for offset in drag_offsets[next(turn) % 5 :: 5][:DRAG_EVENTS]:
+            moved = values.copy()
+            moved[1] += offset
+            mean = promp_condition(xs, moved).mean_trajectory(t_drag.copy())
+        return mean
 
     promp = ProMP(N_DIMS, N_KERNELS)
 
@@ -206,7 +218,7 @@ def _timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
         "promp.generate": lambda: promp_condition(*next_set()).mean_trajectory(t_unit.copy()),
         "dmp.generate": dmp_generate,
         "vmp.drag": drag,
-        "promp.drag": lambda: promp_condition(*next_set()).mean_trajectory(t_drag.copy()),
+        "promp.drag": promp_drag,
         "vmp.condition": lambda: add_via_points("conditioning"),
         "promp.condition": lambda: promp_condition(*next_set()),
         "vmp.mean": lambda: query.mean(x),
@@ -364,6 +376,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     timers = {**_timers(sizes), **_orientation_timers(sizes)}
     with Progress(console=console, transient=True) as progress:
         medians = _medians_ms(timers, repeats, progress)
+    medians = {name: ms / PER_EVENT.get(name, 1) for name, ms in medians.items()}
 
     title = f"vmp engine benchmark ({sizes.n_demos} demos, {N_DIMS}-D, {sizes.n_steps} steps)"
     table = Table(title=title, box=box.SIMPLE_HEAVY)
@@ -379,10 +392,10 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         "-> conditioning, or elementary) or 3 x add_via_point (1 by 1: a solve each) + mean; each call "
         "takes the next of 64 phase sets, so no solve is reused; condition = the same without the mean; "
         f"drag = the middle of 3 via-points moves (a new ViaPoint, same phase) + mean of {DRAG_STEPS} steps, "
-        "which reuses what the move leaves unchanged; mean and sample query the fitted VMP without "
+        f"which reuses what the move leaves unchanged: {DRAG_EVENTS} events in a row, per event; mean and sample query the fitted VMP without "
         "via-points.",
         "ProMP: fit = weights per demo + Gaussian fit; gen = 3 x condition_position + mean_trajectory "
-        f"(drag: of {DRAG_STEPS} steps).",
+        f"(drag: of {DRAG_STEPS} steps, with the middle target moved, {DRAG_EVENTS} in a row, per event).",
         "* the DMP cannot take intermediate via-points: it is timed for a new goal only "
         f"(configure + open_loop, {sizes.n_steps} steps, rk4-cython); its imitate learns one demo.",
         f"floor: Psi @ W with Psi ({sizes.n_steps}, {N_KERNELS}), W ({N_KERNELS}, {N_DIMS}) for mean, "
