@@ -4,15 +4,17 @@ All cases use 100 demonstrations of the random-obstacles task (thesis sec. 4.4.2
 seeded demonstrator of :mod:`vmp.datasets.obstacles`: queries of 10 numbers (3 obstacle centres,
 start, goal) and 2-D VMP weights of 20 kernels per dimension (40 numbers). The full MDN is the
 one of the experiment: K = 3, one branch per obstacle, entropy cost and failure cost fed by the
-task's success check on 1000 evaluation queries every 100 steps. Medians are printed beside the
-targets; nothing is asserted.
+task's success check on 1000 evaluation queries every 100 steps. The two mixture-of-experts
+trainings (plain EM and LOO-EM, 3 MLP experts) are timed in turn, so a change of the shared
+machine's load strikes both alike, and their ratio is a row of its own. Medians are printed
+beside the targets; nothing is asserted.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -46,9 +48,10 @@ class Sizes:
 
 
 # MoE: the MixtureOfExperts defaults (2000 steps per M-step, 10 iterations); one LOO-EM training
-# takes minutes here, so it is timed once.
-FULL = Sizes(mdn_steps=2000, moe_steps=2000, moe_iterations=10, mdn_repeats=3, moe_repeats=1)
-QUICK = Sizes(mdn_steps=50, moe_steps=20, moe_iterations=2, mdn_repeats=1, moe_repeats=1)
+# takes about two minutes here.
+FULL = Sizes(mdn_steps=2000, moe_steps=2000, moe_iterations=10, mdn_repeats=3, moe_repeats=3)
+QUICK = Sizes(mdn_steps=50, moe_steps=20, moe_iterations=2, mdn_repeats=1, moe_repeats=2)
+RATIO_TARGET = 20.0  # LOO-EM / plain EM training time (issue 14)
 
 
 @dataclass(frozen=True)
@@ -61,6 +64,7 @@ class Case:
         unit: "s" or "ms" for the table.
         target: Upper target in ``unit``, or None.
         max_repeats: Cap on the timed repeats (trainings), or None for the CLI's ``repeats``.
+        interleaved: Timed in turn with the other interleaved cases, repeat by repeat.
     """
 
     label: str
@@ -68,6 +72,7 @@ class Case:
     unit: str
     target: float | None = None
     max_repeats: int | None = None
+    interleaved: bool = False
 
 
 def obstacle_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, SuccessCheck]:
@@ -85,19 +90,26 @@ def obstacle_data(seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray, Su
     return demos.queries, weights, world.sample_queries(N_EVAL, rng), ObstacleCheck(vmp, world)
 
 
-def _median_ms(
-    function: Callable[[], object], repeats: int, warm_up: bool, advance: Callable[[], None]
-) -> float:
-    """Median wall time in ms of ``repeats`` calls, after one untimed call if ``warm_up``."""
+def _medians_ms(
+    functions: Sequence[Callable[[], object]], repeats: int, warm_up: bool, advance: Callable[[], None]
+) -> tuple[list[float], list[object]]:
+    """Median wall times in ms of the functions, called in turn ``repeats`` times each.
+
+    Returns:
+        Each function's median, and its last result; one untimed call each first if ``warm_up``.
+    """
     if warm_up:
-        function()
-    seconds = []
+        for function in functions:
+            function()
+    seconds: list[list[float]] = [[] for _ in functions]
+    results: list[object] = [None] * len(functions)
     for _ in range(repeats):
-        start = time.perf_counter()
-        function()
-        seconds.append(time.perf_counter() - start)
-        advance()
-    return 1e3 * statistics.median(seconds)
+        for j, function in enumerate(functions):
+            start = time.perf_counter()
+            results[j] = function()
+            seconds[j].append(time.perf_counter() - start)
+            advance()
+    return [1e3 * statistics.median(times) for times in seconds], results
 
 
 def _cases(sizes: Sizes) -> list[Case]:
@@ -132,16 +144,17 @@ def _cases(sizes: Sizes) -> list[Case]:
         ),
         Case("MDN query, 1 query (most_probable)", lambda: fitted.most_probable(eval_q[0]), "ms", 1.0),
         Case("MDN query, 1000 queries batched (predict)", lambda: fitted.predict(batch), "ms"),
-        Case(EM_LABEL, moe("em"), "s", None, moe_repeats),
-        Case(LOO_LABEL, moe("loo"), "s", None, moe_repeats),
+        Case(EM_LABEL, moe("em"), "s", None, moe_repeats, interleaved=True),
+        Case(LOO_LABEL, moe("loo"), "s", None, moe_repeats, interleaved=True),
     ]
 
 
 EM_LABEL, LOO_LABEL = "MoE train, plain EM (3 MLP experts)", "MoE train, LOO-EM (3 MLP experts)"
+RATIO_LABEL = "MoE train, LOO-EM / plain EM (medians)"
 
 
 def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
-    """Time every case, print the table and return the medians in ms by label.
+    """Time every case, print the table and return the medians in ms by label (and the ratio).
 
     Args:
         repeats: Timed repetitions of the queries (median reported); the trainings repeat at
@@ -155,16 +168,22 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     torch.set_num_threads(1)
     cases = _cases(sizes)
     counts = [repeats if case.max_repeats is None else min(repeats, case.max_repeats) for case in cases]
+    together = [case for case in cases if case.interleaved]
+    groups = [[case] for case in cases if not case.interleaved] + [together]
     medians: dict[str, float] = {}
+    results: dict[str, object] = {}
     try:
         with Progress(console=console, transient=True) as progress:
             task = progress.add_task("benchmarking", total=sum(counts))
-            for case, count in zip(cases, counts, strict=True):
-                progress.update(task, description=case.label)
-                warm_up = case.max_repeats is None  # the queries; a training has nothing to warm up
-                medians[case.label] = _median_ms(
-                    case.function, count, warm_up, lambda: progress.advance(task)
+            for group in groups:
+                progress.update(task, description=" / ".join(case.label for case in group))
+                count = min(counts[cases.index(case)] for case in group)
+                warm_up = group[0].max_repeats is None  # the queries; a training has nothing to warm up
+                times, last = _medians_ms(
+                    [case.function for case in group], count, warm_up, lambda: progress.advance(task)
                 )
+                medians.update((case.label, ms) for case, ms in zip(group, times, strict=True))
+                results.update((case.label, result) for case, result in zip(group, last, strict=True))
     finally:
         torch.set_num_threads(threads)
 
@@ -178,11 +197,16 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         target = "-" if case.target is None else f"< {case.target:g} {case.unit}"
         met = "-" if case.target is None else ("yes" if value < case.target else "no")
         table.add_row(case.label, f"{value:#.3g} {case.unit}", str(count), target, met)
-    ratio = medians[LOO_LABEL] / medians[EM_LABEL]
+    ratio = medians[RATIO_LABEL] = medians[LOO_LABEL] / medians[EM_LABEL]
+    met = "yes" if ratio <= RATIO_TARGET else "no"
+    table.add_row(
+        RATIO_LABEL, f"{ratio:#.3g}x", str(counts[cases.index(together[0])]), f"<= {RATIO_TARGET:g}x", met
+    )
     console.print(table)
     notes = [
-        f"LOO-EM / plain EM training time: {ratio:#.3g}x (MoE: {sizes.moe_iterations} iterations at most, "
-        f"{sizes.moe_steps} Adam steps per M-step; EM usually stops early, when no sample moves).",
+        f"MoE rounds (M-step + E-step; at most {sizes.moe_iterations}, {sizes.moe_steps} Adam steps per M-step): "
+        f"plain EM {_rounds(results[EM_LABEL])}, LOO-EM {_rounds(results[LOO_LABEL])}; EM stops when no "
+        "sample moves, an unconverged run retrains its experts once more.",
         "Query timings include input validation and the conversion to a numpy Mixture.",
         f"torch {torch.__version__}, 1 thread; the machine is shared: medians (queries after a warm-up call).",
     ]
@@ -190,3 +214,9 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     for line in notes:
         console.print(line, highlight=False)
     return medians
+
+
+def _rounds(model: object) -> str:
+    """``"r (converged)"`` or ``"r (not converged)"`` of a fitted mixture of experts."""
+    assert isinstance(model, MixtureOfExperts)
+    return f"{model.n_iterations_} ({'converged' if model.converged_ else 'not converged'})"

@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from app.bench.generalize import EM_LABEL, LOO_LABEL, QUICK, _cases, run
+from app.bench.generalize import EM_LABEL, LOO_LABEL, QUICK, RATIO_LABEL, _cases, run
 
 NUMBER = r"\d+(?:\.\d*)?(?:e[+-]?\d+)?"
 REPEATS = 3
@@ -22,7 +22,8 @@ def test_quick_run_prints_the_measured_medians_and_their_ratio(
     assert re.search(r"at the start: load average \(1, 5, 15 min\): [\d.]+, [\d.]+, [\d.]+ on \d+ cores", out)
     assert re.search(r"at the end: load average", out)
     cases = _cases(QUICK)
-    assert set(medians) == {case.label for case in cases} and {EM_LABEL, LOO_LABEL} <= set(medians)
+    assert set(medians) == {case.label for case in cases} | {RATIO_LABEL}
+    assert {EM_LABEL, LOO_LABEL} <= set(medians)
     assert all(math.isfinite(ms) and ms > 0 for ms in medians.values())
     for case in cases:
         # label, median with unit, repeats, target, met
@@ -40,6 +41,12 @@ def test_quick_run_prints_the_measured_medians_and_their_ratio(
             assert (match[4], match[5]) == ("-", "-")
         else:
             assert match[5] == ("yes" if value < case.target else "no"), case.label
-    ratio = re.search(rf"LOO-EM / plain EM training time: ({NUMBER})x", out)
-    assert ratio, out
-    assert float(ratio[1]) == pytest.approx(medians[LOO_LABEL] / medians[EM_LABEL], rel=6e-3)
+    ratio = medians[RATIO_LABEL]
+    assert ratio == medians[LOO_LABEL] / medians[EM_LABEL]
+    count = min(REPEATS, QUICK.moe_repeats)  # EM and LOO-EM timed in turn, as often
+    row = re.search(
+        rf"^\s*{re.escape(RATIO_LABEL)}\s+({NUMBER})x\s+{count}\s+<= 20x\s+(yes|no)\s*$", out, re.M
+    )
+    assert row, f"ratio row missing or malformed in\n{out}"
+    assert float(row[1]) == pytest.approx(ratio, rel=6e-3) and row[2] == ("yes" if ratio <= 20 else "no")
+    assert re.search(r"plain EM \d+ \((?:not )?converged\), LOO-EM \d+ \((?:not )?converged\)", out)

@@ -4,11 +4,12 @@ An expert family trains its K experts from a hard assignment of the samples and,
 Leave-One-Out EM (4.5), also answers for every sample the prediction of its own expert
 retrained without it. Two families:
 
-- :class:`MLPExperts`: two-layer tanh networks (40 units per layer, as in fig. 4.2) in torch.
-  All networks of one M-step - the K experts and, for LOO-EM, the N leave-one-out models - are
-  ONE batched model whose weights have a leading model axis; per-model sample masks select
-  the training data, and full-batch Adam trains them together. Adam's update is elementwise,
-  so this is N + K independent trainings (up to float rounding) at the cost of one.
+- :class:`MLPExperts`: two-layer tanh networks (40 units per layer, as in fig. 4.2) in torch,
+  trained in batches (:mod:`vmp.generalize.batched_mlp`). Plain EM trains the K experts as one
+  batch. LOO-EM trains, for every expert with m samples, one batch of the expert and its m
+  leave-one-out models, computed on those m samples only (or a few more, see there): about
+  sum_k (1 + m_k) m_k network-samples per Adam step, not (K + N) N as in one batch of all,
+  and the same trainings (bit for bit where the batched products allow it, see there).
 - :class:`GPExperts`: one scikit-learn GP per expert; the leave-one-out means have the closed
   form mu_-i = y_i - [K^-1 y]_i / [K^-1]_ii (Rasmussen & Williams eq. 5.12), with the
   hyperparameters of the expert fitted on all its samples.
@@ -21,7 +22,6 @@ this is its prior mean), so an emptied expert can win samples back.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ from scipy.linalg import cho_factor, cho_solve
 from sklearn.gaussian_process import GaussianProcessRegressor
 
 from vmp.exceptions import SerializationError
+from vmp.generalize.batched_mlp import BatchedMLP, train_masked
 from vmp.generalize.regression import gp_kernel
 
 
@@ -87,74 +88,8 @@ class Experts(ABC):
         """:meth:`load` without the bookkeeping."""
 
 
-class BatchedMLP(torch.nn.Module):
-    """B independent MLPs n_inputs -> hidden -> hidden -> n_outputs (tanh), weights (B, ...)."""
-
-    def __init__(
-        self, n_models: int, n_inputs: int, n_outputs: int, hidden: int, generator: torch.Generator
-    ) -> None:
-        super().__init__()
-        self.sizes = (n_inputs, hidden, hidden, n_outputs)
-        self.weights = torch.nn.ParameterList()
-        self.biases = torch.nn.ParameterList()
-        for fan_in, fan_out in pairwise(self.sizes):  # PyTorch's default Linear init
-            bound = fan_in**-0.5
-            self.weights.append(torch.nn.Parameter(_uniform((n_models, fan_in, fan_out), bound, generator)))
-            self.biases.append(torch.nn.Parameter(_uniform((n_models, 1, fan_out), bound, generator)))
-
-    def first(self, count: int) -> BatchedMLP:
-        """A copy of the first ``count`` models."""
-        n_inputs, hidden, _, n_outputs = self.sizes
-        head = BatchedMLP(count, n_inputs, n_outputs, hidden, torch.Generator())
-        with torch.no_grad():
-            for mine, source in zip(head.parameters(), self.parameters(), strict=True):
-                mine.copy_(source[:count])
-        return head
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """(B, n, n_inputs) -> (B, n, n_outputs)."""
-        for layer, (weight, bias) in enumerate(zip(self.weights, self.biases, strict=True)):
-            x = torch.baddbmm(bias, x, weight)
-            if layer < len(self.weights) - 1:
-                x = torch.tanh(x)
-        return x
-
-
-def train_masked(
-    network: BatchedMLP, x: np.ndarray, y: np.ndarray, masks: np.ndarray, n_steps: int, learning_rate: float
-) -> None:
-    """Full-batch Adam on the mean squared error of every model over its own samples.
-
-    Args:
-        network: B models to train in place.
-        x: (n, n_inputs) inputs shared by all models.
-        y: (n, n_outputs) targets.
-        masks: (B, n) bool, the samples each model learns from (a model without any stays put).
-        n_steps: Adam steps.
-        learning_rate: Adam step size.
-    """
-    inputs = _tensor(x).expand(len(masks), -1, -1)  # (B, n, n_inputs)
-    targets, mask = _tensor(y), _tensor(masks)
-    count = mask.sum(dim=1).clamp(min=1.0)  # (B,)
-    optimiser = torch.optim.Adam(network.parameters(), lr=learning_rate, fused=True)
-    for _ in range(n_steps):
-        optimiser.zero_grad()
-        squared = ((network(inputs) - targets) ** 2).sum(dim=2)  # (B, n)
-        ((squared * mask).sum(dim=1) / count).sum().backward()  # models' losses are independent
-        optimiser.step()
-
-
-def _tensor(values: np.ndarray) -> torch.Tensor:
-    """A float32 tensor (the MLPs' precision) from a numpy array."""
-    return torch.as_tensor(values, dtype=torch.float32)
-
-
-def _uniform(shape: tuple[int, ...], bound: float, generator: torch.Generator) -> torch.Tensor:
-    return (torch.rand(shape, generator=generator, dtype=torch.float32) * 2.0 - 1.0) * bound
-
-
 class MLPExperts(Experts):
-    """K MLP experts, trained (with their leave-one-out models) as one batched torch model.
+    """K MLP experts, trained (with their leave-one-out models for LOO-EM) as batched torch models.
 
     Args:
         hidden: Units per hidden layer.
@@ -177,25 +112,27 @@ class MLPExperts(Experts):
         self, x: np.ndarray, y: np.ndarray, labels: np.ndarray, leave_one_out: bool, seed: int
     ) -> np.ndarray:
         n, k = len(x), self.n_experts
-        masks = labels[None, :] == np.arange(k)[:, None]  # (K, n)
-        if leave_one_out:
-            loo = (labels[None, :] == labels[:, None]) & ~np.eye(n, dtype=bool)  # (n, n)
-            masks = np.vstack([masks, loo])
-        network = self._network(len(masks), seed)
-        train_masked(network, x, y, masks, self.n_steps, self.learning_rate)
-        self.network = network.first(k)
         if not leave_one_out:
+            network = self._network(k, seed)
+            train_masked(network, x, y, labels == np.arange(k)[:, None], self.n_steps, self.learning_rate)
+            self.network = network
             return np.zeros((0, self.n_outputs))
-        rows = torch.arange(n)
-        with torch.no_grad():
-            outputs = network(_tensor(x).expand(len(masks), -1, -1))  # (K + n, n, n_outputs)
-        predictions = outputs[k + rows, rows].double().numpy()  # (n, n_outputs)
-        predictions[~loo.any(axis=1)] = 0.0  # alone in its expert: the mean
+        initial = self._network(k + n, seed)  # the K experts, then the n leave-one-out models
+        self.network = initial.take(np.arange(k))  # an empty expert stays as initialised
+        predictions = np.zeros((n, self.n_outputs))  # alone in its expert: 0, the mean
+        for expert in np.unique(labels):
+            mine = labels == expert  # (n,)
+            group = initial.take(np.concatenate([[expert], k + np.flatnonzero(mine)]))  # 1 + m models
+            masks = np.vstack([mine, mine & ~np.eye(n, dtype=bool)[mine]])  # (1 + m, n)
+            train_masked(group, x, y, masks, self.n_steps, self.learning_rate)
+            self.network.put(np.array([expert]), group, np.array([0]))
+            if mine.sum() > 1:
+                outputs = group.evaluate(x[mine])[1:]  # (m, m, n_outputs): model j at sample j'
+                predictions[mine] = outputs[np.arange(len(outputs)), np.arange(len(outputs))]
         return predictions
 
     def _predict(self, x: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return self.network(_tensor(x).expand(self.n_experts, -1, -1)).double().numpy()
+        return self.network.evaluate(x)
 
     def save(self, directory: Path) -> None:
         torch.save(self.network.state_dict(), directory / "experts.pt")

@@ -12,7 +12,8 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 
 from vmp.exceptions import ConfigError, NonFiniteError, NotFittedError, ShapeError
 from vmp.generalize.base import Generalizer
-from vmp.generalize.experts import BatchedMLP, GPExperts, train_masked
+from vmp.generalize.batched_mlp import BatchedMLP, train_masked
+from vmp.generalize.experts import GPExperts, MLPExperts
 from vmp.generalize.moe import MixtureOfExperts
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
@@ -69,7 +70,7 @@ def test_batched_training_equals_separate_trainings() -> None:
     x, y = rng.normal(size=(10, 2)), rng.normal(size=(10, 3))
     masks = rng.random((3, 10)) < 0.6
     batch = BatchedMLP(3, 2, 3, 8, torch.Generator().manual_seed(0))
-    alone = batch.first(3)
+    alone = batch.take(np.arange(3))
     with torch.no_grad():
         for parameter in alone.parameters():
             parameter[[0, 2]] = 0.0
@@ -81,6 +82,34 @@ def test_batched_training_equals_separate_trainings() -> None:
     train_masked(single, x, y, masks[1:2], 50, 0.01)
     for trained, reference in zip(batch.parameters(), single.parameters(), strict=True):
         torch.testing.assert_close(trained[1:2], reference, rtol=1e-5, atol=1e-6)
+
+
+def test_mlp_leave_one_out_predictions_equal_training_each_model_alone() -> None:
+    """Expert e and the leave-one-out model of sample i (models e and K + i of the initial batch),
+    trained per expert on the expert's samples, equal each network trained alone on its own
+    samples, to float rounding (the batch sums its gradients in the order of all n samples)."""
+    rng = np.random.default_rng(5)
+    n, k, hidden, steps = 12, 3, 40, 40
+    x, y = rng.normal(size=(n, 2)), rng.normal(size=(n, 3))
+    labels = np.array([0, 1, 0, 0, 1, 0, 2, 1, 0, 0, 1, 0])  # 7, 4 and 1 samples
+    experts = MLPExperts(k, 2, 3, hidden, steps, 0.02)
+    loo = experts.fit(x, y, labels, True, 11)
+    initial = BatchedMLP(k + n, 2, 3, hidden, torch.Generator().manual_seed(11))
+
+    def alone(model: int, samples: np.ndarray, query: np.ndarray) -> np.ndarray:
+        single = initial.take(np.array([model]))
+        train_masked(
+            single, x[samples], y[samples], np.ones((1, int(samples.sum())), dtype=bool), steps, 0.02
+        )
+        return single.evaluate(query)[0]
+
+    predictions = experts.predict(x)  # (K, n, 3)
+    for e in range(k):
+        np.testing.assert_allclose(predictions[e], alone(e, labels == e, x), rtol=1e-5, atol=1e-6)
+    for i in range(n):
+        mine = (labels == labels[i]) & (np.arange(n) != i)
+        expected = alone(k + i, mine, x[i : i + 1])[0] if mine.any() else np.zeros(3)  # alone: the mean
+        np.testing.assert_allclose(loo[i], expected, rtol=1e-5, atol=1e-6)
 
 
 def test_gp_leave_one_out_closed_form_equals_refitting_without_the_sample() -> None:
