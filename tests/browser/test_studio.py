@@ -10,6 +10,7 @@ the software-rendered frames cheaper; the first test loads the plain URL.
 
 from __future__ import annotations
 
+import contextlib
 import re
 from pathlib import Path
 
@@ -176,11 +177,18 @@ def test_stop_and_correct_then_accept(server: StudioServer, browser_page: Browse
     np.testing.assert_allclose(hand.position, stopped_at + HAND_OFFSET, atol=5e-3)
 
     others = server.gizmos(exclude=hand.name)
-    try:  # up (the hand's x axis points up): free space whatever the phase
-        grab = arrow_grab(camera, hand, others, viewport=CANVAS, axes=(0,))
-    except AssertionError:
-        grab = arrow_grab(camera, hand, others, viewport=CANVAS)
-    hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT)
+    grabs = []  # up first (the hand's x axis points up): free space whatever the phase
+    for axes in ((0,), (1,), (2,)):
+        with contextlib.suppress(AssertionError):  # no clear point on this arrow
+            grabs.append(arrow_grab(camera, hand, others, viewport=CANVAS, axes=axes))
+    assert grabs, "no arrow of the hand gizmo has a clear point to press"
+    for index, grab in enumerate(grabs):  # the stop's pose varies: an arrow may lie on the arm
+        try:
+            hover_until(page, grab.start_px, timeout=RENDER_TIMEOUT / len(grabs))
+            break
+        except AssertionError:
+            if index == len(grabs) - 1:
+                raise
     drag_from_here(page, grab.start_px, grab.end_px(min(40.0, 0.05 * grab.pixels_per_metre)))  # ~5 cm
 
     def hand_followed() -> bool:
