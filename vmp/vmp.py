@@ -556,7 +556,7 @@ class VMP(DiscretePrimitive):
             tuple((p.x, np.asarray(p.sigma).tobytes()) for p in conditioning),
         )
         if kind == "optimized" or (kind == "minjerk" and len(points) > 2):
-            key += tuple(p.y.tobytes() for p in self._end_points())
+            key += (points[0].y.tobytes(), points[-1].y.tobytes())  # start and goal: points are sorted
         frame = self._frames.get(key)
         if frame is None:
             knots = self._knots(points)
