@@ -8,6 +8,8 @@ recovery lasts under a second, shorter than a screenshot of the software-rendere
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from playwright.sync_api import expect
@@ -65,17 +67,20 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     def reach() -> float:  # how far the tool is from where the drag began [m]
         return float(np.linalg.norm(np.asarray(tool.position) - push.position))
 
+    def went_compliant() -> bool:  # in any snapshot since the press: compliance may last 0.5 s only
+        return any(s.status.stage == "compliant" for s in seen[before:])
+
+    wait_for(
+        went_compliant,
+        timeout=30.0,
+        interval=0.02,
+        message=lambda: f"the held push did not make the arm compliant: {dict(seen[-1].status.readout)}",
+    )
     wait_for(  # the tool stops at the reach (it goes back on the hand when let go)
         lambda: reach() == pytest.approx(PERSON_REACH, abs=1e-6),
         timeout=30.0,
         interval=0.02,
         message=lambda: f"the push tool is {reach():.4f} m from where it was grabbed, not at the reach",
-    )
-    wait_for(
-        lambda: seen[-1].status.stage == "compliant",
-        timeout=30.0,
-        interval=0.02,
-        message=lambda: f"the held push did not make the arm compliant: {dict(seen[-1].status.readout)}",
     )
     page.mouse.up()  # let go at once: a long hold lets the wiping target run away from the hand
     released = len(seen)
@@ -103,12 +108,22 @@ def test_the_pushed_arm_goes_compliant_then_recovers_and_the_page_shows_each_sta
     pushed = seen[before:]
     stages = [s.status.stage for s in pushed]
     changes = [s for i, s in enumerate(stages) if i == 0 or s != stages[i - 1]]
-    assert changes == ["wiping", "compliant", "recovering", "wiping"], changes
+    # a held push may go compliant and recover more than once (the second model explains the
+    # hand pulled off the board, as it explains the limp arm resting off it): each change is one
+    # of the method's, and the push ends stiff again
+    allowed = {
+        ("wiping", "compliant"),
+        ("compliant", "recovering"),
+        ("recovering", "wiping"),
+        ("recovering", "compliant"),
+    }
+    assert changes[:2] == ["wiping", "compliant"] and changes[-1] == "wiping", changes
+    assert set(itertools.pairwise(changes)) <= allowed, changes
     assert max(s.status.readout["push_force"] for s in pushed) <= PERSON_FORCE + 1e-9
     pressed = next(s.time for s in pushed if s.status.readout["push_force"] > 0.0)
     after = pushed[released - before :]
     release_time = next(s.time for s in after if s.status.readout["push_force"] == 0.0)
-    back = next(s.time for s in after if s.status.stage == "wiping")
+    back = next(s.time for s in after if s.time >= release_time and s.status.stage == "wiping")
     peak = max(s.status.readout["tracking_error"] for s in pushed)
     print(
         f"push in the studio: held {release_time - pressed:.2f} s, tracking error while compliant and held {1e3 * compliant_error:.0f} mm, peak tracking error "
