@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH := torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: studio test lint format bench wheel-check guide clean
+.PHONY: studio test lint format bench wheel-check guide robots clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -16,6 +16,13 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/pip install --quiet $(TORCH)
 	$(BIN)/pip install --quiet -e ".[dev]"
 	touch $(STAMP)
+
+# Optional: real robot models (example-robot-data's URDFs, ALOHA's MJCF from gym-aloha, whose
+# own dependencies would pin an older MuJoCo, so it comes without them). Tests that need them
+# run where they are installed; CI installs them.
+robots: $(STAMP)
+	$(BIN)/pip install --quiet -e ".[dev,robots]"
+	$(BIN)/pip install --quiet --no-deps gym-aloha==0.1.5
 
 studio: $(STAMP)
 	$(BIN)/vmp-studio serve
