@@ -49,6 +49,15 @@ Sigma = Annotated[
 Name = Annotated[str, Field(min_length=1, max_length=100, pattern=r"\S", description="Not blank")]
 #: A bundled scene's or an arm's name (the API never takes a file path: it would read the server's disk).
 Identifier = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", max_length=100)]
+#: A bundled scene's name: ``reach`` (the humanoid's) or ``robot/task`` (``aloha/reach``).
+SceneName = Annotated[
+    str,
+    Field(
+        pattern=r"^(?:[a-z][a-z0-9_]*/)?[a-z][a-z0-9_]*$",
+        max_length=100,
+        description="A bundled scene: reach, pick_place, ... (the humanoid's) or robot/scene, e.g. aloha/reach",
+    ),
+]
 Seed = Annotated[int, Field(ge=0, le=MAX_SEED, description="Seed of the random draws")]
 NSamples = Annotated[int, Field(ge=0, le=MAX_SAMPLES, description="Number of sampled trajectories")]
 NSteps = Annotated[int, Field(ge=2, le=MAX_STEPS, description="Number of phases from 1 to 0")]
@@ -121,13 +130,13 @@ class SkillConfigIn(RequestBody):
 class SkillCreate(RequestBody):
     name: Name
     config: SkillConfigIn
-    scene: Identifier | None = Field(default=None, description="A bundled scene: reach, pick_place, ...")
+    scene: SceneName | None = None
     arm: Identifier | None = Field(default=None, description="right or left")
 
 
 class SkillUpdate(RequestBody):
     name: Name | None = None
-    scene: Identifier | None = Field(default=None, description="A bundled scene: reach, pick_place, ...")
+    scene: SceneName | None = None
     arm: Identifier | None = Field(default=None, description="right or left")
 
 
@@ -431,6 +440,24 @@ class SimState(BaseModel):
 
 class TaskStartIn(RequestBody):
     name: LiveTaskName
+    robot: Identifier | None = Field(
+        default=None, description="Robot to run it on (its scene of the task); default the humanoid"
+    )
+
+
+class SceneIn(RequestBody):
+    scene: SceneName
+
+
+class RobotOut(BaseModel):
+    """A robot the studio has scenes for (the service's :class:`app.sim.robots.RobotEntry`)."""
+
+    model_config = ConfigDict(from_attributes=True)
+
+    name: str
+    scenes: list[str] = Field(description="Its scenes, e.g. aloha/reach")
+    arms: list[str]
+    missing: str | None = Field(description="Why it cannot load here (and how to install it), or null")
 
 
 class LeaderPoseIn(RequestBody):
@@ -459,6 +486,10 @@ class PushIn(RequestBody):
 
 class SelectIn(RequestBody):
     skill_id: Id
+    scene: SceneName | None = Field(
+        default=None, description="Play it in another scene (another robot) than it was taught in"
+    )
+    arm: Identifier | None = Field(default=None, description="Play it with another arm")
 
 
 class SeekIn(RequestBody):

@@ -27,9 +27,10 @@ from app.jobs import Jobs, JobView, Report
 from app.service.events import Events, Listener
 from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
-from app.service.skills import Skills
+from app.service.skills import Skills, check_place
 from app.service.views import ExecutionView, ReplayResult, TaughtDemonstration, ViaPointView
 from app.sim.live_tasks import LiveTaskName
+from app.sim.robots import RobotEntry, robots
 from app.skills import ViaPointRecord
 from app.store import Execution, Store
 from vmp.taskspace import TaskSpaceVMP
@@ -85,25 +86,54 @@ class Studio:
             raise ConflictError("this studio runs without a simulation")
         return self._sim
 
-    def select(self, skill_id: int) -> SimState:
+    def robots(self) -> list[RobotEntry]:
+        """The robots the studio has scenes for, and which of them can load here."""
+        return robots()
+
+    def load_scene(self, scene: str) -> SimState:
+        """Load a bundled scene (``"reach"``, ``"aloha/reach"``) with no skill active; a running
+        task ends.
+
+        Raises:
+            ConfigError: No such scene.
+            SceneError: Its robot's model package is not installed.
+        """
+        check_place(scene, None)
+        sim = self.simulation()
+        sim.ensure_scene(scene)  # another scene than the current one ends the active skill
+        self._events.publish("sim", {"scene": scene})
+        return sim.state()
+
+    def select(self, skill_id: int, scene: str | None = None, arm: str | None = None) -> SimState:
         """Make a skill the one the simulation plays (loading its scene); a skill of another
-        kind is shown in its scene but cannot be played there (replay it instead)."""
+        kind is shown in its scene but cannot be played there (replay it instead).
+
+        ``scene`` and ``arm`` replay the skill on another robot or arm than it was taught on, in
+        the same world frame: inverse kinematics decides what the other arm reaches.
+        """
         info = self.skills.get(skill_id)
+        scene, arm = scene or info.scene, arm or (info.arm if scene is None else None)
+        check_place(scene, arm)
         sim = self.simulation()
         if info.kind != "taskspace":
             reason = f"skill {info.name!r} is a {info.kind} skill: replay it through its generalizer"
-            sim.activate(skill_id, None, scene=info.scene, unplayable=reason)
+            sim.activate(skill_id, None, scene=scene, unplayable=reason)
         else:
             model = self.skills.model(skill_id)
             assert isinstance(model, TaskSpaceVMP)
-            sim.activate(skill_id, model, info.arm, info.scene)
+            sim.activate(skill_id, model, arm, scene)
         self._events.publish("sim", {"skill_id": skill_id})
         return sim.state()
 
-    def start_task(self, name: LiveTaskName) -> SimState:
-        """Run a chapter-5 task (docking, board wiping, bimanual, compliant wiping) in the sim."""
+    def start_task(self, name: LiveTaskName, robot: str | None = None) -> SimState:
+        """Run a chapter-5 task (docking, board wiping, bimanual, compliant wiping) in the sim,
+        on ``robot`` where it has a scene for it (None: the humanoid).
+
+        Raises:
+            SceneError: The robot has no scene for the task, or cannot load here.
+        """
         sim = self.simulation()
-        sim.start_task(name)
+        sim.start_task(name, robot)
         self._events.publish("sim", {"task": name})
         return sim.state()
 

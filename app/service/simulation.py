@@ -35,6 +35,7 @@ from app.sim.live_tasks import (
     LeaderRelease,
     LeaderViaPoints,
     LiveTaskName,
+    task_scene,
 )
 from app.sim.loop import Controller, SimulationLoop, Snapshot, SnapshotListener
 from app.sim.recording import Recorder, RecordingStatus, TrimmedRecording
@@ -332,17 +333,18 @@ class Simulation:
         return phase, pose
 
     # ------------------------------------------------------------------ chapter-5 tasks
-    def start_task(self, name: LiveTaskName) -> None:
-        """Stop the skill runner and run task ``name`` of :data:`LIVE_TASKS` in its own scene."""
+    def start_task(self, name: LiveTaskName, robot: str | None = None) -> None:
+        """Stop the skill runner and run task ``name`` of :data:`LIVE_TASKS` in its scene on
+        ``robot`` (None: the humanoid; see :func:`~app.sim.live_tasks.task_scene`)."""
         if name not in LIVE_TASKS:
             raise NotFoundError(f"unknown task {name!r}; known tasks: {list(LIVE_TASK_NAMES)}")
-        spec = LIVE_TASKS[name]
+        scene = task_scene(name, robot)
         with self._lock:
             self._discard_recording()
             self._end_run("stopped")
-            controller = spec.build(Scene.load(spec.scene))
+            controller = LIVE_TASKS[name].build(Scene.load(scene))
             self._runner, self._task, self._skill_id, self._unplayable = None, name, None, None
-            self._swap(controller, spec.scene)
+            self._swap(controller, scene)
 
     def stop_task(self) -> None:
         """End the running task and return to the skill runner (in the task's scene)."""

@@ -20,7 +20,7 @@ import numpy.typing as npt
 
 from app.sim.leader_follower import BimanualTask, DockingTask
 from app.sim.loop import Controller
-from app.sim.scene import Scene
+from app.sim.scene import DEFAULT_ROBOT, Scene, SceneError
 from app.sim.wiping import BoardWipingTask, CompliantWipingTask
 from vmp.taskspace import PoseViaPoint
 
@@ -38,12 +38,15 @@ class LiveTask:
         build: Builds the controller in a freshly loaded scene of that name.
         summary: One line for menus and ``--help``.
         periodic: Whether its motion repeats (its phase is then an angle in [rad], 2 pi a cycle).
+        robots: The robots it runs on: each has the scene ``robot/scene`` (the humanoid: ``scene``)
+            built for it (the task's objects where that robot reaches them).
     """
 
     scene: str
     build: Callable[[Scene], Controller]
     summary: str
     periodic: bool = False
+    robots: tuple[str, ...] = (DEFAULT_ROBOT,)
 
 
 #: The live tasks by name.
@@ -53,7 +56,12 @@ LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
         "board-wiping": LiveTask(
             "wiping", BoardWipingTask, "wipe a board you move and tilt (fig. 5.4)", periodic=True
         ),
-        "bimanual": LiveTask("bimanual", BimanualTask, "carry a board with both hands (fig. 5.9)"),
+        "bimanual": LiveTask(
+            "bimanual",
+            BimanualTask,
+            "carry a board with both hands (fig. 5.9)",
+            robots=(DEFAULT_ROBOT, "aloha"),
+        ),
         "compliant-wiping": LiveTask(
             "wiping",
             CompliantWipingTask,
@@ -63,6 +71,21 @@ LIVE_TASKS: Mapping[LiveTaskName, LiveTask] = MappingProxyType(
     }
 )
 assert tuple(LIVE_TASKS) == LIVE_TASK_NAMES
+
+
+def task_scene(name: LiveTaskName, robot: str | None = None) -> str:
+    """The scene task ``name`` runs in on ``robot`` (None: the humanoid), e.g. ``"aloha/bimanual"``.
+
+    Raises:
+        SceneError: The task does not run on that robot (the message lists the robots it runs on).
+    """
+    task = LIVE_TASKS[name]
+    robot = robot or DEFAULT_ROBOT
+    if robot not in task.robots:
+        raise SceneError(
+            f"robot {robot!r} has no scene for the task {name!r}; it runs on: {', '.join(task.robots)}"
+        )
+    return task.scene if robot == DEFAULT_ROBOT else f"{robot}/{task.scene}"
 
 
 @runtime_checkable

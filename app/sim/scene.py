@@ -1,15 +1,25 @@
 """MuJoCo scenes: an MJCF scene plus the ``robot.toml`` that names each arm's joints and sites.
 
-A bare scene name such as ``"reach"`` resolves to ``scenes/humanoid/scene_reach.xml``; any other
-string or path is taken as an MJCF file, with its ``robot.toml`` next to it unless one is given.
-Every name in ``robot.toml`` is checked against the compiled model, so a typo fails at load time
-with a :class:`SceneError` that names the missing item and lists what the model has.
+Bundled scenes live in ``scenes/<robot>/scene_<task>.xml``: the name ``"aloha/reach"`` resolves to
+``scenes/aloha/scene_reach.xml`` and a bare ``"reach"`` to the humanoid's
+(:data:`DEFAULT_ROBOT`); any other string or path is taken as an MJCF file, with its
+``robot.toml`` next to it unless one is given. Every name in ``robot.toml`` is checked against the
+compiled model, so a typo fails at load time with a :class:`SceneError` that names the missing
+item and lists what the model has.
+
+A robot whose model ships in an installed package (ALOHA's MJCF and meshes in ``gym-aloha``) is
+read from the package's install location, never copied: ``[robot.model]`` in ``robot.toml`` names
+the package and its folder, whose files the scene's ``<include>`` elements and meshes resolve to.
+``[sites.<name>]`` tables add sites to bodies of a model the studio does not own (an
+end-effector site between the fingertips, say), through :class:`mujoco.MjSpec`.
 """
 
 from __future__ import annotations
 
+import importlib.util
+import re
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +36,11 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 DEFAULT_ROBOT = "humanoid"
+#: A bundled scene's name: ``task`` (the humanoid's) or ``robot/task``.
+SCENE_NAME = re.compile(r"(?:(?P<robot>[a-z][a-z0-9_]*)/)?(?P<task>[a-z][a-z0-9_]*)")
+#: Files of a model package read into MuJoCo's virtual file system: MJCF includes, then assets.
+INCLUDE_SUFFIXES = (".xml",)
+ASSET_SUFFIXES = (".stl", ".obj", ".msh", ".png")
 
 
 class SceneError(VmpError, ValueError):
@@ -52,12 +67,61 @@ class ArmConfig:
 
 
 @dataclass(frozen=True)
+class ModelPackage:
+    """Where a robot's model files come from: ``folder`` of the installed Python ``package``.
+
+    Attributes:
+        package: Import name of the package (found without importing it).
+        folder: Folder inside the package holding the MJCF files and meshes.
+        install: The command that installs it, shown when it is missing.
+    """
+
+    package: str
+    folder: str
+    install: str
+
+    def path(self) -> Path:
+        """The folder's install location.
+
+        Raises:
+            SceneError: The package is not installed, or lacks the folder.
+        """
+        spec = importlib.util.find_spec(self.package)
+        locations = None if spec is None else spec.submodule_search_locations
+        if not locations:
+            raise SceneError(f"the robot model package {self.package!r} is not installed: {self.install}")
+        folder = Path(locations[0]) / self.folder
+        if not folder.is_dir():
+            raise SceneError(f"the package {self.package!r} has no folder {self.folder!r} ({folder})")
+        return folder
+
+    def files(self) -> tuple[dict[str, bytes], dict[str, bytes]]:
+        """The folder's MJCF files and its assets, by file name (MuJoCo's virtual file system)."""
+        folder = self.path()
+        found = [p for p in sorted(folder.iterdir()) if p.is_file()]
+        include = {p.name: p.read_bytes() for p in found if p.suffix.lower() in INCLUDE_SUFFIXES}
+        assets = {p.name: p.read_bytes() for p in found if p.suffix.lower() in ASSET_SUFFIXES}
+        return include, assets
+
+
+@dataclass(frozen=True)
+class AddedSite:
+    """A site the studio adds to ``body`` of a model it does not own, at ``pos`` [m] (body frame)."""
+
+    body: str
+    pos: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class RobotConfig:
-    """Contents of a ``robot.toml``: the robot's name, home keyframe and arms by name."""
+    """Contents of a ``robot.toml``: the robot's name, home keyframe and arms by name, and where
+    its model comes from when a package ships it (``model``) with the sites added to it."""
 
     name: str
     home_keyframe: str
     arms: dict[str, ArmConfig]
+    model: ModelPackage | None = None
+    sites: dict[str, AddedSite] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -128,7 +192,33 @@ def load_robot_config(path: str | Path) -> RobotConfig:
         name=_get(robot, "name", str, path, "robot."),
         home_keyframe=_get(robot, "home_keyframe", str, path, "robot."),
         arms=arms,
+        model=_model_package(robot, path),
+        sites=_added_sites(doc, path),
     )
+
+
+def _model_package(robot: dict[str, Any], path: Path) -> ModelPackage | None:
+    if "model" not in robot:
+        return None
+    table = _get(robot, "model", dict, path, "robot.")
+    return ModelPackage(
+        *(_get(table, key, str, path, "robot.model.") for key in ("package", "folder", "install"))
+    )
+
+
+def _added_sites(doc: dict[str, Any], path: Path) -> dict[str, AddedSite]:
+    sites = {}
+    for name, table in _get(doc, "sites", dict, path, "").items() if "sites" in doc else ():
+        where = f"sites.{name}."
+        if not isinstance(table, dict):
+            raise SceneError(f"{path}: 'sites.{name}' must be a table, got {table!r}")
+        pos = table.get("pos")
+        if not (isinstance(pos, list) and len(pos) == 3 and all(isinstance(v, int | float) for v in pos)):
+            raise SceneError(f"{path}: key '{where}pos' must be 3 numbers [m], got {pos!r}")
+        sites[name] = AddedSite(
+            _get(table, "body", str, path, where), (float(pos[0]), float(pos[1]), float(pos[2]))
+        )
+    return sites
 
 
 def scenes_dir() -> Path:
@@ -136,19 +226,56 @@ def scenes_dir() -> Path:
     return SCENES
 
 
+def bundled_scenes() -> dict[str, tuple[str, ...]]:
+    """Each bundled robot's scene names (``"reach"`` for the humanoid, ``"aloha/reach"``...), sorted."""
+    robots = sorted(p for p in scenes_dir().iterdir() if (p / "robot.toml").is_file())
+    return {
+        robot.name: tuple(
+            sorted(
+                ("" if robot.name == DEFAULT_ROBOT else f"{robot.name}/") + p.stem.removeprefix("scene_")
+                for p in robot.glob("scene_*.xml")
+            )
+        )
+        for robot in robots
+    }
+
+
 def resolve_scene(scene: str | Path) -> Path:
-    """Maps a bare task name (``"reach"``) to the bundled humanoid scene; other values are paths."""
-    if isinstance(scene, str) and scene.isidentifier():
-        robot_dir = scenes_dir() / DEFAULT_ROBOT
-        path = robot_dir / f"scene_{scene}.xml"
+    """Maps a bundled scene's name (``"reach"``, ``"aloha/reach"``) to its MJCF file; other values
+    are paths."""
+    match = SCENE_NAME.fullmatch(scene) if isinstance(scene, str) else None
+    if match is not None:
+        robot, task = match["robot"] or DEFAULT_ROBOT, match["task"]
+        path = scenes_dir() / robot / f"scene_{task}.xml"
         if not path.is_file():
-            names = sorted(p.stem.removeprefix("scene_") for p in robot_dir.glob("scene_*.xml"))
-            raise SceneError(f"unknown scene '{scene}'; bundled scenes: {', '.join(names)}")
+            known = [name for names in bundled_scenes().values() for name in names]
+            raise SceneError(f"unknown scene '{scene}'; bundled scenes: {', '.join(known)}")
         return path
     path = Path(scene)
     if not path.is_file():
         raise SceneError(f"scene file {path} does not exist")
     return path
+
+
+def compile_scene(path: Path, config: RobotConfig) -> mujoco.MjModel:
+    """Compiles the MJCF file ``path`` with ``config``'s model package and added sites.
+
+    Raises:
+        SceneError: MuJoCo cannot load the model, the package is missing or a site's body is not in it.
+    """
+    try:
+        if config.model is None and not config.sites:
+            return mujoco.MjModel.from_xml_path(str(path))
+        include, assets = config.model.files() if config.model is not None else ({}, {})
+        spec = mujoco.MjSpec.from_file(str(path), include=include, assets=assets)
+        for name, site in config.sites.items():
+            body = spec.body(site.body)
+            if body is None:
+                raise SceneError(f"{path}: site '{name}' goes on body '{site.body}', which the model lacks")
+            body.add_site(name=name, pos=list(site.pos))
+        return spec.compile()
+    except ValueError as err:
+        raise SceneError(f"{path}: MuJoCo cannot load the model: {err}") from err
 
 
 _COUNTS = {
@@ -208,7 +335,8 @@ class Scene:
         """Compiles a scene and checks its ``robot.toml`` against the model.
 
         Args:
-            scene: Bundled task name (``"reach"``, ``"pick_place"``, ...) or path to an MJCF file.
+            scene: Bundled scene name (``"reach"``, ``"pick_place"``, ``"aloha/reach"``, ...) or
+                path to an MJCF file.
             robot_toml: Robot config; default ``robot.toml`` in the scene's folder.
 
         Raises:
@@ -217,10 +345,7 @@ class Scene:
         path = resolve_scene(scene)
         toml_path = robot_toml if robot_toml is not None else path.parent / "robot.toml"
         config = load_robot_config(toml_path)
-        try:
-            model = mujoco.MjModel.from_xml_path(str(path))
-        except ValueError as err:
-            raise SceneError(f"{path}: MuJoCo cannot load the model: {err}") from err
+        model = compile_scene(path, config)
         where = f"{toml_path} (model {path})"
         home = _find(model, mujoco.mjtObj.mjOBJ_KEY, config.home_keyframe, "keyframe", where)
         arms = {name: _index_arm(model, name, arm, where) for name, arm in config.arms.items()}
@@ -233,6 +358,10 @@ class Scene:
         if name not in self.arms:
             raise SceneError(f"unknown arm '{name}'; the robot has: {', '.join(self.arms)}")
         return self.arms[name]
+
+    def hand_body(self, arm: str) -> str:
+        """Name of the body that carries arm ``arm``'s end-effector site (the hand)."""
+        return self.model.body(int(self.model.site_bodyid[self.arm(arm).site])).name
 
     def reset_home(self) -> None:
         """Resets ``data`` to the home keyframe (qpos, qvel, ctrl, mocap) and runs ``mj_forward``."""

@@ -1,4 +1,5 @@
-"""The live simulation: select a skill, play/pause/stop/resume/reset, seek, speed, correct,
+"""The live simulation: the robots and their scenes, load one; select a skill (on its own or
+another robot), play/pause/stop/resume/reset, seek, speed, correct,
 accept the correction as a via-point, and teach by dragging; run a chapter-5 task instead of a
 skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm. 409 when the studio runs without
 a simulation.
@@ -25,6 +26,8 @@ from app.api.schemas import (
     LeaderPoseIn,
     LeaderViaPointIn,
     PushIn,
+    RobotOut,
+    SceneIn,
     SeekIn,
     SelectIn,
     SimState,
@@ -35,6 +38,7 @@ from app.api.schemas import (
     ViaPointOut,
 )
 from app.service import simulation as service
+from app.sim.robots import RobotEntry
 from vmp.taskspace import PoseViaPoint
 
 router = APIRouter(prefix="/sim", tags=["simulation"], responses={**NOT_FOUND, **CONFLICT})
@@ -49,9 +53,19 @@ def get_state(studio: StudioDep) -> SimState:
     return _out(studio.simulation().state())
 
 
+@router.get("/robots", response_model=list[RobotOut], summary="The robots, their scenes and arms")
+def list_robots(studio: StudioDep) -> list[RobotEntry]:
+    return studio.robots()
+
+
+@router.post("/scene", response_model=SimState, summary="Load a scene (another robot) with no skill active")
+def load_scene(body: SceneIn, studio: StudioDep) -> SimState:
+    return _out(studio.load_scene(body.scene))
+
+
 @router.post("/select", response_model=SimState, summary="Make a skill the one the simulation plays")
 def select(body: SelectIn, studio: StudioDep) -> SimState:
-    return _out(studio.select(body.skill_id))
+    return _out(studio.select(body.skill_id, body.scene, body.arm))
 
 
 @router.post("/play", response_model=SimState, summary="Play the selected skill from the current phase")
@@ -137,7 +151,7 @@ def teach_stop(studio: StudioDep, body: TeachStopIn | None = None) -> Any:
 
 @router.post("/task/start", response_model=SimState, summary="Run a chapter-5 task instead of a skill")
 def task_start(body: TaskStartIn, studio: StudioDep) -> SimState:
-    return _out(studio.start_task(body.name))
+    return _out(studio.start_task(body.name, body.robot))
 
 
 @router.post("/task/stop", response_model=SimState, summary="End the task and return to the skills")

@@ -184,7 +184,7 @@ class LeaderFollowerTask:
         self.control_dt = self.substeps * scene.model.opt.timestep
         self.lead = positive("lead", lead, allow_zero=True)
         self.controller = TaskSpaceController(scene, self.arms, ik_dt=self.control_dt)
-        self.grip = HandGrip(scene, f"{self.arms[0]}_hand")
+        self.grip = HandGrip(scene, scene.hand_body(self.arms[0]))
         self._time = 0.0
         self._state: LeaderFollowerState | None = None
 

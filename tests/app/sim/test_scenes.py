@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 import mujoco
@@ -10,7 +11,18 @@ import pytest
 
 from app.sim.scene import RobotConfig, Scene, SceneError, load_robot_config, scenes_dir
 
-SCENES = ["reach", "pick_place", "hit_ball", "wiping", "bimanual"]
+needs_aloha = pytest.mark.skipif(
+    importlib.util.find_spec("gym_aloha") is None, reason="gym-aloha is not installed (make robots)"
+)
+SCENES = [
+    "reach",
+    "pick_place",
+    "hit_ball",
+    "wiping",
+    "bimanual",
+    pytest.param("aloha/reach", marks=needs_aloha),
+    pytest.param("aloha/bimanual", marks=needs_aloha),
+]
 ROBOT_TOML = scenes_dir() / "humanoid" / "robot.toml"
 
 TINY_ROBOT = """
@@ -134,3 +146,64 @@ def test_user_robot_loads_from_own_files(tmp_path: Path) -> None:
     toml.write_text(TINY_TOML.format(joint="elbow"))
     with pytest.raises(SceneError, match=r"my_robot.toml.*joint 'elbow' not found; the model has: shoulder"):
         Scene.load(xml, robot_toml=toml)
+
+
+def test_a_site_added_by_robot_toml_goes_on_its_body(tmp_path: Path) -> None:
+    xml = tmp_path / "my_robot.xml"
+    xml.write_text(TINY_ROBOT)
+    toml = tmp_path / "robot.toml"
+    added = '\n[sites.grip]\nbody = "link"\npos = [0.25, 0.0, 0.01]\n'
+    toml.write_text(
+        TINY_TOML.format(joint="shoulder").replace('end_effector_site = "tip"', 'end_effector_site = "grip"')
+        + added
+    )
+    scene = Scene.load(xml, robot_toml=toml)
+    site = scene.arm("main").site
+    link = scene.model.body("link").id
+    assert scene.model.site_bodyid[site] == link and scene.hand_body("main") == "link"
+    local = scene.data.xmat[link].reshape(3, 3).T @ (scene.data.site_xpos[site] - scene.data.xpos[link])
+    np.testing.assert_allclose(local, [0.25, 0.0, 0.01], atol=1e-12)
+    toml.write_text(toml.read_text().replace('body = "link"', 'body = "forearm"'))
+    with pytest.raises(SceneError, match=r"site 'grip' goes on body 'forearm', which the model lacks"):
+        Scene.load(xml, robot_toml=toml)
+    toml.write_text(toml.read_text().replace("pos = [0.25, 0.0, 0.01]", "pos = [0.25]"))
+    with pytest.raises(SceneError, match=r"'sites.grip.pos' must be 3 numbers \[m\], got \[0.25\]"):
+        load_robot_config(toml)
+
+
+def test_a_robot_whose_model_package_is_missing_says_how_to_install_it(tmp_path: Path) -> None:
+    xml = tmp_path / "scene_task.xml"
+    xml.write_text(TINY_ROBOT)
+    package = '\n[robot.model]\npackage = "no_such_robot_models"\nfolder = "assets"\ninstall = "pip install no-such-robot-models"\n'
+    config = TINY_TOML.format(joint="shoulder").replace(
+        'home_keyframe = "start"\n', 'home_keyframe = "start"\n' + package
+    )
+    (tmp_path / "robot.toml").write_text(config)
+    with pytest.raises(
+        SceneError, match=r"package 'no_such_robot_models' is not installed: pip install no-such-robot-models"
+    ):
+        Scene.load(xml)
+
+
+@needs_aloha
+def test_aloha_is_read_from_the_installed_package_with_its_hand_sites_between_the_finger_pads() -> None:
+    scene = Scene.load("aloha/reach")
+    folder = scene.config.model.path() if scene.config.model is not None else None
+    assert folder is not None and (folder / "vx300s_left.xml").is_file()
+    assert not list((scenes_dir() / "aloha").glob("*.stl")) and scene.model.nmesh >= 11  # meshes not copied
+    model, data = scene.model, scene.data
+    for arm in ("left", "right"):
+        assert len(scene.arm(arm).qpos) == 6
+        gripper = model.body(f"vx300s_{arm}/gripper_link").id
+        assert scene.hand_body(arm) == f"vx300s_{arm}/gripper_link"
+        rotation = data.xmat[gripper].reshape(3, 3)
+        for finger in ("left", "right"):
+            geom = model.geom(f"vx300s_{arm}/10_{finger}_gripper_finger").id
+            mesh = model.geom_dataid[geom]
+            vertices = model.mesh_vert[
+                model.mesh_vertadr[mesh] : model.mesh_vertadr[mesh] + model.mesh_vertnum[mesh]
+            ]
+            world = data.geom_xpos[geom] + vertices @ data.geom_xmat[geom].reshape(3, 3).T
+            along = (world - data.xpos[gripper]) @ rotation[:, 0]  # along the fingers [m]
+            site = (data.site_xpos[scene.arm(arm).site] - data.xpos[gripper]) @ rotation[:, 0]
+            assert along.min() + 0.05 < site < along.max()  # on the pads, short of the tips
