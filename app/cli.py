@@ -231,6 +231,62 @@ def import_demos(
         typer.echo(f"demonstration {view.id} {view.name!r}: {view.n_steps} samples, {view.duration:g} s")
 
 
+robot_app = typer.Typer(help="Robots of your own: import a URDF as a studio robot.")
+app.add_typer(robot_app, name="robot")
+
+
+def _pairs(values: list[str], option: str) -> dict[str, str]:
+    pairs = {}
+    for value in values:
+        key, sep, item = value.partition("=")
+        if not sep or not key or not item:
+            raise typer.BadParameter(f"{option} takes NAME=VALUE, got {value!r}")
+        pairs[key] = item
+    return pairs
+
+
+@robot_app.command("import")
+def robot_import(
+    urdf: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="The robot's URDF file.")],
+    out: Annotated[Path, typer.Option(help="Folder the robot's files go to (created).")],
+    name: Annotated[str | None, typer.Option(help="The robot's name (default: the URDF's).")] = None,
+    arm: Annotated[
+        list[str] | None,
+        typer.Option(help="NAME=LINK: an arm ending at LINK (repeatable; default: the arms found)."),
+    ] = None,
+    package_dir: Annotated[
+        list[str] | None,
+        typer.Option(
+            help="PKG=FOLDER: where package://PKG/ meshes are (repeatable; default: a parent folder named PKG)."
+        ),
+    ] = None,
+) -> None:
+    """Compile a URDF through MuJoCo, propose its robot.toml and write a scene with a table.
+
+    Meshes MuJoCo cannot read are converted with trimesh; every joint gets a position servo; each
+    arm's hand is driven to a test target to check the result. Serve it with
+    `vmp-studio serve --scene OUT/scene_table.xml`.
+    """
+    from app.sim.scene import SceneError
+    from app.sim.urdf_import import REACHED, import_urdf
+
+    packages = {key: Path(folder) for key, folder in _pairs(package_dir or [], "--package-dir").items()}
+    try:
+        robot = import_urdf(urdf, out, name, _pairs(arm or [], "--arm") or None, packages)
+    except SceneError as error:
+        raise typer.BadParameter(str(error)) from error
+    typer.echo(f"{robot.folder}: robot.xml, robot.toml, scene_table.xml; {robot.converted} meshes converted")
+    for found in robot.arms:
+        error = robot.reach_errors[found.name]
+        verdict = "reached" if error <= REACHED else "NOT reached"
+        typer.echo(
+            f"arm {found.name}: {len(found.joints)} joints to {found.tip}; test target {verdict} ({1e3 * error:.1f} mm off)"
+        )
+    typer.echo(f"imported and checked in {robot.seconds:.1f} s")
+    if robot.unreached:
+        raise typer.Exit(1)
+
+
 def main() -> None:
     """Console-script entry point."""
     app()

@@ -22,6 +22,7 @@ task gain of 1 the commanded joints are the IK solution of the next tick's desir
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
@@ -69,6 +70,17 @@ def _rotate_in_world(out: np.ndarray, wxyz: np.ndarray, rotvec: np.ndarray) -> N
     mujoco.mju_mulQuat(out, turn, np.ascontiguousarray(wxyz, dtype=float))
 
 
+def _controlled_limits(model: mujoco.MjModel, controlled: set[int]) -> mujoco.MjModel:
+    """A copy of ``model`` whose only limited joints are those of the ``controlled`` dofs: a
+    frozen dof has zero IK velocity, and its limit could only contradict that (a finger resting
+    a little past its limit made the QP infeasible)."""
+    limits = copy.copy(model)
+    for joint in range(model.njnt):
+        if int(model.jnt_dofadr[joint]) not in controlled:
+            limits.jnt_limited[joint] = 0
+    return limits
+
+
 class TaskSpaceController:
     """Differential-IK pose control of the hands of ``arms``, one QP per :meth:`command`.
 
@@ -105,9 +117,9 @@ class TaskSpaceController:
         }
         self.posture_task = mink.PostureTask(model, cost=posture_cost)
         self.posture_task.set_target(model.key_qpos[scene.home_key])
-        self.limits = [mink.ConfigurationLimit(model)]
         controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
         frozen = [i for i in range(model.nv) if i not in controlled]
+        self.limits = [mink.ConfigurationLimit(_controlled_limits(model, controlled))]
         self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
         arm_indices = [scene.arm(arm) for arm in self.arms]
         self._qpos = np.concatenate([indices.qpos for indices in arm_indices])  # command's layout
