@@ -372,6 +372,11 @@ class Simulation:
             raise ConflictError(f"the task {self._task!r} has no leader skill to add a via-point to")
         self._need_loop().call(lambda: task.add_via_point(point))
 
+    def gripped_body(self) -> int | None:
+        """Id of the body the running task's push tool grips (None: no task, or one without)."""
+        task = self._need_loop().controller if self._task is not None else None
+        return task.gripped_body if isinstance(task, HandGrab) else None
+
     def grab_hand(self, displacement: npt.ArrayLike) -> None:
         """Grip the running task's hand with a person's hand ``displacement`` (3,) [m] from where
         the grip started (at most 10 cm, at most 40 N: :mod:`app.sim.grip`)."""

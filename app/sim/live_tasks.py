@@ -116,6 +116,10 @@ class LeaderViaPoints(Protocol):
 class HandGrab(Protocol):
     """A task whose hand a person grips and pulls (:class:`~app.sim.grip.HandGrip`)."""
 
+    @property
+    def gripped_body(self) -> int:
+        """Id of the body the person's hand grips."""
+
     def grab_hand(self, displacement: npt.ArrayLike) -> None:
         """Grip the hand with a person's hand ``displacement`` (3,) [m] from where the grip started."""
 

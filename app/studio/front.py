@@ -37,6 +37,7 @@ from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
 from app.studio.panels import SkillPanel, ViaPointPanel
 from app.studio.quiet import Quiet
+from app.studio.scene_panel import ScenePanel
 from app.studio.scene_view import SceneView
 from app.studio.sim_actions import SimActions
 from app.studio.sim_panels import CorrectionPanel, PlaybackPanel
@@ -124,6 +125,7 @@ class FrontEnd(SkillActions, SimActions):
         self.correction = CorrectionPanel(self)
         self.generalize = GeneralizeView(self)
         self.tasks = TaskPanel(self)
+        self.scenes = ScenePanel(self)
         self.view = CameraPanel(self)
         if studio.has_simulation:
             self._on_scene(studio.simulation().scene)
@@ -193,6 +195,8 @@ class FrontEnd(SkillActions, SimActions):
             if self.scene_view is not None:
                 self.scene_view.remove()
             self.scene_view = SceneView(self.server.scene, scene.model, "/sim", atomic=self.server.atomic)
+        if hasattr(self, "scenes"):
+            self.scenes.follow(self.studio.simulation().scene_name)
 
     def _on_snapshot(self, snapshot: Snapshot) -> None:
         """Loop thread: pose updates at :data:`POSE_HZ` and a readout at a few Hz, nothing else."""

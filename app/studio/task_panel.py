@@ -31,6 +31,7 @@ from app.sim.grip import bounded_reach
 from app.sim.live_tasks import LIVE_TASK_NAMES
 from app.sim.loop import Snapshot
 from app.studio.gizmo_style import StyledGizmo
+from app.studio.scene_panel import robot_of
 from app.studio.task_readout import describe
 from vmp.taskspace import PoseViaPoint
 
@@ -38,8 +39,6 @@ if TYPE_CHECKING:
     from app.studio.front import FrontEnd
 
 LEADER_GIZMO, PUSH_GIZMO = "/task/leader", "/task/push"
-#: The body the push tool grips.
-PUSH_BODY = "right_hand"
 READOUT_PERIOD = 0.25
 NONE = "(none)"
 
@@ -73,7 +72,8 @@ class TaskPanel:
         if name not in LIVE_TASK_NAMES:
             raise ValueError("choose a task in the 'Task' dropdown first")
         self.front.show_skill(None)
-        self.front.studio.start_task(name)  # type: ignore[arg-type]
+        robot = robot_of(self.front.studio.simulation().scene_name)  # the loaded scene's robot
+        self.front.studio.start_task(name, robot)  # type: ignore[arg-type]
         self.show_gizmos()
 
     def _stop(self) -> None:
@@ -112,8 +112,9 @@ class TaskPanel:
         """The push tool (and the grip's anchor) on the hand of ``snapshot`` (default: the latest)."""
         sim = self.front.studio.simulation()
         snapshot = sim.latest() if snapshot is None else snapshot
-        if snapshot is not None:
-            self._anchor = np.array(snapshot.body_poses[sim.scene.model.body(PUSH_BODY).id, :3])
+        body = sim.gripped_body()
+        if snapshot is not None and body is not None:
+            self._anchor = np.array(snapshot.body_poses[body, :3])
         self.push.position, self.push.wxyz = tuple(self._anchor), (1.0, 0.0, 0.0, 0.0)
 
     def _on_push(self, event: Any) -> None:

@@ -17,7 +17,6 @@ from playwright.sync_api import expect
 
 from app.sim.loop import Snapshot
 from app.sim.wiping import live
-from app.studio.task_panel import PUSH_BODY
 
 from .conftest import BrowserSession
 from .guide import guide_shot
@@ -116,7 +115,7 @@ def wipe_with_models(page, server: StudioServer, training) -> tuple[list[Snapsho
     stiff = page.get_by_text("stiff: tracking,")
     expect(stiff).to_be_visible(timeout=EXPECT_MS)
     shot(page, "compliant-wiping", stiff)
-    body = sim.scene.model.body(PUSH_BODY).id
+    body = sim.gripped_body()
     tool = server.front.tasks.push
     wait_for(lambda: on_hand(tool, seen, body), message="the push tool was not put on the hand")
     return seen, body

@@ -218,6 +218,11 @@ class LeaderFollowerTask:
         }
         return ControllerStatus(state.phase, state.stage, state.leader_pose, MappingProxyType(readout))
 
+    @property
+    def gripped_body(self) -> int:
+        """Id of the body the push tool grips: the first arm's hand."""
+        return self.grip.body
+
     def grab_hand(self, displacement: npt.ArrayLike) -> None:
         """Grip the first arm's hand with a person's hand ``displacement`` (3,) [m] from where the
         grip started (:class:`~app.sim.grip.HandGrip`), from the next tick on."""

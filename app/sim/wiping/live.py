@@ -343,6 +343,11 @@ class CompliantWipingTask:
         """Move the board to (7,) ``pose``; the stroke follows it (CC-MP)."""
         self.wiping.board.set_board_pose(pose)
 
+    @property
+    def gripped_body(self) -> int:
+        """Id of the body the push tool grips: the wiping hand."""
+        return self.grip.body
+
     def grab_hand(self, displacement: npt.ArrayLike) -> None:
         """Grip the wiping hand with a person's hand ``displacement`` (3,) [m] from where the grip
         started (:class:`~app.sim.grip.HandGrip`), from the next tick on."""

@@ -9,7 +9,6 @@ import numpy as np
 
 from app.sim.grip import PERSON_FORCE, PERSON_REACH
 from app.sim.loop import Snapshot
-from app.studio.task_panel import PUSH_BODY
 from tests.support.waiting import wait_for
 
 
@@ -25,7 +24,7 @@ def test_docking_from_the_panel_follows_the_dragged_leader_and_the_push_tool_pus
     wait_for(
         lambda: np.allclose(studio.simulation().state().leader_pose[:3], moved, atol=1e-3)
     )  # smoothed target
-    body = studio.simulation().scene.model.body(PUSH_BODY).id
+    body = studio.simulation().gripped_body()
     anchor = panel._anchor.copy()
     panel.push.position = tuple(anchor + np.array([0.0, 0.0, 0.3]))  # three times the reach
     panel._on_push(SimpleNamespace(target=panel.push, phase="update"))
@@ -65,7 +64,7 @@ def test_after_a_push_the_tool_is_put_back_on_the_hand_at_the_next_stage_change(
     panel.dropdown.value = "docking"
     panel._start()
     sim = studio.simulation()
-    body = sim.scene.model.body(PUSH_BODY).id
+    body = sim.gripped_body()
     latest = wait_for(sim.latest)
     before = latest.status.stage
 
