@@ -1,0 +1,85 @@
+"""Joint space to task space: hand poses of a scene's arm by MuJoCo forward kinematics.
+
+The columns of a joint-space demonstration are the arm's joints in the order of its
+``robot.toml``; every other joint of the model stays at the home keyframe. A pose is
+[x, y, z in m, qw, qx, qy, qz] of the arm's end-effector site in the world frame, the quaternion
+in MuJoCo's (w, x, y, z) order as the task-space skills use it, made continuous in sign.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import mujoco
+import numpy as np
+import numpy.typing as npt
+
+from app.io.demos import Demo
+from app.io.recordings.errors import JointLimitError, RecordingError
+from app.sim.scene import Scene
+from vmp import quaternion as quat
+
+
+def joint_units(model: mujoco.MjModel, joint: int) -> str:
+    """``rad`` for a hinge joint, ``m`` for a slide joint."""
+    return "m" if model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
+
+
+def check_joint_limits(scene: Scene, arm: str, positions: np.ndarray, where: str) -> None:
+    """Raises JointLimitError if a position of (n, j) ``positions`` lies outside its joint's range.
+
+    The message names the sample, the joint, the value and the range, in [rad] or [m].
+    """
+    model = scene.model
+    for column, name in enumerate(scene.config.arms[arm].joints):
+        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if not model.jnt_limited[joint]:
+            continue
+        low, high = model.jnt_range[joint]
+        outside = np.flatnonzero((positions[:, column] < low) | (positions[:, column] > high))
+        if len(outside):
+            row, units = int(outside[0]), joint_units(model, joint)
+            raise JointLimitError(
+                f"{where}, sample {row}: joint {name!r} is at {positions[row, column]:.6g} {units}, "
+                f"outside its range [{low:g}, {high:g}] {units}"
+            )
+
+
+def forward_kinematics(
+    scene: Scene, arm: str, positions: npt.ArrayLike, where: str = "joint positions"
+) -> np.ndarray:
+    """(n, 7) poses of ``arm``'s end-effector site for (n, j) joint ``positions``.
+
+    Args:
+        scene: The loaded scene (its ``data`` is left untouched).
+        arm: The arm's name in the scene's ``robot.toml``.
+        positions: (n, j) positions [rad or m] of the arm's j joints, in ``robot.toml`` order.
+        where: What the messages name.
+
+    Raises:
+        RecordingError: Not j columns (the message lists the arm's joints).
+        JointLimitError: A position outside its joint's range.
+    """
+    indices, joints = scene.arm(arm), scene.config.arms[arm].joints
+    q = np.asarray(positions, dtype=float)
+    if q.ndim != 2 or q.shape[1] != len(joints):
+        raise RecordingError(
+            f"{where}: forward kinematics of arm {arm!r} needs {len(joints)} columns, one per joint "
+            f"({', '.join(joints)}), got shape {q.shape}"
+        )
+    check_joint_limits(scene, arm, q, where)
+    data = mujoco.MjData(scene.model)
+    mujoco.mj_resetDataKeyframe(scene.model, data, scene.home_key)
+    out = np.empty((len(q), 7))
+    for k, row in enumerate(q):
+        data.qpos[indices.qpos] = row
+        mujoco.mj_kinematics(scene.model, data)
+        out[k, :3] = data.site_xpos[indices.site]
+        mujoco.mju_mat2Quat(out[k, 3:], data.site_xmat[indices.site])
+    out[:, 3:] = quat.make_continuous(out[:, 3:])
+    return out
+
+
+def to_task_space(demos: Sequence[Demo], scene: Scene, arm: str) -> list[Demo]:
+    """The joint-space ``demos`` (n, j) as hand-pose demonstrations (n, 7), times unchanged."""
+    return [(name, t, forward_kinematics(scene, arm, y, f"demonstration {name!r}")) for name, t, y in demos]

@@ -1,0 +1,126 @@
+"""Joint space to task space: FK equals MuJoCo's own site pose, limits are checked, and both a
+FK'd demonstration (task space) and the joint angles themselves (a position skill) fit skills."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from app.io.recordings import JointLimitError, RecordingError, RecordingOptions, load_file
+from app.io.recordings.kinematics import forward_kinematics
+from app.service.events import Events
+from app.service.skills import Skills
+from app.sim.controller import site_pose
+from app.sim.scene import Scene
+from app.store import Store
+from tests.app.io.writers import RosTopics, ros_topics, write_mcap
+
+ARM = "right"
+
+
+@pytest.fixture(scope="module")
+def scene() -> Scene:
+    return Scene.load("reach")
+
+
+def arm_motion(scene: Scene, n: int = 60, reach: float = 1.0) -> np.ndarray:
+    """(n, 7) joint positions [rad] from home to ``reach`` of the way to 80 % of each joint's range."""
+    home = scene.data.qpos[scene.arm(ARM).qpos].copy()
+    joints = [
+        mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in scene.config.arms[ARM].joints
+    ]
+    low, high = scene.model.jnt_range[joints].T
+    s = 0.5 - 0.5 * np.cos(np.linspace(0.0, np.pi, n))[:, None]  # (n, 1) from 0 to 1
+    target = low + 0.8 * (high - low)
+    return home + reach * s * (target - home)
+
+
+def test_fk_equals_the_site_pose_mujoco_reports_after_mj_forward(scene: Scene) -> None:
+    q = arm_motion(scene)
+    poses = forward_kinematics(scene, ARM, q)
+    assert poses.shape == (len(q), 7)
+    reference = Scene.load("reach")
+    for row, pose in zip(q[::7], poses[::7], strict=True):
+        reference.data.qpos[reference.arm(ARM).qpos] = row
+        mujoco.mj_forward(reference.model, reference.data)
+        expected = site_pose(reference, ARM)
+        np.testing.assert_allclose(pose[:3], expected[:3], rtol=0, atol=1e-12)
+        assert abs(float(np.dot(pose[3:], expected[3:]))) == pytest.approx(1.0, abs=1e-12)  # same rotation
+    assert np.all(np.sum(poses[1:, 3:] * poses[:-1, 3:], axis=1) > 0)  # continuous in sign
+    np.testing.assert_array_equal(
+        scene.data.qpos, Scene.load("reach").data.qpos
+    )  # the scene's data untouched
+
+
+def test_a_joint_out_of_its_range_and_a_wrong_width_are_named(scene: Scene) -> None:
+    q = arm_motion(scene, 10)
+    q[6, 3] = 2.75  # the elbow's range is [0, 2.5] rad
+    with pytest.raises(
+        JointLimitError,
+        match=r"sample 6: joint 'right_elbow_joint' is at 2\.75 rad, outside its range \[0, 2\.5\] rad",
+    ):
+        forward_kinematics(scene, ARM, q, "episode_0002")
+    with pytest.raises(
+        RecordingError,
+        match=r"arm 'right' needs 7 columns, one per joint \(right_shoulder_pitch_joint, .*right_wrist_yaw_joint\), got shape \(10, 3\)",
+    ):
+        forward_kinematics(scene, ARM, q[:, :3])
+
+
+def test_joint_states_become_hand_poses_with_the_arms_joints_picked_by_name(
+    tmp_path: Path, scene: Scene
+) -> None:
+    q = arm_motion(scene, 40)
+    topics = ros_topics(n=40)
+    names = list(scene.config.arms[ARM].joints)
+    recorded = RosTopics(
+        topics.pose_log, topics.pose_stamps, topics.poses, topics.joint_log, topics.joint_stamps, q, names
+    )
+    path = write_mcap(tmp_path / "arm.mcap", recorded)
+    ((name, t, poses),) = load_file(
+        path, RecordingOptions.parse(topic="/joint_states", forward_kinematics="reach:right")
+    )
+    assert name == "arm /joint_states"
+    np.testing.assert_array_equal(t, (topics.joint_stamps - topics.joint_stamps[0]) * 1e-9)
+    np.testing.assert_array_equal(poses, forward_kinematics(scene, ARM, q))
+    with pytest.raises(
+        RecordingError, match=r"forward kinematics maps joint positions to poses; topic '/hand_pose' carries"
+    ):
+        load_file(path, RecordingOptions.parse(topic="/hand_pose", forward_kinematics="reach:right"))
+    with pytest.raises(
+        RecordingError,
+        match=r"message 0 has no joint 'left_shoulder_pitch_joint'; its joints: right_shoulder_roll_joint",
+    ):
+        load_file(path, RecordingOptions.parse(topic="/joint_states", forward_kinematics="reach:left"))
+
+
+def skills(tmp_path: Path) -> tuple[Store, Skills]:
+    store = Store(tmp_path / "s.db")
+    return store, Skills(store, Events())
+
+
+def test_an_fk_demonstration_fits_a_task_space_skill(tmp_path: Path, scene: Scene) -> None:
+    q = arm_motion(scene, 80, reach=0.3)
+    t = np.linspace(0.0, 2.0, len(q))
+    poses = forward_kinematics(scene, ARM, q)
+    store, service = skills(tmp_path)
+    try:
+        skill = service.create(
+            "reach from joints", {"kind": "taskspace", "n_kernels": 10}, scene="reach", arm=ARM
+        )
+        service.add_demonstrations(skill.id, [("fk", t, poses)])
+        fitted = service.fit(skill.id)
+        assert fitted.fitted
+        mean = service.mean(skill.id, np.array([1.0, 0.0]))  # (2, 7) at the start and the goal
+        np.testing.assert_allclose(
+            mean[0, :3], poses[0, :3], atol=2e-3
+        )  # it starts and ends where the hand did
+        np.testing.assert_allclose(mean[-1, :3], poses[-1, :3], atol=2e-3)
+        joint_skill = service.create("joint angles", {"kind": "position", "n_dims": 7, "n_kernels": 10})
+        service.add_demonstrations(joint_skill.id, [("angles", t, q)])  # a position skill holds j = 7 columns
+        assert service.fit(joint_skill.id).fitted
+    finally:
+        store.close()
