@@ -202,27 +202,117 @@ def read_token(flag: str | None, path: Path | None, environ: Mapping[str, str]) 
     return lines[0].strip()
 
 
-@app.command("import-demos")
+IMPORT_EPILOG = """Kinds of FILE:
+
+* a demonstration file: .json, .csv or .npz (no options);
+* a LeRobot v3 dataset: its directory (meta/info.json, meta/episodes/, data/) or a .zip of it;
+  one demonstration per episode;
+* a ROS 2 recording: an .mcap file or a rosbag2 directory (metadata.yaml; sqlite3 or mcap
+  storage) with a geometry_msgs/msg/PoseStamped topic (poses x, y, z, qw, qx, qy, qz) or a
+  sensor_msgs/msg/JointState topic (joint positions).
+
+Examples:
+
+* vmp-studio import-demos 3 ./pick_cube --columns observation.state[0:3] --episodes 0-9
+* vmp-studio import-demos 3 run.mcap --topic /hand_pose --segment 2:6.5 --segment 9:14
+* vmp-studio import-demos 3 ./bag --topic /joint_states --forward-kinematics reach:right
+"""
+
+
+@app.command("import-demos", epilog=IMPORT_EPILOG)
 def import_demos(
     skill: Annotated[int, typer.Argument(help="Id of the skill that gets the demonstrations.")],
-    file: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="A .json, .csv or .npz file.")],
+    file: Annotated[
+        Path,
+        typer.Argument(
+            exists=True,
+            help="A .json, .csv or .npz file, a LeRobot v3 dataset (directory or .zip), an .mcap file "
+            "or a rosbag2 directory (listed below).",
+        ),
+    ],
     db: Annotated[
         Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
     ] = None,
+    columns: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--columns",
+            metavar="COLUMN",
+            help="LeRobot: a feature column, optionally some of its elements by index, slice or the "
+            "names in info.json: observation.state, action[0:3], observation.state[x,y,z]. Repeat it "
+            "to put columns side by side. Default: observation.state.",
+        ),
+    ] = None,
+    episodes: Annotated[
+        str | None,
+        typer.Option(
+            metavar="EPISODES",
+            help="LeRobot: the episodes, as indices and inclusive ranges: 0,3,5-9. Default: all.",
+        ),
+    ] = None,
+    time_base: Annotated[
+        str | None,
+        typer.Option(
+            metavar="BASE",
+            help="Where times come from. LeRobot: timestamp (the column, default) or frame "
+            "(frame_index / fps). ROS: header (header stamps, default) or log (log time).",
+        ),
+    ] = None,
+    topic: Annotated[
+        str | None,
+        typer.Option(
+            metavar="TOPIC",
+            help="ROS: the PoseStamped or JointState topic. Default: the recording's only such topic.",
+        ),
+    ] = None,
+    segment: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--segment",
+            metavar="START:END",
+            help="ROS: a stretch in seconds after the recording's start (log time, both ends included; "
+            "an empty side runs to the start or end), e.g. 2.5:8. Repeat it for several "
+            "demonstrations. Default: the whole recording.",
+        ),
+    ] = None,
+    joints: Annotated[
+        str | None,
+        typer.Option(
+            metavar="NAMES",
+            help="ROS JointState: the joints, by name, in the order of the demonstration's columns: "
+            "shoulder,elbow,wrist. Default: all, in the recorded order.",
+        ),
+    ] = None,
+    forward_kinematics: Annotated[
+        str | None,
+        typer.Option(
+            metavar="SCENE:ARM",
+            help="Map joint positions to that arm's hand poses by MuJoCo forward kinematics, e.g. "
+            "reach:right (a bundled scene's name or an MJCF path); the columns are the arm's joints in "
+            "robot.toml order (JointState: picked by those names unless --joints is given).",
+        ),
+    ] = None,
 ) -> None:
-    """Add the demonstrations of a file to a skill (all or none), read as the upload route reads it."""
+    """Add the demonstrations of a file or recording to a skill (all or none), read as uploads are."""
     from pydantic import ValidationError
 
     from app.errors import NotFoundError
-    from app.io.demos import decode
+    from app.io.recordings import RecordingOptions, load_file
     from app.service.events import Events
     from app.service.skills import Skills
     from app.store import Store, default_path
     from vmp.exceptions import VmpError
 
+    try:
+        options = RecordingOptions.parse(
+            columns or (), episodes, time_base, topic, segment or (), joints, forward_kinematics
+        )
+        demos = load_file(file, options)
+    except (VmpError, ValidationError) as error:
+        raise typer.BadParameter(str(error)) from error
     store = Store(db or default_path())
     try:
-        views = Skills(store, Events()).add_demonstrations(skill, decode(file.name, file.read_bytes()))
+        views = Skills(store, Events()).add_demonstrations(skill, demos)
     except (VmpError, NotFoundError, ValidationError) as error:
         raise typer.BadParameter(str(error)) from error
     finally:

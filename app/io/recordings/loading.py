@@ -75,7 +75,7 @@ def load_file(path: Path, options: RecordingOptions) -> list[Demo]:
 
 
 def decode_upload(
-    filename: str, data: bytes, options: RecordingOptions, max_archive_bytes: int
+    filename: str, data: bytes, options: RecordingOptions, max_archive_bytes: int | None = None
 ) -> list[Demo]:
     """The demonstrations of an uploaded file named ``filename`` (its suffix says the kind).
 
@@ -83,7 +83,8 @@ def decode_upload(
         filename: The file's name (a suffix of :data:`UPLOAD_FORMATS`).
         data: Its bytes.
         options: What to pick in a recording; default for a demonstration file.
-        max_archive_bytes: Most bytes a zipped dataset's files may declare, inflated.
+        max_archive_bytes: Most bytes a zipped dataset's files may declare, inflated (None:
+            :data:`~app.io.recordings.archive.MAX_ARCHIVE_BYTES`).
     """
     if PurePath(filename).suffix.lower() not in RECORDING_FORMATS:
         _no_options(filename, options)
@@ -103,7 +104,10 @@ def decode_recording(
     if suffix == ".zip":
         with _needs("a zipped LeRobot dataset"):
             from app.io.recordings.archive import MAX_ARCHIVE_BYTES, ZipTree
-        return _lerobot(ZipTree(data, filename, max_archive_bytes or MAX_ARCHIVE_BYTES), options)
+        return _lerobot(
+            ZipTree(data, filename, MAX_ARCHIVE_BYTES if max_archive_bytes is None else max_archive_bytes),
+            options,
+        )
     raise RecordingError(
         f"unknown recording type {suffix or filename!r}; use one of {list(RECORDING_FORMATS)}"
     )

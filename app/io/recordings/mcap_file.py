@@ -7,6 +7,7 @@ Topics, types and the time span come from the file's summary section; a file wit
 from __future__ import annotations
 
 import io
+import struct
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
@@ -17,6 +18,9 @@ from mcap_ros2.decoder import DecoderFactory
 
 from app.io.recordings.errors import RecordingError
 from app.io.recordings.ros_source import RosRecording
+
+#: What the MCAP reader and the CDR decoder raise on a malformed file.
+MCAP_ERRORS = (McapError, OSError, ValueError, EOFError, struct.error, IndexError, KeyError)
 
 
 class McapRecording(RosRecording):
@@ -39,12 +43,12 @@ class McapRecording(RosRecording):
         try:
             self._reader: McapReader = make_reader(self._stream, decoder_factories=[DecoderFactory()])
             self._index()
-        except (McapError, OSError, ValueError, EOFError) as error:
-            self.close()
-            raise RecordingError(f"cannot read {self.name!r} as an MCAP file: {error}") from error
         except RecordingError:
             self.close()
             raise
+        except MCAP_ERRORS as error:
+            self.close()
+            raise RecordingError(f"cannot read {self.name!r} as an MCAP file: {error}") from error
 
     def _index(self) -> None:
         """Topics, their types and the log-time span, from the summary or by one scan."""
@@ -76,7 +80,7 @@ class McapRecording(RosRecording):
         try:
             for _schema, _channel, message, value in decoded:
                 yield message.log_time, value
-        except (McapError, OSError, ValueError, EOFError) as error:
+        except MCAP_ERRORS as error:
             raise RecordingError(f"cannot decode topic {topic!r} of {self.name!r}: {error}") from error
 
     def close(self) -> None:
