@@ -22,6 +22,7 @@ app = typer.Typer(
 BENCHMARKS: dict[str, str] = {
     "engine": "fit, generate, condition and sample: our VMP against ProMP/DMP peers and the numpy floor",
     "generalize": "MDN training time and query latency, LOO-EM against plain EM",
+    "recordings": "load a 50-episode LeRobot v3 dataset (300 frames, 14-D state) from disk into demonstrations",
     "human": "quality on real human drawings (LASA): held-out error against ProMP, far via-point, new goal",
     "sim": "real-time factor of the two-arm humanoid under task-space IK, and rollout rate",
     "studio": "drag-to-redraw time, REST generate latency and throughput, memory of a live studio",

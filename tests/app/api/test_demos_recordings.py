@@ -68,6 +68,13 @@ def test_bad_recording_choices_are_422_naming_what_there_is_and_store_nothing(
     for params, message in cases:
         response = upload(client, skill["id"], "pick.mcap", data, **params)
         assert response.status_code == 422 and message in response.json()["detail"], (params, response.text)
+    response = upload(
+        client, skill["id"], "pick.mcap", data, topic="/joint_states", forward_kinematics="/etc/x.xml:right"
+    )
+    assert response.status_code == 422 and response.json()["detail"][0]["loc"] == [
+        "query",
+        "forward_kinematics",
+    ]
     response = upload(client, skill["id"], "d.csv", b"t,x,y,z\n0,0,0,0\n1,1,1,1\n", topic="/pose")
     assert response.status_code == 422 and "recording options apply to" in response.json()["detail"]
     assert stored(client, skill["id"]) == before
