@@ -75,7 +75,7 @@ def load_lerobot(
     demos: dict[int, Demo] = {}
     keys = list(dict.fromkeys(s.key for s in picked))
     for (chunk, file), indices in by_file.items():
-        path = info.data_path.format(chunk_index=chunk, file_index=file)
+        path = info.frame_file(chunk, file, f"{INFO} of {tree.name!r}")
         table = tree.table(path, ["episode_index", "frame_index", "timestamp", *keys])
         table = table.filter(
             pc.is_in(table["episode_index"], value_set=pa.array(indices, table["episode_index"].type))

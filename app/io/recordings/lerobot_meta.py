@@ -57,6 +57,15 @@ class Info:
     data_path: str
     features: dict[str, Feature]
 
+    def frame_file(self, chunk: int, file: int, where: str) -> str:
+        """The path of the frame file ``(chunk, file)``, from the ``data_path`` template."""
+        try:
+            return self.data_path.format(chunk_index=chunk, file_index=file)
+        except (KeyError, IndexError, ValueError, AttributeError) as error:
+            raise RecordingError(
+                f"{where}: 'data_path' {self.data_path!r} must name only {{chunk_index}} and {{file_index}}"
+            ) from error
+
     def numeric(self) -> list[str]:
         """Keys of the features a user may pick (numbers, not bookkeeping)."""
         return [k for k, f in self.features.items() if f.dtype in NUMERIC and k not in BOOKKEEPING]

@@ -71,6 +71,10 @@ def load_file(path: Path, options: RecordingOptions) -> list[Demo]:
         raise RecordingError(
             f"{str(path)!r} is neither a LeRobot dataset (meta/info.json) nor a rosbag2 directory (metadata.yaml)"
         )
+    if path.suffix.lower() == ".mcap":  # read where it lies: a recording may be larger than memory
+        with _needs("an MCAP file"):
+            from app.io.recordings.mcap_file import McapRecording
+        return _ros(McapRecording(path), options)
     return decode_recording(path.name, path.read_bytes(), options)
 
 

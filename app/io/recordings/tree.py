@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -69,7 +69,10 @@ class DirectoryTree(DatasetTree):
         return sorted(p.relative_to(self.root).as_posix() for p in folder.rglob("*") if p.is_file())
 
     def read(self, path: str) -> Path:
-        file = self.root / path
+        relative = PurePosixPath(path)
+        if relative.is_absolute() or ".." in relative.parts:
+            raise RecordingError(f"{self.name!r}: {path!r} lies outside the dataset")
+        file = self.root / relative
         if not file.is_file():
             raise RecordingError(f"{self.name!r} has no file {path!r}")
         return file

@@ -166,6 +166,16 @@ def test_other_versions_and_broken_metadata_are_refused(dataset: Path) -> None:
     (dataset / "meta/info.json").write_text(json.dumps({**info, "fps": 0}))
     with pytest.raises(RecordingError, match=r"'fps' must be a number of frames per second > 0, got 0"):
         load_file(dataset, RecordingOptions())
+    for template, message in [
+        ("../../{chunk_index}/{file_index}.parquet", r"'\.\./\.\./0/0\.parquet' lies outside the dataset"),
+        (
+            "data/{video_key}/{chunk_index}/{file_index}.parquet",
+            r"must name only \{chunk_index\} and \{file_index\}",
+        ),
+    ]:
+        (dataset / "meta/info.json").write_text(json.dumps({**info, "data_path": template}))
+        with pytest.raises(RecordingError, match=message):
+            load_file(dataset, RecordingOptions())
     (dataset / "meta/info.json").write_text(json.dumps(info))
     for path in (dataset / "meta/episodes").rglob("*.parquet"):
         path.unlink()
