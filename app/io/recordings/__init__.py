@@ -13,14 +13,12 @@ from app.io.recordings.loading import (
     UPLOAD_FORMATS,
     decode_recording,
     decode_upload,
-    is_recording,
     load_file,
 )
-from app.io.recordings.options import TIME_BASES, RecordingOptions, Segment
+from app.io.recordings.options import RecordingOptions, Segment
 
 __all__ = [
     "RECORDING_FORMATS",
-    "TIME_BASES",
     "UPLOAD_FORMATS",
     "JointLimitError",
     "RecordingError",
@@ -28,6 +26,5 @@ __all__ = [
     "Segment",
     "decode_recording",
     "decode_upload",
-    "is_recording",
     "load_file",
 ]

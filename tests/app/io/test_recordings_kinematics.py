@@ -16,7 +16,7 @@ from app.service.skills import Skills
 from app.sim.controller import site_pose
 from app.sim.scene import Scene
 from app.store import Store
-from tests.app.io.writers import RosTopics, ros_topics, write_mcap
+from tests.app.io.writers import RosTopics, lerobot_episodes, ros_topics, write_lerobot, write_mcap
 
 ARM = "right"
 
@@ -95,6 +95,24 @@ def test_joint_states_become_hand_poses_with_the_arms_joints_picked_by_name(
         match=r"message 0 has no joint 'left_shoulder_pitch_joint'; its joints: right_shoulder_roll_joint",
     ):
         load_file(path, RecordingOptions.parse(topic="/joint_states", forward_kinematics="reach:left"))
+
+
+def test_a_lerobot_state_of_joint_angles_becomes_hand_poses(tmp_path: Path, scene: Scene) -> None:
+    episodes = lerobot_episodes([30, 25])
+    episodes.states = [arm_motion(scene, n, reach).astype(np.float32) for n, reach in ((30, 0.5), (25, 1.0))]
+    dataset = write_lerobot(tmp_path / "arm", episodes)
+    demos = load_file(dataset, RecordingOptions.parse(forward_kinematics="reach:right"))
+    for (_, t, poses), stamps, q in zip(demos, episodes.timestamps, episodes.states, strict=True):
+        np.testing.assert_array_equal(t, stamps.astype(float))
+        np.testing.assert_array_equal(poses, forward_kinematics(scene, ARM, q.astype(float)))
+    with pytest.raises(
+        RecordingError,
+        match=r"demonstration 'episode_0000': forward kinematics of arm 'right' needs 7 columns",
+    ):
+        load_file(
+            dataset,
+            RecordingOptions.parse(columns=["observation.state[0:6]"], forward_kinematics="reach:right"),
+        )
 
 
 def skills(tmp_path: Path) -> tuple[Store, Skills]:

@@ -19,7 +19,10 @@ STATE_NAMES = ["x", "y", "z", "gripper"]
 
 @dataclass
 class LeRobotEpisodes:
-    """What a dataset holds, per episode: float32 timestamps (n,), states (n, 4), actions (n, 2)."""
+    """What a dataset holds, per episode: float32 timestamps (n,), states (n, d), actions (n, 2).
+
+    States of d = 4 are named :data:`STATE_NAMES` in info.json, others are not named.
+    """
 
     fps: float
     timestamps: list[np.ndarray] = field(default_factory=list)
@@ -97,6 +100,8 @@ def write_lerobot(root: Path, episodes: LeRobotEpisodes, files: int = 2, version
 def lerobot_info(episodes: LeRobotEpisodes, frames: int, version: str = "v3.0") -> dict[str, object]:
     """``meta/info.json`` of the dataset ``write_lerobot`` writes."""
     scalar = {"shape": [1], "names": None}
+    width = episodes.states[0].shape[1]
+    names = STATE_NAMES if width == len(STATE_NAMES) else None
     return {
         "codebase_version": version,
         "robot_type": "test_arm",
@@ -109,7 +114,7 @@ def lerobot_info(episodes: LeRobotEpisodes, frames: int, version: str = "v3.0") 
         "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
         "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4",
         "features": {
-            "observation.state": {"dtype": "float32", "shape": [len(STATE_NAMES)], "names": STATE_NAMES},
+            "observation.state": {"dtype": "float32", "shape": [width], "names": names},
             "action": {"dtype": "float32", "shape": [2], "names": {"motors": ["left", "right"]}},
             "observation.images.top": {"dtype": "video", "shape": [3, 48, 64], "names": ["c", "h", "w"]},
             "timestamp": {"dtype": "float32", **scalar},
