@@ -22,7 +22,7 @@ from vmp import quaternion as quat
 
 def joint_units(model: mujoco.MjModel, joint: int) -> str:
     """``rad`` for a hinge joint, ``m`` for a slide joint."""
-    return "m" if model.jnt_type[joint] == mujoco.mjtJoint.mjJNT_SLIDE else "rad"
+    return "m" if int(model.jnt_type[joint]) == int(mujoco.mjtJoint.mjJNT_SLIDE) else "rad"
 
 
 def check_joint_limits(scene: Scene, arm: str, positions: np.ndarray, where: str) -> None:
