@@ -15,7 +15,7 @@ import numpy as np
 import viser
 
 from app.errors import ConflictError
-from app.io.demos import FORMATS
+from app.io.recordings import UPLOAD_FORMATS
 from app.io.trajectories import TRAJECTORY_FORMATS
 from app.service.views import SkillView, ViaPointView
 from app.skills import ViaPointChange
@@ -47,8 +47,20 @@ class SkillPanel:
             self.upload = gui.add_upload_button(
                 "Upload demos",
                 icon=viser.Icon.UPLOAD,
-                mime_type=",".join(FORMATS),  # the file chooser's filter
-                hint=f"Add the demonstrations of a {', '.join(FORMATS)} file to the skill",
+                mime_type=",".join(UPLOAD_FORMATS),  # the file chooser's filter
+                hint=f"Add the demonstrations of a {', '.join(UPLOAD_FORMATS)} file to the skill "
+                "(.mcap: a ROS 2 recording, .zip: a LeRobot dataset)",
+            )
+            self.pick = gui.add_text(
+                "Recording picks",
+                "",
+                hint="For an .mcap: the topic (blank: its only pose or joint topic); for a LeRobot "
+                ".zip: the columns, comma-separated (blank: observation.state)",
+            )
+            self.joints_to_poses = gui.add_checkbox(
+                "Joints to hand poses",
+                False,
+                hint="Joint angles become the skill's arm's hand poses (forward kinematics)",
             )
             self.export_format = gui.add_dropdown("Export format", TRAJECTORY_FORMATS, initial_value="csv")
             self.download = gui.add_button(
@@ -71,7 +83,14 @@ class SkillPanel:
         """Event loop: hand the uploaded file (name, bytes) to the worker."""
         file = event.target.value
         front = self.front
-        front.worker.submit(front.notifier.guard, front.upload_demos, file.name, file.content)
+        front.worker.submit(
+            front.notifier.guard,
+            front.upload_demos,
+            file.name,
+            file.content,
+            self.pick.value,
+            self.joints_to_poses.value,
+        )
 
     async def _on_download(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
         """Event loop: have the worker send the trajectory file to the browser that asked."""

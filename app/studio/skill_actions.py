@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
+from pathlib import PurePath
 
 import numpy as np
 import numpy.typing as npt
@@ -20,7 +21,8 @@ import viser
 from pydantic import ValidationError
 
 from app.errors import ConflictError, NotFoundError
-from app.io.demos import DemoFileError, decode
+from app.io.demos import DemoFileError
+from app.io.recordings import RECORDING_FORMATS, RecordingOptions, decode_upload
 from app.io.trajectories import TrajectoryFile, TrajectoryFormat, encode_trajectory
 from app.seed import reset_examples
 from app.service import Studio
@@ -278,14 +280,41 @@ class SkillActions:
         """Delete a demonstration of the selected skill."""
         self.studio.skills.delete_demonstration(self._need_skill(), demo_id)
 
-    def upload_demos(self, filename: str, data: bytes) -> list[DemonstrationView]:
+    def _recording_options(
+        self, skill_id: int, filename: str, pick: str, joints_to_poses: bool
+    ) -> RecordingOptions:
+        """What the "Recording picks" text and "Joints to hand poses" choose for ``filename``."""
+        suffix = PurePath(filename).suffix.lower()
+        if suffix not in RECORDING_FORMATS:
+            return RecordingOptions()
+        skill, arm = self.studio.skills.get(skill_id), None
+        if joints_to_poses:
+            if skill.scene is None or skill.arm is None:
+                raise ConflictError(
+                    f"skill {skill.name!r} names no scene and arm to map joint angles to hand poses with: "
+                    "set them in Manage skills"
+                )
+            arm = f"{skill.scene}:{skill.arm}"
+        pick = pick.strip()
+        if suffix == ".mcap":
+            return RecordingOptions.parse(topic=pick or None, forward_kinematics=arm)
+        return RecordingOptions.parse(
+            columns=[c for c in pick.split(",") if c.strip()], forward_kinematics=arm
+        )
+
+    def upload_demos(
+        self, filename: str, data: bytes, pick: str = "", joints_to_poses: bool = False
+    ) -> list[DemonstrationView]:
         """Store the demonstrations of an uploaded file on the selected skill, all or none.
 
         A success notification says how many demonstrations, samples and seconds were added.
 
         Args:
-            filename: The file's name; its suffix (.json, .csv or .npz) says the format.
+            filename: The file's name; its suffix (.json, .csv, .npz, or a recording: .mcap,
+                .zip of a LeRobot dataset) says the format.
             data: The file's bytes, at most :attr:`max_upload_bytes`.
+            pick: A recording's topic (.mcap) or comma-separated columns (.zip); blank: the default.
+            joints_to_poses: A recording's joint angles become the skill's arm's hand poses.
 
         Returns:
             The stored demonstrations.
@@ -301,7 +330,8 @@ class SkillActions:
                 raise DemoFileError(
                     f"{len(data)} bytes; a file may have at most {self.max_upload_bytes} bytes"
                 )
-            views = self.studio.skills.add_demonstrations(skill_id, decode(filename, data))
+            options = self._recording_options(skill_id, filename, pick, joints_to_poses)
+            views = self.studio.skills.add_demonstrations(skill_id, decode_upload(filename, data, options))
         except ValidationError as error:
             raise DemoFileError(f"{filename!r}: {_validation_message(error)}") from error
         except ShapeError as error:

@@ -316,3 +316,36 @@ def test_upload_demos_file(server: StudioServer, browser_page: BrowserSession, t
     expect(page.get_by_text(body, exact=True)).to_be_visible(timeout=EXPECT_MS)  # the toast, not the log
     guide_shot(page, "upload")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
+
+
+def test_upload_a_ros2_recording_with_its_topic_typed(
+    server: StudioServer, browser_page: BrowserSession, tmp_path: Path
+) -> None:
+    from tests.app.io.writers import ros_topics, write_mcap
+
+    from .test_skill_management import type_into
+
+    page, studio = browser_page.page, server.studio
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    before = studio.skills.demonstrations(skill_id)
+    topics = ros_topics(30)
+    path = write_mcap(tmp_path / "session.mcap", topics)
+
+    type_into(page, "Recording picks", "/hand_pose")  # the mouse into the field, then the keys
+    wait_for(lambda: server.front.skill_panel.pick.value == "/hand_pose", message="the typed topic")
+    with page.expect_file_chooser() as chooser:
+        click_now(page, page.get_by_role("button", name="Upload demos"))
+    chooser.value.set_files(path)
+
+    added = wait_for(
+        lambda: studio.skills.demonstrations(skill_id)[len(before) :],
+        message=lambda: f"no demonstration added: {list(server.front.notifier.history)}",
+    )
+    assert [(d.name, d.n_steps) for d in added] == [("session /hand_pose", 30)]
+    stored = studio.skills.demonstration(skill_id, added[0].id)
+    np.testing.assert_allclose(stored.values[:, :3], topics.poses[:, :3])
+    body = "1 demonstration(s), 30 samples, 1.45 s from 'session.mcap'"
+    expect(page.get_by_text(body, exact=True)).to_be_visible(timeout=EXPECT_MS)
+    page.screenshot(path="/tmp/vmp-shots/test_studio_upload_mcap.png")
+    assert not unexpected_console_errors(browser_page), browser_page.console_errors

@@ -156,7 +156,11 @@ def test_upload_button_accepts_demo_files_while_a_skill_is_selected(
     front: FrontEnd, skill: SkillView
 ) -> None:
     button = front.skill_panel.upload
-    assert (button.label, button.mime_type, button.disabled) == ("Upload demos", ".json,.csv,.npz", False)
+    assert (button.label, button.mime_type, button.disabled) == (
+        "Upload demos",
+        ".json,.csv,.npz,.mcap,.zip",
+        False,
+    )
     front.show_skill(None)
     assert button.disabled
     front.show_skill(skill.id)
@@ -170,3 +174,25 @@ def test_served_front_end_takes_the_upload_limit_of_the_settings(tmp_path: Path)
     app = create_app(settings)
     with TestClient(app):
         assert app.state.front.max_upload_bytes == 1234
+
+
+def test_upload_of_a_ros2_recording_takes_the_picked_topic(
+    studio: Studio, front: FrontEnd, skill: SkillView, tmp_path: Path
+) -> None:
+    from tests.app.io.writers import ros_topics, write_mcap
+
+    topics = ros_topics(30)
+    data = write_mcap(tmp_path / "session.mcap", topics).read_bytes()
+    with pytest.raises(DemoFileError, match=r"/hand_pose"):  # two pose-or-joint topics: it must be picked
+        front.upload_demos("session.mcap", data)
+    (view,) = front.upload_demos("session.mcap", data, pick="/hand_pose")
+    values = studio.skills.demonstration(skill.id, view.id).values
+    assert view.n_steps == 30 and values.shape == (30, 7)
+    np.testing.assert_allclose(values[0, :3], topics.poses[0, :3])  # [x, y, z, qw, qx, qy, qz]
+    np.testing.assert_allclose(np.abs(values[0, 3]), np.abs(topics.poses[0, 6]))
+    # joint angles become the skill's arm's hand poses: the recording must name that arm's joints
+    with pytest.raises(
+        DemoFileError, match=r"no joint 'right_shoulder_pitch_joint'; its joints: elbow, wrist"
+    ):
+        front.upload_demos("session.mcap", data, pick="/joint_states", joints_to_poses=True)
+    assert len(studio.skills.demonstrations(skill.id)) == 2  # nothing stored by the refused uploads
