@@ -12,10 +12,13 @@ Formats:
 
 - ``csv``: a header row ``phase,time,<mean columns>,<velocity columns>,<std columns>`` and one row
   per phase, every number written with 17 significant digits (read back exactly);
-- ``npz``: the arrays above plus ``columns_mean``, ``columns_velocity``, ``columns_std`` (text
-  arrays, no pickle);
-- ``json``: ``{"skill", "kind", "columns": {"mean", "velocity", "std"}, "phase", "time",
-  "mean", "velocity", "std"}``.
+- ``npz``: the arrays above plus ``columns_mean``, ``columns_velocity``, ``columns_std`` and
+  ``motion`` (text arrays, no pickle);
+- ``json``: ``{"skill", "kind", "motion", "columns": {"mean", "velocity", "std"}, "phase",
+  "time", "mean", "velocity", "std"}``.
+
+``motion`` says what the ``mean`` arrays hold: "mean", or "sample <seed>" for one sampled motion
+(its velocity then by finite differences, ``std`` still the skill's).
 """
 
 from __future__ import annotations
@@ -25,12 +28,13 @@ import io
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
 import msgspec
 import numpy as np
 
-from app.service.views import Trajectory
+if TYPE_CHECKING:  # the service imports this module: no import of it at run time
+    from app.service.views import Trajectory
 
 TrajectoryFormat = Literal["csv", "npz", "json"]
 #: Formats a trajectory can be exported in.
@@ -72,8 +76,19 @@ def file_stem(name: str) -> str:
     return re.sub(r"\W+", "_", name).strip("_") or "skill"
 
 
-def encode_trajectory(trajectory: Trajectory, skill_name: str, fmt: TrajectoryFormat) -> TrajectoryFile:
+def motion_stem(skill_name: str, motion: str) -> str:
+    """The file name stem of ``motion`` ("mean" or "sample <seed>") of skill ``skill_name``:
+    the skill's stem for its mean, else with the motion appended (``reach_sample_3``)."""
+    return file_stem(skill_name if motion == "mean" else f"{skill_name} {motion}")
+
+
+def encode_trajectory(
+    trajectory: Trajectory, skill_name: str, fmt: TrajectoryFormat, motion: str = "mean"
+) -> TrajectoryFile:
     """``trajectory`` (generated with its velocity per second) as a ``fmt`` file.
+
+    Args:
+        motion: What ``trajectory.mean`` holds: "mean" or "sample <seed>" (names the file).
 
     Raises:
         ValueError: ``fmt`` is not one of :data:`TRAJECTORY_FORMATS`, or the trajectory has no
@@ -98,17 +113,18 @@ def encode_trajectory(trajectory: Trajectory, skill_name: str, fmt: TrajectoryFo
         labels = {
             f"columns_{key}": np.array(n) for key, n in zip(("mean", "velocity", "std"), names, strict=True)
         }
-        np.savez(buffer, **arrays, **labels)
+        np.savez(buffer, **arrays, **labels, motion=np.array(motion))
         content = buffer.getvalue()
     else:
         body = {
             "skill": skill_name,
             "kind": trajectory.kind,
+            "motion": motion,
             "columns": dict(zip(("mean", "velocity", "std"), names, strict=True)),
             **{key: value.tolist() for key, value in arrays.items()},
         }
         content = msgspec.json.encode(body)
-    return TrajectoryFile(f"{file_stem(skill_name)}.{fmt}", content, _MEDIA_TYPES[fmt])
+    return TrajectoryFile(f"{motion_stem(skill_name, motion)}.{fmt}", content, _MEDIA_TYPES[fmt])
 
 
 def _csv(arrays: dict[str, np.ndarray], names: tuple[tuple[str, ...], ...]) -> bytes:

@@ -2,7 +2,7 @@
 
 REST routes (:mod:`app.api`) and the viser front end (:mod:`app.studio`) both call one
 :class:`Studio` and get frozen views back (:mod:`app.service.views`). It composes the services
-(:attr:`Studio.skills`, :attr:`Studio.generalizers`, the simulation) and keeps the store, the
+(:attr:`Studio.skills`, :attr:`Studio.generalizers`, :attr:`Studio.exports`, the simulation) and keeps the store, the
 jobs and the event bus to itself; it publishes every change to its subscribers
 (:meth:`Studio.subscribe`), so every browser tab and every API client sees the same skills and
 the same simulation.
@@ -25,6 +25,7 @@ from app.errors import ConflictError, NotFoundError
 from app.experiments.report import EXPERIMENTS
 from app.jobs import Jobs, JobView, Report
 from app.service.events import Events, Listener
+from app.service.exports import Exports
 from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills
@@ -57,6 +58,7 @@ class Studio:
         self._jobs = Jobs()
         self.skills = Skills(store, self._events)
         self.generalizers = Generalizers(store, self._events, self._jobs, self.skills)
+        self.exports = Exports(self.skills)
         self._sim = Simulation(scene, realtime=realtime) if simulate else None
         self._execution: int | None = None
         self._lock = threading.RLock()

@@ -7,7 +7,8 @@ push, leader pose, ...) are what REST routes and the 3D studio call; each runs o
 thread through ``loop.call`` (never touching ``mjData`` from a route or a GUI callback), and
 :meth:`Simulation.state` returns a frozen :class:`SimState`. Selecting a skill of another scene
 loads that scene and a new loop. Runs of the skill (play until finished, stopped or reset) are
-reported to a :class:`RunListener`; while recording (teach by dragging), a
+reported to a :class:`RunListener` and logged in a :class:`~app.service.run_log.RunLog` (the
+last run's snapshots, for the execution log); while recording (teach by dragging), a
 :class:`~app.sim.recording.Recorder` collects the hand's poses at the snapshot rate, and
 stopping returns only the motion (:func:`~app.sim.recording.trim_idle`).
 """
@@ -27,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.errors import ConflictError, NotFoundError
+from app.service.run_log import RecordedRun, RunLog
 from app.sim.live_tasks import (
     LIVE_TASK_NAMES,
     LIVE_TASKS,
@@ -113,6 +115,7 @@ class Simulation:
         self._stage_listeners: list[StageListener] = []
         self._run_listener: RunListener | None = None
         self._recording: Recorder | None = None
+        self._run_log = RunLog()
         self._last_stage, self._last_resets, self._running = "idle", 0, False
         self._run_lock = threading.Lock()
         self._skill_id: int | None = None
@@ -158,6 +161,17 @@ class Simulation:
     def latest(self) -> Snapshot | None:
         """The loop's most recent snapshot."""
         return self._need_loop().latest()
+
+    def last_run(self) -> RecordedRun:
+        """What the simulation did during the running or last run of a skill (at the snapshot rate).
+
+        Raises:
+            ConflictError: No skill has been played yet.
+        """
+        run = self._run_log.last()
+        if run is None:
+            raise ConflictError("no run of a skill has been recorded yet: play a skill first")
+        return run
 
     def state(self) -> SimState:
         """What the simulation does now (read on the loop's thread: consistent with the last command)."""
@@ -456,6 +470,7 @@ class Simulation:
         recording, runner = self._recording, self._runner
         if recording is not None and runner is not None:
             recording.add(snapshot.time, snapshot.hand_poses[runner.arm])
+        self._run_log.add(snapshot)  # before the run's end below: its last snapshot belongs to it
         stage = snapshot.status.stage
         if self._task is None and self._running:
             if snapshot.resets > self._last_resets:
@@ -477,6 +492,7 @@ class Simulation:
             if self._running or skill_id is None:
                 return
             self._running = True
+        self._run_log.start(self.scene, self._scene_name, skill_id, self._skill_runner().arm)
         if self._run_listener is not None:
             self._run_listener.run_started(skill_id, self._scene_name)
 
@@ -485,6 +501,7 @@ class Simulation:
             if not self._running:
                 return
             self._running = False
+        self._run_log.end(outcome)
         if self._run_listener is not None:
             loop = self._loop
             self._run_listener.run_ended(outcome, 0 if loop is None else loop.resets)

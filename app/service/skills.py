@@ -78,6 +78,7 @@ from app.store.via_point_rows import (
     via_point_rows,
 )
 from vmp._validate import finite_array
+from vmp._validate import phases as phases_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.phase import LinearPhase
 from vmp.vmp import VMP
@@ -183,9 +184,8 @@ def demo_arrays(
     return t, y
 
 
-def trajectory(model: Model, kind: str, n_steps: int, velocity: VelocityDomain | None) -> Trajectory:
-    """``model``'s mean trajectory at ``n_steps`` phases from 1 to 0, without samples."""
-    x = np.linspace(1.0, 0.0, n_steps)
+def trajectory(model: Model, kind: str, x: np.ndarray, velocity: VelocityDomain | None) -> Trajectory:
+    """``model``'s mean trajectory at (n,) phases ``x`` (from 1 to 0), without samples."""
     mean = model.mean(x)
     return Trajectory(
         kind=kind,
@@ -587,7 +587,9 @@ class Skills:
         base = self._trajectories.get(base_key)
         if base is None:  # mean, std and velocity: the same for every seed
             with snapshot.lock:  # this skill's model only: other skills go on meanwhile
-                base = trajectory(snapshot.model, self.config(skill_id).kind, n_steps, velocity)
+                base = trajectory(
+                    snapshot.model, self.config(skill_id).kind, np.linspace(1.0, 0.0, n_steps), velocity
+                )
             self._trajectories.put(base_key, base)
         if n_samples == 0:
             return base
@@ -600,6 +602,27 @@ class Skills:
             result = replace(base, samples=samples)
             self._trajectories.put(key, result)
         return result
+
+    def motion(self, skill_id: int, phases: npt.ArrayLike, seed: int | None = None) -> Trajectory:
+        """The skill at (n,) ``phases`` in [0, 1] (e.g. of a time grid): mean, std and velocity per
+        second and, with a ``seed``, the one sample it draws (``samples`` (1, n, d)); not cached.
+
+        Raises:
+            ConfigError: Fewer than 2 or more than :data:`MAX_STEPS` phases.
+            PhaseRangeError: A phase lies outside [0, 1].
+            ConflictError: The skill is not fitted.
+        """
+        x = phases_array("phases", phases)
+        if not 2 <= len(x) <= MAX_STEPS:
+            raise ConfigError(f"a motion has 2 to {MAX_STEPS} phases, got {len(x)}")
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            result = trajectory(snapshot.model, self.config(skill_id).kind, x, "time")
+            if seed is None:
+                return result
+            samples = snapshot.model.sample(result.phase, 1, seed)
+        samples.setflags(write=False)
+        return replace(result, samples=samples)
 
     def preview(self, skill_id: int, record: ViaPointRecord, n_steps: int = 100) -> np.ndarray:
         """Mean with ``record`` added, without storing it (live drag re-planning): (n_steps, 3)

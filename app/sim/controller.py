@@ -1,14 +1,10 @@
 """Task-space control of one or both arms: differential IK (mink) on top of the joint position servos.
 
-Each control tick, :class:`TaskSpaceController` loads the measured ``data.qpos`` into a
-:class:`mink.Configuration` of the scene's own model, solves one differential-IK QP (a
-:class:`mink.FrameTask` per controlled hand site, a :class:`mink.PostureTask` to the ``home``
-keyframe, :class:`mink.ConfigurationLimit`) and writes the resulting joint positions into the
-arm's position actuators (``ctrl`` = joint target; their PD gains do the tracking).
-
-Dofs that are not controlled (free joints of loose objects, the head, an arm left out) are held
-by a :class:`mink.DofFreezingTask` passed as an equality constraint, i.e. zero IK velocity: the
-remaining dofs solve the same QP as on a robot-only model, so one configuration fits every scene.
+Each control tick, :class:`TaskSpaceController` loads the measured ``data.qpos`` into the
+:class:`mink.Configuration` of a :class:`~app.sim.ik.HandIk` (the scene's own model, a frame task
+per controlled hand site, a posture task to the ``home`` keyframe, the joints' limits, every
+other dof frozen), solves one differential-IK QP and writes the resulting joint positions into
+the arm's position actuators (``ctrl`` = joint target; their PD gains do the tracking).
 
 Holding still costs no QP: the solution depends only on the measured joints and the frame
 targets, so when neither moved since the last solve (no joint by more than :data:`STILL_QPOS`,
@@ -25,12 +21,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
-import mink
 import mujoco
 import numpy as np
 import numpy.typing as npt
 
 from app.sim.grasp import Grasp
+from app.sim.ik import HandIk
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 from vmp.exceptions import QuaternionError
@@ -96,19 +92,7 @@ class TaskSpaceController:
         self.scene = scene
         self.arms = tuple(arms)
         self.ik_dt = ik_dt
-        self.damping = damping
-        model = scene.model
-        self.configuration = mink.Configuration(model, scene.data.qpos)
-        self.frame_tasks = {
-            arm: mink.FrameTask(scene.arm(arm).site, "site", position_cost, orientation_cost)
-            for arm in self.arms
-        }
-        self.posture_task = mink.PostureTask(model, cost=posture_cost)
-        self.posture_task.set_target(model.key_qpos[scene.home_key])
-        self.limits = [mink.ConfigurationLimit(model)]
-        controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
-        frozen = [i for i in range(model.nv) if i not in controlled]
-        self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
+        self.ik = HandIk(scene, self.arms, position_cost, orientation_cost, posture_cost, damping)
         arm_indices = [scene.arm(arm) for arm in self.arms]
         self._qpos = np.concatenate([indices.qpos for indices in arm_indices])  # command's layout
         self._actuators = np.concatenate([indices.actuators for indices in arm_indices])
@@ -145,20 +129,11 @@ class TaskSpaceController:
         last = self._last
         if last is not None and np.array_equal(goals, last[1]) and _still(data.qpos, last[0]):
             return self._write(last[2])
-        self.configuration.update(data.qpos)
-        for target, arm in zip(goals, self.arms, strict=True):
-            self.frame_tasks[arm].set_target(mink.SE3(target))
-        velocity = mink.solve_ik(
-            self.configuration,
-            [*self.frame_tasks.values(), self.posture_task],
-            self.ik_dt,
-            solver="daqp",
-            damping=self.damping,
-            limits=self.limits,
-            constraints=self.constraints,
-        )
+        self.ik.configuration.update(data.qpos)
+        self.ik.set_targets(goals)
+        velocity = self.ik.velocity(self.ik_dt)
         self.solves += 1
-        q = self.configuration.integrate(velocity, self.ik_dt)
+        q = self.ik.configuration.integrate(velocity, self.ik_dt)
         commanded = q[self._qpos]
         self._last = (data.qpos.copy(), goals, commanded)
         return self._write(commanded)

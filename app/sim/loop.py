@@ -62,12 +62,15 @@ class ControllerStatus:
             target, board, leading hand), None for the skill runner.
         readout: Task figures by name (errors in [m] and [rad], forces in [N], stiffness
             factor, ...), finite floats; see each controller's docstring.
+        target_pose: (7,) pose, same layout, the controller commanded its hand to at the last
+            tick (the skill runner's planned pose), None for the chapter-5 tasks.
     """
 
     phase: float
     stage: str
     leader_pose: np.ndarray | None = None
     readout: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    target_pose: np.ndarray | None = None
 
 
 class Controller(Protocol):
@@ -102,6 +105,8 @@ class Snapshot:
         body_poses: (nbody, 7) world poses [x, y, z in m, qw, qx, qy, qz] of every body.
         hand_poses: Per arm, (7,) end-effector site pose, same layout.
         resets: Automatic resets to home so far.
+        qvel: (nv,) joint velocities.
+        sensordata: (nsensordata,) every sensor's reading (wrist forces [N], torques [N m]).
     """
 
     time: float
@@ -110,6 +115,8 @@ class Snapshot:
     body_poses: np.ndarray
     hand_poses: Mapping[str, np.ndarray]
     resets: int
+    qvel: np.ndarray
+    sensordata: np.ndarray
 
 
 SnapshotListener = Callable[[Snapshot], None]
@@ -313,6 +320,8 @@ class SimulationLoop:
             body_poses=frozen(np.hstack([data.xpos, data.xquat])),
             hand_poses=MappingProxyType({arm: frozen(site_pose(scene, arm)) for arm in scene.arms}),
             resets=self._resets,
+            qvel=frozen(data.qvel),
+            sensordata=frozen(data.sensordata),
         )
         self._latest = snapshot
         with self._lock:

@@ -29,7 +29,7 @@ import numpy.typing as npt
 
 from app.sim.controller import TaskSpaceController, site_pose
 from app.sim.grasp import Grasp
-from app.sim.loop import ControllerStatus
+from app.sim.loop import ControllerStatus, frozen
 from app.sim.scene import Scene
 from app.sim.skill_table import SkillTable
 from vmp import quaternion as quat
@@ -78,6 +78,7 @@ class SkillRunner:
         self._grasp = Grasp.of(scene, arm)
         self._x, self._speed, self._rate_scale, self._state = 1.0, 1.0, 0.0, "idle"
         self._held = site_pose(scene, arm)
+        self._target: np.ndarray | None = None  # the pose commanded at the last tick
         self.skill: TaskSpaceVMP | None = None
         self._table: SkillTable | None = None
         self.set_skill(skill)
@@ -215,8 +216,10 @@ class SkillRunner:
         return self._x
 
     def status(self) -> ControllerStatus:
-        """Phase and state; readout ``speed`` (the temporal factor)."""
-        return ControllerStatus(phase=self._x, stage=self._state, readout={"speed": self._speed})
+        """Phase, state and the pose commanded at the last tick; readout ``speed`` (the temporal factor)."""
+        return ControllerStatus(
+            phase=self._x, stage=self._state, readout={"speed": self._speed}, target_pose=self._target
+        )
 
     # ------------------------------------------------------------------ loop
     def tick(self) -> None:
@@ -231,6 +234,7 @@ class SkillRunner:
                 self._rate_scale = self._speed / (1.0 + self.alpha_error * error)
                 twist = table.velocity(self._x) * self._rate_scale
         self.controller.command({self.arm: (target[:3], target[3:])}, {self.arm: twist})
+        self._target = frozen(target)
         mujoco.mj_step(self.scene.model, self.scene.data, self.substeps)
         if self._state == "playing" and table is not None:
             phase = LinearPhase(table.duration)

@@ -117,7 +117,7 @@ def test_feed_forward_target_is_the_world_frame_rotation_of_the_pose(
     pose = site_pose(scene, "right")
     twist = np.concatenate([[0.1, -0.2, 0.3], np.asarray(rotvec) / 0.01])
     controller.command({"right": (pose[:3], pose[3:])}, {"right": twist})
-    target = controller.frame_tasks["right"].transform_target_to_world
+    target = controller.ik.frame_tasks["right"].transform_target_to_world
     expected = offset_pose(pose, [0.001, -0.002, 0.003], rotvec)
     np.testing.assert_allclose(target.translation(), expected[:3], atol=1e-12)
     assert quat.geodesic_distance(target.rotation().wxyz, expected[3:]) < 1e-9
