@@ -6,12 +6,15 @@ import os
 from collections.abc import Mapping
 from importlib import import_module
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, cast
 
 import typer
 
 from app.bench.output import write_figures
 from app.experiments.report import EXPERIMENTS
+
+if TYPE_CHECKING:  # imported by the command itself (it loads MuJoCo)
+    from app.service.exports import ExportFormat, MotionKind
 
 app = typer.Typer(
     help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.",
@@ -229,6 +232,56 @@ def import_demos(
         store.close()
     for view in views:
         typer.echo(f"demonstration {view.id} {view.name!r}: {view.n_steps} samples, {view.duration:g} s")
+
+
+@app.command("export")
+def export(
+    skill: Annotated[int, typer.Argument(help="Id of the skill to export.")],
+    file_format: Annotated[
+        str,
+        typer.Option(
+            "--format",
+            help="csv, npz, json (task-space poses); joints-csv, joints-npz, joints-json (the arm's joint "
+            "trajectory); mcap (ROS 2: poses and joints).",
+        ),
+    ] = "csv",
+    rate: Annotated[float, typer.Option(help="Samples per second [Hz] over the skill's duration.")] = 100.0,
+    kind: Annotated[str, typer.Option(help="mean, or sample (one motion drawn with --seed).")] = "mean",
+    seed: Annotated[int, typer.Option(min=0, help="Seed of the sample.")] = 0,
+    out: Annotated[
+        Path | None, typer.Option(help="File to write (default: the export's own name, in this directory).")
+    ] = None,
+    db: Annotated[
+        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
+    ] = None,
+) -> None:
+    """Export a skill's motion for a robot, as the export route makes it; prints the IK report of joints."""
+    from app.errors import ConflictError, NotFoundError
+    from app.service.events import Events
+    from app.service.exports import Exports
+    from app.service.skills import Skills
+    from app.store import Store, default_path
+    from vmp.exceptions import VmpError
+
+    store = Store(db or default_path())
+    try:
+        exports = Exports(Skills(store, Events()))
+        exported = exports.export(
+            skill, cast("ExportFormat", file_format), rate, cast("MotionKind", kind), seed
+        )
+    except ConflictError as error:
+        typer.secho(f"cannot export: {error}", err=True, fg="red")
+        raise typer.Exit(1) from error
+    except (VmpError, NotFoundError) as error:
+        raise typer.BadParameter(str(error)) from error
+    finally:
+        store.close()
+    path = out or Path(exported.file.filename)
+    path.write_bytes(exported.file.content)
+    typer.echo(f"wrote {path} ({len(exported.file.content)} bytes)")
+    if exported.report is not None:
+        status = "within tolerance" if exported.report.within_tolerance else "NOT within tolerance"
+        typer.echo(f"IK {status}: {exported.report.summary()}")
 
 
 def main() -> None:

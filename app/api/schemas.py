@@ -26,6 +26,7 @@ from app.limits import (
     MAX_SIGMA,
     MAX_TRAINING_PAIRS,
 )
+from app.service.exports import MAX_RATE, ExportFormat, MotionKind
 from app.service.skills import MAX_SAMPLES, MAX_STEPS, VelocityDomain
 from app.service.views import DemonstrationData, QueryResult, ReplayResult
 from app.sim.live_tasks import LiveTaskName
@@ -263,6 +264,26 @@ class GenerateIn(RequestBody):
             "(d = 7 for a taskspace skill, else n_dims); larger requests are refused with 422."
         },
     )
+
+
+class ExportIn(RequestBody):
+    """The query of an export: which motion, at which rate, in which format."""
+
+    format: ExportFormat = Field(
+        default="csv",
+        description="csv, npz, json: task-space poses; joints-csv, joints-npz, joints-json: the arm's joint "
+        "trajectory with its IK report; mcap: ROS 2 messages of the poses and joints",
+    )
+    rate: float = Field(
+        default=100.0,
+        gt=0.0,
+        le=MAX_RATE,
+        allow_inf_nan=False,
+        description=f"Samples per second [Hz] over the skill's duration; rate * duration may give at most "
+        f"{MAX_STEPS} poses",
+    )
+    kind: MotionKind = Field(default="mean", description="The skill's mean, or one sample drawn with `seed`")
+    seed: Seed = 0
 
 
 class TrajectoryOut(BaseModel):

@@ -9,16 +9,18 @@ Formats (:data:`EXPORT_FORMATS`): the task-space ``csv``, ``npz`` and ``json`` o
 :mod:`app.io.trajectories`; the arm's joint trajectory (``joints-csv``, ``joints-npz``,
 ``joints-json``, :mod:`app.io.exports.joint_files`), solved by IK within the joints' limits
 (:func:`app.sim.kinematics.solve_joint_trajectory`) for the skill's robot and arm; and ``mcap``:
-ROS 2 messages of the poses and, for a skill with an arm, its joint trajectory
-(:mod:`app.io.exports.trajectory_mcap`). A skill without a scene uses the robot of the default
-scene, as its arm was checked against (:func:`app.service.skills.check_place`).
+ROS 2 messages of the poses and the joint trajectory (:mod:`app.io.exports.trajectory_mcap`).
+Joints and MCAP need a taskspace skill (a position skill's values are not hand poses); a
+taskspace skill always has an arm (``right`` unless created with another), and one without a
+scene uses the robot of the default scene, as its arm was checked against
+(:func:`app.service.skills.check_place`).
 """
 
 from __future__ import annotations
 
 import math
 import threading
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Literal, cast, get_args
 
 import numpy as np
@@ -28,7 +30,7 @@ from app.io.exports import JOINT_FORMATS, JointFormat, encode_joints, encode_tra
 from app.io.trajectories import TRAJECTORY_FORMATS, TrajectoryFile, TrajectoryFormat, encode_trajectory
 from app.service.skills import MAX_STEPS, Skills
 from app.service.views import SkillView, Trajectory
-from app.sim.kinematics import JointTrajectory, solve_joint_trajectory
+from app.sim.kinematics import IkReport, JointTrajectory, solve_joint_trajectory
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 from vmp.exceptions import ConfigError
@@ -84,6 +86,14 @@ def finite_velocity(kind: str, time: np.ndarray, values: np.ndarray) -> np.ndarr
     return np.hstack([linear, angular])
 
 
+@dataclass(frozen=True)
+class Exported:
+    """An export's file and, when it holds joints, the IK report of the joint trajectory."""
+
+    file: TrajectoryFile
+    report: IkReport | None = None
+
+
 class Exports:
     """A skill's motion as task-space, joint or MCAP files; thread-safe.
 
@@ -114,13 +124,14 @@ class Exports:
             raise ConflictError(f"skill {skill_id} ({view.name!r}) is not fitted yet; fit it first")
         times = export_times(view.duration, rate)
         phases = np.clip(1.0 - times / view.duration, 0.0, 1.0)
+        times.setflags(write=False)
         if kind == "mean":
-            return self._skills.motion(skill_id, phases)
+            return replace(self._skills.motion(skill_id, phases), time=times)  # the exact times
         drawn = self._skills.motion(skill_id, phases, seed)
         sample = drawn.samples[0]
-        velocity = finite_velocity(drawn.kind, drawn.time, sample)
+        velocity = finite_velocity(drawn.kind, times, sample)
         velocity.setflags(write=False)
-        return replace(drawn, mean=sample, velocity=velocity, samples=drawn.samples[:0])
+        return replace(drawn, time=times, mean=sample, velocity=velocity, samples=drawn.samples[:0])
 
     def joints(self, skill_id: int, rate: float, kind: MotionKind = "mean", seed: int = 0) -> JointTrajectory:
         """The joint trajectory of the skill's arm for :meth:`motion` (IK within the joints' limits).
@@ -135,13 +146,13 @@ class Exports:
 
     def export(
         self, skill_id: int, fmt: ExportFormat, rate: float, kind: MotionKind = "mean", seed: int = 0
-    ) -> TrajectoryFile:
+    ) -> Exported:
         """The skill's motion as a ``fmt`` file (one of :data:`EXPORT_FORMATS`).
 
         Raises:
             ConfigError: A bad format, rate, kind or seed.
-            ConflictError: Joints or MCAP of a skill that has no arm or no poses (position
-                skills), an unfitted skill, or MCAP without its packages installed.
+            ConflictError: Joints or MCAP of a position skill (no hand poses), an unfitted
+                skill, or MCAP without its packages installed.
         """
         if fmt not in EXPORT_FORMATS:
             raise ConfigError(f"format must be one of {list(EXPORT_FORMATS)}, got {fmt!r}")
@@ -149,27 +160,19 @@ class Exports:
         label = "mean" if kind == "mean" else f"sample {seed}"
         if fmt in TRAJECTORY_FORMATS:
             motion = self.motion(skill_id, rate, kind, seed)
-            return encode_trajectory(motion, view.name, cast(TrajectoryFormat, fmt), label)
+            return Exported(encode_trajectory(motion, view.name, cast(TrajectoryFormat, fmt), label))
         if fmt in JOINT_FORMATS:
-            return encode_joints(
-                self.joints(skill_id, rate, kind, seed), view.name, label, cast(JointFormat, fmt)
-            )
-        if view.kind != "taskspace":
-            raise ConflictError(
-                f"skill {view.name!r} is a {view.kind} skill: an MCAP export holds hand poses; "
-                "export it as csv, npz or json"
-            )
+            joints = self.joints(skill_id, rate, kind, seed)
+            return Exported(encode_joints(joints, view.name, label, cast(JointFormat, fmt)), joints.report)
         motion = self.motion(skill_id, rate, kind, seed)
-        joints = None
-        if view.arm is not None:
-            joints = solve_joint_trajectory(
-                self._scene(view.scene), view.arm, motion.mean, motion.time, motion.phase
-            )
-        return encode_trajectory_mcap(motion, view.name, label, joints)
+        joints = solve_joint_trajectory(
+            self._scene(view.scene), self._arm(view), motion.mean, motion.time, motion.phase
+        )
+        return Exported(encode_trajectory_mcap(motion, view.name, label, joints), joints.report)
 
     @staticmethod
     def _arm(view: SkillView) -> str:
-        """The arm that plays ``view``'s skill (ConflictError if it has none or no poses)."""
+        """The arm that plays ``view``'s skill (ConflictError for a position skill: no hand poses)."""
         if view.kind != "taskspace":
             raise ConflictError(
                 f"skill {view.name!r} is a {view.kind} skill: its values are not hand poses, so it has no "

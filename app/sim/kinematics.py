@@ -175,7 +175,7 @@ def solve_joint_trajectory(
         ValueError: Shapes disagree, times do not increase, a quaternion is zero, or a
             tolerance is not positive.
     """
-    targets = finite_array("poses", poses, ndim=2)
+    targets = finite_array("poses", poses, ndim=2).copy()  # normalised below
     t, x = finite_array("time", time, ndim=1), finite_array("phase", phase, ndim=1)
     if targets.shape[1] != 7 or not len(targets) == len(t) == len(x) >= 2:
         raise ValueError(

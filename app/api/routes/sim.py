@@ -1,7 +1,7 @@
 """The live simulation: select a skill, play/pause/stop/resume/reset, seek, speed, correct,
 accept the correction as a via-point, and teach by dragging; run a chapter-5 task instead of a
-skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm. 409 when the studio runs without
-a simulation.
+skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm;
+download the last run's execution log (MCAP). 409 when the studio runs without a simulation.
 
 Each route maps its body to one typed method of the simulation service
 (:class:`app.service.simulation.Simulation`), applied by the simulation loop's thread before
@@ -13,9 +13,10 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from fastapi import APIRouter
+from fastapi import APIRouter, Response
 
 from app.api.deps import StudioDep
+from app.api.downloads import attachment
 from app.api.schemas import (
     CONFLICT,
     NOT_FOUND,
@@ -34,6 +35,7 @@ from app.api.schemas import (
     TeachStopIn,
     ViaPointOut,
 )
+from app.io.exports import encode_run_mcap
 from app.service import simulation as service
 from vmp.taskspace import PoseViaPoint
 
@@ -42,6 +44,22 @@ router = APIRouter(prefix="/sim", tags=["simulation"], responses={**NOT_FOUND, *
 
 def _out(state: service.SimState) -> SimState:
     return SimState.model_validate(state)
+
+
+@router.get(
+    "/last-run",
+    summary="The execution log of the last run of a skill, as ROS 2 MCAP",
+    description=(
+        "What the simulation did while the running or last run of a skill played, at the snapshot "
+        "rate: `/joint_states` (JointState), `/<arm>/hand_pose` and `/<arm>/planned_pose` "
+        "(PoseStamped, world frame, quaternions x, y, z, w) and `/<arm>/wrist_wrench` (WrenchStamped, "
+        "in the wrist sensor's site frame), stamped with the simulation time. 409 before the first run."
+    ),
+    response_class=Response,
+    responses={200: {"content": {"application/x-mcap": {}}}},
+)
+def last_run(studio: StudioDep) -> Response:
+    return attachment(encode_run_mcap(studio.simulation().last_run()))
 
 
 @router.get("", response_model=SimState, summary="What the simulation does now")

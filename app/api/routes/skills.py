@@ -1,4 +1,5 @@
-"""Skills: create, list, rename, duplicate, delete, fit, executions, the generated trajectory and its export."""
+"""Skills: create, list, rename, duplicate, delete, fit, executions, the generated trajectory and its
+exports (task-space files, the arm's joint trajectory, ROS 2 MCAP)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,14 @@ from fastapi import APIRouter, Path, Query, Response
 from fastapi.responses import StreamingResponse
 
 from app.api.deps import ENGINE_LANE, StudioDep
+from app.api.downloads import attachment
 from app.api.errors import finite_json
 from app.api.schemas import (
     CONFLICT,
     MAX_ID,
     NOT_FOUND,
     ExecutionOut,
+    ExportIn,
     GenerateIn,
     SkillCreate,
     SkillDuplicate,
@@ -23,6 +26,7 @@ from app.api.schemas import (
 )
 from app.io.trajectories import TrajectoryFormat, encode_trajectory, generated_json
 from app.limits import MAX_OUTPUT_NUMBERS
+from app.service.exports import MAX_RATE
 from app.service.skills import MAX_STEPS
 from app.service.views import SkillView
 
@@ -134,6 +138,40 @@ def export_trajectory(
     steps: Annotated[int, Query(ge=2, le=MAX_STEPS, description="Phases from 1 to 0")] = 101,
 ) -> Response:
     trajectory = studio.skills.generate(skill_id, steps, velocity="time")
-    file = encode_trajectory(trajectory, studio.skills.get(skill_id).name, file_format)
-    disposition = f'attachment; filename="{file.filename}"'
-    return Response(file.content, media_type=file.media_type, headers={"Content-Disposition": disposition})
+    return attachment(encode_trajectory(trajectory, studio.skills.get(skill_id).name, file_format))
+
+
+@router.get(
+    "/{skill_id}/export",
+    dependencies=[ENGINE_LANE],
+    summary="Export the motion for a robot: task-space poses, joint trajectory or ROS 2 MCAP",
+    description=(
+        "The skill's mean (or one sample drawn with `seed`) at `rate` Hz over its duration (times 0, "
+        "1/rate, ... and the duration), as task-space csv/npz/json, as the joint trajectory of the "
+        "skill's arm (joints-csv/npz/json: IK of each pose within the joints' limits, velocities by "
+        "finite differences, and a report of the worst forward-kinematics errors), or as ROS 2 MCAP "
+        "(`/skill/pose` PoseStamped, `/skill/path` Path, `/skill/joint_trajectory` JointTrajectory and "
+        f"`/skill/joint_states` JointState; quaternions x, y, z, w). `rate` lies in (0, {MAX_RATE:g}] Hz "
+        f"and rate * duration may give at most {MAX_STEPS} poses (422 beyond). Joints and MCAP of a "
+        "position skill (its values are not hand poses) are a 409. With joints, the IK report is also "
+        "in the headers X-IK-Within-Tolerance and X-IK-Report."
+    ),
+    response_class=Response,
+    responses={
+        200: {
+            "content": {
+                "text/csv": {},
+                "application/octet-stream": {},
+                "application/json": {},
+                "application/x-mcap": {},
+            }
+        }
+    },
+)
+def export_motion(skill_id: SkillId, studio: StudioDep, query: Annotated[ExportIn, Query()]) -> Response:
+    exported = studio.exports.export(skill_id, query.format, query.rate, query.kind, query.seed)
+    headers = {}
+    if exported.report is not None:
+        headers["X-IK-Within-Tolerance"] = str(exported.report.within_tolerance).lower()
+        headers["X-IK-Report"] = exported.report.summary()
+    return attachment(exported.file, headers)
