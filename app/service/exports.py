@@ -77,8 +77,8 @@ def finite_velocity(kind: str, time: np.ndarray, values: np.ndarray) -> np.ndarr
     the ends); other values their plain derivatives.
     """
     if kind != "taskspace":
-        return np.gradient(values, time, axis=0)
-    linear = np.gradient(values[:, :3], time, axis=0)
+        return cast(np.ndarray, np.gradient(values, time, axis=0))
+    linear = cast(np.ndarray, np.gradient(values[:, :3], time, axis=0))
     q = quat.make_continuous(values[:, 3:])
     after, before = np.r_[1 : len(q), len(q) - 1], np.r_[0, 0 : len(q) - 1]  # neighbours of each row
     turn = quat.log(quat.multiply(q[after], quat.conjugate(q[before])))  # (n, 3) rotation vectors

@@ -13,6 +13,7 @@ of reach (farther than the tolerances).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -205,7 +206,7 @@ def solve_joint_trajectory(
         time=t,
         phase=x,
         positions=positions,
-        velocities=np.gradient(positions, t, axis=0),
+        velocities=cast(np.ndarray, np.gradient(positions, t, axis=0)),
         limits=limits,
         poses=reached,
         report=report,

@@ -84,8 +84,18 @@ def encode_joints(joints: JointTrajectory, skill_name: str, motion: str, fmt: Jo
         content = text.getvalue().encode()
     elif fmt == "joints-npz":
         buffer = io.BytesIO()
-        labels = {"joint_names": np.array(joints.joint_names), "arm": np.array(joints.arm)}
-        np.savez(buffer, **arrays, **labels, report=np.array(msgspec.json.encode(report).decode()))
+        np.savez(
+            buffer,
+            time=joints.time,
+            phase=joints.phase,
+            positions=joints.positions,
+            velocities=joints.velocities,
+            limits=joints.limits,
+            poses=joints.poses,
+            joint_names=np.array(joints.joint_names),
+            arm=np.array(joints.arm),
+            report=np.array(msgspec.json.encode(report).decode()),
+        )
         content = buffer.getvalue()
     else:
         body = {
