@@ -17,6 +17,7 @@ ROUTES = {
     ("post", "/api/skills/{skill_id}/fit"),
     ("post", "/api/skills/{skill_id}/duplicate"),
     ("get", "/api/skills/{skill_id}/trajectory"),
+    ("get", "/api/skills/{skill_id}/export"),
     ("get", "/api/skills/{skill_id}/executions"),
     ("post", "/api/skills/{skill_id}/generate"),
     ("get", "/api/skills/{skill_id}/demonstrations"),
@@ -42,6 +43,7 @@ ROUTES = {
     ("get", "/api/jobs/{job_id}"),
     ("post", "/api/jobs/{job_id}/cancel"),
     ("get", "/api/sim"),
+    ("get", "/api/sim/last-run"),
     *(
         ("post", f"/api/sim/{name}")
         for name in (

@@ -246,3 +246,15 @@ def test_an_unfitted_skill_is_a_conflict(service) -> None:
     fresh = skills.create("not fitted", {"kind": "taskspace"}, scene="reach", arm="right")
     with pytest.raises(ConflictError, match="not fitted yet"):
         exports.export(fresh.id, "joints-csv", RATE)
+
+
+def test_a_skill_without_a_scene_is_solved_on_the_default_scenes_robot(service) -> None:
+    skills, exports, skill_id = service
+    placeless = skills.create("reach anywhere", {"kind": "taskspace", "n_kernels": 20})
+    assert (placeless.scene, placeless.arm) == (None, "right")
+    with np.load(EXAMPLES) as data:
+        skills.add_demonstrations(placeless.id, [("reach", data["reach_times"][0], data["reach_poses"][0])])
+    skills.fit(placeless.id)
+    joints = exports.joints(placeless.id, RATE)
+    assert joints.arm == "right" and joints.report.within_tolerance
+    assert joints.joint_names == exports.joints(skill_id, RATE).joint_names  # the reach scene's humanoid
