@@ -7,14 +7,17 @@ to convergence per pose (:func:`~app.sim.kinematics.solve_joint_trajectory`): a
 keyframe (null-space bias), :class:`mink.ConfigurationLimit` (the joints' ranges) and a
 :class:`mink.DofFreezingTask` holding every dof that is not one of the arms' joints (free joints
 of loose objects, the head, an arm left out), so one configuration of the scene's own model
-fits every scene.
+fits every scene. Only the controlled joints' limits enter the QP: a frozen dof has zero
+velocity, and its limit could only contradict that.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 
 import mink
+import mujoco
 import numpy as np
 import numpy.typing as npt
 
@@ -52,9 +55,9 @@ class HandIk:
         }
         self.posture_task = mink.PostureTask(model, cost=posture_cost)
         self.posture_task.set_target(model.key_qpos[scene.home_key])
-        self.limits = [mink.ConfigurationLimit(model)]
         controlled = {int(i) for arm in self.arms for i in scene.arm(arm).qvel}
         frozen = [i for i in range(model.nv) if i not in controlled]
+        self.limits = [mink.ConfigurationLimit(_controlled_limits(model, controlled))]
         self.constraints = [mink.DofFreezingTask(model, frozen)] if frozen else []
 
     def set_targets(self, goals: npt.ArrayLike) -> None:
@@ -74,3 +77,14 @@ class HandIk:
             limits=self.limits,
             constraints=self.constraints,
         )
+
+
+def _controlled_limits(model: mujoco.MjModel, controlled: set[int]) -> mujoco.MjModel:
+    """A copy of ``model`` whose only limited joints are those of the ``controlled`` dofs: a
+    frozen dof has zero IK velocity, and its limit could only contradict that (a finger resting
+    a little past its limit made the QP infeasible)."""
+    limits = copy.copy(model)
+    for joint in range(model.njnt):
+        if int(model.jnt_dofadr[joint]) not in controlled:
+            limits.jnt_limited[joint] = 0
+    return limits

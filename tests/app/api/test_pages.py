@@ -44,6 +44,8 @@ ROUTES = {
     ("post", "/api/jobs/{job_id}/cancel"),
     ("get", "/api/sim"),
     ("get", "/api/sim/last-run"),
+    ("get", "/api/sim/robots"),
+    ("post", "/api/sim/scene"),
     *(
         ("post", f"/api/sim/{name}")
         for name in (

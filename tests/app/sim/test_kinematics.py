@@ -11,11 +11,14 @@ out of reach is reported by its first and last phase, worst 48 cm off."""
 
 from __future__ import annotations
 
+import importlib.util
+
 import mujoco
 import numpy as np
 import pytest
 
 from app.seed import EXAMPLES
+from app.sim.controller import site_pose
 from app.sim.kinematics import forward_kinematics, joint_limits, solve_joint_trajectory
 from app.sim.scene import Scene
 from app.skills import SkillConfig, fit_model
@@ -158,3 +161,20 @@ def test_bad_inputs_name_the_problem(scene, reach) -> None:
         solve_joint_trajectory(scene, "right", targets, times, phases, position_tolerance=0.0)
     with pytest.raises(ValueError, match="has 7 joints, got 3 columns"):
         forward_kinematics(scene, "right", np.zeros((2, 3)))
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("gym_aloha") is None, reason="gym-aloha is not installed (make robots)"
+)
+def test_a_six_joint_arm_of_another_robot_is_solved_too() -> None:
+    scene = Scene.load("aloha/reach")  # two ViperX arms of 6 joints, no wrist sensors
+    times = np.linspace(0.0, 1.0, 101)
+    for arm in ("left", "right"):
+        home = site_pose(scene, arm)
+        targets = np.tile(home, (len(times), 1))
+        targets[:, 0] += 0.08 * times  # [m] forward and up over a bump
+        targets[:, 2] += 0.05 * np.sin(np.pi * times)
+        joints = solve_joint_trajectory(scene, arm, targets, times, 1.0 - times)
+        assert joints.positions.shape == (101, 6) and joints.report.within_tolerance, joints.report.summary()
+        limits = joints.limits
+        assert np.all(joints.positions >= limits[:, 0]) and np.all(joints.positions <= limits[:, 1])
