@@ -20,6 +20,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from app.errors import ConflictError
 from app.io.exports import ros2
+from app.io.recordings import RecordingOptions, decode_recording
 from app.seed import EXAMPLES
 from app.service.events import Events
 from app.service.exports import MAX_RATE, Exports, export_times, finite_velocity
@@ -258,3 +259,17 @@ def test_a_skill_without_a_scene_is_solved_on_the_default_scenes_robot(service) 
     joints = exports.joints(placeless.id, RATE)
     assert joints.arm == "right" and joints.report.within_tolerance
     assert joints.joint_names == exports.joints(skill_id, RATE).joint_names  # the reach scene's humanoid
+
+
+def test_an_exported_mcap_imports_back_as_the_motion(service) -> None:
+    """The studio's own recording reader is a second reader of the file: its poses topic gives
+    the motion back, and its joint states through forward kinematics the same poses."""
+    _, exports, skill_id = service
+    motion = exports.motion(skill_id, RATE)
+    content = exports.export(skill_id, "mcap", RATE).file.content
+    ((_, times, poses),) = decode_recording("reach.mcap", content, RecordingOptions(topic="/skill/pose"))
+    np.testing.assert_allclose(times, motion.time, atol=1e-9)
+    np.testing.assert_allclose(poses, motion.mean, atol=1e-12)
+    options = RecordingOptions(topic="/skill/joint_states", forward_kinematics=("reach", "right"))
+    ((_, _, reached),) = decode_recording("reach.mcap", content, options)
+    assert np.linalg.norm(reached[:, :3] - motion.mean[:, :3], axis=1).max() < 1e-4  # the IK's 0.01 mm
