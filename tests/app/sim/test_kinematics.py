@@ -5,7 +5,7 @@ kinematics of the solution is at most 0.010 mm and 0.001 degrees off its targets
 with the hand turning by 28.6 degrees on the way), and setting
 qpos in MuJoCo gives the same poses to 1e-12. Tracked by the right arm's position servos
 (``ctrl`` = the next sample, stepped at the exported rate from the first sample's posture at
-rest) the hand lags by at most 18.2 mm (at phase 0.57, mid-motion: the servos' lag, as in the
+rest) the hand lags by at most 18.2 mm (19.3 mm turning; mid-motion: the servos' lag, as in the
 live controller) and ends within 1 mm of the goal after 0.5 s of hold. A stretch moved 60 cm
 out of reach is reported by its first and last phase, worst 48 cm off."""
 
@@ -27,7 +27,7 @@ from vmp.phase import LinearPhase
 from vmp.taskspace import PoseViaPoint, TaskSpaceVMP
 
 RATE = 100.0  # [Hz]
-#: Largest lag [m] of the servo-tracked hand behind the exported poses (measured 18.2 mm).
+#: Largest lag [m] of the servo-tracked hand behind the exported poses (measured 18.2 and 19.3 mm).
 SERVO_LAG = 0.025
 
 
