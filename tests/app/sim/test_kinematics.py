@@ -2,8 +2,8 @@
 
 Measured (MuJoCo 4.0.1, mink 1.3; 258 poses of the 2.57 s reach to the gap at 100 Hz): forward
 kinematics of the solution is at most 0.010 mm and 0.001 degrees off its targets (0.004 degrees
-with the hand turning by 28.6 degrees on the way), and setting
-qpos in MuJoCo gives the same poses to 1e-12. Tracked by the right arm's position servos
+with the hand turning by 28.6 degrees on the way), and setting qpos in MuJoCo gives the same
+poses to 1e-12. Tracked by the right arm's position servos
 (``ctrl`` = the next sample, stepped at the exported rate from the first sample's posture at
 rest) the hand lags by at most 18.2 mm (19.3 mm turning; mid-motion: the servos' lag, as in the
 live controller) and ends within 1 mm of the goal after 0.5 s of hold. A stretch moved 60 cm
