@@ -16,6 +16,7 @@ import numpy.typing as npt
 
 from app.io.demos import Demo
 from app.io.recordings.errors import JointLimitError, RecordingError
+from app.sim.kinematics import forward_kinematics as poses_of_joints
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 
@@ -60,7 +61,8 @@ def forward_kinematics(
         RecordingError: Not j columns (the message lists the arm's joints).
         JointLimitError: A position outside its joint's range.
     """
-    indices, joints = scene.arm(arm), scene.config.arms[arm].joints
+    scene.arm(arm)  # an unknown arm: SceneError listing the arms
+    joints = scene.config.arms[arm].joints
     q = np.asarray(positions, dtype=float)
     if q.ndim != 2 or q.shape[1] != len(joints):
         raise RecordingError(
@@ -68,14 +70,7 @@ def forward_kinematics(
             f"({', '.join(joints)}), got shape {q.shape}"
         )
     check_joint_limits(scene, arm, q, where)
-    data = mujoco.MjData(scene.model)
-    mujoco.mj_resetDataKeyframe(scene.model, data, scene.home_key)
-    out = np.empty((len(q), 7))
-    for k, row in enumerate(q):
-        data.qpos[indices.qpos] = row
-        mujoco.mj_kinematics(scene.model, data)
-        out[k, :3] = data.site_xpos[indices.site]
-        mujoco.mju_mat2Quat(out[k, 3:], data.site_xmat[indices.site])
+    out = poses_of_joints(scene, arm, q)
     out[:, 3:] = quat.make_continuous(out[:, 3:])
     return out
 
