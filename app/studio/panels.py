@@ -17,6 +17,7 @@ import viser
 from app.errors import ConflictError
 from app.io.recordings import UPLOAD_FORMATS
 from app.io.trajectories import TRAJECTORY_FORMATS
+from app.service.exports import MAX_RATE
 from app.service.views import SkillView, ViaPointView
 from app.skills import ViaPointChange
 from app.studio.demo_panel import DemoPanel
@@ -29,6 +30,10 @@ if TYPE_CHECKING:
 
 NONE = "(none)"
 MODES = ("auto", "elementary", "conditioning")
+
+
+#: What "Export for the robot" writes: the joint trajectory files and ROS 2 MCAP.
+ROBOT_FORMATS = ("joints-csv", "joints-npz", "joints-json", "mcap")
 
 
 class SkillPanel:
@@ -69,6 +74,19 @@ class SkillPanel:
                 disabled=True,
                 hint="Phase, time, mean, velocity and std of the generated motion",
             )
+            self.robot_format = gui.add_dropdown(
+                "Robot export",
+                ROBOT_FORMATS,
+                initial_value="joints-csv",
+                hint="Joint trajectory (IK) or ROS 2 MCAP",
+            )
+            self.robot_rate = gui.add_number("Export rate (Hz)", 100.0, min=1.0, max=MAX_RATE, step=1.0)
+            self.robot_export = gui.add_button(
+                "Export for the robot",
+                icon=viser.Icon.ROBOT,
+                disabled=True,
+                hint="The mean at the rate: joints by IK within limits, with the worst tracking error",
+            )
         self.manage = ManagePanel(front)
         self.demos = DemoPanel(front)
         self.plots = PlotPanel(front)
@@ -78,6 +96,7 @@ class SkillPanel:
         self.samples.on_update(front.callback(lambda: front.set_show_samples(self.samples.value)))
         self.upload.on_upload(self._on_upload)
         self.download.on_click(self._on_download)
+        self.robot_export.on_click(self._on_robot_export)
 
     async def _on_upload(self, event: viser.GuiEvent[viser.GuiUploadButtonHandle]) -> None:
         """Event loop: hand the uploaded file (name, bytes) to the worker."""
@@ -100,6 +119,18 @@ class SkillPanel:
                 front.notifier.guard, front.download_trajectory, client, self.export_format.value
             )
 
+    async def _on_robot_export(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
+        """Event loop: have the worker send the robot export to the browser that asked."""
+        front, client = self.front, event.client
+        if client is not None:
+            front.worker.submit(
+                front.notifier.guard,
+                front.export_for_robot,
+                client,
+                self.robot_format.value,
+                float(self.robot_rate.value),
+            )
+
     def set_skills(self, skills: list[SkillView]) -> None:
         """Offer these skills (the service's list)."""
         self._ids = {s.name: s.id for s in skills}
@@ -119,6 +150,7 @@ class SkillPanel:
         drawn, ``message`` says why)."""
         demos = self.demos.show(skill_id)
         self.download.disabled = drawing is None
+        self.robot_export.disabled = drawing is None or drawing.kind != "taskspace"  # joints need hand poses
         if drawing is None:
             self.info.content = message or "No skill selected."
             self.plots.show(None, demos, skill_id, 0.0)

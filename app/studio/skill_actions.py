@@ -26,6 +26,7 @@ from app.io.recordings import RECORDING_FORMATS, RecordingOptions, decode_upload
 from app.io.trajectories import TrajectoryFile, TrajectoryFormat, encode_trajectory
 from app.seed import reset_examples
 from app.service import Studio
+from app.service.exports import Exported, ExportFormat
 from app.service.views import DemonstrationView, SkillView, ViaPointView
 from app.skills import SkillConfigDict, ViaPointChange, ViaPointRecord
 from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
@@ -270,6 +271,19 @@ class SkillActions:
         file = encode_trajectory(trajectory, self.studio.skills.get(skill_id).name, fmt)
         client.send_file_download(file.filename, file.content, save_immediately=True)
         return file
+
+    def export_for_robot(self, client: viser.ClientHandle, fmt: ExportFormat, rate: float) -> Exported:
+        """Send the selected skill's mean at ``rate`` Hz as a joint trajectory or MCAP ``fmt`` file
+        to ``client``'s browser; a notification gives the IK's worst tracking error (a warning
+        naming the phases out of reach, if any)."""
+        skill_id = self._need_skill()
+        exported = self.studio.exports.export(skill_id, fmt, rate)
+        client.send_file_download(exported.file.filename, exported.file.content, save_immediately=True)
+        report = exported.report
+        if report is not None:
+            level = "success" if report.within_tolerance else "warning"
+            self.notifier.notify(f"Exported {exported.file.filename}", report.summary(), level)
+        return exported
 
     # ------------------------------------------------------------------ demonstrations
     def set_demo_excluded(self, demo_id: int, excluded: bool) -> DemonstrationView:

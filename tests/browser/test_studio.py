@@ -349,3 +349,28 @@ def test_upload_a_ros2_recording_with_its_topic_typed(
     expect(page.get_by_text(body, exact=True)).to_be_visible(timeout=EXPECT_MS)
     page.screenshot(path="/tmp/vmp-shots/test_studio_upload_mcap.png")
     assert not unexpected_console_errors(browser_page), browser_page.console_errors
+
+
+def test_export_for_the_robot_downloads_an_mcap_with_the_joint_trajectory(
+    server: StudioServer, browser_page: BrowserSession
+) -> None:
+    from tests.app.service.test_exports import read_mcap
+
+    from .test_skill_management import choose, click_button
+
+    page, studio = browser_page.page, server.studio
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(REACH)
+    choose(page, "Robot export", "mcap")
+    with page.expect_download(timeout=EXPECT_MS) as download:
+        click_button(page, "Export for the robot")
+    assert download.value.suggested_filename == "reach_to_the_gap.mcap"
+    with open(download.value.path(), "rb") as file:
+        topics, _ = read_mcap(file.read())
+    joints = studio.exports.joints(skill_id, 100.0)
+    ((_, trajectory),) = topics["/skill/joint_trajectory"]
+    assert trajectory.joint_names == list(joints.joint_names)
+    np.testing.assert_array_equal([p.positions for p in trajectory.points], joints.positions)
+    summary = joints.report.summary()
+    expect(page.get_by_text(summary, exact=True).first).to_be_visible(timeout=EXPECT_MS)
+    page.screenshot(path="/tmp/vmp-shots/test_studio_export_mcap.png")

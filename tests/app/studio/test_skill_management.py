@@ -263,3 +263,19 @@ def test_reset_examples_reseeds_them_and_keeps_user_skills(tmp_path: Path) -> No
         front.stop()
         studio.close()
         store.close()
+
+
+def test_export_for_the_robot_sends_the_joint_trajectory_and_tells_its_ik_error(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    browser = Downloads()
+    exported = front.export_for_robot(browser, "joints-csv", 50.0)  # type: ignore[arg-type]
+    ((name, content),) = browser.files
+    assert name == exported.file.filename and name.endswith(".csv") and content == exported.file.content
+    report = exported.report
+    assert report is not None and report.within_tolerance and report.worst_position_error < 1e-3
+    assert front.notifier.history[-1] == (f"Exported {name}", report.summary(), "success")
+    rows = list(csv.reader(line for line in io.StringIO(content.decode()) if not line.startswith("#")))
+    joints = studio.simulation().scene.config.arms["right"].joints
+    assert [c for c in rows[0] if c in joints] == list(joints)  # one column per joint of the arm
+    assert len(rows) - 1 == len(studio.exports.motion(skill.id, 50.0).time)
