@@ -457,6 +457,10 @@ class SimState(BaseModel):
     readout: dict[str, float] = Field(default_factory=dict, description="The controller's figures by name")
     resets: int = Field(0, description="Automatic resets to home")
     recording: bool = False
+    out_of_reach: str | None = Field(
+        None,
+        description="Where the active skill's motion is beyond its arm's reach (IK of its mean), or null",
+    )
 
 
 class TaskStartIn(RequestBody):

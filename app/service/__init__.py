@@ -114,6 +114,7 @@ class Studio:
         the same world frame: inverse kinematics decides what the other arm reaches.
         """
         info = self.skills.get(skill_id)
+        elsewhere = (scene is not None and scene != info.scene) or (arm is not None and arm != info.arm)
         scene, arm = scene or info.scene, arm or (info.arm if scene is None else None)
         check_place(scene, arm)
         sim = self.simulation()
@@ -123,7 +124,15 @@ class Studio:
         else:
             model = self.skills.model(skill_id)
             assert isinstance(model, TaskSpaceVMP)
-            sim.activate(skill_id, model, arm, scene)
+            out_of_reach = None
+            if elsewhere and scene is not None and arm is not None:
+                report = self.exports.reach(skill_id, scene, arm)
+                if not report.within_tolerance:
+                    out_of_reach = f"the {arm} arm of {scene} does not reach the motion: {report.summary()}"
+                    self._events.publish(
+                        "notify", {"title": "Out of reach", "body": out_of_reach, "level": "warning"}
+                    )
+            sim.activate(skill_id, model, arm, scene, out_of_reach=out_of_reach)
         self._events.publish("sim", {"skill_id": skill_id})
         return sim.state()
 

@@ -43,6 +43,8 @@ MotionKind = Literal["mean", "sample"]
 MOTION_KINDS: tuple[MotionKind, ...] = get_args(MotionKind)
 #: Highest export rate [Hz].
 MAX_RATE = 1000.0
+#: Rate [Hz] at which :meth:`Exports.reach` checks a motion (a pose every 20 ms).
+REACH_RATE = 50.0
 #: Scene of a skill without one (the scene its arm is checked against).
 DEFAULT_SCENE = "reach"
 
@@ -143,6 +145,18 @@ class Exports:
         arm = self._arm(view)
         motion = self.motion(skill_id, rate, kind, seed)
         return solve_joint_trajectory(self._scene(view.scene), arm, motion.mean, motion.time, motion.phase)
+
+    def reach(self, skill_id: int, scene: str, arm: str, rate: float = REACH_RATE) -> IkReport:
+        """How well ``arm`` of ``scene`` reaches the skill's mean (at ``rate`` Hz): the IK report
+        of playing it there, in the world frame it was taught in.
+
+        Raises:
+            ConflictError: A position skill, or one not fitted.
+        """
+        view = self._skills.get(skill_id)
+        self._arm(view)
+        motion = self.motion(skill_id, rate)
+        return solve_joint_trajectory(self._scene(scene), arm, motion.mean, motion.time, motion.phase).report
 
     def export(
         self, skill_id: int, fmt: ExportFormat, rate: float, kind: MotionKind = "mean", seed: int = 0

@@ -83,6 +83,8 @@ class SimState:
         readout: Figures of the controller (see each controller's ``status``).
         resets: Automatic resets to home of the current loop.
         recording: Whether a teach recording runs.
+        out_of_reach: Where the active skill's motion is beyond its arm's reach (inverse
+            kinematics of its mean: the phases and distances), or None when the arm reaches it.
     """
 
     scene: str
@@ -97,6 +99,7 @@ class SimState:
     readout: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
     resets: int = 0
     recording: bool = False
+    out_of_reach: str | None = None
 
 
 class Simulation:
@@ -121,6 +124,7 @@ class Simulation:
         self._run_lock = threading.Lock()
         self._skill_id: int | None = None
         self._unplayable: str | None = None
+        self._out_of_reach: str | None = None
         self._task: LiveTaskName | None = None
         self._scene_name = ""
         self._runner: SkillRunner | None = None
@@ -197,6 +201,7 @@ class Simulation:
                 readout=MappingProxyType(dict(status.readout)),
                 resets=loop.resets,
                 recording=self._recording is not None,
+                out_of_reach=self._out_of_reach,
             )
 
         return loop.call(read)
@@ -222,6 +227,7 @@ class Simulation:
             None,
         )
         self._swap(self._runner, name)
+        self._out_of_reach = None
 
     def ensure_scene(self, scene: str | Path | None) -> None:
         """Load ``scene`` unless it is the current one (None keeps it); ends a running task."""
@@ -239,6 +245,7 @@ class Simulation:
         arm: str | None = None,
         scene: str | None = None,
         unplayable: str | None = None,
+        out_of_reach: str | None = None,
     ) -> None:
         """Make ``model`` (a private copy) the skill the runner plays; phase back to 1.
 
@@ -248,6 +255,7 @@ class Simulation:
             arm: Arm that plays it (None keeps the current arm).
             scene: Its scene (None keeps the current one).
             unplayable: Why the skill cannot be played here (the message of play's 409).
+            out_of_reach: Where its motion is beyond the arm's reach (shown in the state).
         """
         with self._lock:
             self._discard_recording()
@@ -255,7 +263,7 @@ class Simulation:
             self._end_run("stopped")
             runner = self._skill_runner()
             self._need_loop().call(lambda: runner.set_skill(model, arm))
-            self._skill_id, self._unplayable = skill_id, unplayable
+            self._skill_id, self._unplayable, self._out_of_reach = skill_id, unplayable, out_of_reach
 
     def replan(self, skill_id: int, model: TaskSpaceVMP) -> None:
         """Give the runner the re-planned (or first fitted) model of the active skill, keeping the phase."""
@@ -358,6 +366,7 @@ class Simulation:
             self._end_run("stopped")
             controller = LIVE_TASKS[name].build(Scene.load(scene))
             self._runner, self._task, self._skill_id, self._unplayable = None, name, None, None
+            self._out_of_reach = None
             self._swap(controller, scene)
 
     def stop_task(self) -> None:

@@ -1,5 +1,6 @@
 """Another robot from the browser, with the real mouse: choose ALOHA's scene, load it, see the two
-arms, and run the bimanual CC-MP task on it from the chapter-5 panel.
+arms, play the humanoid's reach skill on ALOHA's arm (the studio says it is out of reach), and
+run the bimanual CC-MP task on ALOHA from the chapter-5 panel.
 
 Skipped where gym-aloha is not installed (``make robots``; CI installs it). Screenshots go to
 ``/tmp/vmp-shots/``.
@@ -50,6 +51,18 @@ def test_aloha_is_loaded_from_the_panel_and_runs_the_bimanual_task(
     expect(page.get_by_text("aloha/reach loaded").first).to_be_visible(timeout=EXPECT_MS)
     animation_frames(page, 3)
     shot(page, "aloha_reach")
+
+    # the humanoid's reach skill, played by ALOHA's right arm: the studio says it is out of reach
+    choose(page, "Skill", "reach to the gap")
+    wait_for(lambda: sim.scene_name == "reach", timeout=60.0, message=lambda: f"scene {sim.scene_name}")
+    wait_for(lambda: server.front.scenes.scene.value == "reach", message="the panel follows the scene")
+    choose(page, "Scene", "aloha/reach")
+    choose(page, "Arm", "right")
+    click(page, page.get_by_role("button", name="Play skill here"))
+    wait_for(lambda: sim.state().out_of_reach is not None, timeout=60.0, message=lambda: f"{sim.state()}")
+    assert (sim.scene_name, sim.state().arm) == ("aloha/reach", "right")
+    expect(page.get_by_text("Out of reach").first).to_be_visible(timeout=EXPECT_MS)
+    shot(page, "aloha_out_of_reach")
 
     click(page, page.get_by_text("Chapter 5 tasks", exact=True))
     shown = start_from_panel(page, server, "bimanual", ("playing", "finished"))

@@ -128,3 +128,24 @@ def test_the_bimanual_task_runs_on_aloha_with_the_right_arm_following_the_left(
     assert readout["relative_position_error"] < 0.01 and readout["relative_orientation_error"] < 0.05
     assert readout["board_z"] < 0.30823 - 0.07  # the bar was lowered (the carry skill: 8 cm)
     assert done["resets"] == 0
+
+
+@needs_aloha
+def test_a_humanoid_skill_replayed_on_aloha_says_where_it_is_out_of_reach(sim_client: TestClient) -> None:
+    from tests.app.api.test_sim import taskspace_skill
+
+    client = sim_client
+    skill = taskspace_skill(client, site_pose(Scene.load("reach"), "right"))
+    ok(client.patch(f"/api/skills/{skill['id']}", json={"scene": "reach"}))  # taught on the humanoid
+    own = ok(client.post("/api/sim/select", json={"skill_id": skill["id"]}))
+    assert (own["scene"], own["arm"], own["out_of_reach"]) == ("reach", "right", None)
+    # the humanoid's reach runs 0.95 m above the floor: far above ALOHA's table and arms
+    there = ok(
+        client.post("/api/sim/select", json={"skill_id": skill["id"], "scene": "aloha/reach", "arm": "right"})
+    )
+    assert (there["scene"], there["arm"]) == ("aloha/reach", "right")
+    assert there["out_of_reach"].startswith("the right arm of aloha/reach does not reach the motion")
+    assert "out of reach" in there["out_of_reach"] and "phase" in there["out_of_reach"]
+    assert ok(client.post("/api/sim/play"))["state"] == "playing"  # it plays as far as the arm reaches
+    back = ok(client.post("/api/sim/select", json={"skill_id": skill["id"]}))
+    assert (back["scene"], back["out_of_reach"]) == ("reach", None)
