@@ -18,6 +18,8 @@ import numpy.typing as npt
 import viser
 
 from app.errors import ConflictError
+from app.io.exports import encode_run_mcap
+from app.io.trajectories import TrajectoryFile
 from app.service import Studio
 from app.service.views import SkillView, TaughtDemonstration, ViaPointView
 from app.sim.scene import Scene
@@ -48,6 +50,16 @@ class SimActions:
     def pause(self) -> None:
         """Freeze the phase (the hand holds the skill's pose)."""
         self.studio.simulation().pause()
+
+    def download_last_run(self, client: viser.ClientHandle) -> TrajectoryFile:
+        """Send the log of the simulation's last run of a skill, as ROS 2 MCAP, to ``client``'s browser.
+
+        Raises:
+            ConflictError: No skill has run yet.
+        """
+        file = encode_run_mcap(self.studio.simulation().last_run())
+        client.send_file_download(file.filename, file.content, save_immediately=True)
+        return file
 
     def stop_robot(self) -> None:
         """Stop and hold the hand where it is."""

@@ -63,6 +63,11 @@ class PlaybackPanel:
             self.speed = gui.add_slider("Speed", 0.25, 3.0, 0.05, 1.0, hint="Temporal factor (×)")
             self.phase = gui.add_slider("Phase", 0.0, 1.0, 0.01, 1.0, hint="Seek (1 = start, 0 = goal)")
             self.readout = gui.add_markdown("State: –")
+            self.last_run = gui.add_button(
+                "Download last run",
+                icon=viser.Icon.DOWNLOAD,
+                hint="What the simulation did in the last run (joints, hand, plan, wrist force) as ROS 2 MCAP",
+            )
         self.buttons = row
         self.controls: dict[str, viser.GuiButtonHandle | viser.GuiSliderHandle[float]] = {
             **row,
@@ -76,6 +81,7 @@ class PlaybackPanel:
             ("Reset", front.reset_robot),
         ):
             row[name].on_click(front.callback(command))
+        self.last_run.on_click(self._on_last_run)
         self.speed.on_update(front.callback(lambda: front.set_speed(self.speed.value), coalesce="speed"))
         self.phase.on_update(front.callback(lambda: front.seek(self.phase.value), coalesce="seek"))
         self._last = 0.0
@@ -83,6 +89,12 @@ class PlaybackPanel:
         self._lock = threading.Lock()
         self._enabled: frozenset[Control] | None = None
         self._skill: SkillView | None = None  # the selected skill's summary, read on changes
+
+    async def _on_last_run(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
+        """Event loop: have the worker send the last run's log to the browser that asked."""
+        front, client = self.front, event.client
+        if client is not None:
+            front.worker.submit(front.notifier.guard, front.download_last_run, client)
 
     def show_state(self, snapshot: Snapshot, force: bool = False) -> None:
         """Loop thread: enable the controls the snapshot's state allows (at every snapshot);

@@ -374,3 +374,28 @@ def test_export_for_the_robot_downloads_an_mcap_with_the_joint_trajectory(
     summary = joints.report.summary()
     expect(page.get_by_text(summary, exact=True).first).to_be_visible(timeout=EXPECT_MS)
     page.screenshot(path="/tmp/vmp-shots/test_studio_export_mcap.png")
+
+
+def test_download_the_last_run_as_mcap_after_playing(
+    server: StudioServer, browser_page: BrowserSession
+) -> None:
+    from tests.app.service.test_exports import read_mcap
+
+    from .test_skill_management import click_button
+
+    page, studio = browser_page.page, server.studio
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    sim = studio.simulation()
+    click_button(page, "Download last run")  # nothing has run yet: the studio says so
+    expect(page.get_by_text("no run of a skill has been recorded yet", exact=False).first).to_be_visible(
+        timeout=EXPECT_MS
+    )
+    click_button(page, "Play")
+    wait_for(lambda: sim.state().state == "finished", timeout=120.0, message=lambda: f"{sim.state()}")
+    with page.expect_download(timeout=EXPECT_MS) as download:
+        click_button(page, "Download last run")
+    with open(download.value.path(), "rb") as file:
+        topics, _ = read_mcap(file.read())
+    run = sim.last_run()
+    assert len(topics["/joint_states"]) == len(run.time) > 30
+    assert len(topics["/right/hand_pose"]) == len(run.time)
