@@ -296,6 +296,14 @@ def import_demos(
             "robot.toml order (JointState: picked by those names unless --joints is given).",
         ),
     ] = None,
+    joint_space: Annotated[
+        str | None,
+        typer.Option(
+            metavar="SCENE:ARM",
+            help="Keep joint positions as joint angles (a position skill over that arm's joints, n_dims = "
+            "its joint count), each checked against its joint's range; columns as for --forward-kinematics.",
+        ),
+    ] = None,
 ) -> None:
     """Add the demonstrations of a file or recording to a skill (all or none), read as uploads are."""
     from pydantic import ValidationError
@@ -309,7 +317,7 @@ def import_demos(
 
     try:
         options = RecordingOptions.parse(
-            columns or (), episodes, time_base, topic, segment or (), joints, forward_kinematics
+            columns or (), episodes, time_base, topic, segment or (), joints, forward_kinematics, joint_space
         )
         demos = load_file(file, options)
     except (VmpError, ValidationError) as error:

@@ -62,10 +62,11 @@ class SkillPanel:
                 hint="For an .mcap: the topic (blank: its only pose or joint topic); for a LeRobot "
                 ".zip: the columns, comma-separated (blank: observation.state)",
             )
-            self.joints_to_poses = gui.add_checkbox(
-                "Joints to hand poses",
+            self.joint_angles = gui.add_checkbox(
+                "Joint angles of the arm",
                 False,
-                hint="Joint angles become the skill's arm's hand poses (forward kinematics)",
+                hint="The recording holds the skill's arm's joint angles: a taskspace skill gets the hand "
+                "poses (forward kinematics), a position skill the angles, checked against the joints' ranges",
             )
             self.export_format = gui.add_dropdown("Export format", TRAJECTORY_FORMATS, initial_value="csv")
             self.download = gui.add_button(
@@ -108,7 +109,7 @@ class SkillPanel:
             file.name,
             file.content,
             self.pick.value,
-            self.joints_to_poses.value,
+            self.joint_angles.value,
         )
 
     async def _on_download(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:

@@ -295,29 +295,30 @@ class SkillActions:
         self.studio.skills.delete_demonstration(self._need_skill(), demo_id)
 
     def _recording_options(
-        self, skill_id: int, filename: str, pick: str, joints_to_poses: bool
+        self, skill_id: int, filename: str, pick: str, joint_angles: bool
     ) -> RecordingOptions:
-        """What the "Recording picks" text and "Joints to hand poses" choose for ``filename``."""
+        """What the "Recording picks" text and "Joint angles of the arm" choose for ``filename``: a
+        task-space skill gets the arm's hand poses (forward kinematics), a position skill the
+        angles themselves, checked against the joints' ranges."""
         suffix = PurePath(filename).suffix.lower()
         if suffix not in RECORDING_FORMATS:
             return RecordingOptions()
         skill, arm = self.studio.skills.get(skill_id), None
-        if joints_to_poses:
+        if joint_angles:
             if skill.scene is None or skill.arm is None:
                 raise ConflictError(
-                    f"skill {skill.name!r} names no scene and arm to map joint angles to hand poses with: "
+                    f"skill {skill.name!r} names no scene and arm whose joint angles the recording holds: "
                     "set them in Manage skills"
                 )
             arm = f"{skill.scene}:{skill.arm}"
+        chosen = {"forward_kinematics" if skill.kind == "taskspace" else "joint_space": arm}
         pick = pick.strip()
         if suffix == ".mcap":
-            return RecordingOptions.parse(topic=pick or None, forward_kinematics=arm)
-        return RecordingOptions.parse(
-            columns=[c for c in pick.split(",") if c.strip()], forward_kinematics=arm
-        )
+            return RecordingOptions.parse(topic=pick or None, **chosen)
+        return RecordingOptions.parse(columns=[c for c in pick.split(",") if c.strip()], **chosen)
 
     def upload_demos(
-        self, filename: str, data: bytes, pick: str = "", joints_to_poses: bool = False
+        self, filename: str, data: bytes, pick: str = "", joint_angles: bool = False
     ) -> list[DemonstrationView]:
         """Store the demonstrations of an uploaded file on the selected skill, all or none.
 
@@ -328,7 +329,8 @@ class SkillActions:
                 .zip of a LeRobot dataset) says the format.
             data: The file's bytes, at most :attr:`max_upload_bytes`.
             pick: A recording's topic (.mcap) or comma-separated columns (.zip); blank: the default.
-            joints_to_poses: A recording's joint angles become the skill's arm's hand poses.
+            joint_angles: The recording holds the joint angles of the skill's arm (see
+                :meth:`_recording_options`).
 
         Returns:
             The stored demonstrations.
@@ -344,7 +346,7 @@ class SkillActions:
                 raise DemoFileError(
                     f"{len(data)} bytes; a file may have at most {self.max_upload_bytes} bytes"
                 )
-            options = self._recording_options(skill_id, filename, pick, joints_to_poses)
+            options = self._recording_options(skill_id, filename, pick, joint_angles)
             views = self.studio.skills.add_demonstrations(skill_id, decode_upload(filename, data, options))
         except ValidationError as error:
             raise DemoFileError(f"{filename!r}: {_validation_message(error)}") from error

@@ -31,6 +31,9 @@ from app.io.demos import Demo, demos_from_body, multipart_file
 from app.io.recordings import UPLOAD_FORMATS, RecordingOptions, decode_upload
 from app.service.views import DemonstrationView
 
+#: ``SCENE:ARM`` of a bundled scene (``reach:right``, ``aloha/reach:left``).
+SCENE_ARM = r"^(?:[a-z][a-z0-9_]*/)?[a-z][a-z0-9_]*:\w+$"
+
 router = APIRouter(
     prefix="/skills/{skill_id}/demonstrations", tags=["demonstrations"], responses={**NOT_FOUND}
 )
@@ -94,15 +97,23 @@ def recording_options(
     forward_kinematics: Annotated[
         str | None,
         Query(
-            pattern=r"^\w+:\w+$",
+            pattern=SCENE_ARM,
             description="`SCENE:ARM` (e.g. `reach:right`), a bundled scene by name: joint positions become "
             "that arm's hand poses by MuJoCo forward kinematics (columns: the arm's joints in robot.toml order).",
+        ),
+    ] = None,
+    joint_space: Annotated[
+        str | None,
+        Query(
+            pattern=SCENE_ARM,
+            description="`SCENE:ARM`: joint positions stay joint angles (a position skill over the arm's joints), "
+            "each checked against its joint's range (columns as for `forward_kinematics`).",
         ),
     ] = None,
 ) -> RecordingOptions:
     """What to take from an uploaded recording (RecordingError, 422, for a malformed value)."""
     return RecordingOptions.parse(
-        column or (), episodes, time_base, topic, segment or (), joints, forward_kinematics
+        column or (), episodes, time_base, topic, segment or (), joints, forward_kinematics, joint_space
     )
 
 

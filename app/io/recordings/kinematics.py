@@ -78,3 +78,24 @@ def forward_kinematics(
 def to_task_space(demos: Sequence[Demo], scene: Scene, arm: str) -> list[Demo]:
     """The joint-space ``demos`` (n, j) as hand-pose demonstrations (n, 7), times unchanged."""
     return [(name, t, forward_kinematics(scene, arm, y, f"demonstration {name!r}")) for name, t, y in demos]
+
+
+def checked_joint_angles(demos: Sequence[Demo], scene: Scene, arm: str) -> list[Demo]:
+    """The joint-space ``demos`` (n, j) as they are, after checking they have one column per joint
+    of ``arm`` and every angle lies in its joint's range.
+
+    Raises:
+        RecordingError: Not j columns (the message lists the arm's joints).
+        JointLimitError: An angle outside its joint's range (naming the sample, joint and range).
+    """
+    scene.arm(arm)  # an unknown arm: SceneError listing the arms
+    joints = scene.config.arms[arm].joints
+    for name, _, values in demos:
+        where = f"demonstration {name!r}"
+        if values.ndim != 2 or values.shape[1] != len(joints):
+            raise RecordingError(
+                f"{where}: a joint-space skill of arm {arm!r} takes {len(joints)} columns, one per joint "
+                f"({', '.join(joints)}), got shape {values.shape}"
+            )
+        check_joint_limits(scene, arm, values, where)
+    return list(demos)

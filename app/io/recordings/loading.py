@@ -121,9 +121,8 @@ def _lerobot(tree: DatasetTree, options: RecordingOptions) -> list[Demo]:
     from app.io.recordings.lerobot import load_lerobot
 
     time_base = options.for_kind("lerobot")
-    arm = _arm(options.forward_kinematics)
     demos = load_lerobot(tree, options.columns, options.episodes, time_base)
-    return demos if arm is None else _task_space(demos, arm)
+    return _joint_choice(demos, options)
 
 
 def _ros(recording: RosRecording, options: RecordingOptions) -> list[Demo]:
@@ -133,22 +132,31 @@ def _ros(recording: RosRecording, options: RecordingOptions) -> list[Demo]:
     with recording:
         time_base = options.for_kind("ros")
         topic, kind = choose_topic(recording, options.topic)
-        arm, joints = _arm(options.forward_kinematics), options.joints
+        arm, joints = _arm(options.forward_kinematics or options.joint_space), options.joints
         if arm is not None:
             if kind != JOINT_STATE:
-                raise RecordingError(
-                    f"forward kinematics maps joint positions to poses; topic {topic!r} carries {kind}"
+                use = (
+                    "forward kinematics maps joint positions to poses"
+                    if options.forward_kinematics
+                    else "a joint-space skill takes joint positions"
                 )
+                raise RecordingError(f"{use}; topic {topic!r} carries {kind}")
             joints = joints or arm[0].config.arms[arm[1]].joints  # the arm's joints, by name
         demos = load_ros(recording, topic, options.segments, time_base, joints)
-    return demos if arm is None else _task_space(demos, arm)
+    return _joint_choice(demos, options)
 
 
-def _task_space(demos: list[Demo], arm: tuple[Scene, str]) -> list[Demo]:
-    """``demos`` of joint positions as the arm's hand poses."""
+def _joint_choice(demos: list[Demo], options: RecordingOptions) -> list[Demo]:
+    """``demos`` of joint positions as the arm's hand poses (forward kinematics), or as joint
+    angles checked against the arm's limits (joint space); else as they are."""
+    arm = _arm(options.forward_kinematics or options.joint_space)
+    if arm is None:
+        return demos
     with _needs("forward kinematics"):
-        from app.io.recordings.kinematics import to_task_space
-    return to_task_space(demos, *arm)
+        from app.io.recordings.kinematics import checked_joint_angles, to_task_space
+    if options.forward_kinematics is not None:
+        return to_task_space(demos, *arm)
+    return checked_joint_angles(demos, *arm)
 
 
 def _arm(choice: tuple[str, str] | None) -> tuple[Scene, str] | None:

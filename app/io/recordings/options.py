@@ -8,7 +8,8 @@ accept the same syntax:
 - episodes: ``0,3,5-9`` (ranges inclusive);
 - a segment: ``START:END`` in [s] after the recording's start, either side may be empty;
 - joints: ``shoulder,elbow,wrist`` (names, in the order of the demonstration's columns);
-- forward kinematics: ``SCENE:ARM``, e.g. ``reach:right``.
+- forward kinematics: ``SCENE:ARM``, e.g. ``reach:right``;
+- joint space: ``SCENE:ARM`` as well: the joint angles stay, checked against that arm's limits.
 """
 
 from __future__ import annotations
@@ -82,6 +83,16 @@ def parse_episodes(text: str) -> tuple[int, ...]:
     return tuple(chosen)
 
 
+def _scene_arm(what: str, text: str | None) -> tuple[str, str] | None:
+    """``(scene, arm)`` of ``SCENE:ARM`` (None for None)."""
+    if text is None:
+        return None
+    scene, colon, name = text.rpartition(":")
+    if not (colon and scene.strip() and name.strip()):
+        raise RecordingError(f"{what} is SCENE:ARM (e.g. reach:right), got {text!r}")
+    return scene.strip(), name.strip()
+
+
 def parse_names(text: str) -> tuple[str, ...]:
     """The names of ``a,b,c`` (blanks around them dropped; none may be empty)."""
     names = tuple(name.strip() for name in text.split(","))
@@ -104,6 +115,8 @@ class RecordingOptions:
         segments: ROS segments, one demonstration each; empty: the whole recording.
         joints: JointState joints, in the order of the columns; None: all, in recorded order.
         forward_kinematics: ``(scene, arm)``: joint positions become that arm's hand poses.
+        joint_space: ``(scene, arm)``: joint positions stay joint angles (a skill over the arm's
+            joints), each checked against its joint's range.
     """
 
     columns: tuple[str, ...] = ()
@@ -113,6 +126,7 @@ class RecordingOptions:
     segments: tuple[Segment, ...] = ()
     joints: tuple[str, ...] | None = None
     forward_kinematics: tuple[str, str] | None = None
+    joint_space: tuple[str, str] | None = None
 
     @classmethod
     def parse(
@@ -124,16 +138,13 @@ class RecordingOptions:
         segments: Sequence[str] = (),
         joints: str | None = None,
         forward_kinematics: str | None = None,
+        joint_space: str | None = None,
     ) -> RecordingOptions:
         """The options of the strings a user typed (syntax in the module docstring)."""
-        arm = None
-        if forward_kinematics is not None:
-            scene, colon, name = forward_kinematics.rpartition(":")
-            if not (colon and scene.strip() and name.strip()):
-                raise RecordingError(
-                    f"forward kinematics is SCENE:ARM (e.g. reach:right), got {forward_kinematics!r}"
-                )
-            arm = (scene.strip(), name.strip())
+        if forward_kinematics is not None and joint_space is not None:
+            raise RecordingError(
+                "choose forward kinematics (hand poses) or joint space (joint angles), not both"
+            )
         return cls(
             columns=tuple(c.strip() for c in columns),
             episodes=None if episodes is None else parse_episodes(episodes),
@@ -141,7 +152,8 @@ class RecordingOptions:
             topic=topic,
             segments=tuple(Segment.parse(s) for s in segments),
             joints=None if joints is None else parse_names(joints),
-            forward_kinematics=arm,
+            forward_kinematics=_scene_arm("forward kinematics", forward_kinematics),
+            joint_space=_scene_arm("joint space", joint_space),
         )
 
     @property

@@ -139,6 +139,7 @@ def test_the_formats_and_the_recording_parameters_are_published(client: TestClie
         "segment",
         "joints",
         "forward_kinematics",
+        "joint_space",
     }
     assert all(p["description"] for p in parameters.values())
     assert parameters["segment"]["schema"]["anyOf"][0]["type"] == "array"

@@ -142,3 +142,51 @@ def test_an_fk_demonstration_fits_a_task_space_skill(tmp_path: Path, scene: Scen
         assert service.fit(joint_skill.id).fitted
     finally:
         store.close()
+
+
+def test_joint_space_keeps_the_angles_of_the_arms_joints_and_checks_their_ranges(
+    tmp_path: Path, scene: Scene
+) -> None:
+    q = arm_motion(scene, 40)
+    topics = ros_topics(n=40)
+    names = list(scene.config.arms[ARM].joints)
+    recorded = RosTopics(
+        topics.pose_log, topics.pose_stamps, topics.poses, topics.joint_log, topics.joint_stamps, q, names
+    )
+    path = write_mcap(tmp_path / "arm.mcap", recorded)
+    ((_, _, angles),) = load_file(
+        path, RecordingOptions.parse(topic="/joint_states", joint_space="reach:right")
+    )
+    np.testing.assert_array_equal(angles, q)  # the arm's joints in robot.toml order, as recorded
+    store, service = skills(tmp_path)
+    try:  # a VMP over the 7 joint angles
+        view = service.create("joints", {"kind": "position", "n_dims": len(names)}, scene="reach", arm=ARM)
+        service.add_demonstrations(view.id, [("joints", np.linspace(0.0, 2.0, 40), angles)])
+        service.fit(view.id)
+        np.testing.assert_allclose(service.mean(view.id, [1.0, 0.0]), q[[0, -1]], atol=2e-3)
+    finally:
+        store.close()
+
+    beyond = arm_motion(scene, 40, reach=1.4)  # 0.8 + 0.4 * 0.8 of the range: past the upper limits
+    recorded = RosTopics(
+        topics.pose_log,
+        topics.pose_stamps,
+        topics.poses,
+        topics.joint_log,
+        topics.joint_stamps,
+        beyond,
+        names,
+    )
+    write_mcap(tmp_path / "beyond.mcap", recorded)
+    with pytest.raises(
+        JointLimitError, match=r"demonstration 'beyond /joint_states', sample \d+: joint 'right_"
+    ):
+        load_file(
+            tmp_path / "beyond.mcap", RecordingOptions.parse(topic="/joint_states", joint_space="reach:right")
+        )
+    with pytest.raises(
+        RecordingError, match=r"a joint-space skill takes joint positions; topic '/hand_pose'"
+    ):
+        load_file(path, RecordingOptions.parse(topic="/hand_pose", joint_space="reach:right"))
+    with pytest.raises(RecordingError, match=r"forward kinematics .* or joint space .*, not both"):
+        RecordingOptions.parse(forward_kinematics="reach:right", joint_space="reach:right")
