@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, FiniteFloat, field_validator,
 from app.api.errors import finite_json
 from app.experiments.report import EXPERIMENTS
 from app.io.demos import DemonstrationIn, DemonstrationsIn
+from app.io.trajectories import TrajectoryFormat
 from app.jobs import STATUSES, JobView
 from app.limits import (
     GENERALIZER_BOUNDS,
@@ -356,6 +357,25 @@ class QueryIn(RequestBody):
     n_samples: NSamples = 0
     seed: Seed = 0
     n_steps: NSteps = 100
+
+
+class ModeExportIn(RequestBody):
+    """A generalized mode to export: the query, which mode, the format and the rate."""
+
+    query: list[FiniteFloat] = Field(min_length=1, max_length=100, description="The task parameters")
+    mode: int = Field(
+        default=0, ge=0, le=100, description="Index of the mode by weight (0: the most probable)"
+    )
+    format: TrajectoryFormat = Field(
+        default="csv", description="csv, npz, json: the position skill run with the mode's weights"
+    )
+    rate: float = Field(
+        default=100.0,
+        gt=0.0,
+        le=MAX_RATE,
+        allow_inf_nan=False,
+        description=f"Samples per second [Hz] over the skill's duration (at most {MAX_STEPS} samples)",
+    )
 
 
 class ModeOut(BaseModel):

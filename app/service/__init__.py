@@ -25,7 +25,7 @@ from app.errors import ConflictError, NotFoundError
 from app.experiments.report import EXPERIMENTS
 from app.jobs import Jobs, JobView, Report
 from app.service.events import Events, Listener
-from app.service.exports import Exports
+from app.service.exports import Exported, ExportFormat, Exports
 from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills, check_place
@@ -34,6 +34,7 @@ from app.sim.live_tasks import LiveTaskName
 from app.sim.robots import RobotEntry, robots
 from app.skills import ViaPointRecord
 from app.store import Execution, Store
+from vmp.exceptions import ConfigError
 from vmp.taskspace import TaskSpaceVMP
 
 __all__ = ["Listener", "Studio"]
@@ -218,6 +219,27 @@ class Studio:
         return TaughtDemonstration(skill_id, data, motion.idle_before, motion.idle_after)
 
     # ------------------------------------------------------------------ generalizers
+    def export_mode(
+        self, generalizer_id: int, query: npt.ArrayLike, fmt: ExportFormat, rate: float, mode: int = 0
+    ) -> Exported:
+        """The generalizer's ``mode`` (0: the most probable) for ``query``: its skill run with the
+        mode's weights, as a ``fmt`` file (csv, npz, json) at ``rate`` Hz.
+
+        Raises:
+            ConfigError: A bad query, format, rate or mode index.
+            ConflictError: The generalizer is not trained or has no skill; a format of joints or poses.
+        """
+        result = self.generalizers.query(generalizer_id, query, n_steps=2)
+        if isinstance(mode, bool) or not isinstance(mode, int) or not 0 <= mode < len(result.modes):
+            raise ConfigError(
+                f"mode must be an index in [0, {len(result.modes) - 1}] (0: the most probable), got {mode!r}"
+            )
+        info = self.generalizers.get(generalizer_id)
+        query_text = ", ".join(f"{v:g}" for v in result.query)
+        label = f"mode {mode} of {info.name} at {query_text}"
+        assert info.skill_id is not None  # the query checked it
+        return self.exports.export_mode(info.skill_id, result.modes[mode].weights, fmt, rate, label)
+
     def replay(
         self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0
     ) -> ReplayResult:

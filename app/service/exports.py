@@ -108,8 +108,16 @@ class Exports:
         self._scenes: dict[str, Scene] = {}  # loaded once; only their models are read
         self._lock = threading.Lock()
 
-    def motion(self, skill_id: int, rate: float, kind: MotionKind = "mean", seed: int = 0) -> Trajectory:
-        """The skill's mean or sample (``kind``, drawn with ``seed``) at ``rate`` Hz (see the module).
+    def motion(
+        self,
+        skill_id: int,
+        rate: float,
+        kind: MotionKind = "mean",
+        seed: int = 0,
+        weights: np.ndarray | None = None,
+    ) -> Trajectory:
+        """The skill's mean or sample (``kind``, drawn with ``seed``) at ``rate`` Hz (see the module);
+        with (n_weights,) ``weights`` (a generalizer's mode, position skills), the skill run with them.
 
         Returns:
             The motion in ``mean`` with its ``velocity`` per second and the skill's ``std``.
@@ -127,9 +135,15 @@ class Exports:
         times = export_times(view.duration, rate)
         phases = np.clip(1.0 - times / view.duration, 0.0, 1.0)
         times.setflags(write=False)
-        if kind == "mean":
+        if kind == "mean" and weights is None:
             return replace(self._skills.motion(skill_id, phases), time=times)  # the exact times
         drawn = self._skills.motion(skill_id, phases, seed)
+        if weights is not None:  # a generalized mode: the skill's mean for the given weights
+            run = self._skills.mean_for_weights(skill_id, np.asarray(weights, dtype=float)[None], phases)[0]
+            velocity = finite_velocity(drawn.kind, times, run)
+            run.setflags(write=False)
+            velocity.setflags(write=False)
+            return replace(drawn, time=times, mean=run, velocity=velocity, samples=drawn.samples[:0])
         sample = drawn.samples[0]
         velocity = finite_velocity(drawn.kind, times, sample)
         velocity.setflags(write=False)
@@ -161,7 +175,8 @@ class Exports:
     def export(
         self, skill_id: int, fmt: ExportFormat, rate: float, kind: MotionKind = "mean", seed: int = 0
     ) -> Exported:
-        """The skill's motion as a ``fmt`` file (one of :data:`EXPORT_FORMATS`).
+        """The skill's motion as a ``fmt`` file (one of :data:`EXPORT_FORMATS`); see
+        :meth:`export_mode` for a generalizer's mode.
 
         Raises:
             ConfigError: A bad format, rate, kind or seed.
@@ -183,6 +198,25 @@ class Exports:
             self._scene(view.scene), self._arm(view), motion.mean, motion.time, motion.phase
         )
         return Exported(encode_trajectory_mcap(motion, view.name, label, joints), joints.report)
+
+    def export_mode(
+        self, skill_id: int, weights: np.ndarray, fmt: ExportFormat, rate: float, label: str
+    ) -> Exported:
+        """A generalized mode of a position skill, the skill run with (n_weights,) ``weights``, as a
+        task-space-format ``fmt`` file (csv, npz, json) at ``rate`` Hz, labelled ``label``.
+
+        Raises:
+            ConfigError: A bad format or rate. ConflictError: A format of hand poses or joints
+                (a generalizer's skill is a position skill), or an unfitted skill.
+        """
+        if fmt not in TRAJECTORY_FORMATS:
+            raise ConflictError(
+                f"a generalized mode is a position skill's motion: its formats are {list(TRAJECTORY_FORMATS)}, "
+                f"got {fmt!r}"
+            )
+        view = self._skills.get(skill_id)
+        motion = self.motion(skill_id, rate, weights=weights)
+        return Exported(encode_trajectory(motion, view.name, cast(TrajectoryFormat, fmt), label))
 
     @staticmethod
     def _arm(view: SkillView) -> str:

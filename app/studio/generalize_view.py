@@ -19,6 +19,7 @@ import numpy.typing as npt
 import viser
 
 from app.errors import ConflictError
+from app.io.trajectories import TrajectoryFile
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
@@ -35,6 +36,10 @@ DEFAULT_TARGET = (1.1, -0.25)
 #: Samples tried by "Try samples".
 N_TRY = 10
 MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))
+
+
+#: Rate [Hz] of a downloaded mode.
+MODE_RATE = 100.0
 
 
 class GeneralizeView:
@@ -56,6 +61,11 @@ class GeneralizeView:
             self.info = gui.add_markdown("Drag the marker on the table to where the ball should stop.")
             self.replay_button = gui.add_button("Replay")
             self.samples_button = gui.add_button("Try samples")
+            self.download_button = gui.add_button(
+                "Download mode",
+                icon=viser.Icon.DOWNLOAD,
+                hint="The most probable mode at the marker: the skill run with its weights, CSV at 100 Hz",
+            )
         self.marker = StyledGizmo(
             self.scene,
             "/generalize/target",
@@ -69,6 +79,18 @@ class GeneralizeView:
         self.dropdown.on_update(front.callback(lambda: self.query() if self.generalizers else None))
         self.replay_button.on_click(front.callback(lambda: self.replay()))
         self.samples_button.on_click(front.callback(lambda: self.replay(n_samples=N_TRY)))
+        self.download_button.on_click(self._on_download)
+
+    async def _on_download(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
+        """Event loop: have the worker send the mode at the marker to the browser that asked."""
+        if event.client is not None:
+            self.front.worker.submit(self.front.notifier.guard, self.download_mode, event.client)
+
+    def download_mode(self, client: viser.ClientHandle) -> TrajectoryFile:
+        """Send the most probable mode at the marker, as CSV at :data:`MODE_RATE` Hz, to ``client``'s browser."""
+        exported = self.front.studio.export_mode(self.generalizer_id(), self.target, "csv", MODE_RATE)
+        client.send_file_download(exported.file.filename, exported.file.content, save_immediately=True)
+        return exported.file
 
     # ------------------------------------------------------------------ state
     @property

@@ -11,6 +11,7 @@ the software-rendered frames cheaper; the first test loads the plain URL.
 from __future__ import annotations
 
 import contextlib
+import io
 import re
 from pathlib import Path
 
@@ -399,3 +400,24 @@ def test_download_the_last_run_as_mcap_after_playing(
     run = sim.last_run()
     assert len(topics["/joint_states"]) == len(run.time) > 30
     assert len(topics["/right/hand_pose"]) == len(run.time)
+
+
+def test_download_a_generalized_mode(server: StudioServer, browser_page: BrowserSession) -> None:
+    from .test_skill_management import choose, click_button
+
+    page, front = browser_page.page, server.front
+    open_studio(browser_page, server, HALF_RESOLUTION)
+    skill_id = server.skill_id(HIT_BALL)
+    generalizer_id = train_generalizer(server, skill_id, "stops (gpr)", "gpr", {"variance": 1.0})
+    choose(page, "Skill", HIT_BALL)
+    wait_for(lambda: front.generalize.folder.visible, message="the Generalize folder")
+    with page.expect_download(timeout=EXPECT_MS) as download:
+        click_button(page, "Download mode")
+    name = download.value.suggested_filename
+    assert name.startswith("hit_ball_mode_0_of_stops_gpr_at_") and name.endswith(".csv"), name
+    table = np.loadtxt(download.value.path(), delimiter=",", skiprows=1)
+    expected = server.studio.export_mode(generalizer_id, front.generalize.target, "csv", 100.0)
+    np.testing.assert_array_equal(
+        table, np.loadtxt(io.StringIO(expected.file.content.decode()), delimiter=",", skiprows=1)
+    )
+    assert table.shape[1] >= 4 and np.all(np.diff(table[:, 1]) > 0)  # phase, time, then the path

@@ -7,6 +7,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path, Response
 
 from app.api.deps import ENGINE_LANE, StudioDep
+from app.api.downloads import attachment
 from app.api.errors import finite_json
 from app.api.schemas import (
     CONFLICT,
@@ -15,6 +16,7 @@ from app.api.schemas import (
     GeneralizerCreate,
     GeneralizerOut,
     JobOut,
+    ModeExportIn,
     QueryIn,
     QueryOut,
     ReplayIn,
@@ -80,6 +82,17 @@ def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: Stud
     return QueryOut.of(
         studio.generalizers.query(generalizer_id, body.query, body.n_samples, body.seed, body.n_steps)
     )
+
+
+@router.post(
+    "/{generalizer_id}/export",
+    dependencies=[ENGINE_LANE],
+    response_class=Response,
+    responses={200: {"content": {"text/csv": {}, "application/x-npz": {}, "application/json": {}}}},
+    summary="Download a generalized mode: the skill run with its weights, at a rate",
+)
+def export_mode(generalizer_id: GeneralizerId, body: ModeExportIn, studio: StudioDep) -> Response:
+    return attachment(studio.export_mode(generalizer_id, body.query, body.format, body.rate, body.mode).file)
 
 
 @router.post(

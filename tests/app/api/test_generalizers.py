@@ -183,3 +183,36 @@ def test_generalizer_configs_are_bounded(client: TestClient, kind: str, config: 
     response = client.post("/api/generalizers", json=body)
     assert response.status_code == 422 and message in response.json()["detail"], response.text
     assert ok(client.get("/api/generalizers")) == []
+
+
+def test_a_generalized_mode_downloads_as_the_skill_run_with_its_weights(client: TestClient) -> None:
+    skill, generalizer = trained(client)
+    gid = generalizer["id"]
+    url = f"/api/generalizers/{gid}/export"
+    response = client.post(url, json={"query": [1.0], "format": "json", "rate": 50})
+    assert response.status_code == 200, response.text
+    assert response.headers["content-disposition"].startswith(
+        'attachment; filename="path_mode_0_of_bend_at_1'
+    )
+    body = response.json()
+    assert body["motion"] == "mode 0 of bend at 1" and body["kind"] == "position"
+    duration = ok(client.get(f"/api/skills/{skill['id']}"))["duration"]
+    assert body["time"][0] == 0.0 and body["time"][-1] == pytest.approx(duration)
+    assert np.diff(body["time"])[:-1] == pytest.approx(1 / 50)
+    # the mode's path at the export's phases: the query's own path, through the same weights
+    out = ok(client.post(f"/api/generalizers/{gid}/query", json={"query": [1.0], "n_steps": 2}))
+    np.testing.assert_allclose(body["mean"][0], out["modes"][0]["path"][0], atol=1e-12)
+    np.testing.assert_allclose(body["mean"][-1], out["modes"][0]["path"][-1], atol=1e-12)
+    # velocity by finite differences of the mode's own motion
+    mean, time = np.array(body["mean"]), np.array(body["time"])
+    np.testing.assert_allclose(body["velocity"][5], (mean[6] - mean[4]) / (time[6] - time[4]), rtol=1e-9)
+
+    csv_file = client.post(url, json={"query": [0.5], "format": "csv"})
+    assert csv_file.status_code == 200 and csv_file.text.startswith("phase,time,")
+    assert (
+        "mode must be an index in [0, 0]"
+        in ok(client.post(url, json={"query": [1.0], "mode": 3}), 422)["detail"]
+    )
+    assert client.post(url, json={"query": [1.0], "format": "mcap"}).status_code == 422  # not a mode's format
+    assert client.post(url, json={"query": [1.0], "rate": 0}).status_code == 422
+    assert client.post("/api/generalizers/999/export", json={"query": [1.0]}).status_code == 404
