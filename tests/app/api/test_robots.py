@@ -113,7 +113,10 @@ def test_a_skill_taught_on_aloha_plays_stops_corrects_and_records_there(sim_clie
     )
     taught = ok(client.post("/api/sim/teach/stop", json={"name": "taught on aloha"}), 201)
     values = np.array(ok(client.get(f"/api/skills/{skill['id']}/demonstrations/{taught['id']}"))["values"])
-    assert np.linalg.norm(values[-1, :3] - dragged) < SETTLED + 2e-3 and values[-1, 2] - values[0, 2] > 0.04
+    # the stored motion rises from the goal to the dragged pose (a 5 cm step: the first sample kept,
+    # past the recorder's motion threshold, may already lie far along it)
+    assert np.linalg.norm(values[-1, :3] - dragged) < SETTLED + 2e-3
+    assert values[:, 2].min() > goal[2] - SETTLED and values[-1, 2] - goal[2] > 0.04
 
 
 @needs_aloha
