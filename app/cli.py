@@ -400,8 +400,16 @@ def _pairs(values: list[str], option: str) -> dict[str, str]:
 @robot_app.command("import")
 def robot_import(
     urdf: Annotated[Path, typer.Argument(exists=True, dir_okay=False, help="The robot's URDF file.")],
-    out: Annotated[Path, typer.Option(help="Folder the robot's files go to (created).")],
-    name: Annotated[str | None, typer.Option(help="The robot's name (default: the URDF's).")] = None,
+    out: Annotated[
+        Path | None,
+        typer.Option(
+            help="Folder the robot's files go to (created). Default: your robots folder "
+            "(VMP_STUDIO_ROBOTS, else the user data directory's robots/), where the studio lists it."
+        ),
+    ] = None,
+    name: Annotated[
+        str | None, typer.Option(help="The robot's name (default: the URDF file's), also its folder's.")
+    ] = None,
     arm: Annotated[
         list[str] | None,
         typer.Option(help="NAME=LINK: an arm ending at LINK (repeatable; default: the arms found)."),
@@ -416,15 +424,19 @@ def robot_import(
     """Compile a URDF through MuJoCo, propose its robot.toml and write a scene with a table.
 
     Meshes MuJoCo cannot read are converted with trimesh; every joint gets a position servo; each
-    arm's hand is driven to a test target to check the result. Serve it with
-    `vmp-studio serve --scene OUT/scene_table.xml`.
+    arm's hand is driven to a test target to check the result. In your robots folder it is one of
+    the studio's robots (scene NAME/table, in "Robot and scene" and `POST /api/sim/scene`); anywhere
+    else serve it with `vmp-studio serve --scene OUT/scene_table.xml`.
     """
-    from app.sim.scene import SceneError
-    from app.sim.urdf_import import REACHED, import_urdf
+    from app.sim.scene import SceneError, user_robots_dir
+    from app.sim.urdf_import import REACHED, folder_name, import_urdf
 
     packages = {key: Path(folder) for key, folder in _pairs(package_dir or [], "--package-dir").items()}
+    label = folder_name(name or urdf.stem)
     try:
-        robot = import_urdf(urdf, out, name, _pairs(arm or [], "--arm") or None, packages)
+        robot = import_urdf(
+            urdf, out or user_robots_dir() / label, label, _pairs(arm or [], "--arm") or None, packages
+        )
     except SceneError as error:
         raise typer.BadParameter(str(error)) from error
     typer.echo(f"{robot.folder}: robot.xml, robot.toml, scene_table.xml; {robot.converted} meshes converted")
@@ -435,6 +447,8 @@ def robot_import(
             f"arm {found.name}: {len(found.joints)} joints to {found.tip}; test target {verdict} ({1e3 * error:.1f} mm off)"
         )
     typer.echo(f"imported and checked in {robot.seconds:.1f} s")
+    if out is None:
+        typer.echo(f"the studio lists it as scene {label}/table (Robot and scene, POST /api/sim/scene)")
     if robot.unreached:
         raise typer.Exit(1)
 

@@ -1,6 +1,7 @@
 """The robots the studio has scenes for, and whether each can load here.
 
-A robot is a folder ``scenes/<robot>/`` with a ``robot.toml`` and its ``scene_<task>.xml`` files.
+A robot is a folder with a ``robot.toml`` and its ``scene_<task>.xml`` files: bundled in
+``scenes/<robot>/``, or the user's own (imported from a URDF) in :func:`~app.sim.scene.user_robots_dir`.
 One whose model ships in a package (ALOHA in ``gym-aloha``) loads only where that package is
 installed: :func:`robots` says which, and how to install the others.
 """
@@ -9,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from app.sim.scene import SceneError, bundled_scenes, load_robot_config, scenes_dir
+from app.sim.scene import SceneError, load_robot_config, robot_folders, scene_catalogue
 
 
 @dataclass(frozen=True)
@@ -33,8 +34,9 @@ class RobotEntry:
 def robots() -> list[RobotEntry]:
     """Every bundled robot, by name."""
     entries = []
-    for name, scenes in bundled_scenes().items():
-        config = load_robot_config(scenes_dir() / name / "robot.toml")
+    folders = robot_folders()
+    for name, scenes in scene_catalogue().items():
+        config = load_robot_config(folders[name] / "robot.toml")
         missing = None
         if config.model is not None:
             try:

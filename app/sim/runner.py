@@ -56,7 +56,7 @@ class SkillRunner:
         scene: Loaded scene (its ``data`` is stepped in place).
         skill: Task-space skill in the world frame, or None to hold the hand until
             :meth:`set_skill`; :meth:`accept` and :meth:`add_via_point` change it.
-        arm: Arm that plays the skill.
+        arm: Arm that plays the skill (None: ``right`` if the robot has one, else its first arm).
         control_dt: Control period in [s] (rounded to whole MuJoCo steps).
         alpha_error: Phase-stopping gain [1/m] on the hand position error (0 disables it).
     """
@@ -65,10 +65,11 @@ class SkillRunner:
         self,
         scene: Scene,
         skill: TaskSpaceVMP | None,
-        arm: str = "right",
+        arm: str | None = None,
         control_dt: float = 0.01,
         alpha_error: float = 0.0,
     ) -> None:
+        arm = arm or ("right" if "right" in scene.arms else next(iter(scene.arms)))
         scene.arm(arm)  # SceneError for an unknown arm
         self.scene, self.arm = scene, arm
         self.substeps = max(1, round(positive("control_dt", control_dt) / scene.model.opt.timestep))

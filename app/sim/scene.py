@@ -1,6 +1,7 @@
 """MuJoCo scenes: an MJCF scene plus the ``robot.toml`` that names each arm's joints and sites.
 
-Bundled scenes live in ``scenes/<robot>/scene_<task>.xml``: the name ``"aloha/reach"`` resolves to
+Bundled scenes live in ``scenes/<robot>/scene_<task>.xml``, the user's robots in
+``<robot>/scene_<task>.xml`` of :func:`user_robots_dir`: the name ``"aloha/reach"`` resolves to
 ``scenes/aloha/scene_reach.xml`` and a bare ``"reach"`` to the humanoid's
 (:data:`DEFAULT_ROBOT`); any other string or path is taken as an MJCF file, with its
 ``robot.toml`` next to it unless one is given. Every name in ``robot.toml`` is checked against the
@@ -17,6 +18,7 @@ end-effector site between the fingertips, say), through :class:`mujoco.MjSpec`.
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
 import sys
 from dataclasses import dataclass, field
@@ -26,6 +28,7 @@ from typing import Any
 import mujoco
 import numpy as np
 import numpy.typing as npt
+import platformdirs
 
 from app.resources import SCENES
 from vmp.exceptions import VmpError
@@ -36,8 +39,11 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 DEFAULT_ROBOT = "humanoid"
-#: A bundled scene's name: ``task`` (the humanoid's) or ``robot/task``.
+#: A robot folder's name, and a scene's: ``task`` (the humanoid's) or ``robot/task``.
+ROBOT_NAME = re.compile(r"[a-z][a-z0-9_]*")
 SCENE_NAME = re.compile(r"(?:(?P<robot>[a-z][a-z0-9_]*)/)?(?P<task>[a-z][a-z0-9_]*)")
+#: Environment variable naming the folder of the user's own robots.
+ROBOTS_ENV = "VMP_STUDIO_ROBOTS"
 #: Files of a model package read into MuJoCo's virtual file system: MJCF includes, then assets.
 INCLUDE_SUFFIXES = (".xml",)
 ASSET_SUFFIXES = (".stl", ".obj", ".msh", ".png")
@@ -226,17 +232,36 @@ def scenes_dir() -> Path:
     return SCENES
 
 
-def bundled_scenes() -> dict[str, tuple[str, ...]]:
-    """Each bundled robot's scene names (``"reach"`` for the humanoid, ``"aloha/reach"``...), sorted."""
-    robots = sorted(p for p in scenes_dir().iterdir() if (p / "robot.toml").is_file())
+def user_robots_dir() -> Path:
+    """The folder of the user's own robots, one sub-folder each (``vmp-studio robot import``
+    writes there): :data:`ROBOTS_ENV` if set, else ``robots`` in the user data directory."""
+    configured = os.environ.get(ROBOTS_ENV)
+    return Path(configured) if configured else platformdirs.user_data_path("vmp-studio") / "robots"
+
+
+def robot_folders() -> dict[str, Path]:
+    """Each robot's folder by name: the user's robots, then the bundled ones (a bundled robot's
+    name wins); a folder counts when it holds a ``robot.toml`` and its name is a scene name's."""
+    folders: dict[str, Path] = {}
+    for root in (user_robots_dir(), scenes_dir()):
+        if root.is_dir():
+            for folder in sorted(root.iterdir()):
+                if ROBOT_NAME.fullmatch(folder.name) and (folder / "robot.toml").is_file():
+                    folders[folder.name] = folder
+    return dict(sorted(folders.items()))
+
+
+def scene_catalogue() -> dict[str, tuple[str, ...]]:
+    """Each robot's scene names (``"reach"`` for the humanoid, ``"aloha/reach"``...), sorted: the
+    bundled robots and the user's (:func:`user_robots_dir`)."""
     return {
-        robot.name: tuple(
+        name: tuple(
             sorted(
-                ("" if robot.name == DEFAULT_ROBOT else f"{robot.name}/") + p.stem.removeprefix("scene_")
-                for p in robot.glob("scene_*.xml")
+                ("" if name == DEFAULT_ROBOT else f"{name}/") + p.stem.removeprefix("scene_")
+                for p in folder.glob("scene_*.xml")
             )
         )
-        for robot in robots
+        for name, folder in robot_folders().items()
     }
 
 
@@ -246,10 +271,11 @@ def resolve_scene(scene: str | Path) -> Path:
     match = SCENE_NAME.fullmatch(scene) if isinstance(scene, str) else None
     if match is not None:
         robot, task = match["robot"] or DEFAULT_ROBOT, match["task"]
-        path = scenes_dir() / robot / f"scene_{task}.xml"
-        if not path.is_file():
-            known = [name for names in bundled_scenes().values() for name in names]
-            raise SceneError(f"unknown scene '{scene}'; bundled scenes: {', '.join(known)}")
+        folder = robot_folders().get(robot)
+        path = None if folder is None else folder / f"scene_{task}.xml"
+        if path is None or not path.is_file():
+            known = [name for names in scene_catalogue().values() for name in names]
+            raise SceneError(f"unknown scene '{scene}'; known scenes: {', '.join(known)}")
         return path
     path = Path(scene)
     if not path.is_file():

@@ -102,6 +102,12 @@ class ImportedRobot:
         return [arm for arm, error in self.reach_errors.items() if not error <= REACHED]
 
 
+def folder_name(name: str) -> str:
+    """``name`` as a robot folder's name (lower case letters, digits and ``_``, a letter first)."""
+    slug = re.sub(r"[^a-z0-9_]+", "_", name.lower()).strip("_") or "robot"
+    return slug if slug[0].isalpha() else f"robot_{slug}"
+
+
 def _resolve_mesh(filename: str, urdf: Path, packages: Mapping[str, Path]) -> Path:
     """The file a URDF mesh ``filename`` names (plain path, ``file://`` or ``package://``)."""
     if filename.startswith("package://"):

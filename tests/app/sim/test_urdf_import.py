@@ -167,3 +167,29 @@ def test_example_robot_data_robots_import_with_their_arms(
     print(
         f"{path}: {robot.seconds:.2f} s, {robot.converted} meshes converted, reach errors {dict(robot.reach_errors)}"
     )
+
+
+def test_an_imported_robot_in_the_robots_folder_is_one_of_the_studios_scenes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from fastapi.testclient import TestClient
+
+    from app.main import create_app
+    from app.settings import Settings
+    from app.sim.scene import ROBOTS_ENV, scene_catalogue
+
+    robots = tmp_path / "robots"
+    monkeypatch.setenv(ROBOTS_ENV, str(robots))
+    result = CliRunner().invoke(app, ["robot", "import", str(tiny_urdf(tmp_path)), "--name", "Tiny Arm"])
+    assert result.exit_code == 0, result.output
+    assert (robots / "tiny_arm" / "scene_table.xml").is_file()
+    assert "the studio lists it as scene tiny_arm/table" in result.output
+    assert scene_catalogue()["tiny_arm"] == ("tiny_arm/table",)
+    settings = Settings(
+        db=tmp_path / "s.db", seed_examples=False, viser_port=None, realtime=False, scene="reach"
+    )
+    with TestClient(create_app(settings)) as client:
+        listed = {r["name"]: r for r in client.get("/api/sim/robots").json()}
+        assert listed["tiny_arm"]["arms"] == ["arm"] and listed["tiny_arm"]["missing"] is None
+        loaded = client.post("/api/sim/scene", json={"scene": "tiny_arm/table"})
+        assert loaded.status_code == 200 and loaded.json()["scene"] == "tiny_arm/table", loaded.text
