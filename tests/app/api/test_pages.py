@@ -37,6 +37,7 @@ ROUTES = {
     ("get", "/api/generalizers/{generalizer_id}"),
     ("delete", "/api/generalizers/{generalizer_id}"),
     ("post", "/api/generalizers/{generalizer_id}/train"),
+    ("post", "/api/generalizers/{generalizer_id}/export"),
     ("post", "/api/generalizers/{generalizer_id}/query"),
     ("post", "/api/generalizers/{generalizer_id}/replay"),
     ("get", "/api/jobs"),
