@@ -28,6 +28,7 @@ from app.seed import reset_examples
 from app.service import Studio
 from app.service.exports import Exported, ExportFormat
 from app.service.views import DemonstrationView, SkillView, ViaPointView
+from app.sim.scene import SCENE_NAME
 from app.skills import SkillConfigDict, ViaPointChange, ViaPointRecord
 from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
 from app.studio.generalize_view import GeneralizeView
@@ -233,11 +234,25 @@ class SkillActions:
     # ------------------------------------------------------------------ skills
     def create_skill(self, name: str, config: SkillConfigDict) -> SkillView:
         """Create an unfitted skill (``config`` as :class:`~app.skills.SkillConfig` takes it) and
-        select it, to upload demonstrations to."""
-        view = self.studio.skills.create(name, config)
+        select it, to upload demonstrations to; it is taught on the loaded scene's robot (and,
+        a taskspace skill, on the runner's arm), which it remembers."""
+        scene, arm = self._current_place()
+        view = self.studio.skills.create(
+            name, config, scene, arm if config.get("kind", "taskspace") == "taskspace" else None
+        )
         self.select_skill(view.id)
         self.notifier.notify("Skill created", f"{view.name!r}: upload demonstrations, then fit", "success")
         return view
+
+    def _current_place(self) -> tuple[str | None, str | None]:
+        """The loaded scene (None: none, or an MJCF path, which a skill does not store) and the
+        skill runner's arm."""
+        if not self.studio.has_simulation:
+            return None, None
+        state = self.studio.simulation().state()
+        if SCENE_NAME.fullmatch(state.scene) is None:
+            return None, None
+        return state.scene, state.arm
 
     def rename_skill(self, name: str) -> SkillView:
         """Rename the selected skill."""

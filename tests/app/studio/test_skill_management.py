@@ -4,6 +4,7 @@ would, the stored state checked through the service."""
 from __future__ import annotations
 
 import csv
+import importlib.util
 import io
 from pathlib import Path
 
@@ -81,6 +82,7 @@ def test_a_skill_created_unfitted_goes_to_the_simulation_once_fitted(
     studio: Studio, front: FrontEnd, skill: SkillView
 ) -> None:
     created = front.create_skill("new reach", {"kind": "taskspace"})
+    assert (created.scene, created.arm) == ("reach", "right")  # where it is taught: the loaded scene
     t, poses = reach_demo()
     studio.skills.add_demonstrations(created.id, [("a", t, poses)])
     assert studio.simulation().skill_id == skill.id
@@ -279,3 +281,14 @@ def test_export_for_the_robot_sends_the_joint_trajectory_and_tells_its_ik_error(
     joints = studio.simulation().scene.config.arms["right"].joints
     assert [c for c in rows[0] if c in joints] == list(joints)  # one column per joint of the arm
     assert len(rows) - 1 == len(studio.exports.motion(skill.id, 50.0).time)
+
+
+@pytest.mark.skipif(importlib.util.find_spec("gym_aloha") is None, reason="gym-aloha is not installed")
+def test_a_skill_created_on_aloha_remembers_its_robot(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    studio.load_scene("aloha/reach")
+    created = front.create_skill("aloha skill", {"kind": "taskspace"})
+    assert (created.scene, created.arm) == ("aloha/reach", "right")
+    position = front.create_skill("aloha values", {"kind": "position", "n_dims": 2})
+    assert (position.scene, position.arm) == ("aloha/reach", None)
