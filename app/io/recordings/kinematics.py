@@ -17,6 +17,7 @@ import numpy.typing as npt
 from app.io.demos import Demo
 from app.io.recordings.errors import JointLimitError, RecordingError
 from app.sim.kinematics import forward_kinematics as poses_of_joints
+from app.sim.kinematics import joint_limits
 from app.sim.scene import Scene
 from vmp import quaternion as quat
 
@@ -29,21 +30,20 @@ def joint_units(model: mujoco.MjModel, joint: int) -> str:
 def check_joint_limits(scene: Scene, arm: str, positions: np.ndarray, where: str) -> None:
     """Raises JointLimitError if a position of (n, j) ``positions`` lies outside its joint's range.
 
-    The message names the sample, the joint, the value and the range, in [rad] or [m].
+    The message names the sample, the joint, the value and the range, in [rad] or [m] (the
+    first joint, in the arm's order, with a position outside).
     """
-    model = scene.model
-    for column, name in enumerate(scene.config.arms[arm].joints):
-        joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name)
-        if not model.jnt_limited[joint]:
-            continue
-        low, high = model.jnt_range[joint]
-        outside = np.flatnonzero((positions[:, column] < low) | (positions[:, column] > high))
-        if len(outside):
-            row, units = int(outside[0]), joint_units(model, joint)
-            raise JointLimitError(
-                f"{where}, sample {row}: joint {name!r} is at {positions[row, column]:.6g} {units}, "
-                f"outside its range [{low:g}, {high:g}] {units}"
-            )
+    limits = joint_limits(scene, arm)  # (j, 2), infinite for an unlimited joint
+    columns, rows = np.nonzero(((positions < limits[:, 0]) | (positions > limits[:, 1])).T)
+    if len(columns):
+        row, column = int(rows[0]), int(columns[0])
+        name = scene.config.arms[arm].joints[column]
+        units = joint_units(scene.model, mujoco.mj_name2id(scene.model, mujoco.mjtObj.mjOBJ_JOINT, name))
+        low, high = limits[column]
+        raise JointLimitError(
+            f"{where}, sample {row}: joint {name!r} is at {positions[row, column]:.6g} {units}, "
+            f"outside its range [{low:g}, {high:g}] {units}"
+        )
 
 
 def forward_kinematics(
