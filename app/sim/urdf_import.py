@@ -151,8 +151,11 @@ def _write_meshes(root: ET.Element, urdf: Path, folder: Path, packages: Mapping[
     return converted
 
 
-def _compile_urdf(urdf: Path, folder: Path, packages: Mapping[str, Path]) -> tuple[mujoco.MjSpec, int]:
-    """The URDF as an :class:`mujoco.MjSpec` with its meshes in ``folder / "meshes"``."""
+def _compile_urdf(
+    urdf: Path, folder: Path, packages: Mapping[str, Path]
+) -> tuple[mujoco.MjSpec, mujoco.MjModel, int]:
+    """The URDF as an :class:`mujoco.MjSpec` with its meshes in ``folder / "meshes"``, the model
+    it compiles to, and the number of meshes converted."""
     try:
         tree = ET.parse(urdf)
     except (OSError, ET.ParseError) as error:
@@ -176,12 +179,12 @@ def _compile_urdf(urdf: Path, folder: Path, packages: Mapping[str, Path]) -> tup
     tree.write(copy, encoding="unicode")
     try:
         spec = mujoco.MjSpec.from_file(str(copy))
-        spec.compile()
+        model = spec.compile()
     except ValueError as error:
         raise SceneError(f"{urdf}: MuJoCo cannot compile the URDF: {error}") from error
     finally:
         copy.unlink()
-    return spec, converted
+    return spec, model, converted
 
 
 def _moving_joints(model: mujoco.MjModel, body: int) -> list[int]:
@@ -290,10 +293,12 @@ def _home(model: mujoco.MjModel) -> np.ndarray:
     return qpos
 
 
-def _add_servos_and_sites(spec: mujoco.MjSpec, arms: tuple[FoundArm, ...]) -> dict[str, list[str]]:
+def _add_servos_and_sites(
+    spec: mujoco.MjSpec, model: mujoco.MjModel, arms: tuple[FoundArm, ...]
+) -> dict[str, list[str]]:
     """Position servos on every hinge and slide joint, gravity compensation, the home keyframe and
-    a hand site per arm; returns each arm's actuator names."""
-    model = spec.compile()
+    a hand site per arm, added to ``spec`` (which compiled to ``model``); returns each arm's
+    actuator names."""
     data = mujoco.MjData(model)
     home = _home(model)
     data.qpos[:] = home
@@ -435,15 +440,15 @@ def import_urdf(
     started = time.perf_counter()
     urdf, folder = Path(urdf).resolve(), Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    spec, converted = _compile_urdf(urdf, folder, packages or {})
+    spec, model, converted = _compile_urdf(urdf, folder, packages or {})
     name = name or spec.modelname or urdf.stem
-    arms = find_arms(spec.compile(), tips)
+    arms = find_arms(model, tips)
     if not arms:
         raise SceneError(
             f"{urdf}: no arm found (a chain of at least {MIN_ARM_JOINTS} joints that is not a leg, finger or "
             "head); name each arm's last link with --arm NAME=LINK"
         )
-    actuators = _add_servos_and_sites(spec, arms)
+    actuators = _add_servos_and_sites(spec, model, arms)
     spec.modelname = name
     (folder / "robot.xml").write_text(spec.to_xml())
     (folder / "robot.toml").write_text(_robot_toml(name, arms, actuators))
