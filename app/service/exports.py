@@ -156,9 +156,8 @@ class Exports:
             ConflictError: The skill is not a taskspace one, has no arm, or is not fitted.
         """
         view = self._skills.get(skill_id)
-        arm = self._arm(view)
-        motion = self.motion(skill_id, rate, kind, seed)
-        return solve_joint_trajectory(self._scene(view.scene), arm, motion.mean, motion.time, motion.phase)
+        self._arm(view)
+        return self._solve(view, self.motion(skill_id, rate, kind, seed))
 
     def reach(self, skill_id: int, scene: str, arm: str, rate: float = REACH_RATE) -> IkReport:
         """How well ``arm`` of ``scene`` reaches the skill's mean (at ``rate`` Hz): the IK report
@@ -169,8 +168,7 @@ class Exports:
         """
         view = self._skills.get(skill_id)
         self._arm(view)
-        motion = self.motion(skill_id, rate)
-        return solve_joint_trajectory(self._scene(scene), arm, motion.mean, motion.time, motion.phase).report
+        return self._solve(view, self.motion(skill_id, rate), scene, arm).report
 
     def export(
         self, skill_id: int, fmt: ExportFormat, rate: float, kind: MotionKind = "mean", seed: int = 0
@@ -194,9 +192,7 @@ class Exports:
             joints = self.joints(skill_id, rate, kind, seed)
             return Exported(encode_joints(joints, view.name, label, cast(JointFormat, fmt)), joints.report)
         motion = self.motion(skill_id, rate, kind, seed)
-        joints = solve_joint_trajectory(
-            self._scene(view.scene), self._arm(view), motion.mean, motion.time, motion.phase
-        )
+        joints = self._solve(view, motion)
         return Exported(encode_trajectory_mcap(motion, view.name, label, joints), joints.report)
 
     def export_mode(
@@ -217,6 +213,15 @@ class Exports:
         view = self._skills.get(skill_id)
         motion = self.motion(skill_id, rate, weights=weights)
         return Exported(encode_trajectory(motion, view.name, cast(TrajectoryFormat, fmt), label))
+
+    def _solve(
+        self, view: SkillView, motion: Trajectory, scene: str | None = None, arm: str | None = None
+    ) -> JointTrajectory:
+        """IK of ``motion``'s poses for ``arm`` of ``scene`` (default: the skill's own robot and arm)."""
+        robot_arm = arm or self._arm(view)
+        return solve_joint_trajectory(
+            self._scene(scene or view.scene), robot_arm, motion.mean, motion.time, motion.phase
+        )
 
     @staticmethod
     def _arm(view: SkillView) -> str:
