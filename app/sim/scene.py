@@ -17,6 +17,7 @@ end-effector site between the fingertips, say), through :class:`mujoco.MjSpec`.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import os
 import re
@@ -102,12 +103,18 @@ class ModelPackage:
         return folder
 
     def files(self) -> tuple[dict[str, bytes], dict[str, bytes]]:
-        """The folder's MJCF files and its assets, by file name (MuJoCo's virtual file system)."""
-        folder = self.path()
-        found = [p for p in sorted(folder.iterdir()) if p.is_file()]
-        include = {p.name: p.read_bytes() for p in found if p.suffix.lower() in INCLUDE_SUFFIXES}
-        assets = {p.name: p.read_bytes() for p in found if p.suffix.lower() in ASSET_SUFFIXES}
-        return include, assets
+        """The folder's MJCF files and its assets, by file name (MuJoCo's virtual file system);
+        read once per process (an installed package does not change while it runs)."""
+        include, assets = _package_files(self.path())
+        return dict(include), dict(assets)
+
+
+@functools.cache
+def _package_files(folder: Path) -> tuple[dict[str, bytes], dict[str, bytes]]:
+    found = [p for p in sorted(folder.iterdir()) if p.is_file()]
+    include = {p.name: p.read_bytes() for p in found if p.suffix.lower() in INCLUDE_SUFFIXES}
+    assets = {p.name: p.read_bytes() for p in found if p.suffix.lower() in ASSET_SUFFIXES}
+    return include, assets
 
 
 @dataclass(frozen=True)
