@@ -3,6 +3,7 @@ FK'd demonstration (task space) and the joint angles themselves (a position skil
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import mujoco
@@ -70,16 +71,18 @@ def test_a_joint_out_of_its_range_and_a_wrong_width_are_named(scene: Scene) -> N
         forward_kinematics(scene, ARM, q[:, :3])
 
 
+def arm_mcap(path: Path, scene: Scene, q: np.ndarray) -> tuple[Path, RosTopics]:
+    """An MCAP file whose ``/joint_states`` carry the arm's joints, by their robot.toml names, at
+    (n, 7) ``q`` (the other topics as :func:`ros_topics` makes them); the file and its topics."""
+    topics = replace(ros_topics(n=len(q)), joints=q, joint_names=list(scene.config.arms[ARM].joints))
+    return write_mcap(path, topics), topics
+
+
 def test_joint_states_become_hand_poses_with_the_arms_joints_picked_by_name(
     tmp_path: Path, scene: Scene
 ) -> None:
     q = arm_motion(scene, 40)
-    topics = ros_topics(n=40)
-    names = list(scene.config.arms[ARM].joints)
-    recorded = RosTopics(
-        topics.pose_log, topics.pose_stamps, topics.poses, topics.joint_log, topics.joint_stamps, q, names
-    )
-    path = write_mcap(tmp_path / "arm.mcap", recorded)
+    path, topics = arm_mcap(tmp_path / "arm.mcap", scene, q)
     ((name, t, poses),) = load_file(
         path, RecordingOptions.parse(topic="/joint_states", forward_kinematics="reach:right")
     )
@@ -148,19 +151,14 @@ def test_joint_space_keeps_the_angles_of_the_arms_joints_and_checks_their_ranges
     tmp_path: Path, scene: Scene
 ) -> None:
     q = arm_motion(scene, 40)
-    topics = ros_topics(n=40)
-    names = list(scene.config.arms[ARM].joints)
-    recorded = RosTopics(
-        topics.pose_log, topics.pose_stamps, topics.poses, topics.joint_log, topics.joint_stamps, q, names
-    )
-    path = write_mcap(tmp_path / "arm.mcap", recorded)
+    path, _ = arm_mcap(tmp_path / "arm.mcap", scene, q)
     ((_, _, angles),) = load_file(
         path, RecordingOptions.parse(topic="/joint_states", joint_space="reach:right")
     )
     np.testing.assert_array_equal(angles, q)  # the arm's joints in robot.toml order, as recorded
     store, service = skills(tmp_path)
     try:  # a VMP over the 7 joint angles
-        view = service.create("joints", {"kind": "position", "n_dims": len(names)}, scene="reach", arm=ARM)
+        view = service.create("joints", {"kind": "position", "n_dims": q.shape[1]}, scene="reach", arm=ARM)
         service.add_demonstrations(view.id, [("joints", np.linspace(0.0, 2.0, 40), angles)])
         service.fit(view.id)
         np.testing.assert_allclose(service.mean(view.id, [1.0, 0.0]), q[[0, -1]], atol=2e-3)
@@ -168,16 +166,7 @@ def test_joint_space_keeps_the_angles_of_the_arms_joints_and_checks_their_ranges
         store.close()
 
     beyond = arm_motion(scene, 40, reach=1.4)  # 0.8 + 0.4 * 0.8 of the range: past the upper limits
-    recorded = RosTopics(
-        topics.pose_log,
-        topics.pose_stamps,
-        topics.poses,
-        topics.joint_log,
-        topics.joint_stamps,
-        beyond,
-        names,
-    )
-    write_mcap(tmp_path / "beyond.mcap", recorded)
+    arm_mcap(tmp_path / "beyond.mcap", scene, beyond)
     with pytest.raises(
         JointLimitError, match=r"demonstration 'beyond /joint_states', sample \d+: joint 'right_"
     ):

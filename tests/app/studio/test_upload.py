@@ -202,19 +202,14 @@ def test_upload_of_joint_angles_to_a_position_skill_keeps_them_within_the_arms_r
     studio: Studio, front: FrontEnd, skill: SkillView, tmp_path: Path
 ) -> None:
     from app.sim.scene import Scene
-    from tests.app.io.test_recordings_kinematics import ARM, arm_motion
-    from tests.app.io.writers import RosTopics, ros_topics, write_mcap
+    from tests.app.io.test_recordings_kinematics import ARM, arm_mcap, arm_motion
 
     scene = Scene.load("reach")
-    names = list(scene.config.arms[ARM].joints)
+    q = arm_motion(scene, 30)
     joints = studio.skills.create(
-        "arm angles", {"kind": "position", "n_dims": len(names)}, scene="reach", arm=ARM
+        "arm angles", {"kind": "position", "n_dims": q.shape[1]}, scene="reach", arm=ARM
     )
     front.select_skill(joints.id)
-    q, topics = arm_motion(scene, 30), ros_topics(30)
-    recorded = RosTopics(
-        topics.pose_log, topics.pose_stamps, topics.poses, topics.joint_log, topics.joint_stamps, q, names
-    )
-    data = write_mcap(tmp_path / "arm.mcap", recorded).read_bytes()
+    data = arm_mcap(tmp_path / "arm.mcap", scene, q)[0].read_bytes()
     (view,) = front.upload_demos("arm.mcap", data, pick="/joint_states", joint_angles=True)
     np.testing.assert_array_equal(studio.skills.demonstration(joints.id, view.id).values, q)
