@@ -272,6 +272,13 @@ def scene_catalogue() -> dict[str, tuple[str, ...]]:
     }
 
 
+def robot_of(scene: str) -> str:
+    """The robot a scene's name belongs to (``"aloha/reach"``: aloha; a bare name or a path: the
+    default robot)."""
+    match = SCENE_NAME.fullmatch(scene)
+    return (match["robot"] if match is not None else None) or DEFAULT_ROBOT
+
+
 def resolve_scene(scene: str | Path) -> Path:
     """Maps a bundled scene's name (``"reach"``, ``"aloha/reach"``) to its MJCF file; other values
     are paths."""

@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 import viser
 
-from app.sim.scene import DEFAULT_ROBOT, SCENE_NAME
+from app.sim.scene import robot_of
 from app.studio.camera_panel import CameraPreset
 
 if TYPE_CHECKING:
@@ -37,12 +37,6 @@ def framing(model: mujoco.MjModel) -> CameraPreset:
         (float(position[0]), float(position[1]), float(position[2])),
         (float(centre[0]), float(centre[1]), float(centre[2])),
     )
-
-
-def robot_of(scene: str) -> str:
-    """The robot a bundled scene's name belongs to (a path: the default robot)."""
-    match = SCENE_NAME.fullmatch(scene)
-    return (match["robot"] if match is not None else None) or DEFAULT_ROBOT
 
 
 class ScenePanel:

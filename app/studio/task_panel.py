@@ -30,8 +30,8 @@ import viser
 from app.sim.grip import bounded_reach
 from app.sim.live_tasks import LIVE_TASK_NAMES
 from app.sim.loop import Snapshot
+from app.sim.scene import robot_of
 from app.studio.gizmo_style import StyledGizmo
-from app.studio.scene_panel import robot_of
 from app.studio.task_readout import describe
 from vmp.taskspace import PoseViaPoint
 
