@@ -6,6 +6,8 @@ from collections import OrderedDict
 from collections.abc import Hashable
 from typing import Generic, TypeVar
 
+import numpy as np
+
 _V = TypeVar("_V")
 
 
@@ -41,3 +43,36 @@ class LRU(Generic[_V]):
 
     def __len__(self) -> int:
         return len(self._items)
+
+
+class PhaseLRU(Generic[_V]):
+    """An :class:`LRU` keyed by a tag and the contents of a 1-D array of phases.
+
+    A long phase grid is not hashed: its size and end points pick the entry, and a byte
+    comparison with the stored grid confirms it (a viewer re-queries the same 1000 phases on
+    every redraw).
+
+    Args:
+        size: Entries kept (>= 1).
+    """
+
+    def __init__(self, size: int) -> None:
+        self._lru: LRU[tuple[bytes, _V]] = LRU(size)
+
+    @staticmethod
+    def _key(tag: Hashable, x: np.ndarray) -> Hashable:
+        return (tag, x.size, float(x[0]), float(x[-1])) if x.size else (tag, 0)
+
+    def get(self, tag: Hashable, x: np.ndarray) -> _V | None:
+        """The value stored for ``tag`` and phases equal to ``x``, or None."""
+        entry = self._lru.get(self._key(tag, x))
+        return entry[1] if entry is not None and entry[0] == x.tobytes() else None
+
+    def put(self, tag: Hashable, x: np.ndarray, value: _V) -> _V:
+        """Store ``value`` for ``tag`` and ``x`` (replacing another grid with the same key) and return it."""
+        self._lru.put(self._key(tag, x), (x.tobytes(), value))
+        return value
+
+    def clear(self) -> None:
+        """Drop every entry."""
+        self._lru.clear()

@@ -70,14 +70,19 @@ def phases(name: str, value: npt.ArrayLike, low: float = 0.0, high: float = 1.0)
     Raises:
         PhaseRangeError: If a phase lies outside ``[low, high]``.
     """
-    array = finite_array(name, value)
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        array = finite_array(name, value)  # raises, naming the argument
     if array.ndim == 0:
         array = array.reshape(1)
     elif array.ndim != 1:
         raise ShapeError(f"{name} must be a scalar or a 1-D array, got shape {array.shape}")
     if not array.size:
         return array.copy()
-    smallest, largest = array.min(), array.max()
+    smallest, largest = float(array.min()), float(array.max())  # NaN and infinities reach both
+    if not (math.isfinite(smallest) and math.isfinite(largest)):
+        finite_array(name, array)  # raises, naming the first entry that is not finite
     if smallest < low - _PHASE_TOLERANCE or largest > high + _PHASE_TOLERANCE:
         offender = array[np.argmax((array < low - _PHASE_TOLERANCE) | (array > high + _PHASE_TOLERANCE))]
         raise PhaseRangeError(f"{name} must lie in [{low}, {high}], got {offender}")

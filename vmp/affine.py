@@ -25,14 +25,14 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from vmp import gaussian
-from vmp._cache import LRU
+from vmp._cache import LRU, PhaseLRU
 from vmp.basis import Basis
 from vmp.elementary import Elementary
 from vmp.viapoint import ViaPoint
 
 _ATTRIBUTES = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
 _ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries the same grid)
-_POINTWISE = 8  # arrays up to this many phases (via-points) also cache each phase's rows
+_POINTWISE = 8  # arrays up to this many phases are via-points': their kernel rows are not kept
 
 
 class Design:
@@ -59,8 +59,7 @@ class Design:
             rows = [row for row, (name, _) in enumerate(layout) if name == kind]
             if rows:
                 self._q[rows] = basis(elementary.x_knots[[layout[row][1] for row in rows]], order)
-        self._rows: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(_ROWS_CACHED)
-        self._points: LRU[tuple[np.ndarray, np.ndarray]] = LRU(4 * _POINTWISE)  # rows of single phases
+        self._rows: PhaseLRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = PhaseLRU(_ROWS_CACHED)
 
     @property
     def n_dims(self) -> int:
@@ -69,111 +68,226 @@ class Design:
     def at(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """At phases x: c_r (n, D), [psi_r - B_r Q, B_r] (n, N + M) and R_r (n, N + K).
 
-        The last few phase arrays queried are cached, read-only, and so are the rows of the last
-        few phases of short arrays (the via-points'), from which a short array is put together.
+        The last few phase arrays queried are cached, read-only.
         """
-        key = (order, x.tobytes())
-        cached = self._rows.get(key)
+        cached = self._rows.get(order, x)
         if cached is None:
-            found = [self._points.get((order, phase)) for phase in x.tolist()] if x.size <= _POINTWISE else []
-            points = [point for point in found if point is not None]
-            if points and len(points) == x.size:  # via-points added one by one
-                c = np.concatenate([point[0] for point in points])
-                joined = np.concatenate([point[1] for point in points])
-            else:
-                c, joined = self._compute(x, order)
-                if x.size <= _POINTWISE:
-                    for row, phase in enumerate(x.tolist()):
-                        self._points.put((order, phase), (c[row : row + 1], joined[row : row + 1]))
+            c, joined = self._compute(x, order)
             cached = (c, joined, joined[:, : self.width])
             for array in cached:
                 array.setflags(write=False)
-            self._rows.put(key, cached)
+            self._rows.put(order, x, cached)
         return cached
 
     def _compute(self, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
         b, c = self.elementary.design(x, order)
+        c = np.ascontiguousarray(c)  # a mean adds it to every query
         n_kernels = self.basis.n_kernels
         joined = np.empty((x.size, n_kernels + b.shape[1]))
-        np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
+        psi = self._psi(x, order) if x.size > _POINTWISE else self.basis(x, order)  # via-points: not kept
+        np.subtract(psi, b @ self._q, out=joined[:, :n_kernels])
         joined[:, n_kernels:] = b
         return c, joined
 
 
-class Frame:
-    """The value-independent part of a compiled VMP: design, prior and conditioning phases.
+class Observation:
+    """The prior of z observed through the affine model at a few phases x_J (order 0).
+
+    Attributes:
+        rows: (J, N + K) the shared rows R(x_J).
+        inputs: (J, M) B(x_J), the rows of the knot inputs.
+        predicted: (J, D) the prior mean's c(x_J) + R(x_J) mean_z (without the inputs' term).
+        cross: (D (N + K), D J) cov O^T, columns ordered (dimension, phase).
+        innovation: (D J, D J) O cov O^T, without observation noise.
+    """
+
+    __slots__ = ("cross", "innovation", "inputs", "predicted", "rows")
+
+    def __init__(
+        self,
+        rows: np.ndarray,
+        inputs: np.ndarray,
+        predicted: np.ndarray,
+        cross: np.ndarray,
+        innovation: np.ndarray,
+    ) -> None:
+        self.rows, self.inputs, self.predicted = rows, inputs, predicted
+        self.cross, self.innovation = cross, innovation
+
+    @property
+    def variance(self) -> np.ndarray:
+        """(J, D) the prior's marginal variance of y_d(x_j): the innovation's diagonal (round-off clipped at 0)."""
+        n_points = self.predicted.shape[0]
+        return np.maximum(np.diagonal(self.innovation).reshape(-1, n_points).T, 0.0)
+
+
+class Prior:
+    """The Gaussian prior of z = [w; e] for fixed knots, and what it predicts at phases.
+
+    The weights' prior is the only block coupling dimensions; the knots' noise is independent
+    per dimension. Observing y at phases x_J (:meth:`observation`) needs cov O^T, which splits
+    into one column block per phase: those are cached by phase, so via-points added one by one
+    (a drag, the "auto" rule, then the conditioning solve) compute each phase's block once.
 
     Args:
         design: The rows for the knots.
         knot_sigma: (K, D) standard deviations of the knots (soft elementary via-points).
         weight_mean: (D N,) prior mean of the weights, dimension-major.
         weight_cov: (D N, D N) prior covariance of the weights.
+    """
+
+    def __init__(
+        self, design: Design, knot_sigma: np.ndarray, weight_mean: np.ndarray, weight_cov: np.ndarray
+    ) -> None:
+        self.design = design
+        n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
+        self.mean = np.zeros((width, n_dims))  # column d is the prior mean of z_d
+        self.mean[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
+        self._weight_cov = weight_cov
+        # (N, D N D): entry (n', (d, n, e)) = cov(w_dn, w_en'), so that kernel rows (J, N) times it give
+        # each phase's cov(w, y(x_j)) as one contiguous row
+        self._by_phase = np.ascontiguousarray(weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels).T)
+        self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(design.n_knots, n_dims) ** 2
+        self._knotted = bool(self._knot_var.any())  # soft knots: their noise enters the observations
+        self._columns: LRU[np.ndarray] = LRU(4 * _POINTWISE)  # the weights' part of cov O_j^T by phase
+        self._observations: LRU[Observation] = LRU(_POINTWISE)
+        self._cov: np.ndarray | None = None
+        self._blocks: np.ndarray | None = None
+        self._factor: np.ndarray | None = None
+
+    @property
+    def cov(self) -> np.ndarray:
+        """(D (N + K), D (N + K)) covariance of vec(z), dimension-major; built on first use."""
+        if self._cov is None:
+            design = self.design
+            n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
+            cov = np.zeros((n_dims, width, n_dims, width))
+            cov[:, :n_kernels, :, :n_kernels] = self._weight_cov.reshape(n_dims, n_kernels, n_dims, n_kernels)
+            knots = n_kernels + np.arange(design.n_knots)
+            for d in range(n_dims if design.n_knots else 0):
+                cov[d, knots, d, knots] = self._knot_var[:, d]
+            self._cov = cov.reshape(n_dims * width, n_dims * width)
+        return self._cov
+
+    @property
+    def blocks(self) -> np.ndarray:
+        """(N + K, D (N + K)): the diagonal blocks of :attr:`cov`, side by side."""
+        if self._blocks is None:
+            self._blocks = diagonal_blocks(self.cov, self.design.n_dims)
+        return self._blocks
+
+    @property
+    def factor(self) -> np.ndarray:
+        """Low-rank square root of :attr:`cov`, built on first use."""
+        if self._factor is None:
+            self._factor = gaussian.low_rank_factor(self.cov)
+        return self._factor
+
+    def observation(self, x: np.ndarray) -> Observation:
+        """The prior observed at the phases x (J,), order 0; the last few phase sets are cached."""
+        key = x.tobytes()
+        found = self._observations.get(key)
+        if found is None:
+            found = self._observations.put(key, self._observe(x))
+        return found
+
+    def _observe(self, x: np.ndarray) -> Observation:
+        design = self.design
+        n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
+        n_points = x.size
+        c, joined, rows = design.at(x)
+        phases = x.tolist()
+        found = [self._columns.get(phase) for phase in phases]
+        columns = [column for column in found if column is not None]
+        if len(columns) < n_points:  # cov(w, y(x_j)) of the weights, (D N D,) per phase: (d, n) x (e,)
+            computed = rows[:, :n_kernels] @ self._by_phase  # (J, D N D)
+            columns = [self._columns.put(phase, row) for phase, row in zip(phases, computed, strict=True)]
+        weights = np.stack(columns, axis=1).reshape(n_dims, n_kernels, n_dims * n_points)  # (d, n) x (e, j)
+        # O cov O^T, rows (d, j): row j of R_J applied to block d of cov O^T
+        innovation = np.matmul(rows[:, :n_kernels], weights)  # (D, J, D J)
+        if self._knotted:  # the knots' noise: independent per dimension, only on (d, d) blocks
+            cross = np.zeros((n_dims, width, n_dims * n_points))  # cov O^T, (d, w) x (e, j)
+            cross[:, :n_kernels] = weights
+            diagonal = np.arange(n_dims)
+            knots = self._knot_var.T[:, :, None] * rows[:, n_kernels:].T  # (D, K, J)
+            cross.reshape(n_dims, width, n_dims, n_points)[diagonal, n_kernels:, diagonal] = knots
+            innovation.reshape(n_dims, n_points, n_dims, n_points)[diagonal, :, diagonal] += np.matmul(
+                rows[:, n_kernels:], knots
+            )
+        else:  # hard knots: z's knot rows have no variance
+            cross = np.concatenate(
+                [weights, np.zeros((n_dims, width - n_kernels, n_dims * n_points))], axis=1
+            )
+        return Observation(
+            rows,
+            joined[:, n_kernels:],
+            c + rows @ self.mean,
+            cross.reshape(n_dims * width, -1),
+            innovation.reshape(n_dims * n_points, -1),
+        )
+
+
+def diagonal_blocks(cov: np.ndarray, n_dims: int) -> np.ndarray:
+    """(W, D W): the D diagonal (W, W) blocks of a dimension-major (D W, D W) covariance, side by side."""
+    width = cov.shape[0] // n_dims
+    diagonal = np.arange(n_dims)
+    blocks = cov.reshape(n_dims, width, n_dims, width)[diagonal, :, diagonal, :]  # (D, W, W)
+    return np.ascontiguousarray(blocks.transpose(1, 0, 2).reshape(width, n_dims * width))
+
+
+class Frame:
+    """The value-independent part of a compiled VMP: the prior and the conditioning phases.
+
+    Args:
+        prior: The prior of z for the knots.
         conditioning_x: (J,) phases of the conditioning via-points.
         conditioning_sigma: (J, D) their standard deviations.
     """
 
-    def __init__(
-        self,
-        design: Design,
-        knot_sigma: np.ndarray,
-        weight_mean: np.ndarray,
-        weight_cov: np.ndarray,
-        conditioning_x: np.ndarray,
-        conditioning_sigma: np.ndarray,
-    ) -> None:
-        self.design = design
+    def __init__(self, prior: Prior, conditioning_x: np.ndarray, conditioning_sigma: np.ndarray) -> None:
+        self.prior = prior
+        self.design = design = prior.design
         self.basis = design.basis
         self.n_knots, self.width, self.layout = design.n_knots, design.width, design.layout
-        n_kernels, n_dims = self.basis.n_kernels, design.n_dims
-        self.prior_mean = np.zeros((self.width, n_dims))  # column d is the prior mean of z_d
-        self.prior_mean[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
-        self._weight_cov = weight_cov
-        self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(self.n_knots, n_dims) ** 2
+        self.prior_mean = prior.mean
+        self.conditioning_x = conditioning_x
         self._cov: np.ndarray | None = None
         self._blocks: np.ndarray | None = None
         self._factor: np.ndarray | None = None
-        self.conditioning_x = conditioning_x
+        self._observation: Observation | None = None
         self._observed: gaussian.Observed | None = None
-        self._prediction: tuple[np.ndarray, np.ndarray] | None = None
         if conditioning_x.size:
-            self._observed = self._observe(conditioning_x, np.asarray(conditioning_sigma, dtype=float))
+            self._observation = observation = prior.observation(conditioning_x)
+            noise = (np.asarray(conditioning_sigma, dtype=float) ** 2).T.ravel()  # (D J,), dimension-major
+            self._observed = gaussian.Observed(observation.cross, observation.innovation, np.diag(noise))
 
     @property
     def n_dims(self) -> int:
         return self.design.n_dims
 
     @property
-    def prior_cov(self) -> np.ndarray:
-        """(D (N + K), D (N + K)) prior covariance of vec(z), dimension-major."""
-        n_kernels, n_dims, width = self.basis.n_kernels, self.n_dims, self.width
-        cov = np.zeros((n_dims, width, n_dims, width))
-        cov[:, :n_kernels, :, :n_kernels] = self._weight_cov.reshape(n_dims, n_kernels, n_dims, n_kernels)
-        knots = n_kernels + np.arange(self.n_knots)
-        for d in range(n_dims if self.n_knots else 0):
-            cov[d, knots, d, knots] = self._knot_var[:, d]
-        return cov.reshape(n_dims * width, n_dims * width)
-
-    @property
     def cov(self) -> np.ndarray:
         """Posterior covariance of vec(z) given the conditioning via-points; built on first use."""
+        if self._observed is None:
+            return self.prior.cov
         if self._cov is None:
-            prior = self.prior_cov
-            self._cov = prior if self._observed is None else self._observed.posterior_cov(prior)
+            self._cov = self._observed.posterior_cov(self.prior.cov)
         return self._cov
 
     @property
     def blocks(self) -> np.ndarray:
-        """(N + K, D (N + K)): the blocks of :attr:`cov` on its diagonal (each dimension's own), side by side."""
+        """(N + K, D (N + K)): the diagonal blocks of :attr:`cov` (each dimension's own), side by side."""
+        if self._observed is None:
+            return self.prior.blocks
         if self._blocks is None:
-            n_dims, width = self.n_dims, self.width
-            diagonal = np.arange(n_dims)
-            blocks = self.cov.reshape(n_dims, width, n_dims, width)[diagonal, :, diagonal, :]  # (D, W, W)
-            self._blocks = np.ascontiguousarray(blocks.transpose(1, 0, 2).reshape(width, n_dims * width))
+            self._blocks = diagonal_blocks(self.cov, self.n_dims)
         return self._blocks
 
     @property
     def factor(self) -> np.ndarray:
         """Low-rank square root of :attr:`cov`, built on first use."""
+        if self._observed is None:
+            return self.prior.factor
         if self._factor is None:
             self._factor = gaussian.low_rank_factor(self.cov)
         return self._factor
@@ -184,42 +298,17 @@ class Frame:
         Raises:
             ViaPointError: A hard conditioning via-point lies where the prior has no variance.
         """
-        if self._observed is None:
+        if self._observed is None or self._observation is None:
             return self.prior_mean
-        if self._prediction is None:  # the prior's y(x_j) without the inputs' term, and B(x_j)
-            c, joined, rows = self.design.at(self.conditioning_x)
-            self._prediction = (c + rows @ self.prior_mean, joined[:, self.basis.n_kernels :])
-        predicted, inputs = self._prediction
-        residual = (targets - predicted - inputs @ u).T.ravel()
+        observation = self._observation
+        residual = (targets - observation.predicted - observation.inputs @ u).T.ravel()
         shift = self._observed.shift(residual, self._observe_shift)
         return self.prior_mean + shift.reshape(self.n_dims, self.width).T
 
     def _observe_shift(self, delta: np.ndarray) -> np.ndarray:
         """O delta: the change (D J,) at the conditioning via-points of a change (D W,) of z."""
-        rows = self.design.at(self.conditioning_x)[2]
-        return (rows @ delta.reshape(self.n_dims, self.width).T).T.ravel()
-
-    def _observe(self, x: np.ndarray, sigma: np.ndarray) -> gaussian.Observed:
-        """The conditioning solve at phases x, from the block structure of the prior.
-
-        O = I_D (x) R_J observes every dimension through the same rows, and the weights' prior is
-        the only block coupling dimensions, so the cross covariance cov O^T takes one product of
-        the (D N D, N) weight covariance with the (N, J) kernel rows: no (D W)^2 matrix is formed.
-        """
-        n_kernels, n_dims, width = self.basis.n_kernels, self.n_dims, self.width
-        _, _, rows = self.design.at(x)
-        n_points = x.size
-        blocks = np.zeros((n_dims, width, n_dims, n_points))  # cov O^T, (d, w) x (e, j)
-        weights = self._weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels) @ rows[:, :n_kernels].T
-        blocks[:, :n_kernels] = weights.reshape(n_dims, n_kernels, n_dims, n_points)
-        diagonal = np.arange(n_dims)  # the knots' noise is independent per dimension
-        blocks[diagonal, n_kernels:, diagonal] = self._knot_var.T[:, :, None] * rows[:, n_kernels:].T
-        cross = blocks.reshape(n_dims * width, n_dims * n_points)
-        # O cross, rows ordered (d, j): row (d, j) is R_J[j] applied to block d of cross.
-        by_rows = cross.reshape(n_dims, width, -1).transpose(1, 0, 2).reshape(width, -1)  # (W, D D J)
-        innovation = (rows @ by_rows).reshape(n_points, n_dims, -1).transpose(1, 0, 2)  # (D, J, D J)
-        noise = (sigma**2).T.ravel()  # (D J,), dimension-major
-        return gaussian.Observed(cross, innovation.reshape(n_dims * n_points, -1), np.diag(noise))
+        assert self._observation is not None
+        return (self._observation.rows @ delta.reshape(self.n_dims, self.width).T).T.ravel()
 
 
 class AffineTrajectory:

@@ -167,6 +167,7 @@ _HERMITE_0 = np.array(
     ]
 )
 _HERMITE = [_HERMITE_0]
+_POWERS = np.arange(6.0)
 for _ in range(2):
     _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
 
@@ -219,7 +220,7 @@ class MinJerkElementary(_Segmented):
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         k, s, _ = self._segments(x)
-        powers = np.vander(s, 6, increasing=True)  # (n, 6): 1, s, ..., s^5
+        powers = s[:, None] ** _POWERS  # (n, 6): 1, s, ..., s^5
         polynomials = self._polynomial(order)
         if polynomials.shape[0] == 1:  # start and goal only: one segment
             out = powers @ polynomials[0]

@@ -50,7 +50,7 @@ class Observed:
         if self.innovation.size:
             factor, info = scipy.linalg.lapack.dpotrf(self.innovation, lower=1, clean=1)
             if info == 0:
-                norm = np.abs(self.innovation).sum(axis=0).max()
+                norm = scipy.linalg.lapack.dlange("1", self.innovation)
                 rcond, info = scipy.linalg.lapack.dpocon(factor, norm, uplo="L")
                 if info == 0 and rcond > _CHOLESKY_RCOND:
                     self._cholesky = factor

@@ -10,7 +10,8 @@ online re-planning uses to continue from the robot's current state without a jum
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any, Literal
 
 import numpy as np
@@ -40,18 +41,27 @@ class ViaPoint:
     sigma: np.ndarray | float = 0.0
     phase_velocity: np.ndarray | None = None
     phase_acceleration: np.ndarray | None = None
+    #: What a compiled model's reusable parts depend on: phase, which derivatives are fixed, sigma.
+    structure: tuple[float, bool, bool, bytes] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x", phase("via-point phase x", self.x))
-        y = finite_array("via-point y", self.y)
-        if y.ndim != 1:
-            y = np.atleast_1d(y)
+        y = self.y
+        if (
+            type(y) is np.ndarray and y.dtype == np.float64 and y.ndim == 1
+        ):  # the common case, checked quickly
+            if not np.isfinite(y).all():
+                finite_array("via-point y", y)  # raises, naming the entry
+        else:
+            y = finite_array("via-point y", y)
             if y.ndim != 1:
-                raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
-        elif y is self.y and y.flags.writeable:
+                y = np.atleast_1d(y)
+                if y.ndim != 1:
+                    raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
+        if y is self.y and y.flags.writeable:
             y = y.copy()  # frozen below: never the caller's array
         if isinstance(self.sigma, (float, int)) and math.isfinite(self.sigma) and self.sigma >= 0:
-            sigma = np.full(y.shape, float(self.sigma))
+            sigma = _constant(y.shape[0], float(self.sigma))
         else:
             sigma = finite_array("via-point sigma", self.sigma)
             if sigma.ndim == 0:
@@ -75,6 +85,8 @@ class ViaPoint:
         sigma.setflags(write=False)
         object.__setattr__(self, "y", y)
         object.__setattr__(self, "sigma", sigma)
+        structure = (self.x, self.phase_velocity is None, self.phase_acceleration is None, sigma.tobytes())
+        object.__setattr__(self, "structure", structure)
 
     @property
     def n_dims(self) -> int:
@@ -106,6 +118,14 @@ class ViaPoint:
             if data.get("phase_acceleration") is None
             else np.asarray(data["phase_acceleration"]),
         )
+
+
+@lru_cache(maxsize=64)
+def _constant(n_dims: int, value: float) -> np.ndarray:
+    """A read-only (n_dims,) array of ``value``, shared by every via-point with that scalar sigma."""
+    array = np.full(n_dims, value)
+    array.setflags(write=False)
+    return array
 
 
 def check_mode(mode: str) -> str:

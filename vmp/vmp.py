@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from vmp._cache import LRU
+from vmp._cache import LRU, PhaseLRU
 from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
-from vmp.affine import AffineTrajectory, Design, Frame
+from vmp.affine import AffineTrajectory, Design, Frame, Prior
 from vmp.config import VMPConfig
 from vmp.demos import (
     Demonstration,
@@ -45,7 +45,7 @@ from vmp.primitive import DiscretePrimitive
 from vmp.serialization import read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
 
-_CACHED = 8  # kernel matrices, designs and frames kept (see VMP._frame)
+_CACHED = 8  # kernel matrices, designs, priors and frames kept (see VMP._frame)
 
 
 class VMP(DiscretePrimitive):
@@ -86,10 +86,11 @@ class VMP(DiscretePrimitive):
         self._model: AffineTrajectory | None = None
         self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
         self._base_key: tuple[Any, ...] = ()
-        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
         self._weights_version = 0
-        self._psi_cache: LRU[np.ndarray] = LRU(_CACHED)
+        self._psi_cache: PhaseLRU[np.ndarray] = PhaseLRU(_CACHED)
         self._frames: LRU[Frame] = LRU(_CACHED)
+        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
+        self._priors: LRU[Prior] = LRU(_CACHED)
         self._designs: LRU[Design] = LRU(_CACHED)
 
     # ------------------------------------------------------------------ properties
@@ -454,6 +455,7 @@ class VMP(DiscretePrimitive):
         self._model = None
         self._frames.clear()
         self._bands.clear()
+        self._priors.clear()
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
         kind = self.config.elementary
@@ -492,7 +494,12 @@ class VMP(DiscretePrimitive):
         key = (self._base_key, x.tobytes())
         band = self._bands.get(key)
         if band is None:  # a drag asks again at the same phases
-            band = self._bands.put(key, (base.mean(x), base.variance(x) + self.config.sigma_f**2))
+            observation = base.frame.prior.observation(x)  # shared with the conditioning solve
+            band = (
+                observation.predicted + observation.inputs @ base.u,
+                observation.variance + self.config.sigma_f**2,
+            )
+            self._bands.put(key, band)
         means, variances = band
         if self.config.auto_rule == "band":
             values = np.array([p.y for p in points])
@@ -546,19 +553,27 @@ class VMP(DiscretePrimitive):
         knots' reference derivatives follow the start and goal values where intermediate
         minjerk knots take them from the start-goal trajectory, and "optimized" follows H_D.
         """
-        kind = self.config.elementary
-        key: tuple[Any, ...] = (
-            self._weights_version,
-            tuple(
-                (p.x, p.phase_velocity is None, p.phase_acceleration is None, np.asarray(p.sigma).tobytes())
-                for p in points
-            ),
-            tuple((p.x, np.asarray(p.sigma).tobytes()) for p in conditioning),
-        )
-        if kind == "optimized" or (kind == "minjerk" and len(points) > 2):
-            key += (points[0].y.tobytes(), points[-1].y.tobytes())  # start and goal: points are sorted
+        knot_key = self._knot_key(points)
+        key = (knot_key, tuple(p.structure for p in conditioning))
         frame = self._frames.get(key)
         if frame is None:
+            x = np.array([p.x for p in conditioning])
+            prior = self._prior(points, knot_key)
+            frame = self._frames.put(key, Frame(prior, x, np.array([p.sigma for p in conditioning])))
+        return frame
+
+    def _knot_key(self, points: list[ViaPoint]) -> tuple[Any, ...]:
+        """What the prior of the knots at ``points`` depends on, but their values."""
+        key: tuple[Any, ...] = (self._weights_version, tuple(p.structure for p in points))
+        kind = self.config.elementary
+        if kind == "optimized" or (kind == "minjerk" and len(points) > 2):
+            key += (points[0].y.tobytes(), points[-1].y.tobytes())  # start and goal: points are sorted
+        return key
+
+    def _prior(self, points: list[ViaPoint], key: tuple[Any, ...]) -> Prior:
+        """The prior of z for the knots at ``points`` (shared by every conditioning on them); key: their _knot_key."""
+        prior = self._priors.get(key)
+        if prior is None:
             knots = self._knots(points)
             design_key: tuple[Any, ...] = tuple(
                 (
@@ -570,21 +585,14 @@ class VMP(DiscretePrimitive):
                 )
                 for k in knots
             )
-            if kind == "optimized":  # its constant part follows H_D
+            if self.config.elementary == "optimized":  # its constant part follows H_D
                 design_key += (self._demonstrated_elementary(np.array([1.0, 0.0])).tobytes(),)
             design = self._designs.get(design_key)
             if design is None:
                 design = self._designs.put(design_key, Design(self.basis, self._elementary(knots), self._psi))
-            frame = Frame(
-                design,
-                np.array([p.sigma for p in points]),
-                self.weight_mean,
-                self.weight_cov,
-                np.array([p.x for p in conditioning]),
-                np.array([p.sigma for p in conditioning]),
-            )
-            self._frames.put(key, frame)
-        return frame
+            sigma = np.array([p.sigma for p in points])
+            prior = self._priors.put(key, Prior(design, sigma, self.weight_mean, self.weight_cov))
+        return prior
 
     def _minjerk_knots(self, points: list[ViaPoint]) -> list[Knot]:
         """Knots whose unfixed derivatives follow the trajectory before their via-point was added.
@@ -642,10 +650,9 @@ class VMP(DiscretePrimitive):
 
     def _psi(self, x: np.ndarray, order: int) -> np.ndarray:
         """Kernel matrix at phases x (n, N), cached for the last few phase arrays queried."""
-        key = (order, x.tobytes())
-        values = self._psi_cache.get(key)
+        values = self._psi_cache.get(order, x)
         if values is None:
-            values = self._psi_cache.put(key, self.basis(x, order))
+            values = self._psi_cache.put(order, x, self.basis(x, order))
             values.setflags(write=False)
         return values
 
