@@ -126,8 +126,9 @@ class Prior:
 
     The weights' prior is the only block coupling dimensions; the knots' noise is independent
     per dimension. Observing y at phases x_J (:meth:`observation`) needs cov O^T, which splits
-    into one column block per phase: those are cached by phase, so via-points added one by one
-    (a drag, the "auto" rule, then the conditioning solve) compute each phase's block once.
+    into one column block per phase: those and the phase's rows are cached by phase, so
+    via-points added one by one (a drag, the "auto" rule, then the conditioning solve) compute
+    each phase's part once.
 
     Args:
         design: The rows for the knots.
@@ -149,7 +150,8 @@ class Prior:
         self._by_phase = np.ascontiguousarray(weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels).T)
         self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(design.n_knots, n_dims) ** 2
         self._knotted = bool(self._knot_var.any())  # soft knots: their noise enters the observations
-        self._columns: LRU[np.ndarray] = LRU(4 * _POINTWISE)  # the weights' part of cov O_j^T by phase
+        # by phase: its joined row (N + M,), predicted mean (D,) and weight columns of cov O_j^T (D N D,)
+        self._phases: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(4 * _POINTWISE)
         self._observations: LRU[Observation] = LRU(_POINTWISE)
         self._cov: np.ndarray | None = None
         self._blocks: np.ndarray | None = None
@@ -195,14 +197,21 @@ class Prior:
         design = self.design
         n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
         n_points = x.size
-        c, joined, rows = design.at(x)
         phases = x.tolist()
-        found = [self._columns.get(phase) for phase in phases]
-        columns = [column for column in found if column is not None]
-        if len(columns) < n_points:  # cov(w, y(x_j)) of the weights, (D N D,) per phase: (d, n) x (e,)
-            computed = rows[:, :n_kernels] @ self._by_phase  # (J, D N D)
-            columns = [self._columns.put(phase, row) for phase, row in zip(phases, computed, strict=True)]
-        weights = np.stack(columns, axis=1).reshape(n_dims, n_kernels, n_dims * n_points)  # (d, n) x (e, j)
+        found = [self._phases.get(phase) for phase in phases]
+        known = [part for part in found if part is not None]
+        if len(known) == n_points:  # every phase seen before (via-points added one by one)
+            joined, predicted, columns = (np.stack(arrays) for arrays in zip(*known, strict=True))
+        else:
+            c, joined = design._compute(x, 0)
+            predicted = c + joined[:, :width] @ self.mean
+            columns = joined[:, :n_kernels] @ self._by_phase  # (J, D N D): cov(w, y(x_j)), (d, n) x (e,)
+            for phase, part in zip(phases, zip(joined, predicted, columns, strict=True), strict=True):
+                self._phases.put(phase, part)
+        rows = joined[:, :width]
+        weights = np.ascontiguousarray(columns.T).reshape(
+            n_dims, n_kernels, n_dims * n_points
+        )  # (d, n) x (e, j)
         # O cov O^T, rows (d, j): row j of R_J applied to block d of cov O^T
         innovation = np.matmul(rows[:, :n_kernels], weights)  # (D, J, D J)
         if self._knotted:  # the knots' noise: independent per dimension, only on (d, d) blocks
@@ -221,7 +230,7 @@ class Prior:
         return Observation(
             rows,
             joined[:, n_kernels:],
-            c + rows @ self.mean,
+            predicted,
             cross.reshape(n_dims * width, -1),
             innovation.reshape(n_dims * n_points, -1),
         )
@@ -264,6 +273,11 @@ class Frame:
     @property
     def n_dims(self) -> int:
         return self.design.n_dims
+
+    @property
+    def meets_any_targets(self) -> bool:
+        """Whether every choice of conditioning targets can be met (no direction without variance)."""
+        return self._observed is None or self._observed.full_rank
 
     @property
     def cov(self) -> np.ndarray:

@@ -65,6 +65,11 @@ class Observed:
         self._null = eigvec[:, ~keep]
         self._inverse = (eigvec[:, keep] / eigval[keep]) @ eigvec[:, keep].T
 
+    @property
+    def full_rank(self) -> bool:
+        """Whether the innovation has variance in every direction, so that every value can be observed."""
+        return self._cholesky is not None or (self._null is not None and not self._null.size)
+
     def solve(self, residual: np.ndarray) -> np.ndarray:
         """S^+ residual for the innovation S, (m,) or (m, k)."""
         if self._cholesky is not None:

@@ -266,7 +266,7 @@ class VMP(DiscretePrimitive):
             if not self._has_end_points() or all(mode == "elementary" for _, mode in self._points.values()):
                 return  # nothing can fail: the model is built on the first query
             try:
-                self._compiled()
+                self._check_solvable()
                 return
             except ViaPointError:
                 if not movable:
@@ -656,15 +656,28 @@ class VMP(DiscretePrimitive):
             values.setflags(write=False)
         return values
 
+    def _parts(self) -> tuple[list[ViaPoint], list[ViaPoint]]:
+        """The knot points (start, goal and elementary via-points, from x = 1 to 0) and the conditioning ones."""
+        knots = {p.x: p for p in self._end_points()}
+        conditioning = []
+        for point, mode in self._points.values():
+            if mode == "elementary":
+                knots[point.x] = point
+            else:
+                conditioning.append(point)
+        return [knots[x] for x in sorted(knots, reverse=True)], conditioning
+
+    def _check_solvable(self) -> None:
+        """Raise ViaPointError now if the via-points cannot all be met.
+
+        The frame tells when every target can be met (the conditioning's innovation is positive
+        definite); only otherwise are the values solved here, else on the first query.
+        """
+        if self._model is None and not self._frame(*self._parts()).meets_any_targets:
+            self._compiled()
+
     def _compiled(self) -> AffineTrajectory:
         if self._model is None:
-            knots = {p.x: p for p in self._end_points()}
-            conditioning = []
-            for point, mode in self._points.values():
-                if mode == "elementary":
-                    knots[point.x] = point
-                else:
-                    conditioning.append(point)
-            ordered = [knots[x] for x in sorted(knots, reverse=True)]
+            ordered, conditioning = self._parts()
             self._model = AffineTrajectory(self._frame(ordered, conditioning), ordered, conditioning)
         return self._model
