@@ -25,6 +25,7 @@ generators.
 
 from __future__ import annotations
 
+import itertools
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -167,7 +168,6 @@ _HERMITE_0 = np.array(
     ]
 )
 _HERMITE = [_HERMITE_0]
-_POWERS = np.arange(6.0)
 for _ in range(2):
     _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
 
@@ -219,23 +219,41 @@ class MinJerkElementary(_Segmented):
         return polynomial
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
-        k, s, _ = self._segments(x)
-        powers = s[:, None] ** _POWERS  # (n, 6): 1, s, ..., s^5
         polynomials = self._polynomial(order)
-        if polynomials.shape[0] == 1:  # start and goal only: one segment
-            out = powers @ polynomials[0]
-        else:
-            out = np.empty((x.size, polynomials.shape[2]))
-            if np.all(k[1:] >= k[:-1]):  # phases from start to goal: each segment is one slice
-                edges = np.searchsorted(k, np.arange(polynomials.shape[0] + 1))
-                groups: list[slice | np.ndarray] = [
-                    slice(edges[j], edges[j + 1]) for j in range(edges.size - 1)
-                ]
-            else:
-                groups = [np.flatnonzero(k == j) for j in range(polynomials.shape[0])]
-            for segment, rows in enumerate(groups):
-                out[rows] = powers[rows] @ polynomials[segment]
+        out = np.empty((x.size, polynomials.shape[2]))
+        for segment, rows, local in self._pieces(x):
+            out[rows] = _powers(local) @ polynomials[segment]
         return out[:, : self._split], out[:, self._split :]
+
+    def _pieces(self, x: np.ndarray) -> list[tuple[int, slice | np.ndarray, np.ndarray]]:
+        """(segment k, its rows of x, their local parameter s) for every segment x reaches.
+
+        A phase at an inner knot x_k belongs to segment k (where s = 0), as in :meth:`_segments`.
+        Phases from start to goal (a trajectory's grid) take one slice per segment.
+        """
+        if len(self.knots) == 2:
+            return [(0, slice(None), 1.0 - x)]
+        if x.size > 1 and np.all(x[1:] <= x[:-1]):
+            edges = [*np.searchsorted(-x, -self.x_knots[:-1], side="left").tolist(), x.size]
+            edges[0] = 0
+            pieces: list[tuple[int, slice | np.ndarray, np.ndarray]] = []
+            for k, (start, end) in enumerate(itertools.pairwise(edges)):
+                if end > start:
+                    local = (self.x_knots[k] - x[start:end]) / (self.x_knots[k] - self.x_knots[k + 1])
+                    pieces.append((k, slice(start, end), local))
+            return pieces
+        k, s, _ = self._segments(x)
+        return [(j, rows, s[rows]) for j in np.unique(k).tolist() for rows in [np.flatnonzero(k == j)]]
+
+
+def _powers(s: np.ndarray) -> np.ndarray:
+    """(n, 6): 1, s, ..., s^5, built row by row (contiguous products, not pow)."""
+    powers = np.empty((6, s.size))
+    powers[0] = 1.0
+    powers[1] = s
+    for degree in range(2, 6):
+        np.multiply(powers[degree - 1], s, out=powers[degree])
+    return powers.T
 
 
 class OptimizedElementary(_Segmented):

@@ -1,9 +1,9 @@
-"""The minimum-jerk progress of vmp.elementary: boundary values, rest at both ends, derivatives."""
+"""The minimum-jerk progress and elementary trajectory of vmp.elementary: values, derivatives, segments."""
 
 import numpy as np
 import pytest
 
-from vmp.elementary import minimum_jerk
+from vmp.elementary import Knot, MinJerkElementary, minimum_jerk
 from vmp.exceptions import ConfigError
 
 
@@ -32,3 +32,20 @@ def test_shape_is_kept() -> None:
 def test_bad_order_names_the_value() -> None:
     with pytest.raises(ConfigError, match="order must be 0, 1, 2 or 3, got 4"):
         minimum_jerk(0.5, 4)
+
+
+@pytest.mark.parametrize("order", [0, 1, 2])
+def test_a_grid_from_start_to_goal_gets_the_rows_of_the_same_phases_in_any_order(order: int) -> None:
+    rng = np.random.default_rng(0)
+    knots = [
+        Knot(x, reference_velocity=rng.standard_normal(2), reference_acceleration=rng.standard_normal(2))
+        for x in (1.0, 0.7, 0.4, 0.15, 0.0)
+    ]
+    elementary = MinJerkElementary(knots, 2)
+    grid = np.concatenate([np.linspace(1.0, 0.0, 41), [0.7, 0.4, 0.15]])  # knots inside and repeated
+    grid = np.sort(grid)[::-1]  # from start to goal: one slice per segment
+    shuffled = rng.permutation(grid.size)
+    b_grid, c_grid = elementary.design(grid, order)
+    b_any, c_any = elementary.design(grid[shuffled], order)
+    np.testing.assert_array_equal(b_grid[shuffled], b_any)
+    np.testing.assert_array_equal(c_grid[shuffled], c_any)
