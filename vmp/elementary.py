@@ -242,8 +242,10 @@ class MinJerkElementary(_Segmented):
                     local = (self.x_knots[k] - x[start:end]) / (self.x_knots[k] - self.x_knots[k + 1])
                     pieces.append((k, slice(start, end), local))
             return pieces
-        k, s, _ = self._segments(x)
-        return [(j, rows, s[rows]) for j in np.unique(k).tolist() for rows in [np.flatnonzero(k == j)]]
+        segment, s, _ = self._segments(x)
+        return [
+            (j, rows, s[rows]) for j in np.unique(segment).tolist() for rows in [np.flatnonzero(segment == j)]
+        ]
 
 
 def _powers(s: np.ndarray) -> np.ndarray:

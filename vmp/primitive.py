@@ -26,7 +26,8 @@ class DiscretePrimitive:
         self.demo_goal: np.ndarray | None = None
         self.n_demos = 0
         self._points: dict[float, tuple[ViaPoint, str]] = {}
-        self._demo_ends: dict[float, ViaPoint] = {}  # demonstrated start and goal as via-points
+        # demonstrated start and goal as via-points, with the array and bytes they were made of
+        self._demo_ends: dict[float, tuple[np.ndarray, bytes, ViaPoint]] = {}
 
     @property
     def duration(self) -> float:
@@ -65,6 +66,8 @@ class DiscretePrimitive:
             name = "start" if x == 1.0 else "goal"
             raise NotFittedError(f"the {self.label} has no {name}: call fit() or set_{name}() first")
         cached = self._demo_ends.get(x)
-        if cached is None or cached.y.tobytes() != np.asarray(demo, dtype=float).tobytes():
-            cached = self._demo_ends[x] = ViaPoint(x, demo)
-        return cached
+        if cached is None or cached[0] is not demo or cached[1] != demo.tobytes():
+            point = ViaPoint(x, demo)
+            self._demo_ends[x] = (demo, demo.tobytes(), point)
+            return point
+        return cached[2]

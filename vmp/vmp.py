@@ -86,6 +86,7 @@ class VMP(DiscretePrimitive):
         self._model: AffineTrajectory | None = None
         self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
         self._base_key: tuple[Any, ...] = ()
+        self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
         self._weights_version = 0
         self._psi_cache: PhaseLRU[np.ndarray] = PhaseLRU(_CACHED)
         self._frames: LRU[Frame] = LRU(_CACHED)
@@ -491,7 +492,7 @@ class VMP(DiscretePrimitive):
             return []
         base = self._base_model()
         x = np.array([p.x for p in points])
-        key = (self._base_key, x.tobytes())
+        key = (self._base_count, x.tobytes())
         band = self._bands.get(key)
         if band is None:  # a drag asks again at the same phases
             observation = base.frame.prior.observation(x)  # shared with the conditioning solve
@@ -643,9 +644,16 @@ class VMP(DiscretePrimitive):
         Cached while start, goal and the weights stay the same (via-points come and go).
         """
         ends = self._end_points()
-        key = (self._weights_version, *((p.y.tobytes(), np.asarray(p.sigma).tobytes()) for p in ends))
-        if self._base is None or self._base_key != key:
+        key = (self._weights_version, *ends)  # via-points are immutable: the same objects, the same base
+        previous = self._base_key
+        if (
+            self._base is None
+            or len(key) != len(previous)
+            or key[0] != previous[0]
+            or any(a is not b for a, b in zip(key[1:], previous[1:], strict=True))
+        ):
             self._base, self._base_key = AffineTrajectory(self._frame(ends, []), ends), key
+            self._base_count += 1
         return self._base
 
     def _psi(self, x: np.ndarray, order: int) -> np.ndarray:
