@@ -8,6 +8,7 @@ no state and knows nothing about the database or the web.
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields, replace
@@ -250,8 +251,9 @@ def add_record(model: Model, record: ViaPointRecord) -> None:
 
 
 def copy_model(model: Model) -> Model:
-    """An independent copy (through the exact dict round trip)."""
-    return type(model).from_dict(model.to_dict())
+    """An independent, exact copy; a position part shares the caches of what its via-point values
+    do not change (see ``VMP.__deepcopy__``), so the copy's first evaluation reuses them."""
+    return copy.deepcopy(model)
 
 
 def end_points(model: Model) -> list[tuple[float, np.ndarray]]:

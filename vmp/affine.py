@@ -35,6 +35,26 @@ _ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries 
 _POINTWISE = 8  # arrays up to this many phases are via-points': their kernel rows are not kept
 
 
+class KernelRows:
+    """A kernel basis evaluated at phase grids, the last few grids kept read-only.
+
+    Args:
+        basis: The kernel basis (N kernels).
+    """
+
+    def __init__(self, basis: Basis) -> None:
+        self.basis = basis
+        self._grids: PhaseLRU[np.ndarray] = PhaseLRU(_ROWS_CACHED)
+
+    def __call__(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, N) kernel values (order 0) or phase derivatives at the phases x (n,)."""
+        values = self._grids.get(order, x)
+        if values is None:
+            values = self._grids.put(order, x, self.basis(x, order))
+            values.setflags(write=False)
+        return values
+
+
 class Design:
     """The rows of the affine map at any phases, for fixed knots.
 
@@ -54,6 +74,7 @@ class Design:
         self.width = basis.n_kernels + self.n_knots
         layout = elementary.input_layout()
         self.layout = [(_ATTRIBUTES[kind], k) for kind, k in layout]  # (ViaPoint attribute, knot)
+        self.n_inputs = len(layout)
         self._q = np.zeros((len(layout), basis.n_kernels))  # (M, N)
         for order, kind in enumerate(_ATTRIBUTES):
             rows = [row for row, (name, _) in enumerate(layout) if name == kind]
@@ -150,8 +171,8 @@ class Prior:
         self._by_phase = np.ascontiguousarray(weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels).T)
         self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(design.n_knots, n_dims) ** 2
         self._knotted = bool(self._knot_var.any())  # soft knots: their noise enters the observations
-        # by phase: its joined row (N + M,), predicted mean (D,) and weight columns of cov O_j^T (D N D,)
-        self._phases: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(4 * _POINTWISE)
+        # by phase, side by side: its joined row (N + M,), predicted mean (D,), weight columns of cov O_j^T (D N D,)
+        self._phases: LRU[np.ndarray] = LRU(4 * _POINTWISE)
         self._observations: LRU[Observation] = LRU(_POINTWISE)
         self._cov: np.ndarray | None = None
         self._blocks: np.ndarray | None = None
@@ -201,13 +222,16 @@ class Prior:
         found = [self._phases.get(phase) for phase in phases]
         known = [part for part in found if part is not None]
         if len(known) == n_points:  # every phase seen before (via-points added one by one)
-            joined, predicted, columns = (np.stack(arrays) for arrays in zip(*known, strict=True))
+            parts = np.array(known)
         else:
             c, joined = design._compute(x, 0)
             predicted = c + joined[:, :width] @ self.mean
             columns = joined[:, :n_kernels] @ self._by_phase  # (J, D N D): cov(w, y(x_j)), (d, n) x (e,)
-            for phase, part in zip(phases, zip(joined, predicted, columns, strict=True), strict=True):
+            parts = np.concatenate([joined, predicted, columns], axis=1)
+            for phase, part in zip(phases, parts, strict=True):
                 self._phases.put(phase, part)
+        n_joined = n_kernels + design.n_inputs
+        joined, predicted, columns = np.split(parts, [n_joined, n_joined + n_dims], axis=1)
         rows = joined[:, :width]
         weights = np.ascontiguousarray(columns.T).reshape(
             n_dims, n_kernels, n_dims * n_points

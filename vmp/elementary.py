@@ -168,6 +168,7 @@ _HERMITE_0 = np.array(
     ]
 )
 _HERMITE = [_HERMITE_0]
+_DEGREES = np.arange(6)
 for _ in range(2):
     _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
 
@@ -249,7 +250,9 @@ class MinJerkElementary(_Segmented):
 
 
 def _powers(s: np.ndarray) -> np.ndarray:
-    """(n, 6): 1, s, ..., s^5, built row by row (contiguous products, not pow)."""
+    """(n, 6): 1, s, ..., s^5; for many s built row by row (contiguous products, not pow)."""
+    if s.size <= 16:
+        return s[:, None] ** _DEGREES
     powers = np.empty((6, s.size))
     powers[0] = 1.0
     powers[1] = s

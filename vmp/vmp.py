@@ -13,15 +13,16 @@ dimensions.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from vmp._cache import LRU, PhaseLRU
+from vmp._cache import LRU
 from vmp._validate import SeedLike, as_generator, finite_array, phases, vector
-from vmp.affine import AffineTrajectory, Design, Frame, Prior
+from vmp.affine import AffineTrajectory, Design, Frame, KernelRows, Prior
 from vmp.config import VMPConfig
 from vmp.demos import (
     Demonstration,
@@ -46,6 +47,8 @@ from vmp.serialization import read_npz, write_npz
 from vmp.viapoint import ViaPoint, check_mode
 
 _CACHED = 8  # kernel matrices, designs, priors and frames kept (see VMP._frame)
+_SHARED = ("_kernel_rows", "_frames", "_priors", "_designs")  # caches a copy shares (VMP.__deepcopy__)
+_PER_MODEL = ("_model", "_base", "_base_key", "_base_count", "_bands")  # what a copy starts anew
 
 
 class VMP(DiscretePrimitive):
@@ -88,11 +91,9 @@ class VMP(DiscretePrimitive):
         self._base_key: tuple[Any, ...] = ()
         self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
         self._weights_version = 0
-        self._psi_cache: PhaseLRU[np.ndarray] = PhaseLRU(_CACHED)
-        self._frames: LRU[Frame] = LRU(_CACHED)
         self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
-        self._priors: LRU[Prior] = LRU(_CACHED)
-        self._designs: LRU[Design] = LRU(_CACHED)
+        self._kernel_rows = KernelRows(self.basis)
+        self._new_caches()
 
     # ------------------------------------------------------------------ properties
     @property
@@ -454,9 +455,44 @@ class VMP(DiscretePrimitive):
         """Call after the weight distribution changed: drops every cached model."""
         self._weights_version += 1
         self._model = None
-        self._frames.clear()
         self._bands.clear()
-        self._priors.clear()
+        self._new_caches()
+
+    def _new_caches(self) -> None:
+        """Fresh caches of the value-independent parts; copies made before keep sharing the old ones."""
+        self._frames: LRU[Frame] = LRU(_CACHED)
+        self._priors: LRU[Prior] = LRU(_CACHED)
+        self._designs: LRU[Design] = LRU(_CACHED)
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> VMP:
+        """An independent copy that shares the caches of what does not depend on via-point values.
+
+        Kernel rows, designs, priors and frames depend only on the basis, the learned
+        distribution and the via-points' phases and modes, so a copy (a skill's snapshot, a
+        drag's scratch model, a re-plan) re-plans without computing them again. The copy's own
+        compiled model starts empty; learning a new distribution gives it caches of its own.
+        """
+        clone = object.__new__(type(self))
+        memo[id(self)] = clone
+        for name, value in self.__dict__.items():
+            if name in _SHARED:
+                clone.__dict__[name] = value
+            elif name not in _PER_MODEL:
+                clone.__dict__[name] = copy.deepcopy(value, memo)
+        clone._model, clone._base, clone._base_key, clone._base_count = None, None, (), 0
+        clone._bands = LRU(_CACHED)
+        return clone
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Pickled (to worker processes) without caches: they rebuild on first use."""
+        return {name: value for name, value in self.__dict__.items() if name not in _SHARED + _PER_MODEL}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._model, self._base, self._base_key, self._base_count = None, None, (), 0
+        self._bands = LRU(_CACHED)
+        self._kernel_rows = KernelRows(self.basis)
+        self._new_caches()
 
     def _resolve_mode(self, point: ViaPoint, mode: str) -> str:
         kind = self.config.elementary
@@ -590,7 +626,9 @@ class VMP(DiscretePrimitive):
                 design_key += (self._demonstrated_elementary(np.array([1.0, 0.0])).tobytes(),)
             design = self._designs.get(design_key)
             if design is None:
-                design = self._designs.put(design_key, Design(self.basis, self._elementary(knots), self._psi))
+                design = self._designs.put(
+                    design_key, Design(self.basis, self._elementary(knots), self._kernel_rows)
+                )
             sigma = np.array([p.sigma for p in points])
             prior = self._priors.put(key, Prior(design, sigma, self.weight_mean, self.weight_cov))
         return prior
@@ -655,14 +693,6 @@ class VMP(DiscretePrimitive):
             self._base, self._base_key = AffineTrajectory(self._frame(ends, []), ends), key
             self._base_count += 1
         return self._base
-
-    def _psi(self, x: np.ndarray, order: int) -> np.ndarray:
-        """Kernel matrix at phases x (n, N), cached for the last few phase arrays queried."""
-        values = self._psi_cache.get(order, x)
-        if values is None:
-            values = self._psi_cache.put(order, x, self.basis(x, order))
-            values.setflags(write=False)
-        return values
 
     def _parts(self) -> tuple[list[ViaPoint], list[ViaPoint]]:
         """The knot points (start, goal and elementary via-points, from x = 1 to 0) and the conditioning ones."""

@@ -751,7 +751,7 @@ class Skills:
             if snapshot is None:
                 return None, None
             base = snapshot.base
-        model = copy.deepcopy(base)  # never evaluated, so no caches: 7x faster than copy_model
+        model = copy_model(base)
         apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
         return model, base
 
