@@ -48,7 +48,7 @@ from vmp.viapoint import ViaPoint, check_mode
 
 _CACHED = 8  # kernel matrices, designs, priors and frames kept (see VMP._frame)
 _SHARED = ("_kernel_rows", "_frames", "_priors", "_designs")  # caches a copy shares (VMP.__deepcopy__)
-_PER_MODEL = ("_model", "_base", "_base_key", "_base_count", "_bands")  # what a copy starts anew
+_PER_MODEL = ("_model", "_planned", "_base", "_base_key", "_base_count", "_bands")  # what a copy starts anew
 
 
 class VMP(DiscretePrimitive):
@@ -87,6 +87,7 @@ class VMP(DiscretePrimitive):
         self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
         self._state_x: float | None = None
         self._model: AffineTrajectory | None = None
+        self._planned: tuple[Frame, list[ViaPoint], list[ViaPoint]] | None = None  # see _check_solvable
         self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
         self._base_key: tuple[Any, ...] = ()
         self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
@@ -450,11 +451,12 @@ class VMP(DiscretePrimitive):
 
     def _invalidate(self) -> None:
         self._model = None
+        self._planned = None
 
     def _new_weights(self) -> None:
         """Call after the weight distribution changed: drops every cached model."""
         self._weights_version += 1
-        self._model = None
+        self._invalidate()
         self._bands.clear()
         self._new_caches()
 
@@ -479,7 +481,13 @@ class VMP(DiscretePrimitive):
                 clone.__dict__[name] = value
             elif name not in _PER_MODEL:
                 clone.__dict__[name] = copy.deepcopy(value, memo)
-        clone._model, clone._base, clone._base_key, clone._base_count = None, None, (), 0
+        clone._model, clone._planned, clone._base, clone._base_key, clone._base_count = (
+            None,
+            None,
+            None,
+            (),
+            0,
+        )
         clone._bands = LRU(_CACHED)
         return clone
 
@@ -489,7 +497,7 @@ class VMP(DiscretePrimitive):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._model, self._base, self._base_key, self._base_count = None, None, (), 0
+        self._model, self._planned, self._base, self._base_key, self._base_count = None, None, None, (), 0
         self._bands = LRU(_CACHED)
         self._kernel_rows = KernelRows(self.basis)
         self._new_caches()
@@ -711,11 +719,16 @@ class VMP(DiscretePrimitive):
         The frame tells when every target can be met (the conditioning's innovation is positive
         definite); only otherwise are the values solved here, else on the first query.
         """
-        if self._model is None and not self._frame(*self._parts()).meets_any_targets:
-            self._compiled()
+        if self._model is None:
+            ordered, conditioning = self._parts()
+            self._planned = (self._frame(ordered, conditioning), ordered, conditioning)
+            if not self._planned[0].meets_any_targets:
+                self._compiled()
 
     def _compiled(self) -> AffineTrajectory:
         if self._model is None:
-            ordered, conditioning = self._parts()
-            self._model = AffineTrajectory(self._frame(ordered, conditioning), ordered, conditioning)
+            if self._planned is None:
+                ordered, conditioning = self._parts()
+                self._planned = (self._frame(ordered, conditioning), ordered, conditioning)
+            self._model = AffineTrajectory(*self._planned)
         return self._model
