@@ -403,12 +403,13 @@ class AffineTrajectory:
     def sample(self, x: np.ndarray, n: int, rng: np.random.Generator, order: int = 0) -> np.ndarray:
         """(n, len(x), D) trajectories of the r-th phase derivative drawn from the distribution."""
         offset, rows = self.rows(x, order)
-        width = rows.shape[1]
+        width, n_dims = rows.shape[1], self.n_dims
         draws = gaussian.sample(self.mean_z.T.ravel(), self.cov, n, rng, self.frame.factor)
-        draws = draws.reshape(n, self.n_dims, width)
-        # One product (n_x, width) @ (width, n * D) with the offset added in place, returned as
-        # an (n, n_x, D) view: the large result is never copied.
-        flat = rows @ np.ascontiguousarray(draws.transpose(2, 0, 1)).reshape(width, n * self.n_dims)
-        flat = flat.reshape(x.size, n, self.n_dims)
-        flat += offset[:, None, :]
-        return flat.transpose(1, 0, 2)
+        # One product [R | a] (n_x, W + D) @ [z; e_d] (W + D, n D), returned as an (n, n_x, D) view:
+        # the offset a rides along as D more columns picked by unit rows, so the large result is
+        # written once and never copied or added to.
+        stacked = np.empty((width + n_dims, n, n_dims))
+        stacked[:width] = draws.reshape(n, n_dims, width).transpose(2, 0, 1)
+        stacked[width:] = np.eye(n_dims)[:, None, :]
+        flat = np.concatenate([rows, offset], axis=1) @ stacked.reshape(width + n_dims, n * n_dims)
+        return flat.reshape(x.size, n, n_dims).transpose(1, 0, 2)
