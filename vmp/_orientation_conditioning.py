@@ -2,31 +2,34 @@
 
 The knot geometry shared with :class:`vmp.orientation.OrientationVMP` (virtual via-points
 q_k = y_k * f_k^-1 and SLERP arcs), the constraint map t of the conditioning
-(:class:`_SoftMap`) and the solver of its posterior mode (:class:`_Conditioning`); see the
+(:class:`_SoftMap`), its finite differences (:class:`_Stencil`), what the via-points' phases
+fix (:class:`_Plan`) and the solver of the posterior mode (:class:`_Conditioning`); see the
 module docstring of :mod:`vmp.orientation` for the model.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import TYPE_CHECKING
+import copy
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+import scipy.linalg.lapack
 
 from vmp import quaternion as quat
 from vmp.exceptions import ViaPointError
 from vmp.viapoint import ViaPoint
 
-if TYPE_CHECKING:
-    from vmp.orientation import OrientationVMP
-
 _STEP = 1e-5  # central-difference step on the vector part of f (error ~1e-11 at the knots)
 _HESSIAN_STEP = 1e-4  # second-difference step for the curvature (error ~1e-8: only the rate depends on it)
 _CURVED = 1e-3  # knot directions with less spread than this (relative) count as straight
-_MAX_STEPS = 50  # Newton steps of one conditioning, all stages together
+_MAX_STEPS = 50  # Newton steps of one solve from the prior, all stages together
+_WARM_STEPS = 8  # Newton steps allowed from a warm start before the solve starts from the prior
 _DIRECT_STEPS = 12  # Newton steps allowed straight to the targets before continuation takes over
 _STAGE_STEPS = 8  # Newton steps allowed per continuation stage
-_STAGE_TOLERANCE = 1e-3  # relative step that ends an intermediate stage (the last one: 1e-10)
+_STAGE_TOLERANCE = 1e-3  # relative step that ends an intermediate stage
+_TOLERANCE = 1e-10  # relative step that ends the last stage (and a warm-started solve)
 _MIN_STAGE = 1.0 / 64.0  # smallest continuation stage, in fractions of the way to the targets
 
 
@@ -37,20 +40,30 @@ def _product_tensor() -> np.ndarray:
 
 
 _PRODUCT = _product_tensor()
+_RIGHT_PRODUCT = _PRODUCT.transpose(1, 0, 2).reshape(4, 16)  # y @ this: M^T (flattened) for q * y = M q
 _CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])  # q^-1 = conj(q) for unit q, as a column scaling
 
 
 def _virtual_matrices(points: Sequence[ViaPoint]) -> np.ndarray:
     """(K, 4, 4) matrices L_k with y_k * q^-1 = L_k q for unit q (y_k the points' orientations)."""
-    return np.einsum("ni,ijk->nkj", np.stack([p.y for p in points]), _PRODUCT) * _CONJUGATE
+    left = (np.stack([p.y for p in points]) @ _PRODUCT.reshape(4, 16)).reshape(
+        -1, 4, 4
+    )  # M_k^T, y_k * q = M_k q
+    return left.transpose(0, 2, 1) * _CONJUGATE
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    """(..., 4) offsets f = (sqrt(max(0, 1 - |v|^2)), v), or (0, v / |v|) where |v| > 1, for v (..., 3)."""
+    squared = np.einsum("...i,...i->...", v, v)[..., None]
+    f = np.concatenate([np.sqrt(np.maximum(1.0 - squared, 0.0)), v], axis=-1)
+    if squared.max() > 1.0:
+        f /= np.sqrt(np.maximum(squared, 1.0))  # as orientation._unit_offset
+    return f
 
 
 def _virtual(matrices: np.ndarray, v: np.ndarray) -> np.ndarray:
     """(..., K, 4) virtual via-points q_k = y_k * f_k^-1 (eq. 3.23) for vector parts v (..., K, 3) of f."""
-    squared = np.einsum("...i,...i->...", v, v)[..., None]
-    f = np.concatenate([np.sqrt(np.maximum(1.0 - squared, 0.0)), v], axis=-1)
-    f /= np.sqrt(np.maximum(squared, 1.0))  # as _unit_offset
-    return (matrices @ f[..., None])[..., 0]
+    return (matrices @ _unit(v)[..., None])[..., 0]
 
 
 def _arc(q0: np.ndarray, q1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -76,24 +89,28 @@ class _SoftMap:
     * t does not depend on the signs of h (the offset's sign is fixed by q_w >= 0), so the
       knots' sign chaining is left out;
     * a soft via-point in segment k needs only the knots k and k + 1 and, for the quintic
-      progress, the start and the goal;
+      progress, the start and the goal: one batch of arcs takes them all;
     * the quintic progress (``_quintic``) is affine in its four boundary terms, which all
       scale with beta_ref / beta_k, so alpha(s*) = p(s*) + (beta_ref / beta_k) b(s*) with p and
       b fixed per via-point (b from the reference's rates, the derivatives of
       :func:`vmp.elementary.minimum_jerk`, written out).
+
+    The phases fix all but the block matrices of the orientations; :meth:`oriented` swaps those.
     """
 
-    def __init__(self, model: OrientationVMP, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
+    def __init__(self, progress: str, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
         xs = np.array([p.x for p in knots])
         x = np.array([p.x for p in soft])
         k = np.clip(np.searchsorted(-xs, -x, side="right") - 1, 0, len(xs) - 2)
-        self.segment = k
         delta = xs[k] - xs[k + 1]
         s = (xs[k] - x) / delta
-        self.knot_left = _virtual_matrices(knots)
-        # q^-1 * q*_j = R_j q for unit q
-        self.soft_right = np.einsum("nj,ijk->nki", np.stack([p.y for p in soft]), _PRODUCT) * _CONJUGATE
-        self.quintic = model.progress == "quintic"
+        self.size = len(soft)  # m
+        self.quintic = progress == "quintic"
+        # arcs from knot left[i] to right[i]: the soft via-points' segments, then start to goal
+        left, right = [*k], [*(k + 1)]
+        if self.quintic:
+            left, right = [*left, 0], [*right, len(xs) - 1]
+        self.left, self.right = np.array(left, dtype=np.intp), np.array(right, dtype=np.intp)
         if self.quintic:
             # alpha = p(s) + v0 A(s) + a0 B(s) + v1 C(s) + a1 D(s) for the quintic of _quintic,
             # with the boundary rates v = rate delta / beta_k and accelerations
@@ -110,56 +127,154 @@ class _SoftMap:
             )
         else:
             self.base, self.slope = s, np.zeros_like(s)
+        # where _orient writes the blocks: L_k^T into (4K, 4 arcs) at rows 4k + j, columns 4a + i,
+        # R_j^T into (4m, 4m) at rows 4j + d, columns c m + j (component-major)
+        arcs, block = np.arange(len(self.left)), np.arange(4)
+        self._scatter = [
+            (4 * ends[:, None, None] + block[:, None]) * 4 * len(arcs) + 4 * arcs[:, None, None] + block
+            for ends in (self.left, self.right)
+        ]
+        soft_index = np.arange(len(soft))[:, None, None]
+        self._scatter.append(
+            (4 * soft_index + block[:, None]) * 4 * len(soft) + block * len(soft) + soft_index
+        )
+        self._orient(knots, soft)
+
+    def oriented(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> _SoftMap:
+        """The map for knots and soft via-points at the same phases as this one's, other orientations."""
+        other = copy.copy(self)
+        other._orient(knots, soft)
+        return other
+
+    def _orient(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
+        """Block matrices: f at the knots (n, 4K) -> the arcs' ends (n, 4 arcs); h (n, 4m) -> h^-1 q*.
+
+        h^-1 q* comes out component-major, (n, 4, m) flattened, as t.
+        """
+        blocks = _virtual_matrices(knots).transpose(0, 2, 1)  # L_k^T
+        self.to_left, self.to_right = np.zeros((2, 4 * len(knots), 4 * len(self.left)))
+        self.to_left.flat[self._scatter[0]] = blocks[self.left]
+        self.to_right.flat[self._scatter[1]] = blocks[self.right]
+        # q^-1 * q*_j = R_j q for unit q
+        right = (np.stack([p.y for p in soft]) @ _RIGHT_PRODUCT) * np.repeat(_CONJUGATE, 4)  # R_j^T
+        self.to_offset = np.zeros((4 * len(soft), 4 * len(soft)))
+        self.to_offset.flat[self._scatter[2]] = right
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         """(..., 3m) t for the vector parts v (..., K, 3) of f at the knots."""
-        virtual = _virtual(self.knot_left, v)
-        q0, q1 = virtual[..., self.segment, :], virtual[..., self.segment + 1, :]
+        m, batch = self.size, v.shape[:-2]
+        f = _unit(v).reshape(-1, self.to_left.shape[0])  # (n, 4K)
+        n = len(f)
+        q0 = (f @ self.to_left).reshape(n, -1, 4)
         # slerp(q_k, q_k+1, alpha) (eq. 3.22) as quat.slerp: towards -q1 where q0 . q1 < 0
-        dot, perp, sin_beta, beta = _arc(q0, q1)
-        alpha = self.base
-        if self.quintic:  # as OrientationVMP._elementary
-            beta_ref = _arc(virtual[..., 0, :], virtual[..., -1, :])[3][..., None]
-            ratio = np.divide(beta_ref, beta, out=np.zeros_like(beta), where=beta > 1e-12)
-            alpha = alpha + ratio * self.slope
-        angle = alpha * beta
+        dot, perp, sin_beta, beta = _arc(q0, (f @ self.to_right).reshape(n, -1, 4))
+        angle = self.base * beta[:, :m]  # alpha beta
+        if self.quintic:  # as OrientationVMP._elementary; the last arc is the reference's
+            angle = angle + np.where(beta[:, :m] > 1e-12, beta[:, m:], 0.0) * self.slope
+        sin_beta, dot = sin_beta[:, :m], dot[:, :m]
         across = np.where(dot < 0.0, -1.0, 1.0) * np.sin(angle) / np.where(sin_beta > 0.0, sin_beta, 1.0)
-        h = np.cos(angle)[..., None] * q0 + across[..., None] * perp
-        offset = (self.soft_right @ h[..., None])[..., 0]  # h^-1 q*
-        vector = offset[..., 1:] * np.where(offset[..., :1] < 0.0, -1.0, 1.0)
-        return np.swapaxes(vector, -1, -2).reshape(*vector.shape[:-2], -1)
+        h = np.cos(angle)[..., None] * q0[:, :m] + across[..., None] * perp[:, :m]
+        offset = (h.reshape(n, -1) @ self.to_offset).reshape(n, 4, m)  # h^-1 q*
+        vector = offset[:, 1:] * np.where(offset[:, :1] < 0.0, -1.0, 1.0)
+        return vector.reshape(*batch, -1)
 
-    def at(self, a: np.ndarray) -> np.ndarray:
-        """t for knot vector parts a (..., 3K), component-major (entry j K + k: component j at knot k)."""
-        return self(np.swapaxes(a.reshape(*a.shape[:-1], 3, -1), -1, -2))
 
-    def derivatives(
-        self, a: np.ndarray, weights: np.ndarray | None = None, directions: np.ndarray | None = None
+class _Stencil:
+    """Finite-difference points around the knot vector parts a (3K,), evaluated in one batch.
+
+    a is component-major (entry j K + k: component j at knot k). The Jacobian of a map t is by
+    central differences (step ``_STEP``) along every entry; the curvature of ``weights . t`` by
+    second differences (step ``_HESSIAN_STEP``) along the orthonormal ``directions`` (3K, p),
+    the knot directions with spread, in their coordinates: (p, p) D^T (d2 weights.t / da2) D.
+    """
+
+    def __init__(self, directions: np.ndarray) -> None:
+        size, p = directions.shape
+        e = _HESSIAN_STEP * directions.T  # (p, 3K)
+        corners = [(i * e[:, None] + j * e[None, :]).reshape(p * p, size) for i in (1, -1) for j in (1, -1)]
+        offsets = np.concatenate([np.zeros((1, size)), _STEP * np.eye(size), -_STEP * np.eye(size), *corners])
+        self.offsets = np.ascontiguousarray(offsets.reshape(-1, 3, size // 3).swapaxes(1, 2))  # (n, K, 3)
+        self.size, self.curved = size, p
+
+    def __call__(
+        self, function: Callable[[np.ndarray], np.ndarray], a: np.ndarray, weights: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """t, its Jacobian and the curvature of ``weights . t`` at the knot vector parts a (3K,).
+        """t(a), its Jacobian (3m, 3K) and, for non-zero ``weights`` (3m,), the curvature (p, p) or None.
 
-        a is component-major (entry j K + k is component j at knot k). The Jacobian (3m, 3K)
-        is by central differences (step ``_STEP``). The curvature (3K, 3K) is the second
-        derivative of weights . t along the orthonormal ``directions`` (3K, p), by second
-        differences (step ``_HESSIAN_STEP``), projected back: D (D^T T D) D^T. All points go
-        through one batched evaluation.
+        ``function`` is t for batches of knot vector parts (n, K, 3) -> (n, 3m).
         """
-        n = a.size
-        points = [a[None], a + _STEP * np.eye(n), a - _STEP * np.eye(n)]
-        p = 0 if directions is None or weights is None or not np.any(weights) else directions.shape[1]
-        if p:
-            e = _HESSIAN_STEP * np.asarray(directions).T  # (p, n)
-            points += [(a + e[:, None] + sign * e[None, :]).reshape(p * p, n) for sign in (1.0, -1.0)]
-            points += [(a - e[:, None] + sign * e[None, :]).reshape(p * p, n) for sign in (1.0, -1.0)]
-        batch = np.concatenate(points)
-        values = self.at(batch)
+        n = self.size
+        curved = self.curved and weights is not None and bool(np.any(weights))
+        points = self.offsets if curved else self.offsets[: 2 * n + 1]
+        values = function(a.reshape(3, -1).T + points)
         jacobian = ((values[1 : n + 1] - values[n + 1 : 2 * n + 1]) / (2.0 * _STEP)).T
-        if not p:
+        if not curved:
             return values[0], jacobian, None
-        assert directions is not None and weights is not None
+        p = self.curved
         pp, pm, mp, mm = (values[2 * n + 1 :] @ weights).reshape(4, p, p)
         second = (pp - pm - mp + mm) / (4.0 * _HESSIAN_STEP**2)
-        return values[0], jacobian, directions @ (0.5 * (second + second.T)) @ directions.T
+        return values[0], jacobian, 0.5 * (second + second.T)
+
+
+@dataclass
+class _Plan:
+    """What a conditioning solve takes from the via-points' phases and sigmas, and its last mode.
+
+    Moving via-points without changing their phases (a drag, a remove and re-add) keeps the
+    plan: the model reuses it (``OrientationVMP._conditioning_plan``), and the next solve starts
+    from ``warm``, the mode found last with it. The weights are w = mu + F z (F F^T the prior
+    covariance, rank r); the knot directions D (3K, p) are those with spread (see
+    :class:`_Conditioning`).
+    """
+
+    key: tuple[object, ...]  # what the plan was made for: the model's basis, progress, phases, sigmas
+    factor: np.ndarray  # F (3N, r)
+    observation: np.ndarray  # O (3m, 3N): v at the soft via-points, component-major
+    rows: np.ndarray  # R (3K, 3N): v at the knots
+    noise: np.ndarray  # (3m,) diagonal of the noise N, (sigma / 2)^2 per component
+    wanted: _SoftMap  # t, for the orientations the plan was made with
+    knot_rows: np.ndarray  # R F (3K, r)
+    soft_rows: np.ndarray  # O F (3m, r)
+    curved: np.ndarray  # D^T R F (p, r): the curved knot directions in z
+    stencil: _Stencil
+    matrix: np.ndarray  # (r + 3m, r + 3m) the Newton matrix's fixed part [I, 0; 0, N]
+    warm: tuple[np.ndarray, np.ndarray] | None = None  # (z, multipliers) of the last mode found
+
+    @classmethod
+    def make(
+        cls,
+        key: tuple[object, ...],
+        factor: np.ndarray,
+        observation: np.ndarray,
+        rows: np.ndarray,
+        noise: np.ndarray,
+        wanted: _SoftMap,
+    ) -> _Plan:
+        knot_rows, soft_rows = rows @ factor, observation @ factor
+        u, spread, _ = np.linalg.svd(knot_rows, full_matrices=False)
+        scale = max(float(np.max(spread, initial=0.0)), float(np.sqrt(np.max(np.sum(soft_rows**2, axis=1)))))
+        directions = u[:, spread > _CURVED * scale]  # knot directions whose curvature counts
+        r = factor.shape[1]
+        matrix = np.zeros((r + noise.size, r + noise.size))
+        matrix[:r, :r] = np.eye(r)
+        matrix[r:, r:] = np.diag(noise)
+        return cls(
+            key, factor, observation, rows, noise, wanted, knot_rows, soft_rows,
+            directions.T @ knot_rows, _Stencil(directions), matrix,
+        )  # fmt: skip
+
+
+_Linearised = tuple[np.ndarray, np.ndarray, np.ndarray]  # z, t(z), J(z)
+
+
+class _Mode(NamedTuple):
+    """A solve's result: the mode z (r,) and its multipliers (3m,); t (3m,) and J (3m, 3K) at ``at``."""
+
+    z: np.ndarray
+    multipliers: np.ndarray
+    at: np.ndarray  # z where t and J are taken: z, or the iterate before it where the knots are straight
+    t: np.ndarray
+    jacobian: np.ndarray
 
 
 class _Conditioning:
@@ -176,7 +291,7 @@ class _Conditioning:
 
     the fixed point of the iterated (Gauss-Newton) conditioning used before. Newton's method
     on it needs the curvature T = sum_i lambda_i d2 t_i / da2 of the knot map, which only the
-    knot directions with spread carry (start and goal have next to none):
+    knot directions D with spread carry (start and goal have next to none):
 
         [I + F^T R^T T R F, -G^T; G, N] [dz; dlambda] = -[z - G^T lambda; c + N lambda].
 
@@ -186,36 +301,36 @@ class _Conditioning:
     Newton's method does not contract straight away, the targets are approached by
     continuation, c_tau(z) = c(z) - (1 - tau) c(0) for tau from 0 (solved by z = 0, lambda = 0)
     to 1: the path of modes as the targets move from the prior's prediction to theirs.
+
+    A warm start (the mode of the same plan for other orientations) is taken straight to the
+    targets for at most ``_WARM_STEPS`` steps; if it does not get there, the solve starts
+    again from the prior, so a mode found is always one connected to the prior's where the
+    path is unique. ``steps`` counts the evaluations of t and its derivatives, all attempts.
     """
 
-    def __init__(
-        self,
-        wanted: _SoftMap,
-        factor: np.ndarray,
-        rows: np.ndarray,
-        observation: np.ndarray,
-        noise: np.ndarray,
-        mean: np.ndarray,
-    ) -> None:
-        self.wanted, self.factor, self.noise, self.mean = wanted, factor, noise, mean
-        self.knot_rows, self.soft_rows = rows @ factor, observation @ factor  # R F, O F
-        self.knot_mean, self.soft_mean = rows @ mean, observation @ mean
-        u, spread, _ = np.linalg.svd(self.knot_rows, full_matrices=False)
-        scale = max(float(spread[0]), float(np.sqrt(np.max(np.sum(self.soft_rows**2, axis=1)))))
-        self.directions = u[:, spread > _CURVED * scale]  # knot directions whose curvature counts
-        self.offset = np.zeros(noise.shape[0])  # c(0), set by the first Newton step (at z = 0)
-        self.steps = 0  # Newton steps taken
-        self.linearised: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # z, t, J
+    def __init__(self, plan: _Plan, wanted: _SoftMap, mean: np.ndarray) -> None:
+        self.plan, self.wanted, self.mean = plan, wanted, mean
+        self.knot_mean, self.soft_mean = plan.rows @ mean, plan.observation @ mean
+        self.offset = np.zeros(plan.noise.size)  # c(0), set by the first Newton step at z = 0
+        self.origin: tuple[np.ndarray, np.ndarray, _Linearised] | None = None  # that step, matrix, t, J
+        self.steps = 0  # Newton steps taken (evaluations of t and its derivatives)
+        self.limit = _MAX_STEPS  # the value of ``steps`` at which the solve gives up
+        self.linearised: _Linearised | None = None  # at the last step
 
-    def solve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The mode z, with t and J there (to within the last step where the knots are straight).
+    def solve(self, warm: tuple[np.ndarray, np.ndarray] | None = None) -> _Mode:
+        """The mode, from the ``warm`` start (z, multipliers) if it gets there, else from the prior's.
 
         Raises:
-            ViaPointError: No convergence in ``_MAX_STEPS`` Newton steps, or continuation
-                stages shrank below ``_MIN_STAGE`` (no mode connected to the prior's).
+            ViaPointError: No convergence in ``_MAX_STEPS`` Newton steps from the prior, or
+                continuation stages shrank below ``_MIN_STAGE`` (no mode connected to the prior's).
         """
-        r = self.factor.shape[1]
-        z, multipliers, tau, stage = np.zeros(r), np.zeros(self.noise.shape[0]), 0.0, 1.0
+        if warm is not None:
+            result = self._correct(*warm, 1.0, _WARM_STEPS, _TOLERANCE)
+            if result is not None:
+                return self._mode(result[0], result[1])
+        self.limit = self.steps + _MAX_STEPS
+        r = self.plan.factor.shape[1]
+        z, multipliers, tau, stage = np.zeros(r), np.zeros(self.plan.noise.size), 0.0, 1.0
         matrix: np.ndarray | None = None
         while True:
             target = min(1.0, tau + stage)
@@ -224,16 +339,13 @@ class _Conditioning:
                 slope = _solve(matrix, -np.concatenate([np.zeros(r), self.offset]))
                 start = (z + stage * slope[:r], multipliers + stage * slope[r:])
             limit = _DIRECT_STEPS if tau == 0.0 and target == 1.0 else _STAGE_STEPS
-            tolerance = 1e-10 if target == 1.0 else _STAGE_TOLERANCE
+            tolerance = _TOLERANCE if target == 1.0 else _STAGE_TOLERANCE
             result = self._correct(*start, target, limit, tolerance)
             if result is not None:
                 z, multipliers, matrix, used = result
                 tau = target
                 if tau == 1.0:
-                    if not self.directions.shape[1] and self.linearised is not None:
-                        return self.linearised  # Gauss-Newton = Newton: conditioning there lands on z
-                    t, jacobian, _ = self.wanted.derivatives(self.knot_mean + self.knot_rows @ z)
-                    return z, t, jacobian
+                    return self._mode(z, multipliers)
                 stage = min(2.0 * stage if used <= 2 else stage, 1.0 - tau)
             else:
                 stage *= 0.5
@@ -244,6 +356,15 @@ class _Conditioning:
                         "targets); insert them with mode='elementary' or give them a larger sigma"
                     )
 
+    def _mode(self, z: np.ndarray, multipliers: np.ndarray) -> _Mode:
+        """The result at a converged z; t and J there (to within the last step where the knots are straight)."""
+        if not self.plan.curved.shape[0] and self.linearised is not None:
+            return _Mode(
+                z, multipliers, *self.linearised
+            )  # Gauss-Newton = Newton: conditioning there lands on z
+        t, jacobian, _ = self.plan.stencil(self.wanted, self.knot_mean + self.plan.knot_rows @ z)
+        return _Mode(z, multipliers, z, t, jacobian)
+
     def _correct(
         self, z: np.ndarray, multipliers: np.ndarray, tau: float, limit: int, tolerance: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int] | None:
@@ -252,72 +373,82 @@ class _Conditioning:
         Converged when a step moves w by at most ``tolerance`` (relative), or when the next
         one would at the rate of the last two (Newton's rate is quadratic: this is safe).
         """
-        r, previous, moved_before = self.factor.shape[1], np.inf, 0.0
+        r, previous, moved_before = self.plan.factor.shape[1], np.inf, 0.0
+        factor = self.plan.factor
         for used in range(1, limit + 1):
-            if self.steps == _MAX_STEPS:
+            if self.steps == self.limit:
                 raise ViaPointError(
                     f"conditioning on the orientation via-points did not converge in {_MAX_STEPS} "
                     "Newton steps; insert them with mode='elementary' or give them a larger sigma"
                 )
-            self.steps += 1
             step, matrix = self._newton(z, multipliers, tau)
             size = float(np.max(np.abs(step[:r])))
             if not size <= previous:  # growing (or not finite): beyond the reach of Newton's method
                 return None
             previous = size
             z, multipliers = z + step[:r], multipliers + step[r:]
-            moved = float(np.max(np.abs(self.factor @ step[:r])))
-            allowed = tolerance * (1.0 + float(np.max(np.abs(self.mean + self.factor @ z))))
+            moved = float(np.max(np.abs(factor @ step[:r])))
+            allowed = tolerance * (1.0 + float(np.max(np.abs(self.mean + factor @ z))))
             if moved <= allowed or moved * moved <= allowed * moved_before:
-                straight = not self.directions.shape[1]  # H = I: every root is the minimum
+                straight = not self.plan.curved.shape[0]  # H = I: every root is the minimum
                 return (z, multipliers, matrix, used) if straight or _is_minimum(matrix, r) else None
             moved_before = moved
         return None
 
     def _newton(self, z: np.ndarray, multipliers: np.ndarray, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """The Newton step (dz, dlambda) stacked and the Newton matrix."""
-        t, jacobian, curvature = self.wanted.derivatives(
-            self.knot_mean + self.knot_rows @ z, multipliers, self.directions
-        )
-        if self.linearised is None:  # the first step, at z = 0
+        """The Newton step (dz, dlambda) stacked and the Newton matrix.
+
+        From the prior's mode (z = 0, lambda = 0) the step to tau is tau times the one to 1,
+        with the same matrix: it is evaluated once.
+        """
+        at_origin = not (z.any() or multipliers.any())
+        if at_origin and self.origin is not None:
+            step, matrix, self.linearised = self.origin
+            return tau * step, matrix
+        self.steps += 1
+        plan = self.plan
+        t, jacobian, curvature = plan.stencil(self.wanted, self.knot_mean + plan.knot_rows @ z, multipliers)
+        if at_origin:
             self.offset = self.soft_mean - t
         self.linearised = (z, t, jacobian)
-        gain = self.soft_rows - jacobian @ self.knot_rows  # G
-        constraint = self.soft_mean + self.soft_rows @ z - t - (1.0 - tau) * self.offset
+        gain = plan.soft_rows - jacobian @ plan.knot_rows  # G
+        constraint = self.soft_mean + plan.soft_rows @ z - t - (1.0 - tau) * self.offset
         r = z.size
-        matrix = np.zeros((r + gain.shape[0], r + gain.shape[0]))
-        matrix[:r, :r] = (
-            np.eye(r) if curvature is None else np.eye(r) + self.knot_rows.T @ curvature @ self.knot_rows
-        )
-        matrix[:r, r:], matrix[r:, :r], matrix[r:, r:] = -gain.T, gain, self.noise
-        residual = np.concatenate([z - gain.T @ multipliers, constraint + self.noise @ multipliers])
-        return _solve(matrix, -residual), matrix
+        matrix = plan.matrix.copy()
+        if curvature is not None:
+            matrix[:r, :r] += plan.curved.T @ curvature @ plan.curved
+        matrix[:r, r:], matrix[r:, :r] = -gain.T, gain
+        residual = np.concatenate([z - gain.T @ multipliers, constraint + plan.noise * multipliers])
+        step = _solve(matrix, -residual)
+        if at_origin and tau == 1.0:
+            self.origin = (step, matrix, self.linearised)
+        return step, matrix
 
 
 def _is_minimum(matrix: np.ndarray, r: int) -> bool:
     """Whether the Newton matrix [H, -G^T; G, N] (N diagonal) is that of a minimum, not a saddle.
 
     Second-order condition: H + G_s^T N_s^-1 G_s (soft rows s, N > 0) is positive definite
-    on the null space of G_h (hard rows h, N = 0).
+    on the null space of G_h (hard rows h, N = 0); it is if it is on the whole space.
     """
     hessian, gain, noise = matrix[:r, :r], matrix[r:, :r], np.diag(matrix[r:, r:])
     soft = noise > 0.0
     reduced = hessian + gain[soft].T @ (gain[soft] / noise[soft, None])
+    if _positive_definite(reduced):
+        return True
     hard = gain[~soft]
-    if hard.shape[0]:
-        _, spread, vt = np.linalg.svd(hard)
-        rank = int(np.sum(spread > 1e-12 * float(spread[0]))) if spread.size and spread[0] > 0 else 0
-        reduced = vt[rank:] @ reduced @ vt[rank:].T
-    try:
-        np.linalg.cholesky(reduced)
-    except np.linalg.LinAlgError:
+    if not hard.shape[0]:
         return False
-    return True
+    _, spread, vt = np.linalg.svd(hard)
+    rank = int(np.sum(spread > 1e-12 * float(spread[0]))) if spread.size and spread[0] > 0 else 0
+    return _positive_definite(vt[rank:] @ reduced @ vt[rank:].T)
+
+
+def _positive_definite(matrix: np.ndarray) -> bool:
+    return scipy.linalg.lapack.dpotrf(matrix)[1] == 0  # Cholesky succeeds
 
 
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray:
     """matrix^-1 rhs, or the least-squares solution when the matrix is singular."""
-    try:
-        return np.linalg.solve(matrix, rhs)
-    except np.linalg.LinAlgError:
-        return np.linalg.lstsq(matrix, rhs, rcond=None)[0]
+    *_, solution, info = scipy.linalg.lapack.dgesv(matrix, rhs)
+    return solution if info == 0 else np.linalg.lstsq(matrix, rhs, rcond=None)[0]

@@ -37,9 +37,11 @@ on the vector part of h(x*)^-1 q* (eq. 3.19) with a noise of (sigma / 2)^2 per c
 (start, goal, elementary via-points) defines h, so this constraint is nonlinear in the weights:
 the conditioned mean is the posterior mode, found by Newton's method on its optimality
 conditions with the curvature of the knot map (``_Conditioning``: a few steps near the prior,
-continuation towards far targets, at most ``_MAX_STEPS`` steps or a ViaPointError); it meets
-start, goal and every hard via-point together, exactly. The covariance is the prior
-conditioned on the constraint linearised at the mode.
+continuation towards far targets, at most ``_MAX_STEPS`` steps or a ViaPointError; via-points
+moved at unchanged phases, as by a drag, start from the last mode); it meets start, goal and
+every hard via-point together, exactly. The covariance is the prior conditioned on the
+constraint linearised at the mode. Conditioning via-points enter by phase, so the result does
+not depend on the order of insertion.
 
 Samples. Every sample of the weights has its own h through its own f at the knots (as the
 position VMP's virtual via-points y* - f(x*)), so each sample passes exactly through start,
@@ -58,7 +60,15 @@ import numpy as np
 import numpy.typing as npt
 
 from vmp import quaternion as quat
-from vmp._orientation_conditioning import _STEP, _arc, _Conditioning, _SoftMap, _virtual, _virtual_matrices
+from vmp._orientation_conditioning import (
+    _STEP,
+    _arc,
+    _Conditioning,
+    _Plan,
+    _SoftMap,
+    _virtual,
+    _virtual_matrices,
+)
 from vmp._validate import SeedLike, as_generator, phases, positive
 from vmp.basis import Basis, SquaredExponentialBasis, basis_from_dict
 from vmp.demos import Demonstration, regress_weights, to_phase, weight_statistics
@@ -147,6 +157,11 @@ class OrientationVMP(DiscretePrimitive):
             :class:`vmp.vmp.VMP`).
         regularization: Ridge lambda >= 0 of the weight regression (eq. 3.7).
         duration: Duration T in [s] for time derivatives; fit() sets the demos' mean duration.
+
+    Attributes:
+        conditioning_steps: Newton steps of the last conditioning solve (evaluations of the
+            constraint map and its derivatives, warm-started attempt and the one from the prior
+            together), also of one that raised; 0 if it needed none.
     """
 
     label = "orientation VMP"
@@ -170,6 +185,8 @@ class OrientationVMP(DiscretePrimitive):
         self.weight_cov = np.zeros((size, size))
         self._model: _Model | None = None
         self._factor: tuple[np.ndarray, np.ndarray] | None = None  # (weight_cov, its low-rank factor)
+        self._plan: _Plan | None = None  # the last conditioning's, with its mode (the next one's warm start)
+        self.conditioning_steps = 0
 
     def fit(self, demos: Sequence[Demonstration]) -> OrientationVMP:
         """Learn the weight distribution of f from demonstrations.
@@ -206,7 +223,7 @@ class OrientationVMP(DiscretePrimitive):
         self.demo_start, self.demo_goal = quat.average(starts), quat.average(goals)
         self.n_demos = len(phase_demos)
         self.phase = LinearPhase(float(np.mean([d.duration for d in phase_demos])))
-        self._model = None
+        self._model, self._plan = None, None
         return self
 
     def set_start(self, q: npt.ArrayLike) -> str:
@@ -466,38 +483,56 @@ class OrientationVMP(DiscretePrimitive):
         """Weights conditioned on v(x*) = vec(h(x*)^-1 q*) for the ``soft`` via-points (eq. 3.19).
 
         h depends on f at the knots, so the constraint c(w) = O w - t(R w) is nonlinear. Its
-        posterior mode is found by Newton's method (:class:`_Conditioning`, at most
-        ``_MAX_STEPS`` steps); the covariance is the prior conditioned on the constraint
-        linearised there, L = O - J R with J = dt/d(R w), so every sample meets a hard
-        conditioning via-point to first order in its deviation from the mean.
+        posterior mode is found by Newton's method (:class:`_Conditioning`: from the last mode
+        of the same plan if it gets there in ``_WARM_STEPS`` steps, else from the prior's in at
+        most ``_MAX_STEPS``; ``conditioning_steps`` tells how many); the covariance is the prior
+        conditioned on the constraint linearised there, L = O - J R with J = dt/d(R w), so
+        every sample meets a hard conditioning via-point to first order in its deviation from
+        the mean.
 
         Raises:
             ViaPointError: A hard via-point falls where the distribution has no variance, or
                 the solver does not converge.
         """
-        xs = np.array([p.x for p in knots])
-        observation = self._observation(np.array([p.x for p in soft]))  # (3m, 3N)
-        rows = self._observation(xs)  # (3K, 3N)
-        noise = np.diag(np.tile([(0.5 * float(np.asarray(p.sigma)[0])) ** 2 for p in soft], 3))
-        wanted = _SoftMap(self, knots, soft)
         factor = self._prior_factor()  # F F^T = Sigma_w
+        plan = self._conditioning_plan(knots, soft, factor)
+        wanted = plan.wanted.oriented(knots, soft)
+        observation, rows, noise = plan.observation, plan.rows, np.diag(plan.noise)
         mean = self.weight_mean
+        self.conditioning_steps = 0
         if factor.shape[1]:
+            solver = _Conditioning(plan, wanted, mean)
             try:
-                z, t, jacobian = _Conditioning(wanted, factor, rows, observation, noise, mean).solve()
+                mode = solver.solve(plan.warm)
             except ViaPointError:
+                self.conditioning_steps = solver.steps
                 # Out of reach already to first order (e.g. more hard constraints than the
                 # distribution has directions): condition() below says so more precisely.
-                t, jacobian, _ = wanted.derivatives(rows @ mean)
+                t, jacobian, _ = plan.stencil(wanted, rows @ mean)
                 linear = observation - jacobian @ rows
                 condition(mean, self.weight_cov, linear, linear @ mean - observation @ mean + t, noise)
                 raise
-            mean = mean + factor @ z
+            self.conditioning_steps = solver.steps
+            plan.warm = (mode.z, mode.multipliers)
+            mean, t, jacobian = mean + factor @ mode.at, mode.t, mode.jacobian
         else:
-            t, jacobian, _ = wanted.derivatives(rows @ mean)
+            t, jacobian, _ = plan.stencil(wanted, rows @ mean)
         linear = observation - jacobian @ rows  # d c / d w at the mode, (3m, 3N)
         residual = observation @ mean - t
         return condition(self.weight_mean, self.weight_cov, linear, linear @ mean - residual, noise)
+
+    def _conditioning_plan(self, knots: list[ViaPoint], soft: list[ViaPoint], factor: np.ndarray) -> _Plan:
+        """The :class:`_Plan` for these phases and sigmas: the last one if it was made for them, else a new one."""
+        sigmas = tuple(float(np.asarray(p.sigma)[0]) for p in soft)
+        key = (self.basis, self.progress, tuple(p.x for p in knots), tuple(p.x for p in soft), sigmas)
+        plan = self._plan
+        if plan is None or plan.factor is not factor or plan.key != key:
+            observation = self._observation(np.array([p.x for p in soft]))  # (3m, 3N)
+            rows = self._observation(np.array([p.x for p in knots]))  # (3K, 3N)
+            noise = np.tile([(0.5 * sigma) ** 2 for sigma in sigmas], 3)
+            wanted = _SoftMap(self.progress, knots, soft)
+            plan = self._plan = _Plan.make(key, factor, observation, rows, noise, wanted)
+        return plan
 
     def _prior_factor(self) -> np.ndarray:
         """(3N, r) factor F of ``weight_cov`` = F F^T (:func:`vmp.gaussian.low_rank_factor`), cached."""
@@ -510,7 +545,7 @@ class OrientationVMP(DiscretePrimitive):
             knots = {p.x: p for p in (self._end_point(1.0), self._end_point(0.0))}
             knots.update({p.x: p for p, m in self._points.values() if m == "elementary"})
             ordered = [knots[x] for x in sorted(knots, reverse=True)]
-            soft = [p for p, m in self._points.values() if m == "conditioning"]
+            soft = [p for x, (p, m) in sorted(self._points.items(), reverse=True) if m == "conditioning"]
             mean, cov = self._condition(ordered, soft) if soft else (self.weight_mean, self.weight_cov)
             xs = np.array([p.x for p in ordered])
             self._model = _Model(ordered, self._elementary(ordered, self._vector(xs, mean)), mean, cov)

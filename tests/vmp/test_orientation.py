@@ -396,33 +396,15 @@ def far_with_conditioning(progress: str, angle: float, soft_phases: tuple[float,
     return model
 
 
-@pytest.fixture
-def newton_steps(monkeypatch: pytest.MonkeyPatch) -> list[int]:
-    """Counts the conditioning solver's Newton steps (one entry per step)."""
-    from vmp import orientation
-
-    steps: list[int] = []
-    newton = orientation._Conditioning._newton
-
-    def counted(self: object, *args: object) -> object:
-        steps.append(1)
-        return newton(self, *args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(orientation._Conditioning, "_newton", counted)
-    return steps
-
-
 @pytest.mark.parametrize("progress", PROGRESS)
 @pytest.mark.parametrize("angle", [0.8, 1.5, 2.5])
 @pytest.mark.parametrize("soft_phases", [(0.7, 0.3), (0.55, 0.3)], ids=["apart", "beside"])
 def test_conditioning_beside_a_far_elementary_via_point_converges(
-    progress: str, angle: float, soft_phases: tuple[float, ...], newton_steps: list[int]
+    progress: str, angle: float, soft_phases: tuple[float, ...]
 ) -> None:
-    model = far_with_conditioning(progress, angle, soft_phases)
+    model = far_with_conditioning(progress, angle, soft_phases)  # the last insertion: a cold solve
     assert [mode for _, mode in model.via_points] == ["conditioning", "elementary", "conditioning"]
-    model._model, newton_steps[:] = None, []
-    model._compiled()  # one solve with both conditioning via-points
-    assert 0 < len(newton_steps) <= 25  # measured 4-18; the quintic 0.8 rad cases take the most
+    assert 0 < model.conditioning_steps <= 25  # measured 4-16; the quintic 0.8 rad cases take the most
     assert_conditioned_mode(model)  # stationarity measured to 5e-12 relative
     knots = np.array([1.0, 0.5, 0.0])
     wanted_knots = model.mean(knots)
@@ -444,9 +426,7 @@ def test_conditioning_equals_the_iterated_linearisation_where_that_converges(pro
     assert distance(model.mean([0.8])[0], targets[0]) < 1e-9
 
 
-def test_conditioning_reaches_unlikely_targets_beside_a_far_elementary_via_point(
-    newton_steps: list[int],
-) -> None:
+def test_conditioning_reaches_unlikely_targets_beside_a_far_elementary_via_point() -> None:
     """Each target inside the one-sigma band per axis, but jointly far out: continuation gets there.
 
     The iterated linearisation cycled here for its 200 iterations (0.3 s) and gave up.
@@ -458,9 +438,7 @@ def test_conditioning_reaches_unlikely_targets_beside_a_far_elementary_via_point
     targets = quat.multiply(model.mean(x), quat.exp(model.std(x) * [1.0, -0.5, 0.7]))
     for phase, target in zip(x, targets, strict=True):
         model.add_via_point(ViaPoint(phase, target), mode="conditioning")
-    model._model, newton_steps[:] = None, []
-    model._compiled()
-    assert len(newton_steps) <= 50  # the cap; measured 30
+    assert model.conditioning_steps <= 50  # the cap; measured 29
     assert_conditioned_mode(model, rtol=1e-5)
 
 
@@ -477,9 +455,7 @@ def test_conditioning_that_cannot_be_met_raises_and_leaves_the_model() -> None:
     np.testing.assert_array_equal(model.mean(X), before)
 
 
-def test_conditioning_that_continuation_cannot_reach_raises_within_the_step_cap(
-    newton_steps: list[int],
-) -> None:
+def test_conditioning_that_continuation_cannot_reach_raises_within_the_step_cap() -> None:
     """Jointly unlikely targets beside a 2.5 rad elementary via-point: no mode connected to the prior's."""
     model = OrientationVMP().fit(orientation_demos(12))
     axis = np.array([0.3, 0.8, -0.52]) / np.linalg.norm([0.3, 0.8, -0.52])
@@ -487,11 +463,43 @@ def test_conditioning_that_continuation_cannot_reach_raises_within_the_step_cap(
     x = np.array([0.7, 0.3])
     targets = quat.multiply(model.mean(x), quat.exp(model.std(x) * [1.0, -0.5, 0.7]))
     model.add_via_point(ViaPoint(0.7, targets[0]), mode="conditioning")
-    newton_steps.clear()
-    with pytest.raises(ViaPointError, match="conditioning on the orientation via-points"):
+    with pytest.raises(ViaPointError, match="found no solution connected to the learned distribution"):
         model.add_via_point(ViaPoint(0.3, targets[1]), mode="conditioning")
-    assert len(newton_steps) <= 50  # _MAX_STEPS; measured 21 (the iterated linearisation: 200, 0.3 s)
+    # continuation stalls well before the cap of 50 (the iterated linearisation ran 200, 0.3 s)
+    assert model.conditioning_steps <= 20  # measured 16
     assert [p.x for p, _ in model.via_points] == [0.7, 0.5]
+
+
+@pytest.mark.parametrize("progress", PROGRESS)
+def test_a_warm_started_conditioning_finds_the_mode_of_a_cold_one(progress: str) -> None:
+    """Same phases, other targets: the solve starts from the last mode, a fresh model's from the prior's."""
+    model = far_with_conditioning(progress, 0.8, (0.7, 0.3))
+    before = model._compiled()
+    model.add_via_point(model.remove_via_point(0.3), mode="conditioning")
+    assert model.conditioning_steps == 1  # the last mode solves it: one step checks that
+    np.testing.assert_allclose(model._compiled().mean, before.mean, rtol=0, atol=1e-12)
+    moved = quat.multiply(model.via_points[0][0].y, quat.exp([0.03, -0.02, 0.04]))  # a 0.05 rad drag
+    model.add_via_point(ViaPoint(0.7, moved), mode="conditioning")
+    fresh = OrientationVMP.from_dict(model.to_dict())  # the same via-points, no last mode
+    warm, cold = model._compiled(), fresh._compiled()
+    assert model.conditioning_steps < fresh.conditioning_steps  # measured 4 < 8 (quintic), 3 < 4
+    np.testing.assert_allclose(warm.mean, cold.mean, rtol=0, atol=1e-10)  # measured 1.4e-14
+    np.testing.assert_allclose(warm.cov, cold.cov, rtol=0, atol=1e-10)
+    assert distance(model.mean(X), fresh.mean(X)).max() < 1e-10
+
+
+@pytest.mark.parametrize("progress", PROGRESS)
+def test_conditioning_does_not_depend_on_the_insertion_order(progress: str) -> None:
+    reference = far_with_conditioning(progress, 1.5, (0.75, 0.6, 0.3))
+    points = reference.via_points
+    forward, backward = (OrientationVMP(progress=progress).fit(orientation_demos(12)) for _ in range(2))
+    for point, mode in points:
+        forward.add_via_point(point, mode=mode)
+    for point, mode in points[::-1]:
+        backward.add_via_point(point, mode=mode)
+    np.testing.assert_array_equal(forward._compiled().mean, backward._compiled().mean)
+    np.testing.assert_array_equal(forward._compiled().cov, backward._compiled().cov)
+    np.testing.assert_array_equal(forward.mean(X), reference.mean(X))
 
 
 @pytest.mark.parametrize("progress", PROGRESS)
@@ -504,5 +512,5 @@ def test_solver_map_is_the_elementary_trajectory_at_the_via_points(progress: str
     weights = model.weight_mean + 0.3 * np.random.default_rng(5).standard_normal((7, model.weight_mean.size))
     v = model._vector(xs, weights)  # (7, K, 3)
     np.testing.assert_allclose(
-        _SoftMap(model, knots, soft)(v), wanted(model, knots, soft, weights), atol=1e-12
+        _SoftMap(model.progress, knots, soft)(v), wanted(model, knots, soft, weights), atol=1e-12
     )
