@@ -9,7 +9,7 @@ module docstring of :mod:`vmp.orientation` for the model.
 
 from __future__ import annotations
 
-import copy
+import functools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -18,6 +18,7 @@ import numpy as np
 import scipy.linalg.lapack
 
 from vmp import quaternion as quat
+from vmp.elementary import minimum_jerk
 from vmp.exceptions import ViaPointError
 from vmp.viapoint import ViaPoint
 
@@ -31,6 +32,9 @@ _STAGE_STEPS = 8  # Newton steps allowed per continuation stage
 _STAGE_TOLERANCE = 1e-3  # relative step that ends an intermediate stage
 _TOLERANCE = 1e-10  # relative step that ends the last stage (and a warm-started solve)
 _MIN_STAGE = 1.0 / 64.0  # smallest continuation stage, in fractions of the way to the targets
+# A converged step this small (relative) leaves t and J where it started valid to below the
+# finite differences' own error: the result takes them instead of evaluating them again.
+_SETTLED = 1e-12
 
 
 def _product_tensor() -> np.ndarray:
@@ -42,6 +46,39 @@ def _product_tensor() -> np.ndarray:
 _PRODUCT = _product_tensor()
 _RIGHT_PRODUCT = _PRODUCT.transpose(1, 0, 2).reshape(4, 16)  # y @ this: M^T (flattened) for q * y = M q
 _CONJUGATE = np.array([1.0, -1.0, -1.0, -1.0])  # q^-1 = conj(q) for unit q, as a column scaling
+_TINY = np.finfo(float).tiny
+
+
+# Coefficients (c_0..c_5) of the quintic alpha(s) with alpha(0) = 0, alpha(1) = 1 and the boundary
+# terms b = (alpha'(0), alpha''(0), alpha'(1), alpha''(1)): b @ _QUINTIC + _QUINTIC_REST.
+_QUINTIC = np.array(
+    [
+        [0.0, 1.0, 0.0, -6.0, 8.0, -3.0],
+        [0.0, 0.0, 0.5, -1.5, 1.5, -0.5],
+        [0.0, 0.0, 0.0, -4.0, 7.0, -3.0],
+        [0.0, 0.0, 0.0, 0.5, -1.0, 0.5],
+    ]
+)
+_QUINTIC_REST = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+
+
+@functools.lru_cache(maxsize=64)
+def _reference_boundary(xs: tuple[float, ...]) -> np.ndarray:
+    """(K - 1, 4) boundary terms of the segments between knots at ``xs`` for the quintic reference.
+
+    Rate and acceleration of the minimum-jerk start-goal progress at both ends of each segment,
+    in its local parameter s (times delta_k and delta_k^2), per unit of the reference's arc:
+    a segment's terms are these times beta_ref / beta_k (read-only, cached by phases).
+    """
+    x = np.array(xs)
+    rate, acceleration = minimum_jerk(1.0 - x, 1), minimum_jerk(1.0 - x, 2)
+    delta = x[:-1] - x[1:]
+    terms = np.stack(
+        [rate[:-1] * delta, acceleration[:-1] * delta**2, rate[1:] * delta, acceleration[1:] * delta**2],
+        axis=-1,
+    )
+    terms.setflags(write=False)
+    return terms
 
 
 def _virtual_matrices(points: Sequence[ViaPoint]) -> np.ndarray:
@@ -90,12 +127,11 @@ class _SoftMap:
       knots' sign chaining is left out;
     * a soft via-point in segment k needs only the knots k and k + 1 and, for the quintic
       progress, the start and the goal: one batch of arcs takes them all;
-    * the quintic progress (``_quintic``) is affine in its four boundary terms, which all
-      scale with beta_ref / beta_k, so alpha(s*) = p(s*) + (beta_ref / beta_k) b(s*) with p and
-      b fixed per via-point (b from the reference's rates, the derivatives of
-      :func:`vmp.elementary.minimum_jerk`, written out).
+    * the quintic progress (``_QUINTIC``) is affine in its four boundary terms, which all scale
+      with beta_ref / beta_k (:func:`_reference_boundary`), so alpha(s*) = p(s*) +
+      (beta_ref / beta_k) b(s*) with p and b fixed per via-point.
 
-    The phases fix all but the block matrices of the orientations; :meth:`oriented` swaps those.
+    The phases fix all but the block matrices of the orientations; :meth:`orient` swaps those.
     """
 
     def __init__(self, progress: str, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
@@ -111,54 +147,30 @@ class _SoftMap:
         if self.quintic:
             left, right = [*left, 0], [*right, len(xs) - 1]
         self.left, self.right = np.array(left, dtype=np.intp), np.array(right, dtype=np.intp)
-        if self.quintic:
-            # alpha = p(s) + v0 A(s) + a0 B(s) + v1 C(s) + a1 D(s) for the quintic of _quintic,
-            # with the boundary rates v = rate delta / beta_k and accelerations
-            # a = acceleration delta^2 / beta_k of the minimum-jerk reference (per beta_ref).
-            u = 1.0 - xs
-            rate = 30.0 * u**2 * (1.0 - u) ** 2  # minimum_jerk(u, 1)
-            acceleration = 60.0 * u * (1.0 - u) * (1.0 - 2.0 * u)  # minimum_jerk(u, 2)
-            self.base = s**3 * (10.0 + s * (-15.0 + 6.0 * s))
-            self.slope = (
-                rate[k] * delta * s * (1.0 + s**2 * (-6.0 + s * (8.0 - 3.0 * s)))
-                + acceleration[k] * delta**2 * s**2 * (0.5 + s * (-1.5 + s * (1.5 - 0.5 * s)))
-                + rate[k + 1] * delta * s**3 * (-4.0 + s * (7.0 - 3.0 * s))
-                + acceleration[k + 1] * delta**2 * s**3 * (0.5 + s * (-1.0 + 0.5 * s))
-            )
+        if self.quintic:  # alpha = p(s) + (beta_ref / beta_k) b(s), the reference's boundary terms in b
+            powers = s[:, None] ** np.arange(6)
+            self.base = powers @ _QUINTIC_REST
+            self.slope = np.sum((_reference_boundary(tuple(xs))[k] @ _QUINTIC) * powers, axis=1)
         else:
             self.base, self.slope = s, np.zeros_like(s)
-        # where _orient writes the blocks: L_k^T into (4K, 4 arcs) at rows 4k + j, columns 4a + i,
-        # R_j^T into (4m, 4m) at rows 4j + d, columns c m + j (component-major)
-        arcs, block = np.arange(len(self.left)), np.arange(4)
-        self._scatter = [
-            (4 * ends[:, None, None] + block[:, None]) * 4 * len(arcs) + 4 * arcs[:, None, None] + block
-            for ends in (self.left, self.right)
-        ]
-        soft_index = np.arange(len(soft))[:, None, None]
-        self._scatter.append(
-            (4 * soft_index + block[:, None]) * 4 * len(soft) + block * len(soft) + soft_index
-        )
-        self._orient(knots, soft)
+        self._ends = np.eye(len(xs))[:, self.left], np.eye(len(xs))[:, self.right]  # (K, arcs) one-hot
+        self.orient(knots, soft)
 
-    def oriented(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> _SoftMap:
-        """The map for knots and soft via-points at the same phases as this one's, other orientations."""
-        other = copy.copy(self)
-        other._orient(knots, soft)
-        return other
+    def orient(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
+        """Take the orientations of ``knots`` and ``soft`` (at the phases the map was made for).
 
-    def _orient(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
-        """Block matrices: f at the knots (n, 4K) -> the arcs' ends (n, 4 arcs); h (n, 4m) -> h^-1 q*.
-
-        h^-1 q* comes out component-major, (n, 4, m) flattened, as t.
+        Sets the block matrices: f at the knots (n, 4K) -> the arcs' ends (n, 4 arcs), and
+        h (n, 4m) -> h^-1 q*, component-major ((n, 4, m) flattened) as t.
         """
         blocks = _virtual_matrices(knots).transpose(0, 2, 1)  # L_k^T
-        self.to_left, self.to_right = np.zeros((2, 4 * len(knots), 4 * len(self.left)))
-        self.to_left.flat[self._scatter[0]] = blocks[self.left]
-        self.to_right.flat[self._scatter[1]] = blocks[self.right]
+        self.to_left, self.to_right = (
+            np.einsum("ka,kji->kjai", ends, blocks).reshape(4 * len(knots), -1) for ends in self._ends
+        )
         # q^-1 * q*_j = R_j q for unit q
-        right = (np.stack([p.y for p in soft]) @ _RIGHT_PRODUCT) * np.repeat(_CONJUGATE, 4)  # R_j^T
-        self.to_offset = np.zeros((4 * len(soft), 4 * len(soft)))
-        self.to_offset.flat[self._scatter[2]] = right
+        right = (np.stack([p.y for p in soft]) @ _RIGHT_PRODUCT).reshape(-1, 4, 4) * _CONJUGATE[
+            :, None
+        ]  # R_j^T
+        self.to_offset = np.einsum("jl,jdc->jdcl", np.eye(len(soft)), right).reshape(4 * len(soft), -1)
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         """(..., 3m) t for the vector parts v (..., K, 3) of f at the knots."""
@@ -166,16 +178,17 @@ class _SoftMap:
         f = _unit(v).reshape(-1, self.to_left.shape[0])  # (n, 4K)
         n = len(f)
         q0 = (f @ self.to_left).reshape(n, -1, 4)
-        # slerp(q_k, q_k+1, alpha) (eq. 3.22) as quat.slerp: towards -q1 where q0 . q1 < 0
+        # slerp(q_k, q_k+1, alpha) (eq. 3.22) as quat.slerp, towards -q1 where q0 . q1 < 0 (at
+        # q0 . q1 = 0 either way is as short)
         dot, perp, sin_beta, beta = _arc(q0, (f @ self.to_right).reshape(n, -1, 4))
         angle = self.base * beta[:, :m]  # alpha beta
         if self.quintic:  # as OrientationVMP._elementary; the last arc is the reference's
             angle = angle + np.where(beta[:, :m] > 1e-12, beta[:, m:], 0.0) * self.slope
-        sin_beta, dot = sin_beta[:, :m], dot[:, :m]
-        across = np.where(dot < 0.0, -1.0, 1.0) * np.sin(angle) / np.where(sin_beta > 0.0, sin_beta, 1.0)
+        # sin_beta = 0 means perp = 0, so any positive divisor does
+        across = np.copysign(1.0, dot[:, :m]) * np.sin(angle) / np.maximum(sin_beta[:, :m], _TINY)
         h = np.cos(angle)[..., None] * q0[:, :m] + across[..., None] * perp[:, :m]
         offset = (h.reshape(n, -1) @ self.to_offset).reshape(n, 4, m)  # h^-1 q*
-        vector = offset[:, 1:] * np.where(offset[:, :1] < 0.0, -1.0, 1.0)
+        vector = offset[:, 1:] * np.copysign(1.0, offset[:, :1])  # the sign with q_w >= 0
         return vector.reshape(*batch, -1)
 
 
@@ -191,8 +204,9 @@ class _Stencil:
     def __init__(self, directions: np.ndarray) -> None:
         size, p = directions.shape
         e = _HESSIAN_STEP * directions.T  # (p, 3K)
-        corners = [(i * e[:, None] + j * e[None, :]).reshape(p * p, size) for i in (1, -1) for j in (1, -1)]
-        offsets = np.concatenate([np.zeros((1, size)), _STEP * np.eye(size), -_STEP * np.eye(size), *corners])
+        i, j = np.array([[1.0, 1.0, -1.0, -1.0], [1.0, -1.0, 1.0, -1.0]])[:, :, None, None, None]
+        corners = (i * e[:, None] + j * e[None, :]).reshape(4 * p * p, size)  # +-d_i +-d_j: ++, +-, -+, --
+        offsets = np.concatenate([np.zeros((1, size)), _STEP * np.eye(size), -_STEP * np.eye(size), corners])
         self.offsets = np.ascontiguousarray(offsets.reshape(-1, 3, size // 3).swapaxes(1, 2))  # (n, K, 3)
         self.size, self.curved = size, p
 
@@ -221,10 +235,10 @@ class _Plan:
     """What a conditioning solve takes from the via-points' phases and sigmas, and its last mode.
 
     Moving via-points without changing their phases (a drag, a remove and re-add) keeps the
-    plan: the model reuses it (``OrientationVMP._conditioning_plan``), and the next solve starts
-    from ``warm``, the mode found last with it. The weights are w = mu + F z (F F^T the prior
-    covariance, rank r); the knot directions D (3K, p) are those with spread (see
-    :class:`_Conditioning`).
+    plan: the model reuses it (``OrientationVMP._conditioning_plan`` turns ``wanted`` to the new
+    orientations), and the next solve starts from ``warm``, the mode found last with it. The
+    weights are w = mu + F z (F F^T the prior covariance, rank r); the knot directions D
+    (3K, p) are those with spread (see :class:`_Conditioning`).
     """
 
     key: tuple[object, ...]  # what the plan was made for: the model's basis, progress, phases, sigmas
@@ -232,7 +246,7 @@ class _Plan:
     observation: np.ndarray  # O (3m, 3N): v at the soft via-points, component-major
     rows: np.ndarray  # R (3K, 3N): v at the knots
     noise: np.ndarray  # (3m,) diagonal of the noise N, (sigma / 2)^2 per component
-    wanted: _SoftMap  # t, for the orientations the plan was made with
+    wanted: _SoftMap  # t, for the orientations of the via-points last solved for
     knot_rows: np.ndarray  # R F (3K, r)
     soft_rows: np.ndarray  # O F (3m, r)
     curved: np.ndarray  # D^T R F (p, r): the curved knot directions in z
@@ -316,6 +330,7 @@ class _Conditioning:
         self.steps = 0  # Newton steps taken (evaluations of t and its derivatives)
         self.limit = _MAX_STEPS  # the value of ``steps`` at which the solve gives up
         self.linearised: _Linearised | None = None  # at the last step
+        self.settled = False  # whether the last step moved w by less than _SETTLED (relative)
 
     def solve(self, warm: tuple[np.ndarray, np.ndarray] | None = None) -> _Mode:
         """The mode, from the ``warm`` start (z, multipliers) if it gets there, else from the prior's.
@@ -357,11 +372,13 @@ class _Conditioning:
                     )
 
     def _mode(self, z: np.ndarray, multipliers: np.ndarray) -> _Mode:
-        """The result at a converged z; t and J there (to within the last step where the knots are straight)."""
-        if not self.plan.curved.shape[0] and self.linearised is not None:
-            return _Mode(
-                z, multipliers, *self.linearised
-            )  # Gauss-Newton = Newton: conditioning there lands on z
+        """The result at a converged z, with t and J there or at the iterate before it.
+
+        The last linearisation serves where the knots are straight (Gauss-Newton = Newton:
+        conditioning there lands on z) and where the last step was below ``_SETTLED``.
+        """
+        if self.linearised is not None and (self.settled or not self.plan.curved.shape[0]):
+            return _Mode(z, multipliers, *self.linearised)
         t, jacobian, _ = self.plan.stencil(self.wanted, self.knot_mean + self.plan.knot_rows @ z)
         return _Mode(z, multipliers, z, t, jacobian)
 
@@ -388,8 +405,10 @@ class _Conditioning:
             previous = size
             z, multipliers = z + step[:r], multipliers + step[r:]
             moved = float(np.max(np.abs(factor @ step[:r])))
-            allowed = tolerance * (1.0 + float(np.max(np.abs(self.mean + factor @ z))))
+            scale = 1.0 + float(np.max(np.abs(self.mean + factor @ z)))
+            allowed = tolerance * scale
             if moved <= allowed or moved * moved <= allowed * moved_before:
+                self.settled = moved <= _SETTLED * scale
                 straight = not self.plan.curved.shape[0]  # H = I: every root is the minimum
                 return (z, multipliers, matrix, used) if straight or _is_minimum(matrix, r) else None
             moved_before = moved

@@ -61,10 +61,13 @@ import numpy.typing as npt
 
 from vmp import quaternion as quat
 from vmp._orientation_conditioning import (
+    _QUINTIC,
+    _QUINTIC_REST,
     _STEP,
     _arc,
     _Conditioning,
     _Plan,
+    _reference_boundary,
     _SoftMap,
     _virtual,
     _virtual_matrices,
@@ -92,21 +95,6 @@ def _polynomial(coef: np.ndarray, s: np.ndarray, order: int) -> np.ndarray:
     for _ in range(order):
         coef = coef[..., 1:] * np.arange(1, coef.shape[-1])
     return np.sum(coef * s[..., None] ** np.arange(coef.shape[-1]), axis=-1)
-
-
-def _quintic(v0: np.ndarray, a0: np.ndarray, v1: np.ndarray, a1: np.ndarray) -> np.ndarray:
-    """(..., 6) coefficients of alpha(s): alpha(0) = 0, alpha(1) = 1, alpha' = v, alpha'' = a at the ends."""
-    return np.stack(
-        [
-            np.zeros_like(v0),
-            v0,
-            0.5 * a0,
-            10.0 - 6.0 * v0 - 4.0 * v1 - 0.5 * (3.0 * a0 - a1),
-            -15.0 + 8.0 * v0 + 7.0 * v1 + 0.5 * (3.0 * a0 - 2.0 * a1),
-            6.0 - 3.0 * (v0 + v1) + 0.5 * (a1 - a0),
-        ],
-        axis=-1,
-    )
 
 
 def _unit_offset(v: np.ndarray) -> np.ndarray:
@@ -395,9 +383,9 @@ class OrientationVMP(DiscretePrimitive):
         """Read a model written by :meth:`save`."""
         return cls.from_dict(read_npz(path))
 
-    def _reference_progress(self, s: np.ndarray, order: int = 0) -> np.ndarray:
-        """Progress of the start-goal elementary trajectory at s = 1 - x (or its derivatives)."""
-        return minimum_jerk(s, order) if self.progress == "quintic" else _polynomial(_LINEAR, s, order)
+    def _reference_progress(self, s: np.ndarray) -> np.ndarray:
+        """Progress of the start-goal elementary trajectory at s = 1 - x (rates: _reference_boundary)."""
+        return minimum_jerk(s) if self.progress == "quintic" else s
 
     def _vector(self, x: np.ndarray, weights: np.ndarray, order: int = 0) -> np.ndarray:
         """(..., len(x), 3) vector part v(x) of f, or its x-derivative, for weights (..., 3N)."""
@@ -451,20 +439,14 @@ class OrientationVMP(DiscretePrimitive):
         qs = quat.make_continuous(_virtual(_virtual_matrices(knots), v))  # (..., K, 4), eq. 3.23
         if self.progress == "linear":
             return _Elementary(xs, qs, np.broadcast_to(_LINEAR, (*qs.shape[:-2], len(xs) - 1, 6)))
-        # Arc half-angle rate of the start-goal reference and its derivative, per unit of 1 - x.
-        beta_ref = _arc(qs[..., :1, :], qs[..., -1:, :])[3]  # (..., 1)
-        rate = beta_ref * self._reference_progress(1.0 - xs, 1)  # (..., K)
-        acceleration = beta_ref * self._reference_progress(1.0 - xs, 2)
-        delta = xs[:-1] - xs[1:]
-        beta = _arc(qs[..., :-1, :], qs[..., 1:, :])[3]  # (..., K - 1)
+        # Half-angles of the segments' arcs and, last, of the start-goal reference's.
+        starts = np.concatenate([qs[..., :-1, :], qs[..., :1, :]], axis=-2)
+        ends = np.concatenate([qs[..., 1:, :], qs[..., -1:, :]], axis=-2)
+        beta = _arc(starts, ends)[3]
+        beta, beta_ref = beta[..., :-1], beta[..., -1:]
         # A segment with (numerically) no arc stays put whatever its progress.
-        scale = np.divide(delta, beta, out=np.zeros_like(beta), where=beta > 1e-12)
-        coef = _quintic(
-            rate[..., :-1] * scale,
-            acceleration[..., :-1] * delta * scale,
-            rate[..., 1:] * scale,
-            acceleration[..., 1:] * delta * scale,
-        )
+        ratio = np.divide(beta_ref, beta, out=np.zeros_like(beta), where=beta > 1e-12)
+        coef = (ratio[..., None] * _reference_boundary(tuple(xs))) @ _QUINTIC + _QUINTIC_REST
         return _Elementary(xs, qs, coef)
 
     @staticmethod
@@ -496,7 +478,7 @@ class OrientationVMP(DiscretePrimitive):
         """
         factor = self._prior_factor()  # F F^T = Sigma_w
         plan = self._conditioning_plan(knots, soft, factor)
-        wanted = plan.wanted.oriented(knots, soft)
+        wanted = plan.wanted
         observation, rows, noise = plan.observation, plan.rows, np.diag(plan.noise)
         mean = self.weight_mean
         self.conditioning_steps = 0
@@ -522,17 +504,19 @@ class OrientationVMP(DiscretePrimitive):
         return condition(self.weight_mean, self.weight_cov, linear, linear @ mean - residual, noise)
 
     def _conditioning_plan(self, knots: list[ViaPoint], soft: list[ViaPoint], factor: np.ndarray) -> _Plan:
-        """The :class:`_Plan` for these phases and sigmas: the last one if it was made for them, else a new one."""
+        """The last :class:`_Plan` if made for these phases and sigmas (re-oriented), else a new one."""
         sigmas = tuple(float(np.asarray(p.sigma)[0]) for p in soft)
         key = (self.basis, self.progress, tuple(p.x for p in knots), tuple(p.x for p in soft), sigmas)
         plan = self._plan
-        if plan is None or plan.factor is not factor or plan.key != key:
-            observation = self._observation(np.array([p.x for p in soft]))  # (3m, 3N)
-            rows = self._observation(np.array([p.x for p in knots]))  # (3K, 3N)
-            noise = np.tile([(0.5 * sigma) ** 2 for sigma in sigmas], 3)
-            wanted = _SoftMap(self.progress, knots, soft)
-            plan = self._plan = _Plan.make(key, factor, observation, rows, noise, wanted)
-        return plan
+        if plan is not None and plan.factor is factor and plan.key == key:
+            plan.wanted.orient(knots, soft)
+            return plan
+        observation = self._observation(np.array([p.x for p in soft]))  # (3m, 3N)
+        rows = self._observation(np.array([p.x for p in knots]))  # (3K, 3N)
+        noise = np.tile([(0.5 * sigma) ** 2 for sigma in sigmas], 3)
+        wanted = _SoftMap(self.progress, knots, soft)
+        self._plan = _Plan.make(key, factor, observation, rows, noise, wanted)
+        return self._plan
 
     def _prior_factor(self) -> np.ndarray:
         """(3N, r) factor F of ``weight_cov`` = F F^T (:func:`vmp.gaussian.low_rank_factor`), cached."""

@@ -88,7 +88,7 @@ def make_continuous(q: npt.ArrayLike) -> np.ndarray:
         (..., n, 4) copy with the same rotations and no sign jumps.
     """
     q = np.array(q, dtype=float)
-    dots = np.sum(q[..., 1:, :] * q[..., :-1, :], axis=-1)  # (..., n-1)
+    dots = np.einsum("...i,...i->...", q[..., 1:, :], q[..., :-1, :])  # (..., n-1)
     flips = np.cumprod(np.where(dots < 0.0, -1.0, 1.0), axis=-1)
     q[..., 1:, :] *= flips[..., None]
     return q
