@@ -154,23 +154,27 @@ class _SoftMap:
         else:
             self.base, self.slope = s, np.zeros_like(s)
         self._ends = np.eye(len(xs))[:, self.left], np.eye(len(xs))[:, self.right]  # (K, arcs) one-hot
+        self._oriented = np.empty(0), np.empty(0)  # the orientations of knots and soft via-points
         self.orient(knots, soft)
 
     def orient(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> None:
         """Take the orientations of ``knots`` and ``soft`` (at the phases the map was made for).
 
-        Sets the block matrices: f at the knots (n, 4K) -> the arcs' ends (n, 4 arcs), and
-        h (n, 4m) -> h^-1 q*, component-major ((n, 4, m) flattened) as t.
+        Sets the block matrices (those of orientations that changed): f at the knots (n, 4K)
+        -> the arcs' ends (n, 4 arcs), and h (n, 4m) -> h^-1 q*, component-major ((n, 4, m)
+        flattened) as t.
         """
-        blocks = _virtual_matrices(knots).transpose(0, 2, 1)  # L_k^T
-        self.to_left, self.to_right = (
-            np.einsum("ka,kji->kjai", ends, blocks).reshape(4 * len(knots), -1) for ends in self._ends
-        )
-        # q^-1 * q*_j = R_j q for unit q
-        right = (np.stack([p.y for p in soft]) @ _RIGHT_PRODUCT).reshape(-1, 4, 4) * _CONJUGATE[
-            :, None
-        ]  # R_j^T
-        self.to_offset = np.einsum("jl,jdc->jdcl", np.eye(len(soft)), right).reshape(4 * len(soft), -1)
+        knot_y, soft_y = (np.stack([p.y for p in points]) for points in (knots, soft))
+        if not np.array_equal(knot_y, self._oriented[0]):
+            blocks = _virtual_matrices(knots).transpose(0, 2, 1)  # L_k^T
+            self.to_left, self.to_right = (
+                np.einsum("ka,kji->kjai", ends, blocks).reshape(4 * len(knots), -1) for ends in self._ends
+            )
+        if not np.array_equal(soft_y, self._oriented[1]):
+            # R_j^T for R_j q = q^-1 * q*_j (unit q)
+            right = (soft_y @ _RIGHT_PRODUCT).reshape(-1, 4, 4) * _CONJUGATE[:, None]
+            self.to_offset = np.einsum("jl,jdc->jdcl", np.eye(len(soft)), right).reshape(4 * len(soft), -1)
+        self._oriented = knot_y, soft_y
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         """(..., 3m) t for the vector parts v (..., K, 3) of f at the knots."""

@@ -486,6 +486,23 @@ def test_a_warm_started_conditioning_finds_the_mode_of_a_cold_one(progress: str)
     np.testing.assert_allclose(warm.mean, cold.mean, rtol=0, atol=1e-10)  # measured 1.4e-14
     np.testing.assert_allclose(warm.cov, cold.cov, rtol=0, atol=1e-10)
     assert distance(model.mean(X), fresh.mean(X)).max() < 1e-10
+    elementary = model.via_points[1][0]  # a drag of the elementary one: the same plan, other knots
+    model.add_via_point(ViaPoint(0.5, quat.multiply(elementary.y, quat.exp([0.0, 0.03, 0.02]))))
+    fresh = OrientationVMP.from_dict(model.to_dict())
+    np.testing.assert_allclose(model._compiled().mean, fresh._compiled().mean, rtol=0, atol=1e-10)
+    assert distance(model.mean(X), fresh.mean(X)).max() < 1e-10
+
+
+def test_a_warm_start_that_does_not_get_there_falls_back_to_the_solve_from_the_prior() -> None:
+    """A 0.3 rad jump beside a 2.5 rad elementary via-point: Newton from the last mode grows."""
+    model = far_with_conditioning("linear", 2.5, (0.7, 0.3))
+    target = model.via_points[-1][0].y
+    model.add_via_point(
+        ViaPoint(0.3, quat.multiply(target, quat.exp([0.18, -0.24, 0.0]))), mode="conditioning"
+    )
+    fresh = OrientationVMP.from_dict(model.to_dict())
+    np.testing.assert_array_equal(model._compiled().mean, fresh._compiled().mean)  # the same solve
+    assert model.conditioning_steps > fresh.conditioning_steps  # measured 8: 2 from the last mode, then 6
 
 
 @pytest.mark.parametrize("progress", PROGRESS)
