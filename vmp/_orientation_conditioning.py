@@ -268,6 +268,7 @@ class _Plan:
         noise: np.ndarray,
         wanted: _SoftMap,
     ) -> _Plan:
+        """The plan of O, R, the noise's diagonal and the map t, for the prior factor F."""
         knot_rows, soft_rows = rows @ factor, observation @ factor
         u, spread, _ = np.linalg.svd(knot_rows, full_matrices=False)
         scale = max(float(np.max(spread, initial=0.0)), float(np.sqrt(np.max(np.sum(soft_rows**2, axis=1)))))
@@ -277,9 +278,18 @@ class _Plan:
         matrix[:r, :r] = np.eye(r)
         matrix[r:, r:] = np.diag(noise)
         return cls(
-            key, factor, observation, rows, noise, wanted, knot_rows, soft_rows,
-            directions.T @ knot_rows, _Stencil(directions), matrix,
-        )  # fmt: skip
+            key=key,
+            factor=factor,
+            observation=observation,
+            rows=rows,
+            noise=noise,
+            wanted=wanted,
+            knot_rows=knot_rows,
+            soft_rows=soft_rows,
+            curved=directions.T @ knot_rows,
+            stencil=_Stencil(directions),
+            matrix=matrix,
+        )
 
 
 _Linearised = tuple[np.ndarray, np.ndarray, np.ndarray]  # z, t(z), J(z)
@@ -290,7 +300,7 @@ class _Mode(NamedTuple):
 
     z: np.ndarray
     multipliers: np.ndarray
-    at: np.ndarray  # z where t and J are taken: z, or the iterate before it where the knots are straight
+    at: np.ndarray  # where t and J are taken: z, or the iterate before it (straight knots, a settled step)
     t: np.ndarray
     jacobian: np.ndarray
 
@@ -320,14 +330,16 @@ class _Conditioning:
     continuation, c_tau(z) = c(z) - (1 - tau) c(0) for tau from 0 (solved by z = 0, lambda = 0)
     to 1: the path of modes as the targets move from the prior's prediction to theirs.
 
-    A warm start (the mode of the same plan for other orientations) is taken straight to the
-    targets for at most ``_WARM_STEPS`` steps; if it does not get there, the solve starts
-    again from the prior, so a mode found is always one connected to the prior's where the
-    path is unique. ``steps`` counts the evaluations of t and its derivatives, all attempts.
+    A warm start (the last mode of the same plan, for other orientations) is taken straight to
+    the targets for at most ``_WARM_STEPS`` steps; if it does not get there (a step grows, or
+    the root is no minimum), the solve starts again from the prior's mode. Where the targets'
+    mode near the last one is the one connected to the prior's, both find it to round-off;
+    where several modes compete, a warm start follows the one it started from, as a drag
+    would. ``steps`` counts the evaluations of t and its derivatives, all attempts together.
     """
 
-    def __init__(self, plan: _Plan, wanted: _SoftMap, mean: np.ndarray) -> None:
-        self.plan, self.wanted, self.mean = plan, wanted, mean
+    def __init__(self, plan: _Plan, mean: np.ndarray) -> None:
+        self.plan, self.wanted, self.mean = plan, plan.wanted, mean
         self.knot_mean, self.soft_mean = plan.rows @ mean, plan.observation @ mean
         self.offset = np.zeros(plan.noise.size)  # c(0), set by the first Newton step at z = 0
         self.origin: tuple[np.ndarray, np.ndarray, _Linearised] | None = None  # that step, matrix, t, J

@@ -483,7 +483,7 @@ class OrientationVMP(DiscretePrimitive):
         mean = self.weight_mean
         self.conditioning_steps = 0
         if factor.shape[1]:
-            solver = _Conditioning(plan, wanted, mean)
+            solver = _Conditioning(plan, mean)
             try:
                 mode = solver.solve(plan.warm)
             except ViaPointError:
