@@ -156,10 +156,23 @@ def condition(
         ViaPointError: If a hard observation (zero noise) falls in a direction where the prior
             has no variance, so that no parameter vector can meet it.
     """
+    posterior_mean, observed = condition_mean(mean, cov, observation, value, noise)
+    return posterior_mean, observed.posterior_cov(cov)
+
+
+def condition_mean(
+    mean: np.ndarray,
+    cov: np.ndarray,
+    observation: np.ndarray,
+    value: np.ndarray,
+    noise: np.ndarray,
+) -> tuple[np.ndarray, Observed]:
+    """:func:`condition`'s posterior mean (n,), and the :class:`Observed` whose
+    ``posterior_cov(cov)`` gives its covariance when one is needed (a mean needs none)."""
     cross = cov @ observation.T  # (n, m)
     observed = Observed(cross, observation @ cross, noise)
     shift = observed.shift(value - observation @ mean, lambda delta: observation @ delta)
-    return mean + shift, observed.posterior_cov(cov)
+    return mean + shift, observed
 
 
 def sqrt_psd(cov: np.ndarray) -> np.ndarray:

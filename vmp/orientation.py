@@ -53,6 +53,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -77,7 +78,7 @@ from vmp.basis import Basis, SquaredExponentialBasis, basis_from_dict
 from vmp.demos import Demonstration, regress_weights, to_phase, weight_statistics
 from vmp.elementary import minimum_jerk
 from vmp.exceptions import ConfigError, DemonstrationError, NotFittedError, ViaPointError
-from vmp.gaussian import condition, low_rank_factor
+from vmp.gaussian import condition, condition_mean, low_rank_factor
 from vmp.gaussian import sample as sample_gaussian
 from vmp.phase import LinearPhase
 from vmp.primitive import DiscretePrimitive
@@ -127,12 +128,21 @@ class _Elementary:
 
 @dataclass(frozen=True)
 class _Model:
-    """A resolved trajectory: knots (start, elementary via-points, goal), h of the mean, weights of f."""
+    """A resolved trajectory: knots (start, elementary via-points, goal), h of the mean, weights of f.
+
+    ``covariance`` gives the weights' covariance; :attr:`cov` calls it once, on first use (a
+    mean needs none).
+    """
 
     knots: list[ViaPoint]
     h: _Elementary
     mean: np.ndarray
-    cov: np.ndarray
+    covariance: Callable[[], np.ndarray]
+
+    @cached_property
+    def cov(self) -> np.ndarray:
+        """(3N, 3N) covariance of the weights of f."""
+        return self.covariance()
 
 
 class OrientationVMP(DiscretePrimitive):
@@ -461,7 +471,9 @@ class OrientationVMP(DiscretePrimitive):
         values = function(np.stack([v + directions, v - directions]))  # (2, 3K, ...)
         return np.moveaxis((values[0] - values[1]) / (2.0 * _STEP), 0, -1)
 
-    def _condition(self, knots: list[ViaPoint], soft: list[ViaPoint]) -> tuple[np.ndarray, np.ndarray]:
+    def _condition(
+        self, knots: list[ViaPoint], soft: list[ViaPoint]
+    ) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
         """Weights conditioned on v(x*) = vec(h(x*)^-1 q*) for the ``soft`` via-points (eq. 3.19).
 
         h depends on f at the knots, so the constraint c(w) = O w - t(R w) is nonlinear. Its
@@ -501,7 +513,9 @@ class OrientationVMP(DiscretePrimitive):
             t, jacobian, _ = plan.stencil(wanted, rows @ mean)
         linear = observation - jacobian @ rows  # d c / d w at the mode, (3m, 3N)
         residual = observation @ mean - t
-        return condition(self.weight_mean, self.weight_cov, linear, linear @ mean - residual, noise)
+        prior = self.weight_cov
+        posterior, observed = condition_mean(self.weight_mean, prior, linear, linear @ mean - residual, noise)
+        return posterior, lambda: observed.posterior_cov(prior)
 
     def _conditioning_plan(self, knots: list[ViaPoint], soft: list[ViaPoint], factor: np.ndarray) -> _Plan:
         """The last :class:`_Plan` if made for these phases and sigmas (re-oriented), else a new one."""
@@ -530,7 +544,8 @@ class OrientationVMP(DiscretePrimitive):
             knots.update({p.x: p for p, m in self._points.values() if m == "elementary"})
             ordered = [knots[x] for x in sorted(knots, reverse=True)]
             soft = [p for x, (p, m) in sorted(self._points.items(), reverse=True) if m == "conditioning"]
-            mean, cov = self._condition(ordered, soft) if soft else (self.weight_mean, self.weight_cov)
+            prior = self.weight_cov
+            mean, cov = self._condition(ordered, soft) if soft else (self.weight_mean, lambda: prior)
             xs = np.array([p.x for p in ordered])
             self._model = _Model(ordered, self._elementary(ordered, self._vector(xs, mean)), mean, cov)
         return self._model
