@@ -279,9 +279,28 @@ def _orientation_timers(sizes: Sizes) -> dict[str, Callable[[], object]]:
         model.add_via_point(point, mode="conditioning")
         return model
 
+    # cold: the last via-point moves to one of 64 new phases near 0.25 each call (no plan or warm
+    # start applies); the targets lie on one drawn sample, so every set of three can be met
+    moving = OrientationVMP(N_KERNELS).fit(demos)
+    shifted = ORIENTATION_VIA_PHASES[-1] + np.random.default_rng(4).uniform(-0.02, 0.02, 64)
+    fixed = np.array(ORIENTATION_VIA_PHASES[:-1])
+    drawn = moving.sample(np.concatenate([fixed, shifted]), 1, rng=5)[0]
+    for phase, target in zip(fixed, drawn, strict=False):
+        moving.add_via_point(ViaPoint(phase, target), mode="conditioning")
+    moved = [ViaPoint(phase, target) for phase, target in zip(shifted, drawn[fixed.size :], strict=True)]
+    turn = itertools.count()
+
+    def condition_at_a_new_phase() -> OrientationVMP:
+        k = next(turn)
+        if k:
+            moving.remove_via_point(moved[(k - 1) % len(moved)].x)
+        moving.add_via_point(moved[k % len(moved)], mode="conditioning")
+        return moving
+
     return {
         "orientation.condition": lambda: condition(models["near"]),
         "orientation.condition.far": lambda: condition(models["far"]),
+        "orientation.condition.cold": condition_at_a_new_phase,
     }
 
 
@@ -289,6 +308,7 @@ def _orientation_rows() -> list[Row]:
     return [
         Row("orientation condition 3 vp, time", "orientation.condition", limit_ms=1.0),
         Row("orientation condition 2 vp + far elem, time", "orientation.condition.far", limit_ms=1.0),
+        Row("orientation condition 3 vp, new phase, time", "orientation.condition.cold", limit_ms=1.0),
     ]
 
 
@@ -402,7 +422,8 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         f"({N_KERNELS}, {N_DIMS} x {sizes.n_samples}) for sample; +exp also computes Psi.",
         "orientation: OrientationVMP (20 kernels) conditioned on 3 via-points on a drawn sample (x = 0.75, "
         f"0.5, 0.25), or on 2 (0.75, 0.25) beside an elementary one {ORIENTATION_FAR:g} rad off the mean at "
-        "0.5; timed: remove + re-add the last one (one solve); targets in ms, no peer.",
+        "0.5; timed: remove + re-add the last one (one solve, warm-started from the last one, as a drag re-solves); "
+        "new phase: the last of 3 moves to one of 64 new phases near 0.25 (a cold solve); targets in ms, no peer.",
         f"The machine is shared and noisy: medians of {repeats} interleaved repetitions after a warm-up.",
     ]
     info = blas_info()
