@@ -48,6 +48,7 @@ GENERALIZER_BOUNDS: dict[str, tuple[float, float]] = {
     "branch_inputs": (1, 100),
     # work: optimizer steps, EM rounds, restarts, samples
     "n_steps": (1, 20_000),
+    "loo_steps": (1, 20_000),
     "n_iterations": (1, 100),
     "n_restarts": (0, 20),
     "failure_buffer": (0, 100_000),

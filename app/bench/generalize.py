@@ -42,15 +42,18 @@ class Sizes:
 
     mdn_steps: int
     moe_steps: int
+    moe_loo_steps: int
     moe_iterations: int
     mdn_repeats: int
     moe_repeats: int
 
 
-# MoE: the MixtureOfExperts defaults (2000 steps per M-step, 10 iterations); one LOO-EM training
-# takes about two minutes here.
-FULL = Sizes(mdn_steps=2000, moe_steps=2000, moe_iterations=10, mdn_repeats=3, moe_repeats=3)
-QUICK = Sizes(mdn_steps=50, moe_steps=20, moe_iterations=2, mdn_repeats=1, moe_repeats=2)
+# MoE: the MixtureOfExperts defaults (2000 steps per expert and 100 per leave-one-out model and
+# M-step, 10 iterations).
+FULL = Sizes(
+    mdn_steps=2000, moe_steps=2000, moe_loo_steps=100, moe_iterations=10, mdn_repeats=3, moe_repeats=3
+)
+QUICK = Sizes(mdn_steps=50, moe_steps=20, moe_loo_steps=5, moe_iterations=2, mdn_repeats=1, moe_repeats=2)
 RATIO_TARGET = 20.0  # LOO-EM / plain EM training time (issue 14)
 
 
@@ -128,7 +131,12 @@ def _cases(sizes: Sizes) -> list[Case]:
 
     def moe(em: str) -> Callable[[], object]:
         model = MixtureOfExperts(
-            n_experts=3, em=em, n_steps=sizes.moe_steps, n_iterations=sizes.moe_iterations, seed=0
+            n_experts=3,
+            em=em,
+            n_steps=sizes.moe_steps,
+            loo_steps=sizes.moe_loo_steps,
+            n_iterations=sizes.moe_iterations,
+            seed=0,
         )
         return lambda: model.fit(q, w)
 
@@ -204,7 +212,8 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     )
     console.print(table)
     notes = [
-        f"MoE rounds (M-step + E-step; at most {sizes.moe_iterations}, {sizes.moe_steps} Adam steps per M-step): "
+        f"MoE rounds (M-step + E-step; at most {sizes.moe_iterations}, {sizes.moe_steps} Adam steps per expert "
+        f"and {sizes.moe_loo_steps} per leave-one-out model and M-step): "
         f"plain EM {_rounds(results[EM_LABEL])}, LOO-EM {_rounds(results[LOO_LABEL])}; EM stops when no "
         "sample moves, an unconverged run retrains its experts once more.",
         "Query timings include input validation and the conversion to a numpy Mixture.",

@@ -2,7 +2,9 @@
 
 The mapping (4.6) is f(x) = 1/x + 1 for x <= 0 and 1/x - 1 for x > 0: two branches on either
 side of a pole, which a mixture of two experts represents with one expert per branch. The
-experts are two-layer MLPs of 40 tanh units (as in the thesis), trained full-batch with Adam.
+experts are two-layer MLPs of 40 tanh units (as in the thesis), trained full-batch with Adam;
+LOO-EM's leave-one-out models are early-stopped (``loo_steps`` against the experts' ``n_steps``,
+see :mod:`vmp.generalize.moe`).
 Every run starts from a random association of the samples to the experts (the data stay
 fixed; a run's seed sets the association and the network initialisations); plain EM and
 LOO-EM start from the same association, the expert at query time is that of the nearest
@@ -14,7 +16,9 @@ of a run: the mean absolute error |w_hat(x) - f(x)| over 200 evenly spaced test 
 branch's training interval, [-1, -1/19] and [1/19, 1] for 20 points; the interval between
 the innermost samples, where f is unbounded, is left out. A run "finds the association" when
 its final assignment separates the branches exactly. ``quick`` runs 3 small runs (16 points,
-fewer Adam steps and rounds) for the tests.
+fewer Adam steps and rounds) for the tests; its leave-one-out models take 150 steps of the
+experts' 300, since with 100 only 1 of its 3 runs separates the branches within its 5 rounds
+(over seeds 0-19 of this setup: 12 with 100 steps, 14 with 150, 15 with fully trained models).
 """
 
 from __future__ import annotations
@@ -45,7 +49,9 @@ class Setup:
     Attributes:
         n_runs: Random initial associations (the thesis: 30).
         n_train: Evenly spaced training x in [-1, 1] (even, so none is at the pole).
-        n_steps: Adam steps per M-step.
+        n_steps: Adam steps of an expert per M-step.
+        loo_steps: Adam steps of a leave-one-out model per M-step (early-stopped, see
+            :mod:`vmp.generalize.moe`).
         learning_rate: Adam step size.
         n_iterations: Maximum EM rounds.
     """
@@ -53,12 +59,13 @@ class Setup:
     n_runs: int = 30
     n_train: int = 20
     n_steps: int = 1000
+    loo_steps: int = 100
     learning_rate: float = 0.02
     n_iterations: int = 12
 
 
 FULL = Setup()
-QUICK = Setup(n_runs=3, n_train=16, n_steps=300, learning_rate=0.03, n_iterations=5)
+QUICK = Setup(n_runs=3, n_train=16, n_steps=300, loo_steps=150, learning_rate=0.03, n_iterations=5)
 
 
 def mapping(x: np.ndarray) -> np.ndarray:
@@ -84,6 +91,7 @@ def train(setup: Setup, em: str, seed: int, x: np.ndarray) -> MixtureOfExperts:
         init="random",
         n_iterations=setup.n_iterations,
         n_steps=setup.n_steps,
+        loo_steps=setup.loo_steps,
         learning_rate=setup.learning_rate,
         seed=seed,
     )

@@ -1,7 +1,7 @@
 """`vmp-studio experiment loo-em --quick` (fig. 4.2): LOO-EM finds the association plain EM misses.
 
 Measured (seed 0, quick: 3 runs, 16 points): per run, EM's mean absolute error 0.360 / 0.656 /
-0.301 against LOO-EM's 0.116 / 0.197 / 0.112 from the same initial association; EM stops after
+0.301 against LOO-EM's 0.116 / 0.252 / 0.112 from the same initial association; EM stops after
 2 / 2 / 1 rounds with its random association (each MLP expert fits whatever it is given),
 LOO-EM takes 5 / 5 / 4 and separates the two branches in runs 0 and 2; EM never does.
 """

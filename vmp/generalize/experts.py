@@ -5,11 +5,15 @@ Leave-One-Out EM (4.5), also answers for every sample the prediction of its own 
 retrained without it. Two families:
 
 - :class:`MLPExperts`: two-layer tanh networks (40 units per layer, as in fig. 4.2) in torch,
-  trained in batches (:mod:`vmp.generalize.batched_mlp`). Plain EM trains the K experts as one
-  batch. LOO-EM trains, for every expert with m samples, one batch of the expert and its m
-  leave-one-out models, computed on those m samples only (or a few more, see there): about
-  sum_k (1 + m_k) m_k network-samples per Adam step, not (K + N) N as in one batch of all,
-  and the same trainings (bit for bit where the batched products allow it, see there).
+  trained in batches (:mod:`vmp.generalize.batched_mlp`). The K experts are one batch, trained
+  for ``n_steps`` Adam steps, in plain EM and LOO-EM alike. The leave-one-out model of sample i
+  is a network of its own initialisation (model K + i of the seeded batch of K + n) trained on
+  the other samples of its expert for ``loo_steps`` Adam steps, fewer than the experts' (the
+  mixture's defaults: 100 against 2000): an early-stopped model, at about loo_steps / n_steps of
+  the cost of a fully trained one. Each expert's m leave-one-out models are one batch computed
+  on its m samples only (or a few more, see there): sum_k m_k^2 network-samples per Adam step.
+  With loo_steps = n_steps these are the fully trained leave-one-out models of the thesis (on
+  the generalization benchmark the LOO-EM labels are then those of the earlier code, bit for bit).
 - :class:`GPExperts`: one scikit-learn GP per expert; the leave-one-out means have the closed
   form mu_-i = y_i - [K^-1 y]_i / [K^-1]_ii (Rasmussen & Williams eq. 5.12), with the
   hyperparameters of the expert fitted on all its samples.
@@ -89,19 +93,28 @@ class Experts(ABC):
 
 
 class MLPExperts(Experts):
-    """K MLP experts, trained (with their leave-one-out models for LOO-EM) as batched torch models.
+    """K MLP experts (and, for LOO-EM, one leave-one-out MLP per sample) as batched torch models.
 
     Args:
         hidden: Units per hidden layer.
-        n_steps: Full-batch Adam steps per M-step.
+        n_steps: Full-batch Adam steps of the experts per M-step.
         learning_rate: Adam step size.
+        loo_steps: Full-batch Adam steps of every leave-one-out model per M-step.
     """
 
     def __init__(
-        self, n_experts: int, n_inputs: int, n_outputs: int, hidden: int, n_steps: int, learning_rate: float
+        self,
+        n_experts: int,
+        n_inputs: int,
+        n_outputs: int,
+        hidden: int,
+        n_steps: int,
+        learning_rate: float,
+        loo_steps: int,
     ) -> None:
         super().__init__(n_experts, n_inputs, n_outputs)
         self.hidden, self.n_steps, self.learning_rate = hidden, n_steps, learning_rate
+        self.loo_steps = loo_steps
         self.network = self._network(n_experts, 0)
 
     def _network(self, n_models: int, seed: int) -> BatchedMLP:
@@ -112,23 +125,22 @@ class MLPExperts(Experts):
         self, x: np.ndarray, y: np.ndarray, labels: np.ndarray, leave_one_out: bool, seed: int
     ) -> np.ndarray:
         n, k = len(x), self.n_experts
+        initial = self._network(k + n if leave_one_out else k, seed)  # the K experts, then n LOO models
+        self.network = initial.take(np.arange(k)) if leave_one_out else initial
+        masks = labels == np.arange(k)[:, None]  # (K, n); an empty expert stays as initialised
+        train_masked(self.network, x, y, masks, self.n_steps, self.learning_rate)
         if not leave_one_out:
-            network = self._network(k, seed)
-            train_masked(network, x, y, labels == np.arange(k)[:, None], self.n_steps, self.learning_rate)
-            self.network = network
             return np.zeros((0, self.n_outputs))
-        initial = self._network(k + n, seed)  # the K experts, then the n leave-one-out models
-        self.network = initial.take(np.arange(k))  # an empty expert stays as initialised
         predictions = np.zeros((n, self.n_outputs))  # alone in its expert: 0, the mean
         for expert in np.unique(labels):
-            mine = labels == expert  # (n,)
-            group = initial.take(np.concatenate([[expert], k + np.flatnonzero(mine)]))  # 1 + m models
-            masks = np.vstack([mine, mine & ~np.eye(n, dtype=bool)[mine]])  # (1 + m, n)
-            train_masked(group, x, y, masks, self.n_steps, self.learning_rate)
-            self.network.put(np.array([expert]), group, np.array([0]))
-            if mine.sum() > 1:
-                outputs = group.evaluate(x[mine])[1:]  # (m, m, n_outputs): model j at sample j'
-                predictions[mine] = outputs[np.arange(len(outputs)), np.arange(len(outputs))]
+            mine = np.flatnonzero(labels == expert)  # (m,)
+            if len(mine) < 2:
+                continue
+            group = initial.take(k + mine)  # model j leaves out sample mine[j]
+            without = masks[expert] & (np.arange(n) != mine[:, None])  # (m, n)
+            train_masked(group, x, y, without, self.loo_steps, self.learning_rate)
+            outputs = group.evaluate(x[mine])  # (m, m, n_outputs): model j at sample mine[j']
+            predictions[mine] = outputs[np.arange(len(mine)), np.arange(len(mine))]
         return predictions
 
     def _predict(self, x: np.ndarray) -> np.ndarray:

@@ -6,13 +6,23 @@ assignment), then alternates an M-step, retraining every expert on its samples, 
 E-step (4.4) that moves sample i to k_i = argmax_k exp(-h ||w_i - omega_k(q_i)||) (4.3). The
 argmax does not depend on the hardness h > 0, so h is no parameter here. Plain EM scores a
 sample by its own expert, which has seen it; a flexible expert fits its samples, so EM stops
-in a local optimum close to where it started. Leave-One-Out EM (4.5) scores a sample against its own expert with a
-model of that expert trained without the sample, so a sample its expert merely memorised
-moves to the expert that predicts it. A model trained on no sample (an empty expert, or the
-leave-one-out model of a sample alone in its expert) predicts the mean weights, so experts
-can empty and refill. Iterations stop when no sample moves, or after ``n_iterations`` (then
-the experts are retrained on the last assignment). Norms are measured in the weights' own
-units; the experts learn on standardised queries and weights.
+in a local optimum close to where it started. Leave-One-Out EM (4.5) scores a sample against
+its own expert with a model of that expert trained without the sample, so a sample its expert
+merely memorised moves to the expert that predicts it. A model trained on no sample (an empty
+expert, or the leave-one-out model of a sample alone in its expert) predicts the mean weights,
+so experts can empty and refill. Iterations stop when no sample moves, or after
+``n_iterations`` (then the experts are retrained on the last assignment). Norms are measured
+in the weights' own units; the experts learn on standardised queries and weights.
+
+Every M-step trains every network from a fresh seeded initialisation. An MLP leave-one-out
+model is early-stopped: it takes ``loo_steps`` Adam steps (100) where the experts take
+``n_steps`` (2000). On the generalization benchmark a LOO-EM M-step then costs about 1.5 plain
+ones, against 8 with fully trained leave-one-out models (LOO-EM was 80-100x plain EM there, as
+EM stops after 1 round and LOO-EM runs 10); on fig. 4.2 (:mod:`app.experiments.loo_em`) LOO-EM
+separates the branches in 23 of 30 runs (mean error 0.154), against 22 (0.180) with fully
+trained ones. Continuing the previous M-step's networks instead loses what LOO-EM is for: it
+then separates them in 0 to 3 of 30 runs, even when every score comes from a network that
+never trained on the sample.
 
 At query time an expert is chosen by the nearest training query (in standardised units) or by
 a classifier (scikit-learn's logistic regression, C = 1, on the standardised queries, saved as
@@ -53,8 +63,10 @@ class MixtureOfExperts(Generalizer):
         n_iterations: Maximum number of M-step/E-step rounds >= 1.
         variance: Variance of every MP parameter around each expert's prediction (>= 0).
         hidden: MLP units per hidden layer.
-        n_steps: Full-batch Adam steps per MLP M-step.
+        n_steps: Full-batch Adam steps of every MLP expert per M-step.
         learning_rate: Adam step size of the MLPs.
+        loo_steps: Full-batch Adam steps of every MLP leave-one-out model per LOO-EM M-step
+            (early-stopped models, see the module docstring; unused by plain EM and GPs).
         seed: Seed of the initial association and of the expert trainings.
 
     Attributes:
@@ -77,6 +89,7 @@ class MixtureOfExperts(Generalizer):
         hidden: int = 40,
         n_steps: int = 2000,
         learning_rate: float = 1e-2,
+        loo_steps: int = 100,
         seed: int = 0,
     ) -> None:
         super().__init__()
@@ -90,6 +103,7 @@ class MixtureOfExperts(Generalizer):
         self.hidden = count("hidden", hidden)
         self.n_steps = count("n_steps", n_steps)
         self.learning_rate = positive("learning_rate", learning_rate)
+        self.loo_steps = count("loo_steps", loo_steps)
         self.seed = int(seed)
         self.labels_ = np.zeros(0, dtype=int)
         self.n_iterations_ = 0
@@ -99,12 +113,16 @@ class MixtureOfExperts(Generalizer):
 
     def _config(self) -> dict[str, Any]:
         names = ("n_experts", "expert", "em", "selector", "init", "n_iterations", "variance", "hidden")
-        return {name: getattr(self, name) for name in (*names, "n_steps", "learning_rate", "seed")}
+        return {
+            name: getattr(self, name) for name in (*names, "n_steps", "learning_rate", "loo_steps", "seed")
+        }
 
     def _new_experts(self, n_inputs: int, n_outputs: int) -> Experts:
         if self.expert == "gpr":
             return GPExperts(self.n_experts, n_inputs, n_outputs)
-        return MLPExperts(self.n_experts, n_inputs, n_outputs, self.hidden, self.n_steps, self.learning_rate)
+        return MLPExperts(
+            self.n_experts, n_inputs, n_outputs, self.hidden, self.n_steps, self.learning_rate, self.loo_steps
+        )
 
     # ---------------------------------------------------------------- training
     def _fit(self, queries: np.ndarray, weights: np.ndarray) -> None:

@@ -51,17 +51,36 @@ def test_loo_em_beats_em_on_a_small_fig_4_2() -> None:
     for seed in range(3):
         for em in ("em", "loo"):
             model = MixtureOfExperts(
-                2, em=em, init="random", n_iterations=5, n_steps=300, learning_rate=0.03, seed=seed
+                2,
+                em=em,
+                init="random",
+                n_iterations=5,
+                n_steps=300,
+                loo_steps=150,  # the quick fig. 4.2's
+                learning_rate=0.03,
+                seed=seed,
             ).fit(q, w)
             errors[em].append(float(np.abs(model.most_probable(test) - truth).mean()))
             if em == "loo":
                 labels = model.labels_  # type: ignore[attr-defined]
                 separated += len(set(labels[:8])) == 1 and len(set(labels[8:])) == 1
-    # measured (numpy 2.4, torch 2.13): EM 0.360 / 0.656 / 0.301, LOO-EM 0.116 / 0.197 / 0.112;
-    # seed 1's LOO-EM ends with one sample next to the pole in the other expert (a local optimum)
+    # measured (numpy 2.4, torch 2.13): EM 0.360 / 0.656 / 0.301, LOO-EM 0.115 / 0.256 / 0.111;
+    # seed 1's LOO-EM has not converged after its 5 rounds: 3 right-branch samples are in the left expert
     assert np.mean(errors["loo"]) < 0.5 * np.mean(errors["em"])
     assert max(errors["loo"]) < min(errors["em"])
     assert separated >= 2
+
+
+def test_loo_em_is_deterministic_for_a_seed() -> None:
+    q, w = two_models()
+    fits = [
+        MixtureOfExperts(2, init="random", n_iterations=3, n_steps=60, loo_steps=20, seed=7).fit(q, w)
+        for _ in range(2)
+    ]
+    first, second = (fit.labels_ for fit in fits)  # type: ignore[attr-defined]
+    assert np.array_equal(first, second)
+    query = np.linspace(-1.0, 1.0, 7)[:, None]
+    assert np.array_equal(fits[0].predict(query).means, fits[1].predict(query).means)
 
 
 def test_batched_training_equals_separate_trainings() -> None:
@@ -85,30 +104,31 @@ def test_batched_training_equals_separate_trainings() -> None:
 
 
 def test_mlp_leave_one_out_predictions_equal_training_each_model_alone() -> None:
-    """Expert e and the leave-one-out model of sample i (models e and K + i of the initial batch),
-    trained per expert on the expert's samples, equal each network trained alone on its own
-    samples, to float rounding (the batch sums its gradients in the order of all n samples)."""
+    """Expert e (n_steps) and the leave-one-out model of sample i (loo_steps; models e and K + i of
+    the initial batch), trained in batches, equal each network trained alone on its own samples,
+    to float rounding (the batch sums its gradients in the order of all n samples)."""
     rng = np.random.default_rng(5)
-    n, k, hidden, steps = 12, 3, 40, 40
+    n, k, hidden, steps, loo_steps = 12, 3, 40, 40, 15
     x, y = rng.normal(size=(n, 2)), rng.normal(size=(n, 3))
     labels = np.array([0, 1, 0, 0, 1, 0, 2, 1, 0, 0, 1, 0])  # 7, 4 and 1 samples
-    experts = MLPExperts(k, 2, 3, hidden, steps, 0.02)
+    experts = MLPExperts(k, 2, 3, hidden, steps, 0.02, loo_steps)
     loo = experts.fit(x, y, labels, True, 11)
     initial = BatchedMLP(k + n, 2, 3, hidden, torch.Generator().manual_seed(11))
 
-    def alone(model: int, samples: np.ndarray, query: np.ndarray) -> np.ndarray:
+    def alone(model: int, samples: np.ndarray, query: np.ndarray, n_steps: int) -> np.ndarray:
         single = initial.take(np.array([model]))
         train_masked(
-            single, x[samples], y[samples], np.ones((1, int(samples.sum())), dtype=bool), steps, 0.02
+            single, x[samples], y[samples], np.ones((1, int(samples.sum())), dtype=bool), n_steps, 0.02
         )
         return single.evaluate(query)[0]
 
     predictions = experts.predict(x)  # (K, n, 3)
     for e in range(k):
-        np.testing.assert_allclose(predictions[e], alone(e, labels == e, x), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(predictions[e], alone(e, labels == e, x, steps), rtol=1e-5, atol=1e-6)
     for i in range(n):
         mine = (labels == labels[i]) & (np.arange(n) != i)
-        expected = alone(k + i, mine, x[i : i + 1])[0] if mine.any() else np.zeros(3)  # alone: the mean
+        # alone in its expert: the mean
+        expected = alone(k + i, mine, x[i : i + 1], loo_steps)[0] if mine.any() else np.zeros(3)
         np.testing.assert_allclose(loo[i], expected, rtol=1e-5, atol=1e-6)
 
 
