@@ -9,7 +9,8 @@ file). It measures
 - generate: ``POST /api/skills/{id}/generate`` (100 steps, mean and std of 7-D poses) over
   loopback with a keep-alive client: latency p50/p99, then throughput with 4 client threads;
 - mixed: 8 client threads of another process sending 200 requests each at once (generate,
-  via-point edits, reads; :func:`mixed_load`): latency p50/p99 under concurrency;
+  via-point edits, reads; :func:`mixed_load`): latency p50/p99 under concurrency, after each
+  thread's first round on its new skill (its slowest reported apart);
 - memory: resident set size of this process (the serve process: API, viser, sim, engine);
 
 first with no 3D client, then with 8 websocket clients connected to viser from another process
@@ -148,47 +149,68 @@ def _mixed_skill(client: httpx.Client, name: str) -> int:
     return int(skill["id"])
 
 
-def mixed_load(url: str, shared_skill: int, threads: int = 8, requests: int = 200) -> np.ndarray:
+def mixed_load(
+    url: str, shared_skill: int, threads: int = 8, requests: int = 200
+) -> tuple[np.ndarray, np.ndarray]:
     """Latencies in [ms] of ``threads`` clients sending ``requests`` mixed requests each at once.
 
-    Each client owns a position skill: per round of 4 it generates on the shared skill (100
+    Each client owns a new position skill: per round of 4 it generates on the shared skill (100
     steps, 5 samples, its own seed), adds or moves a via-point on its own skill, generates on
-    its own skill and reads its via-points.
+    its own skill and reads its via-points. Its first round, the first use of its skill, runs
+    before the clients start together and is returned apart.
+
+    Returns:
+        The (threads * requests,) latencies under the load, and the (threads * 4,) of the first rounds.
     """
     latencies: list[list[float]] = [[] for _ in range(threads)]
+    first: list[list[float]] = [[] for _ in range(threads)]
     with httpx.Client(base_url=url, timeout=60) as client:
         own = [_mixed_skill(client, f"load {i} {time.monotonic_ns()}") for i in range(threads)]
     barrier = threading.Barrier(threads)
 
+    def send(client: httpx.Client, skill: int, i: int, k: int) -> float:
+        step = k % 4
+        start = time.perf_counter()
+        if step == 0:
+            body = {"n_steps": 100, "n_samples": 5, "seed": i * (requests + 4) + k + 4}  # its own, >= 0
+            response = client.post(f"/api/skills/{shared_skill}/generate", json=body)
+        elif step == 1:
+            point = {"phase": 0.5, "position": [0.5, 1.0 + 0.01 * (k % 17)]}
+            response = client.post(f"/api/skills/{skill}/via-points", json=point)
+        elif step == 2:
+            response = client.post(f"/api/skills/{skill}/generate", json={"n_steps": 100})
+        else:
+            response = client.get(f"/api/skills/{skill}/via-points")
+        elapsed = 1e3 * (time.perf_counter() - start)
+        response.raise_for_status()
+        return elapsed
+
+    errors: list[BaseException] = []
+
     def work(i: int) -> None:
         skill = own[i]
-        with httpx.Client(base_url=url, timeout=60) as client:
-            barrier.wait()
-            for k in range(requests):
-                step = k % 4
-                start = time.perf_counter()
-                if step == 0:
-                    body = {"n_steps": 100, "n_samples": 5, "seed": i * requests + k}
-                    response = client.post(f"/api/skills/{shared_skill}/generate", json=body)
-                elif step == 1:
-                    point = {"phase": 0.5, "position": [0.5, 1.0 + 0.01 * (k % 17)]}
-                    response = client.post(f"/api/skills/{skill}/via-points", json=point)
-                elif step == 2:
-                    response = client.post(f"/api/skills/{skill}/generate", json={"n_steps": 100})
-                else:
-                    response = client.get(f"/api/skills/{skill}/via-points")
-                latencies[i].append(1e3 * (time.perf_counter() - start))
-                response.raise_for_status()
+        try:
+            with httpx.Client(base_url=url, timeout=60) as client:
+                first[i] = [send(client, skill, i, k) for k in range(-4, 0)]
+                barrier.wait()
+                latencies[i] = [send(client, skill, i, k) for k in range(requests)]
+        except BaseException as error:  # the others must not wait for this one at the barrier
+            errors.append(error)
+            barrier.abort()
 
     pool = [threading.Thread(target=work, args=(i,)) for i in range(threads)]
     for thread in pool:
         thread.start()
     for thread in pool:
         thread.join()
-    return np.concatenate([np.array(t) for t in latencies])
+    if errors:
+        raise RuntimeError(f"{len(errors)} mixed-load client(s) failed") from errors[0]
+    return np.concatenate([np.array(t) for t in latencies]), np.concatenate([np.array(t) for t in first])
 
 
-def mixed_load_elsewhere(url: str, shared_skill: int, threads: int, requests: int) -> np.ndarray:
+def mixed_load_elsewhere(
+    url: str, shared_skill: int, threads: int, requests: int
+) -> tuple[np.ndarray, np.ndarray]:
     """:func:`mixed_load` from another process, as real clients are: their threads do not take the
     server's interpreter lock."""
     context = multiprocessing.get_context("spawn")
@@ -200,10 +222,11 @@ def _measure(app: Any, url: str, n: int, seconds: float, requests: int) -> dict[
     skill_id = app.state.studio.simulation().skill_id
     drag = _drag_ms(app, n)
     generate, server = _generate_ms(url, skill_id, n)
-    mixed = mixed_load_elsewhere(url, skill_id, MIXED_THREADS, requests)
+    mixed, first = mixed_load_elsewhere(url, skill_id, MIXED_THREADS, requests)
     return {
         f"mixed p50 ms ({MIXED_THREADS} threads)": float(np.median(mixed)),
         f"mixed p99 ms ({MIXED_THREADS} threads)": float(np.percentile(mixed, 99)),
+        "mixed first round max ms": float(np.max(first)),
         "drag p50 ms": float(np.median(drag)),
         "drag p99 ms": float(np.percentile(drag, 99)),
         "generate p50 ms (server)": float(np.median(server)),
@@ -250,6 +273,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, dict[str, float]]:
         "gizmo event to the new mean line queued for viser; generate: server = the app's Server-Timing, "
         "client = observed by an httpx keep-alive client over loopback; mixed: "
         f"{MIXED_THREADS} client threads of another process x {requests} requests at once (generate with samples on the "
-        "shared skill, via-point edits, generate and via-point reads on each thread's own skill)."
+        "shared skill, via-point edits, generate and via-point reads on each thread's own skill), after each "
+        "thread's first round of 4 on its new skill (the first use of the skill, its worst in 'first round max')."
     )
     return results
