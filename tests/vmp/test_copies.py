@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import copy
-import pickle
+import multiprocessing
 import threading
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -68,10 +69,17 @@ def test_copies_evaluated_in_threads_at_once_give_each_its_own_answer() -> None:
         np.testing.assert_allclose(result, wanted, rtol=0, atol=1e-12)
 
 
+def _cached_frames_and_mean(model: VMP) -> tuple[int, np.ndarray]:
+    """In a worker: how many frames the received model brought, and its mean."""
+    return len(model._frames), model.mean(X)
+
+
 def test_a_vmp_sent_to_a_worker_process_arrives_without_its_caches_and_answers_the_same() -> None:
     original = fitted()
     original.add_via_point(ViaPoint(0.5, original.mean([0.5])[0] + 0.01))
-    original.mean(X)
-    received = pickle.loads(pickle.dumps(original))  # what a spawned worker gets
-    assert len(received._frames) == 0
-    np.testing.assert_array_equal(received.mean(X), original.mean(X))
+    expected = original.mean(X)
+    assert len(original._frames) > 0
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        frames, mean = pool.submit(_cached_frames_and_mean, original).result()
+    assert frames == 0
+    np.testing.assert_array_equal(mean, expected)
