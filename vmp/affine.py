@@ -32,7 +32,7 @@ from vmp.viapoint import ViaPoint
 
 _ATTRIBUTES = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
 _ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries the same grid)
-_POINTWISE = 8  # arrays up to this many phases are via-points': their kernel rows are not kept
+_POINTWISE = 8  # arrays up to this many phases are via-points' (kept by phase, not as grids)
 
 
 class KernelRows:
@@ -48,6 +48,8 @@ class KernelRows:
 
     def __call__(self, x: np.ndarray, order: int = 0) -> np.ndarray:
         """(n, N) kernel values (order 0) or phase derivatives at the phases x (n,)."""
+        if x.size <= _POINTWISE:  # via-points' phases: cheap, and they would push the grids out
+            return self.basis(x, order)
         values = self._grids.get(order, x)
         if values is None:
             values = self._grids.put(order, x, self.basis(x, order))
@@ -105,8 +107,7 @@ class Design:
         c = np.ascontiguousarray(c)  # a mean adds it to every query
         n_kernels = self.basis.n_kernels
         joined = np.empty((x.size, n_kernels + b.shape[1]))
-        psi = self._psi(x, order) if x.size > _POINTWISE else self.basis(x, order)  # via-points: not kept
-        np.subtract(psi, b @ self._q, out=joined[:, :n_kernels])
+        np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
         joined[:, n_kernels:] = b
         return c, joined
 
@@ -287,7 +288,6 @@ class Frame:
         self._cov: np.ndarray | None = None
         self._blocks: np.ndarray | None = None
         self._factor: np.ndarray | None = None
-        self._observation: Observation | None = None
         self._observed: gaussian.Observed | None = None
         if conditioning_x.size:
             self._observation = observation = prior.observation(conditioning_x)
@@ -336,7 +336,7 @@ class Frame:
         Raises:
             ViaPointError: A hard conditioning via-point lies where the prior has no variance.
         """
-        if self._observed is None or self._observation is None:
+        if self._observed is None:
             return self.prior_mean
         observation = self._observation
         residual = (targets - observation.predicted - observation.inputs @ u).T.ravel()
@@ -345,7 +345,6 @@ class Frame:
 
     def _observe_shift(self, delta: np.ndarray) -> np.ndarray:
         """O delta: the change (D J,) at the conditioning via-points of a change (D W,) of z."""
-        assert self._observation is not None
         return (self._observation.rows @ delta.reshape(self.n_dims, self.width).T).T.ravel()
 
 

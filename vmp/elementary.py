@@ -168,9 +168,9 @@ _HERMITE_0 = np.array(
     ]
 )
 _HERMITE = [_HERMITE_0]
-_DEGREES = np.arange(6)
 for _ in range(2):
     _HERMITE.append(np.hstack([_HERMITE[-1][:, 1:] * np.arange(1, 6), np.zeros((6, 1))]))
+_DEGREES = np.arange(6)  # the powers of s, for a few phases
 
 
 class MinJerkElementary(_Segmented):

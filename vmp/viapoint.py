@@ -46,19 +46,12 @@ class ViaPoint:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "x", phase("via-point phase x", self.x))
-        y = self.y
-        if (
-            type(y) is np.ndarray and y.dtype == np.float64 and y.ndim == 1
-        ):  # the common case, checked quickly
-            if not np.isfinite(y).all():
-                finite_array("via-point y", y)  # raises, naming the entry
-        else:
-            y = finite_array("via-point y", y)
+        y = finite_array("via-point y", self.y)
+        if y.ndim != 1:
+            y = np.atleast_1d(y)
             if y.ndim != 1:
-                y = np.atleast_1d(y)
-                if y.ndim != 1:
-                    raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
-        if y is self.y and y.flags.writeable:
+                raise ShapeError(f"via-point y must be a vector, got shape {y.shape}")
+        elif y is self.y and y.flags.writeable:
             y = y.copy()  # frozen below: never the caller's array
         if isinstance(self.sigma, (float, int)) and math.isfinite(self.sigma) and self.sigma >= 0:
             sigma = _constant(y.shape[0], float(self.sigma))

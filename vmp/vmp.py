@@ -68,6 +68,8 @@ class VMP(DiscretePrimitive):
     """
 
     label = "VMP"
+    _model: AffineTrajectory | None
+    _planned: tuple[Frame, list[ViaPoint], list[ViaPoint]] | None
 
     def __init__(
         self,
@@ -86,13 +88,8 @@ class VMP(DiscretePrimitive):
         self.weight_cov = np.zeros((size, size))
         self._automatic: dict[float, None] = {}  # phases whose mode "auto" chose, in insertion order
         self._state_x: float | None = None
-        self._model: AffineTrajectory | None = None
-        self._planned: tuple[Frame, list[ViaPoint], list[ViaPoint]] | None = None  # see _check_solvable
-        self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
-        self._base_key: tuple[Any, ...] = ()
-        self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
         self._weights_version = 0
-        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
+        self._start_per_model()
         self._kernel_rows = KernelRows(self.basis)
         self._new_caches()
 
@@ -460,6 +457,14 @@ class VMP(DiscretePrimitive):
         self._bands.clear()
         self._new_caches()
 
+    def _start_per_model(self) -> None:
+        """Empty compiled model and base (a new VMP, a copy, one received from another process)."""
+        self._invalidate()
+        self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
+        self._base_key: tuple[Any, ...] = ()
+        self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
+        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
+
     def _new_caches(self) -> None:
         """Fresh caches of the value-independent parts; copies made before keep sharing the old ones."""
         self._frames: LRU[Frame] = LRU(_CACHED)
@@ -481,14 +486,7 @@ class VMP(DiscretePrimitive):
                 clone.__dict__[name] = value
             elif name not in _PER_MODEL:
                 clone.__dict__[name] = copy.deepcopy(value, memo)
-        clone._model, clone._planned, clone._base, clone._base_key, clone._base_count = (
-            None,
-            None,
-            None,
-            (),
-            0,
-        )
-        clone._bands = LRU(_CACHED)
+        clone._start_per_model()
         return clone
 
     def __getstate__(self) -> dict[str, Any]:
@@ -497,8 +495,7 @@ class VMP(DiscretePrimitive):
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        self._model, self._planned, self._base, self._base_key, self._base_count = None, None, None, (), 0
-        self._bands = LRU(_CACHED)
+        self._start_per_model()
         self._kernel_rows = KernelRows(self.basis)
         self._new_caches()
 
@@ -690,15 +687,16 @@ class VMP(DiscretePrimitive):
         Cached while start, goal and the weights stay the same (via-points come and go).
         """
         ends = self._end_points()
-        key = (self._weights_version, *ends)  # via-points are immutable: the same objects, the same base
-        previous = self._base_key
-        if (
+        previous = self._base_key  # (weight version, start, goal); via-points are immutable: the same
+        if (  # objects, the same base
             self._base is None
-            or len(key) != len(previous)
-            or key[0] != previous[0]
-            or any(a is not b for a, b in zip(key[1:], previous[1:], strict=True))
+            or previous[0] != self._weights_version
+            or any(a is not b for a, b in zip(ends, previous[1:], strict=True))
         ):
-            self._base, self._base_key = AffineTrajectory(self._frame(ends, []), ends), key
+            self._base, self._base_key = (
+                AffineTrajectory(self._frame(ends, []), ends),
+                (self._weights_version, *ends),
+            )
             self._base_count += 1
         return self._base
 
@@ -719,16 +717,17 @@ class VMP(DiscretePrimitive):
         The frame tells when every target can be met (the conditioning's innovation is positive
         definite); only otherwise are the values solved here, else on the first query.
         """
-        if self._model is None:
+        if self._model is None and not self._plan()[0].meets_any_targets:
+            self._compiled()
+
+    def _plan(self) -> tuple[Frame, list[ViaPoint], list[ViaPoint]]:
+        """The frame, knot points and conditioning via-points of the current via-points (kept until they change)."""
+        if self._planned is None:
             ordered, conditioning = self._parts()
             self._planned = (self._frame(ordered, conditioning), ordered, conditioning)
-            if not self._planned[0].meets_any_targets:
-                self._compiled()
+        return self._planned
 
     def _compiled(self) -> AffineTrajectory:
         if self._model is None:
-            if self._planned is None:
-                ordered, conditioning = self._parts()
-                self._planned = (self._frame(ordered, conditioning), ordered, conditioning)
-            self._model = AffineTrajectory(*self._planned)
+            self._model = AffineTrajectory(*self._plan())
         return self._model
