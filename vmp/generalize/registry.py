@@ -18,6 +18,8 @@ KINDS: dict[str, str] = {
     "svr": "vmp.generalize.regression:SupportVectorRegression",
     "moe": "vmp.generalize.moe:MixtureOfExperts",
     "mdn": "vmp.generalize.mdn:MDN",
+    "nearest": "vmp.generalize.reference:NearestDemonstration",
+    "zero_weights": "vmp.generalize.reference:ZeroWeights",
 }
 
 
