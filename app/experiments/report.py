@@ -8,9 +8,13 @@ An experiment module exposes ``run(seed: int, out: Path, quick: bool, progress: 
 from __future__ import annotations
 
 import json
+import os
+import platform
+import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
+from datetime import UTC, datetime
 from importlib import import_module
 from pathlib import Path
 from typing import Any, Protocol
@@ -79,6 +83,7 @@ class Row:
         ours: Our value.
         thesis: The thesis's value, or None where it reports none.
         note: Anything a reader needs to interpret the line.
+        author: The value the thesis author's published code gives, or None.
     """
 
     method: str
@@ -86,6 +91,7 @@ class Row:
     ours: float
     thesis: float | None = None
     note: str = ""
+    author: float | None = None
 
 
 @dataclass
@@ -99,9 +105,20 @@ class Report:
     data: dict[str, Any] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
     figure: Figure | None = None  # written as plot.png
+    #: Wall time of the run in [s] and the machine it ran on (set by :func:`run_experiment`).
+    wall_seconds: float | None = None
+    machine: dict[str, Any] = field(default_factory=dict)
 
-    def add(self, method: str, metric: str, ours: float, thesis: float | None = None, note: str = "") -> None:
-        self.rows.append(Row(method, metric, float(ours), thesis, note))
+    def add(
+        self,
+        method: str,
+        metric: str,
+        ours: float,
+        thesis: float | None = None,
+        note: str = "",
+        author: float | None = None,
+    ) -> None:
+        self.rows.append(Row(method, metric, float(ours), thesis, note, author))
 
 
 class Advance(Protocol):
@@ -151,11 +168,12 @@ def write(report: Report, out: Path, console: Console | None = None) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     console = console or Console()
     table = Table(title=f"{report.name} (seed {report.seed}{', quick' if report.quick else ''})")
-    for column in ("method", "metric", "ours", "thesis", "note"):
-        table.add_column(column, justify="right" if column in ("ours", "thesis") else "left")
+    for column in ("method", "metric", "ours", "thesis", "author's code", "note"):
+        table.add_column(column, justify="left" if column in ("method", "metric", "note") else "right")
     for row in report.rows:
         thesis = "-" if row.thesis is None else f"{row.thesis:.3g}"
-        table.add_row(row.method, row.metric, f"{row.ours:.3g}", thesis, row.note)
+        author = "-" if row.author is None else f"{row.author:.3g}"
+        table.add_row(row.method, row.metric, f"{row.ours:.3g}", thesis, author, row.note)
     console.print(table)
     for note in report.notes:
         console.print(f"- {note}")
@@ -166,6 +184,8 @@ def write(report: Report, out: Path, console: Console | None = None) -> Path:
         "rows": [asdict(row) for row in report.rows],
         "data": report.data,
         "notes": report.notes,
+        "wall_seconds": report.wall_seconds,
+        "machine": report.machine,
     }
     (out / "results.json").write_text(json.dumps(payload, indent=2))
     if report.figure is not None:
@@ -189,6 +209,15 @@ def run_experiment(
     if name not in EXPERIMENTS:
         raise KeyError(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
     module = import_module(f"app.experiments.{EXPERIMENTS[name].module}")
+    started, load_before = time.perf_counter(), os.getloadavg()
     report: Report = module.run(seed=seed, out=out, quick=quick, progress=progress)
+    report.wall_seconds = time.perf_counter() - started
+    report.machine = {
+        "cpus": os.cpu_count(),
+        "load_average_before": load_before[0],
+        "load_average_after": os.getloadavg()[0],
+        "python": platform.python_version(),
+        "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
     write(report, out)
     return report
