@@ -6,7 +6,7 @@ BIN := $(VENV)/bin
 TORCH := torch==2.13.0
 STAMP := $(VENV)/.installed
 
-.PHONY: studio test lint format bench wheel-check guide robots clean
+.PHONY: studio test lint format bench wheel-check guide robots results clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -49,6 +49,11 @@ wheel-check: $(STAMP)
 guide: $(STAMP)
 	scripts/install-chromium
 	VMP_GUIDE_SHOTS=static/guide $(BIN)/python -m pytest tests/browser -p no:xdist -q
+
+# The results page (docs/results.md): runs every experiment missing from docs/results at full size
+# (hours on 2 cores), then writes the page from the runs' results.json.
+results: $(STAMP)
+	$(BIN)/vmp-studio results --run
 
 bench: $(STAMP)
 	$(BIN)/vmp-studio bench engine

@@ -93,6 +93,27 @@ def experiment(
 
 
 @app.command()
+def results(
+    runs: Annotated[Path, typer.Option(help="Directory of the runs: <runs>/<experiment>/seed-<k>/.")] = Path(
+        "docs/results"
+    ),
+    page: Annotated[Path, typer.Option(help="The markdown page to write.")] = Path("docs/results.md"),
+    run: Annotated[
+        bool, typer.Option("--run", help="First run, at full size, every experiment missing from RUNS.")
+    ] = False,
+    force: Annotated[
+        bool, typer.Option("--force", help="With --run: rerun the experiments already there.")
+    ] = False,
+) -> None:
+    """Write the results page: every experiment's table beside the thesis's, from its results.json."""
+    from app.experiments.results_page import run_missing, write_page
+
+    if run:
+        run_missing(runs, force)
+    typer.echo(f"wrote {write_page(runs, page)}")
+
+
+@app.command()
 def serve(
     host: Annotated[str, typer.Option(help="REST host; off loopback it needs a token.")] = "127.0.0.1",
     port: Annotated[int, typer.Option(help="REST port (landing page, /docs, /api).")] = 8000,
