@@ -94,9 +94,9 @@ def experiment(
 
 @app.command()
 def results(
-    runs: Annotated[Path, typer.Option(help="Directory of the runs: <runs>/<experiment>/seed-<k>/.")] = Path(
-        "docs/results"
-    ),
+    runs: Annotated[
+        Path, typer.Option(help="Directory of the runs: RUNS/EXPERIMENT/seed-K/results.json.")
+    ] = Path("docs/results"),
     page: Annotated[Path, typer.Option(help="The markdown page to write.")] = Path("docs/results.md"),
     run: Annotated[
         bool, typer.Option("--run", help="First run, at full size, every experiment missing from RUNS.")
