@@ -1,26 +1,33 @@
 """Docking between two U-shaped stations in the plane (thesis sec. 4.4.3, fig. 4.7).
 
 A station is a U, 3 wide across its opening and 3.5 long along its heading theta, built from
-three wall segments (the back and two sides) of thickness 0.2. Its centre is the middle of the
-U; the opening faces theta. A task puts the start station's centre in [0, 1]^2 and the goal
-station's in [11, 20]^2 (the ranges of the thesis author's code), both headings uniform on the
-circle. The query is ``[x_s, y_s, cos theta_s, sin theta_s, x_g, y_g, cos theta_g, sin theta_g]``:
+three wall segments (the back and two sides) of thickness 0.2; the opening faces theta. Its
+position is its docking point, on the U's axis 0.75 in front of the back wall's mid-line, so a
+path runs 2.75 along the U between its side walls (2.8 apart) before it is out: the thesis's
+"we need an accurate trajectory to guarantee that there is no collision when leaving the start
+or approaching the goal". A task puts the start station's docking point in [0, 1]^2 and the
+goal station's in [11, 20]^2 (the ranges of the thesis author's code), both headings uniform on
+the circle. The query is ``[x_s, y_s, cos theta_s, sin theta_s, x_g, y_g, cos theta_g, sin theta_g]``:
 the thesis's angle enters as its unit vector so that the query is continuous across +-pi.
-Success means both ends lie within 1.0 of the station centres and the trajectory's polyline
+Success means both ends lie within 1.0 of the docking points and the trajectory's polyline
 stays clear of every wall (closer than half the thickness counts as inside the wall; the
 polyline, not only its points, so that no thin wall is stepped over).
 
 The heading is not a third VMP dimension: a planar vehicle's heading follows the path's
 tangent, and the walls already force the path to leave and enter along the openings.
 
-The thesis's demonstrations were drawn by a person; ours come from a seeded demonstrator. It
-leaves the start station straight through its opening, then turns towards the goal either way
-round the station (left or right), passing via-points on a circle of radius 3.5-4.5 about the
-centre in steps of 45 degrees until heading towards the goal; it approaches the goal station
-likewise and enters straight. The longer way round is taken with probability
-exp(-extra / 45 deg) against the shorter (both about equally often when the other station is
-behind the opening: several modes; the via-points appear at thresholds: several models). A
-cubic spline through the via-points, clamped along the headings, gives the path.
+The thesis's demonstrations were drawn by a person; ours come from a seeded demonstrator that
+varies as a hand does. It leaves the start station straight, but aimed up to 0.3 rad (17 deg)
+off the station's axis, to an exit point 3.5-5.0 from the docking point; then turns towards the
+goal either way round the station (left or right), passing via-points on a circle of radius
+4.25-6.0 about the docking point in steps of 45 degrees until heading towards the goal; it
+approaches the goal station likewise and enters straight. The longer way round is taken with
+probability exp(-extra / 45 deg) against the shorter (both about equally often when the other
+station is behind the opening: several modes; the via-points appear at thresholds: several
+models). A cubic spline through the via-points, clamped along the aimed directions, gives the
+path; a path closer than the clearance to a wall is redrawn. The aim, exit and radius are drawn
+afresh for each demonstration and do not depend on the task: copying a neighbour's path
+carries its aim error, while a regression averages it away.
 """
 
 from __future__ import annotations
@@ -46,40 +53,49 @@ class DockingWorld:
     Attributes:
         width: Station width across the opening (outer), in the query's length units.
         length: Station length along its heading (outer).
+        depth: Distance of the docking point in front of the back wall's mid-line, on the axis.
         wall_thickness: Wall thickness; a path closer than half of it to a wall's mid-line collides.
-        start_range: Range of each start-centre coordinate.
-        goal_range: Range of each goal-centre coordinate.
-        end_tolerance: Largest distance of a trajectory end from its station centre.
+        start_range: Range of each start docking-point coordinate.
+        goal_range: Range of each goal docking-point coordinate.
+        end_tolerance: Largest distance of a trajectory end from its docking point.
         clearance: Distance from every wall mid-line the demonstrations keep beyond half the thickness.
         n_points: Points per trajectory.
-        radius_range: Range of the radius of the via-point circle round a station.
-        exit_range: Range of the distance from the centre of the straight exit (and entry) point.
+        radius_range: Range of the radius of the via-point circle round a docking point.
+        exit_range: Range of the distance of the straight exit (and entry) point from the docking point.
+        aim_spread: Largest angle [rad] between the straight exit (and entry) and the station's axis.
     """
 
     width: float = 3.0
     length: float = 3.5
+    depth: float = 0.75
     wall_thickness: float = 0.2
     start_range: tuple[float, float] = (0.0, 1.0)
     goal_range: tuple[float, float] = (11.0, 20.0)
     end_tolerance: float = 1.0
     clearance: float = 0.5
     n_points: int = 100
-    radius_range: tuple[float, float] = (3.5, 4.5)
-    exit_range: tuple[float, float] = (2.75, 3.5)
+    radius_range: tuple[float, float] = (4.25, 6.0)
+    exit_range: tuple[float, float] = (3.5, 5.0)
+    aim_spread: float = 0.3
 
     def __post_init__(self) -> None:
         if min(self.width, self.length, self.wall_thickness, self.end_tolerance) <= 0 or self.clearance < 0:
             raise ConfigError("width, length, wall_thickness and end_tolerance must be > 0, clearance >= 0")
+        if not self.wall_thickness / 2 + self.clearance < self.depth < self.length:
+            raise ConfigError(
+                f"depth must lie between half the wall thickness plus the clearance and the length, "
+                f"got {self.depth}"
+            )
         if self.n_points < 2:
             raise ConfigError(f"n_points must be >= 2, got {self.n_points}")
 
     @property
     def n_inputs(self) -> int:
-        """Numbers per query: centre and heading unit vector of each station."""
+        """Numbers per query: docking point and heading unit vector of each station."""
         return 8
 
     def split(self, queries: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Start centres (m, 2), start headings (m,) in [rad], goal centres (m, 2), goal headings (m,)."""
+        """Start docking points (m, 2), start headings (m,) [rad], goal points (m, 2), goal headings (m,)."""
         q = np.atleast_2d(finite_array("queries", queries))
         if q.ndim != 2 or q.shape[1] != self.n_inputs:
             raise ShapeError(f"docking queries must have shape (m, {self.n_inputs}), got {q.shape}")
@@ -93,13 +109,13 @@ class DockingWorld:
         a, b = generator.uniform(-np.pi, np.pi, (2, n))
         return np.column_stack([starts, np.cos(a), np.sin(a), goals, np.cos(b), np.sin(b)])
 
-    def walls(self, centres: np.ndarray, headings: np.ndarray) -> np.ndarray:
-        """(m, 3, 2, 2) wall mid-line segments (wall, end, xy) of stations at centres (m, 2)."""
-        x, y = self.length / 2, self.width / 2
-        local = np.array([[[-x, -y], [-x, y]], [[-x, -y], [x, -y]], [[-x, y], [x, y]]])  # (3, 2, 2)
+    def walls(self, docks: np.ndarray, headings: np.ndarray) -> np.ndarray:
+        """(m, 3, 2, 2) wall mid-line segments (wall, end, xy) of stations docking at docks (m, 2)."""
+        b, f, y = -self.depth, self.length - self.depth, self.width / 2
+        local = np.array([[[b, -y], [b, y]], [[b, -y], [f, -y]], [[b, y], [f, y]]])  # (3, 2, 2)
         c, s = np.cos(headings), np.sin(headings)
         rotation = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (m, 2, 2)
-        return centres[:, None, None] + np.einsum("mij,wej->mwei", rotation, local)
+        return docks[:, None, None] + np.einsum("mij,wej->mwei", rotation, local)
 
     def wall_distance(self, queries: npt.ArrayLike, trajectories: npt.ArrayLike) -> np.ndarray:
         """(m,) smallest distance between each trajectory's polyline (m, n, 2) and a wall mid-line."""
@@ -121,7 +137,7 @@ class DockingWorld:
         return np.asarray(distance.min(axis=(1, 2)))
 
     def success(self, queries: npt.ArrayLike, trajectories: npt.ArrayLike) -> np.ndarray:
-        """(m,) True where both ends lie within ``end_tolerance`` of the centres and no wall is hit."""
+        """(m,) True where both ends lie within ``end_tolerance`` of the docking points and no wall is hit."""
         c_s, _, c_g, _ = self.split(queries)
         y = np.asarray(trajectories, dtype=float)
         ends = (np.linalg.norm(y[:, 0] - c_s, axis=1) <= self.end_tolerance) & (
@@ -147,7 +163,7 @@ class DockingDemos:
 
     Attributes:
         queries: (M, 8) tasks.
-        trajectories: (M, n_points, 2) paths from the start centre to the goal centre.
+        trajectories: (M, n_points, 2) paths from the start docking point to the goal's.
         sides: (M, 2) way round the start and the goal station, each seen leaving it (the goal
             along the reversed path): 1 counter-clockwise, -1 clockwise, 0 straight out.
     """
@@ -163,22 +179,26 @@ class DockingDemos:
 
 
 def _round_station(
-    world: DockingWorld, centre: np.ndarray, heading: float, target: np.ndarray, rng: np.random.Generator
-) -> tuple[list[np.ndarray], int]:
-    """Via-points leaving a station towards ``target``: opening, exit, then round a circle; and the side."""
+    world: DockingWorld, dock: np.ndarray, heading: float, target: np.ndarray, rng: np.random.Generator
+) -> tuple[list[np.ndarray], int, np.ndarray]:
+    """Via-points leaving a station towards ``target``, the side, and the (2,) aimed exit direction.
+
+    The via-points are the docking point, two on the aimed exit, then some round a circle.
+    """
     radius, exit = rng.uniform(*world.radius_range), rng.uniform(*world.exit_range)
-    direction = np.arctan2(*(target - centre)[::-1]) - heading
+    direction = np.arctan2(*(target - dock)[::-1]) - heading
     turns = {side: (side * direction) % (2 * np.pi) for side in (1, -1)}  # turn needed each way
     extra = abs(turns[1] - turns[-1])
     longer = max(turns, key=lambda side: turns[side])
     side = longer if rng.random() < np.exp(-extra / _STEP) / (1 + np.exp(-extra / _STEP)) else -longer
     steps = int(np.ceil(max(turns[side] - np.pi / 2, 0.0) / _STEP))
-    unit = np.array([np.cos(heading), np.sin(heading)])
-    points = [centre, centre + 0.5 * exit * unit, centre + exit * unit]
+    aim = heading + rng.uniform(-world.aim_spread, world.aim_spread)
+    unit = np.array([np.cos(aim), np.sin(aim)])
+    points = [dock, dock + 0.5 * exit * unit, dock + exit * unit]
     for k in range(1, steps + 1):
         angle = heading + side * k * _STEP
-        points.append(centre + radius * np.array([np.cos(angle), np.sin(angle)]))
-    return points, side if steps else 0
+        points.append(dock + radius * np.array([np.cos(angle), np.sin(angle)]))
+    return points, side if steps else 0, unit
 
 
 def make_demos(world: DockingWorld, n: int, rng: SeedLike = None) -> DockingDemos:
@@ -196,11 +216,11 @@ def make_demos(world: DockingWorld, n: int, rng: SeedLike = None) -> DockingDemo
     while len(queries) < n:
         query = world.sample_queries(1, generator)
         c_s, a_s, c_g, a_g = (v[0] for v in world.split(query))
-        leave, side_s = _round_station(world, c_s, a_s, c_g, generator)
-        enter, side_g = _round_station(world, c_g, a_g, c_s, generator)
+        leave, side_s, out = _round_station(world, c_s, a_s, c_g, generator)
+        enter, side_g, into = _round_station(world, c_g, a_g, c_s, generator)
         points = np.array(leave + enter[::-1])
         chord = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-        ends = ((1, np.array([np.cos(a_s), np.sin(a_s)])), (1, -np.array([np.cos(a_g), np.sin(a_g)])))
+        ends = ((1, out), (1, -into))
         path = scipy.interpolate.CubicSpline(chord, points, bc_type=ends)(
             np.linspace(0, chord[-1], world.n_points)
         )
@@ -217,7 +237,7 @@ class DockingCheck:
 
     Args:
         vmp: The VMP whose weights the generalizer predicts ("linear" elementary, 2 dims);
-            its trajectories start and end exactly at the station centres.
+            its trajectories start and end exactly at the docking points.
         world: Task geometry.
     """
 

@@ -55,10 +55,10 @@ def test_both_ways_round_each_station(demos) -> None:
     assert set(behind.sides[away, 0].tolist()) == {-1, 1}
 
 
-def test_walls_form_a_u_open_along_the_heading() -> None:
-    walls = WORLD.walls(np.zeros((1, 2)), np.zeros(1))[0]  # heading +x
-    np.testing.assert_allclose(walls[0], [[-1.75, -1.5], [-1.75, 1.5]])  # back wall
-    assert walls[:, :, 0].max() == pytest.approx(1.75) and np.abs(walls[:, :, 1]).max() == pytest.approx(1.5)
+def test_walls_form_a_u_open_along_the_heading_round_a_deep_docking_point() -> None:
+    walls = WORLD.walls(np.zeros((1, 2)), np.zeros(1))[0]  # heading +x, docking point at the origin
+    np.testing.assert_allclose(walls[0], [[-0.75, -1.5], [-0.75, 1.5]])  # back wall, 0.75 behind
+    assert walls[:, :, 0].max() == pytest.approx(2.75) and np.abs(walls[:, :, 1]).max() == pytest.approx(1.5)
 
 
 def test_check_on_hand_made_cases() -> None:
@@ -86,5 +86,7 @@ def test_check_on_hand_made_cases() -> None:
 def test_errors_name_the_bad_value() -> None:
     with pytest.raises(ShapeError, match=r"\(m, 8\)"):
         WORLD.split(np.zeros((1, 6)))
+    with pytest.raises(ConfigError, match="depth"):
+        DockingWorld(depth=0.5)  # the clearance from the back wall could never be kept
     with pytest.raises(ConfigError, match="2 dims"):
         DockingCheck(VMP(3, n_kernels=5, elementary="linear"), WORLD)
