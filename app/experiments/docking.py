@@ -27,15 +27,23 @@ from vmp import VMP
 from vmp.datasets.docking import DockingCheck, DockingWorld, make_demos
 from vmp.generalize import Generalizer, success_by_samples, try_samples
 from vmp.generalize.mdn import MDN
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 from vmp.generalize.regression import GaussianProcess
 
 METHODS = ("MDN NLL", "MDN NLL+entropy", "GPR")
-#: Mode success of the entropy MDN in the thesis (sec. 4.4.3, 100 training demonstrations).
-THESIS_MODE = {"MDN NLL+entropy": 0.29}
-#: Success with 10 samples in the thesis author's code (50 training demonstrations).
-AUTHOR_TEN = {"MDN NLL": 0.57, "MDN NLL+entropy": 0.66, "GPR": 0.16}
+#: Reference: copy the weights of the nearest training task (standardised query distance).
+NEAREST = "nearest demonstration"
 #: Reference without learning: zero shape weights, the elementary trajectory's straight line.
 STRAIGHT = "straight line (zero weights)"
+REFERENCES = (NEAREST, STRAIGHT)
+#: Variance of every weight around a point prediction when sampling (the thesis's Sigma = 0.01 I).
+SIGMA = 0.01
+#: Mode success of the entropy MDN in the thesis (sec. 4.4.3, 100 training demonstrations).
+THESIS_MODE = {"MDN NLL+entropy": 0.29}
+THESIS_SIZE = 100
+#: Success with 10 samples in the thesis author's code (50 training demonstrations).
+AUTHOR_TEN = {"MDN NLL": 0.57, "MDN NLL+entropy": 0.66, "GPR": 0.16}
+AUTHOR_SIZE = 50
 
 
 @dataclass(frozen=True)
@@ -43,16 +51,16 @@ class Settings:
     """Sizes of one run.
 
     Attributes:
-        n_train: Demonstrations per training set (the thesis: 100).
+        sizes: Demonstrations per training set (the thesis: 100; the author's code: 50).
         n_test: Held-out demonstrated tasks (the thesis: 100).
-        n_sets: Training sets, drawn without replacement from the pool.
+        n_sets: Training sets per size, drawn without replacement from the pool.
         n_pool: Demonstrations the training sets are drawn from.
         max_samples: Largest number of samples per query.
         n_steps: MDN training steps.
         n_kernels: VMP kernels per dimension (the author's default: 30).
     """
 
-    n_train: int = 100
+    sizes: tuple[int, ...] = (AUTHOR_SIZE, THESIS_SIZE)
     n_test: int = 100
     n_sets: int = 5
     n_pool: int = 500
@@ -62,14 +70,17 @@ class Settings:
 
 
 FULL = Settings()
-QUICK = Settings(n_train=30, n_test=20, n_sets=1, n_pool=40, max_samples=3, n_steps=300)
+QUICK = Settings(sizes=(30,), n_test=20, n_sets=1, n_pool=40, max_samples=3, n_steps=300)
 
 
 def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer]]:
+    """Every row's generalizer; the point predictors sample from N(prediction, SIGMA I)."""
     return {
         "MDN NLL": lambda: MDN(entropy_weight=0.0, n_steps=settings.n_steps, seed=seed),
         "MDN NLL+entropy": lambda: MDN(n_steps=settings.n_steps, seed=seed),
-        "GPR": GaussianProcess,  # samples from N(mean, 0.01 I), as the thesis's baselines
+        "GPR": lambda: GaussianProcess(variance=SIGMA),
+        NEAREST: lambda: NearestDemonstration(variance=SIGMA),
+        STRAIGHT: lambda: ZeroWeights(variance=SIGMA),
     }
 
 
@@ -83,40 +94,35 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     weights = vmp.demo_weights(demos.as_demos())  # (M, 2 N)
     check = DockingCheck(vmp, world)
     test_q = demos.queries[settings.n_pool :]
-    mode: dict[str, list[float]] = {name: [] for name in METHODS}
-    curves: dict[str, list[list[float]]] = {name: [] for name in METHODS}
+    names = (*METHODS, *REFERENCES)
+    mode = {size: {name: [] for name in names} for size in settings.sizes}  # size -> name -> per set
+    curves = {size: {name: [] for name in names} for size in settings.sizes}  # ... -> (max_samples,)
     fitted: dict[str, Generalizer] = {}
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
+    total = len(settings.sizes) * settings.n_sets * len(names)
     try:
-        with progress_bar("docking", settings.n_sets * len(METHODS), progress) as advance:
-            for i in range(settings.n_sets):
-                rows = rng.choice(settings.n_pool, settings.n_train, replace=False)
-                for name, build in _models(settings, seed + i).items():
-                    model = build().fit(demos.queries[rows], weights[rows])
-                    mode[name].append(float(check(test_q, model.most_probable(test_q)).mean()))
-                    curve = success_by_samples(model, test_q, check, settings.max_samples, rng)
-                    curves[name].append(curve.tolist())
-                    fitted[name] = model
-                    advance()
+        with progress_bar("docking", total, progress) as advance:
+            for size in settings.sizes:
+                for i in range(settings.n_sets):
+                    rows = rng.choice(settings.n_pool, size, replace=False)
+                    for name, build in _models(settings, seed + i).items():
+                        model = build().fit(demos.queries[rows], weights[rows])
+                        mode[size][name].append(float(check(test_q, model.most_probable(test_q)).mean()))
+                        curve = success_by_samples(model, test_q, check, settings.max_samples, rng)
+                        curves[size][name].append(curve.tolist())
+                        fitted[name] = model
+                        advance()
     finally:
         torch.set_num_threads(threads)
-    straight = float(check(test_q, np.zeros((len(test_q), weights.shape[1]))).mean())
     report = Report("docking", seed, quick)
-    for name in METHODS:
-        spread = f"+- {np.std(mode[name]):.3f} over {settings.n_sets} sets"
-        report.add(name, "success rate (mode)", float(np.mean(mode[name])), THESIS_MODE.get(name), spread)
-        mean_curve = np.mean(curves[name], axis=0)
-        for s in sorted({1, (settings.max_samples + 1) // 2, settings.max_samples}):
-            thesis = AUTHOR_TEN.get(name) if s == 10 else None
-            note = "thesis column: author's code, 50 demos" if thesis is not None else ""
-            report.add(name, f"success rate ({s} samples)", float(mean_curve[s - 1]), thesis, note)
-    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
+    for size in settings.sizes:
+        for name in names:
+            _add_rows(report, settings, size, name, mode[size][name], curves[size][name])
     report.data = {
         "settings": asdict(settings),
-        "straight_line_success": straight,
-        "success_mode": mode,
-        "success_by_samples": curves,
+        "success_mode": {str(size): mode[size] for size in settings.sizes},
+        "success_by_samples": {str(size): curves[size] for size in settings.sizes},
         "demonstrator": {
             "sides_start": {str(k): int((demos.sides[:, 0] == k).sum()) for k in (-1, 0, 1)},
             "sides_goal": {str(k): int((demos.sides[:, 1] == k).sum()) for k in (-1, 0, 1)},
@@ -125,11 +131,27 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     }
     report.notes = [
         "Demonstrations from a seeded demonstrator (vmp.datasets.docking), not drawn by a person as the thesis's.",
-        f"{settings.n_train} training demonstrations per set, {settings.n_sets} sets, scored on "
-        f"{settings.n_test} held-out demonstrated tasks; GPR samples use Sigma = 0.01 I.",
+        f"{settings.n_sets} training sets per size, scored on {settings.n_test} held-out demonstrated "
+        f"tasks; GPR, nearest demonstration and straight line sample from N(prediction, {SIGMA} I).",
+        f"Author's-code column: its {AUTHOR_SIZE}-demonstration figures with 10 samples; thesis "
+        f"column: the thesis's entropy MDN with its mode at {THESIS_SIZE} demonstrations.",
     ]
     report.figure = _figure(world, check, test_q[:8], fitted["MDN NLL+entropy"], curves, mode, seed)
     return report
+
+
+def _add_rows(
+    report: Report, settings: Settings, size: int, name: str, mode: list[float], curves: list[list[float]]
+) -> None:
+    """The rows of one method at one training size: its mode, then 1, half and all samples."""
+    label = f"{name}, {size} demos"
+    spread = f"+- {np.std(mode):.3f} over {len(mode)} sets"
+    thesis = THESIS_MODE.get(name) if size == THESIS_SIZE else None
+    report.add(label, "success rate (mode)", float(np.mean(mode)), thesis, spread)
+    mean_curve = np.mean(curves, axis=0)
+    for s in sorted({1, (settings.max_samples + 1) // 2, settings.max_samples}):
+        author = AUTHOR_TEN.get(name) if size == AUTHOR_SIZE and s == 10 else None
+        report.add(label, f"success rate ({s} samples)", float(mean_curve[s - 1]), author=author)
 
 
 def _figure(
@@ -137,18 +159,26 @@ def _figure(
     check: DockingCheck,
     queries: np.ndarray,
     model: Generalizer,
-    curves: dict[str, list[list[float]]],
-    mode: dict[str, list[float]],
+    curves: dict[int, dict[str, list[list[float]]]],
+    mode: dict[int, dict[str, list[float]]],
     seed: int,
 ) -> plt.Figure:
-    """Success against samples (fig. 4.7 left) and the entropy MDN on example tasks (fig. 4.7 right)."""
+    """Success against samples (fig. 4.7 left) and the entropy MDN on example tasks (fig. 4.7 right).
+
+    Solid: the largest training size, dashed: the author's 50 (if run); dotted: the mode there.
+    """
     figure = plt.figure(figsize=(15, 6.5))
     grid = figure.add_gridspec(2, 6)
     axis = figure.add_subplot(grid[:, :2])
-    for name, colour in zip(METHODS, ("tab:orange", "tab:green", "tab:blue"), strict=True):
-        curve = np.mean(curves[name], axis=0)
-        axis.plot(np.arange(1, len(curve) + 1), curve, "o-", color=colour, label=name)
-        axis.axhline(float(np.mean(mode[name])), color=colour, ls=":", lw=1)
+    largest = max(curves)
+    colours = ("tab:orange", "tab:green", "tab:blue", "tab:grey", "black")
+    for name, colour in zip((*METHODS, *REFERENCES), colours, strict=True):
+        for size, style in ((largest, "o-"), (AUTHOR_SIZE, "--")):
+            if size in curves and (size == largest or name in AUTHOR_TEN):
+                curve = np.mean(curves[size][name], axis=0)
+                label = f"{name}, {size}" if size == largest else None
+                axis.plot(np.arange(1, len(curve) + 1), curve, style, color=colour, label=label, lw=1)
+        axis.axhline(float(np.mean(mode[largest][name])), color=colour, ls=":", lw=1)
         if name in AUTHOR_TEN:
             axis.plot(10, AUTHOR_TEN[name], "x", color=colour, ms=9)
     axis.plot(
@@ -158,9 +188,10 @@ def _figure(
         xlabel="samples per query",
         ylabel="success rate",
         ylim=(0, 1),
-        title="dotted: mode; x: author's code, 10 samples",
+        title=f"dotted: mode ({largest}); dashed: {AUTHOR_SIZE} demos; x: author's code ({AUTHOR_SIZE})",
     )
-    axis.legend(fontsize=8)
+    axis.title.set_fontsize(9)
+    axis.legend(fontsize=7)
     mixture = model.predict(queries)
     c_s, a_s, c_g, a_g = world.split(queries)
     walls = np.concatenate([world.walls(c_s, a_s), world.walls(c_g, a_g)], axis=1)  # (m, 6, 2, 2)
