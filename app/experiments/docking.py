@@ -2,11 +2,22 @@
 
 A path leaves a U-shaped start station through its opening and enters the goal station through
 its opening; start heading, goal position and goal heading are random. Success = both ends
-within 1.0 of the station centres and no wall touched. Each model is scored by its most
-probable mode and by drawing 1..10 samples per query (success if any succeeds), on held-out
-demonstrated tasks, averaged over several training sets. The demonstrations come from the
-seeded demonstrator of :mod:`vmp.datasets.docking` (left or right round each station), not from
-a person as in the thesis.
+within 1.0 of the docking points (deep in the U, 0.75 before the back wall) and no wall touched.
+Each model is scored by its most probable mode and by drawing 1..10 samples per query (success
+if any succeeds), on held-out demonstrated tasks, averaged over several training sets of 50 (the
+author's code) and 100 (the thesis) demonstrations. Two references show what learning adds:
+the nearest demonstration (its weights copied) and the straight line (zero shape weights), both
+sampled with the GPR's Sigma = 0.01 I. The demonstrations come from the seeded demonstrator of
+:mod:`vmp.datasets.docking` (left or right round each station, aimed up to 0.3 rad off the
+station's axis), not from a person as in the thesis.
+
+Measured (full size: 5 sets per size, 100 held-out tasks, 3000 MDN steps; seed 0, 354 s wall on
+2 shared cores): mode success at 100 demonstrations MDN NLL 0.71, MDN NLL+entropy 0.68 (thesis
+0.29), GPR 0.70, nearest demonstration 0.22, straight line 0.02; with 10 samples 0.82 / 0.85 /
+0.73 / 0.32 / 0.03. At 50 demonstrations with 10 samples MDN NLL 0.70, MDN NLL+entropy 0.67,
+GPR 0.65 (author's code 0.57 / 0.66 / 0.16), nearest 0.31. Copying the nearest demonstration
+now solves fewer tasks than the thesis's MDN; the trained models stay well above the thesis's
+0.29, presumably as our demonstrator's paths are a smoother function of the task than a person's.
 """
 
 from __future__ import annotations
