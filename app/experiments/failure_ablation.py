@@ -1,17 +1,22 @@
-"""Which form of the failure cost helps: ablation on the random-obstacles task (sec. 4.3.4, 4.4.2).
+"""Which form of the failure cost helps, and a shared obstacle branch: ablation on validation tasks.
 
-The same training sets of 100 demonstrations, evaluation tasks and held-out tests as
-``random-obstacles``; the full MDN (K = 3, shared obstacle branch, entropy weight 50) trained
-with each form of the failure cost (:func:`vmp.generalize.mdn_costs.failure_cost`):
+The random-obstacles task (sec. 4.3.4, 4.4.2) with training sets of 100 demonstrations drawn
+from the same pool as ``random-obstacles``, scored on its validation tasks: held-out
+demonstrated tasks of the same distribution, disjoint from the pool and from the test tasks the
+headline is scored on, so the choices made here do not see the test tasks. The full MDN (K = 3,
+entropy weight 50) trained with each form of the failure cost
+(:func:`vmp.generalize.mdn_costs.failure_cost`):
 
 - none (NLL + entropy);
 - bounded, acting on the mixing coefficients only (our default);
 - bounded, acting on the means as well;
 - eq. 4.18 as printed (log form, pushing the means), capped at 3 sigma_neg per parameter;
-- eq. 4.18 as printed, uncapped.
+- eq. 4.18 as printed, uncapped;
 
-Each is scored by the success of its most probable mode and by the share of tasks one of its
-K component means solves (the most a perfect choice of the mode could reach).
+all with one branch network shared by the three obstacles, and the default with three separate
+branch networks. Each is scored by the success of its most probable mode and by the share of
+tasks one of its K component means solves (the most a perfect choice of the mode could reach);
+the nearest demonstration and the straight line (zero weights) calibrate the table.
 """
 
 from __future__ import annotations
@@ -28,19 +33,33 @@ import numpy as np
 
 from app.experiments import random_obstacles
 from app.experiments.parallel import map_jobs
-from app.experiments.random_obstacles import ObstacleTask, full_mdn, prepare
+from app.experiments.random_obstacles import (
+    NEAREST,
+    STRAIGHT,
+    ObstacleTask,
+    Settings,
+    fit,
+    full_mdn,
+    prepare,
+    training_sets,
+)
 from app.experiments.report import ProgressCallback, Report
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 
-#: name -> MDN options of the failure cost (None = trained without it).
+DEFAULT = "bounded, mixing only (default)"
+SEPARATE = "bounded, mixing only, three separate obstacle branches"
+#: name -> MDN options of the failure cost (None = trained without it); ``shared`` goes to the trunk.
 VARIANTS: dict[str, dict[str, Any] | None] = {
     "no failure cost (NLL+entropy)": None,
-    "bounded, mixing only (default)": {},
+    DEFAULT: {},
     "bounded, means and mixing": {"failure_moves_means": True},
     "eq. 4.18, capped at 3 sigma": {"failure_form": "log", "failure_moves_means": True},
     "eq. 4.18 as printed": {"failure_form": "log", "failure_moves_means": True, "failure_radius": None},
+    SEPARATE: {"shared": False},
 }
 #: The thesis's full MDN with 100 demonstrations (sec. 4.4.2), beside its printed cost.
 THESIS = {"eq. 4.18 as printed": 0.82}
+REFERENCES = {NEAREST: NearestDemonstration, STRAIGHT: ZeroWeights}
 
 FULL = replace(random_obstacles.FULL, sizes=(100,), n_sets=4)
 QUICK = replace(random_obstacles.QUICK, sizes=(20,))
@@ -54,49 +73,72 @@ class _Result:
     solved_by_a_mode: float
 
 
-def _fit_variant(task: ObstacleTask, job: tuple[str, int, np.ndarray]) -> _Result:
-    """Train one variant on one training set (variant, index, rows of the pool) and score it."""
-    variant, index, rows = job
+def _fit_variant(task: ObstacleTask, job: tuple[str, int, np.ndarray, int]) -> _Result:
+    """Train one variant on one training set (variant, index, rows of the pool, seed) and score it."""
+    variant, index, rows, model_seed = job
     options = VARIANTS[variant]
-    model = full_mdn(task.settings, task.seed + index, **(options or {}))
-    train_q, train_w = task.pool_q[rows], task.pool_w[rows]
-    if options is None:
-        model.fit(train_q, train_w)
-    else:
-        model.fit(train_q, train_w, success_check=task.check, eval_queries=task.eval_q)
-    success, solved, _ = task.score(model)
-    return _Result(variant, index, success, solved)
+    model = full_mdn(task.settings, model_seed, **(options or {}))
+    scores = task.score(fit(model, task, rows, options is not None))
+    return _Result(variant, index, scores.success, scores.any_mode)
 
 
-def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
-    """Run the ablation; ``out`` is where the caller writes results.json and plot.png."""
-    settings = QUICK if quick else FULL
-    task, _, _, rng = prepare(settings, seed)
+def run(
+    seed: int,
+    out: Path,
+    quick: bool,
+    progress: ProgressCallback | None = None,
+    settings: Settings | None = None,
+) -> Report:
+    """Run the ablation on the validation tasks; ``out`` is where the caller writes results.json and plot.png.
+
+    ``settings`` (one training-set size) replaces the sizes ``quick`` selects.
+    """
+    settings = settings or (QUICK if quick else FULL)
+    task, _, _, rng = prepare(settings, seed, "validation")
     (size,) = settings.sizes
-    sets = [rng.choice(settings.n_pool, size, replace=False) for _ in range(settings.n_sets)]
-    jobs = [(variant, i, rows) for i, rows in enumerate(sets) for variant in VARIANTS]
+    sets = training_sets(settings, settings.sizes, rng)
+    jobs = [(variant, i, rows, model_seed) for _, i, rows, model_seed in sets for variant in VARIANTS]
     results = map_jobs(_fit_variant, task, jobs, settings.workers, "failure-cost ablation (fits)", progress)
     success = {v: [r.success for r in results if r.variant == v] for v in VARIANTS}
     solved = {v: [r.solved_by_a_mode for r in results if r.variant == v] for v in VARIANTS}
+    references = {
+        name: [task.score(fit(build(), task, rows, False)).success for _, _, rows, _ in sets]
+        for name, build in REFERENCES.items()
+    }
     report = Report("failure-ablation", seed, quick)
+    metric = "success rate (mode), validation tasks"
     for variant in VARIANTS:
         spread = f"+- {np.std(success[variant]):.3f} over {settings.n_sets} sets of {size} demos"
-        report.add(
-            variant, "success rate (mode)", float(np.mean(success[variant])), THESIS.get(variant), spread
-        )
-        report.add(variant, "solved by one of the K modes", float(np.mean(solved[variant])))
-    report.data = {"settings": asdict(settings), "success": success, "solved_by_one_of_the_modes": solved}
+        report.add(variant, metric, float(np.mean(success[variant])), THESIS.get(variant), spread)
+        report.add(variant, "solved by one of the K modes, validation tasks", float(np.mean(solved[variant])))
+    for name, values in references.items():
+        report.add(name, metric, float(np.mean(values)), None, "calibration: no learned model")
+    report.data = {
+        "settings": asdict(settings),
+        "scored_on": task.split,
+        "scored_tasks": task.scored_q.tolist(),
+        "training_sets": [rows.tolist() for _, _, rows, _ in sets],
+        "success": success,
+        "solved_by_one_of_the_modes": solved,
+        "references": references,
+    }
     report.notes = [
         "Demonstrations from a seeded demonstrator (vmp.datasets.obstacles), not drawn by a person.",
+        f"Scored on {settings.n_val} validation tasks, disjoint from the pool and from the "
+        f"{settings.n_test} test tasks random-obstacles reports: the choices made here do not see them.",
+        f"One shared obstacle branch {np.mean(success[DEFAULT]):.2f} against three separate branches "
+        f"{np.mean(success[SEPARATE]):.2f} (most probable mode, the default failure cost).",
         f"The thesis's 0.82 is its full MDN over 30 sets of 100 demonstrations; here {settings.n_sets} sets.",
     ]
-    report.figure = _figure(success, solved)
+    report.figure = _figure(success, solved, references)
     return report
 
 
-def _figure(success: dict[str, list[float]], solved: dict[str, list[float]]) -> plt.Figure:
+def _figure(
+    success: dict[str, list[float]], solved: dict[str, list[float]], references: dict[str, list[float]]
+) -> plt.Figure:
     """Mode success and the best-of-K bound per variant, with one dot per training set."""
-    figure, axis = plt.subplots(figsize=(9, 4.5))
+    figure, axis = plt.subplots(figsize=(10, 4.5))
     x = np.arange(len(success))
     for offset, values, label in (
         (-0.18, success, "most probable mode"),
@@ -107,8 +149,10 @@ def _figure(success: dict[str, list[float]], solved: dict[str, list[float]]) -> 
         for i, v in enumerate(success):
             axis.plot(np.full(len(values[v]), x[i] + offset), values[v], "k.", ms=4)
     axis.axhline(0.82, color="tab:red", ls="--", lw=1, label="thesis, full MDN (100 demos)")
-    axis.set_xticks(x, [v.replace(", ", ",\n", 1) for v in success], fontsize=8)
-    axis.set(ylabel="success rate on held-out tasks", ylim=(0, 1), title="failure cost on random obstacles")
-    axis.legend(fontsize=8, loc="upper right")
+    for (name, values), style in zip(references.items(), (":", "-."), strict=True):
+        axis.axhline(float(np.mean(values)), color="grey", ls=style, lw=1, label=name)
+    axis.set_xticks(x, [v.replace(", ", ",\n", 1) for v in success], fontsize=7)
+    axis.set(ylabel="success rate on validation tasks", ylim=(0, 1), title="failure cost on random obstacles")
+    axis.legend(fontsize=7, loc="upper right")
     figure.tight_layout()
     return figure

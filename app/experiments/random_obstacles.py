@@ -2,18 +2,27 @@
 
 Three random discs, a random start and goal; success = the most probable trajectory joins start
 and goal without a point inside a disc. Training sets of 100 and 300 demonstrations are drawn
-from a pool of demonstrations; every model is scored on the same held-out demonstrated tasks.
+from a pool of demonstrations; every model is scored on the same held-out demonstrated test
+tasks. Design choices (the failure cost's form and weight, one shared obstacle branch) are made
+by ``failure-ablation`` on validation tasks of the same distribution, disjoint from pool and test.
+Calibration rows: the nearest training demonstration's weights and zero weights (the straight
+line). Sensitivity: every method is also scored against discs of radius 3, the clearance the
+demonstrations keep, beside the evaluator's radius 2.
 The demonstrations come from the seeded demonstrator of :mod:`vmp.datasets.obstacles` (three
 modes: left of, right of, or close to the start-goal line), not from a person as in the thesis.
+
+Measured (seed 0 / seed 1), see ``run``'s figures in the report; quick (two sets of 20 and 40
+demonstrations, 40 MDN steps, 16 test tasks) and medium (n_sets = 2, n_steps = 1000, the full
+pool, test and evaluation sizes) figures are in the test's docstring and the issue-15 report.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import matplotlib
 
@@ -28,6 +37,7 @@ from vmp.datasets.obstacles import MODES, ObstacleCheck, ObstacleDemos, Obstacle
 from vmp.generalize.base import Generalizer
 from vmp.generalize.mdn import MDN
 from vmp.generalize.mdn_network import BranchTrunk
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 from vmp.generalize.regression import GaussianProcess, SupportVectorRegression
 
 FULL_MDN = "MDN NLL+entropy+failure"
@@ -43,6 +53,10 @@ _BELOW = 0.30
 NEAREST = "nearest demonstration"
 #: Reference without learning: zero shape weights, the elementary trajectory's straight line.
 STRAIGHT = "straight line (zero weights)"
+#: The calibration rows: what a learned model must beat.
+REFERENCES = (NEAREST, STRAIGHT)
+#: The held-out demonstrated tasks a run can be scored on.
+Split = Literal["test", "validation"]
 
 
 @dataclass(frozen=True)
@@ -53,7 +67,8 @@ class Settings:
         sizes: Training-set sizes (demonstrations).
         n_sets: Training sets per size, drawn without replacement from the pool.
         n_pool: Demonstrations the training sets are drawn from.
-        n_test: Held-out demonstrated tasks every model is scored on.
+        n_test: Held-out demonstrated tasks the headline scores every model on.
+        n_val: Other held-out demonstrated tasks, for design choices (``failure-ablation``).
         n_eval: Evaluation queries (not demonstrated) that feed the failure buffer.
         n_steps: MDN training steps.
         n_kernels: VMP kernels per dimension.
@@ -64,6 +79,7 @@ class Settings:
     n_sets: int = 30
     n_pool: int = 1000
     n_test: int = 200
+    n_val: int = 200
     n_eval: int = 1000
     n_steps: int = 3000
     n_kernels: int = 15
@@ -72,16 +88,18 @@ class Settings:
 
 #: 30 training sets per size as in the thesis: about 40 min on 2 cores.
 FULL = Settings()
-QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_eval=8, n_steps=40, workers=1)
+QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_val=16, n_eval=8, n_steps=40, workers=1)
 #: Methods whose K component means are also scored one by one (the best mode selection can do).
 MIXTURES = METHODS[:4]
 
 
-def full_mdn(settings: Settings, seed: int, **options: Any) -> MDN:
-    """The MDN of sec. 4.4.2: K = 3, one shared branch per obstacle; ``options`` go to MDN."""
-    # one network for all three obstacles: they are interchangeable (test success 0.67 against
-    # 0.57 with three separate branches, 100 demos)
-    trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=True)
+def full_mdn(settings: Settings, seed: int, shared: bool = True, **options: Any) -> MDN:
+    """The MDN of sec. 4.4.2: K = 3, one branch per obstacle; ``options`` go to MDN.
+
+    ``shared``: one branch network for all three obstacles, which are interchangeable (our
+    default; ``failure-ablation`` compares it with three separate networks on validation tasks).
+    """
+    trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=shared)
     return MDN(trunk=trunk, n_steps=settings.n_steps, seed=seed, **options)
 
 
@@ -93,7 +111,26 @@ def _models(settings: Settings, seed: int) -> dict[str, Callable[[], Generalizer
         HEAVY_FAILURE: lambda: full_mdn(settings, seed, failure_weight=10.0),
         "GPR": GaussianProcess,
         "SVR": SupportVectorRegression,
+        NEAREST: NearestDemonstration,
+        STRAIGHT: ZeroWeights,
     }
+
+
+@dataclass(frozen=True)
+class Scores:
+    """How one fitted model does on the scored tasks.
+
+    Attributes:
+        success: Share of tasks its most probable weights solve (the evaluator's discs).
+        strict_success: The same against discs grown by the demonstrations' clearance.
+        any_mode: Share of tasks one of its K component means solves.
+        best: (n_scored, D) its most probable weights.
+    """
+
+    success: float
+    strict_success: float
+    any_mode: float
+    best: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -102,18 +139,18 @@ class ObstacleTask:
 
     Attributes:
         settings: Sizes of the run.
-        seed: The run's seed (models are seeded with seed + the set's index).
+        split: Which held-out tasks ``scored_q`` are; the other split is not in the task.
         pool_q: (n_pool, 10) queries the training sets are drawn from.
         pool_w: (n_pool, 2 n_kernels) their VMP weights.
-        test_q: (n_test, 10) held-out demonstrated tasks.
+        scored_q: (n_test or n_val, 10) held-out demonstrated tasks every model is scored on.
         eval_q: (n_eval, 10) evaluation tasks of the failure buffer.
     """
 
     settings: Settings
-    seed: int
+    split: Split
     pool_q: np.ndarray
     pool_w: np.ndarray
-    test_q: np.ndarray
+    scored_q: np.ndarray
     eval_q: np.ndarray
 
     @cached_property
@@ -121,35 +158,76 @@ class ObstacleTask:
         """The task's success check for the run's VMP (built once per process)."""
         return ObstacleCheck(VMP(2, n_kernels=self.settings.n_kernels, elementary="linear"), ObstacleWorld())
 
-    def score(self, model: Generalizer) -> tuple[float, float, np.ndarray]:
-        """Success of the most probable weights on the test tasks, the share some component mean
-        solves, and the most probable weights (n_test, D)."""
-        check = self.check
-        mixture = model.predict(self.test_q)
+    @cached_property
+    def strict_check(self) -> ObstacleCheck:
+        """The success check with the discs the demonstrations keep clear of (radius + clearance)."""
+        world = ObstacleWorld()
+        return ObstacleCheck(self.check.vmp, replace(world, radius=world.radius + world.clearance))
+
+    def score(self, model: Generalizer) -> Scores:
+        """Success of a fitted model's most probable weights and of its component means."""
+        mixture = model.predict(self.scored_q)
         best = mixture.most_probable()
-        solved = [check(self.test_q, mixture.means[:, k]) for k in range(mixture.n_components)]
-        return float(check(self.test_q, best).mean()), float(np.any(solved, axis=0).mean()), best
+        solved = [self.check(self.scored_q, mixture.means[:, k]) for k in range(mixture.n_components)]
+        return Scores(
+            float(self.check(self.scored_q, best).mean()),
+            float(self.strict_check(self.scored_q, best).mean()),
+            float(np.any(solved, axis=0).mean()),
+            best,
+        )
 
 
 def prepare(
-    settings: Settings, seed: int
+    settings: Settings, seed: int, split: Split = "test"
 ) -> tuple[ObstacleTask, ObstacleDemos, np.ndarray, np.random.Generator]:
-    """Demonstrations, weights and tasks of a run, and the generator that then draws the sets."""
+    """Demonstrations, weights and the task of a run scored on ``split``, and the generator that
+    then draws the training sets.
+
+    The seeded generator draws n_pool + n_test + n_val demonstrated tasks (pool, test,
+    validation, in this order), then n_eval evaluation tasks: the two splits of a seed are
+    disjoint and the same whichever of them a run scores.
+
+    Returns:
+        The task, the (n_pool + n_test + n_val) demonstrations, their weights (M, 2 n_kernels)
+        and the generator.
+    """
     world = ObstacleWorld()
     rng = np.random.default_rng(seed)
-    demos = make_demos(world, settings.n_pool + settings.n_test, rng)
+    n_pool, n_test = settings.n_pool, settings.n_test
+    demos = make_demos(world, n_pool + n_test + settings.n_val, rng)
     eval_queries = world.sample_queries(settings.n_eval, rng)
     vmp = VMP(2, n_kernels=settings.n_kernels, elementary="linear")
     weights = vmp.demo_weights(demos.as_demos())  # (M, 2 N)
+    held_out = {"test": slice(n_pool, n_pool + n_test), "validation": slice(n_pool + n_test, None)}
     task = ObstacleTask(
         settings,
-        seed,
-        demos.queries[: settings.n_pool],
-        weights[: settings.n_pool],
-        demos.queries[settings.n_pool :],
+        split,
+        demos.queries[:n_pool],
+        weights[:n_pool],
+        demos.queries[held_out[split]],
         eval_queries,
     )
     return task, demos, weights, rng
+
+
+def training_sets(
+    settings: Settings, sizes: tuple[int, ...], rng: np.random.Generator
+) -> list[tuple[int, int, np.ndarray, int]]:
+    """(size, index, rows of the pool, model seed) of ``n_sets`` training sets per size."""
+    return [
+        (size, i, rng.choice(settings.n_pool, size, replace=False), int(rng.integers(2**31)))
+        for size in sizes
+        for i in range(settings.n_sets)
+    ]
+
+
+def fit(model: Generalizer, task: ObstacleTask, rows: np.ndarray, with_failures: bool) -> Generalizer:
+    """Fit ``model`` on the pool's ``rows``; ``with_failures``: with the success check and evaluation tasks."""
+    train_q, train_w = task.pool_q[rows], task.pool_w[rows]
+    if with_failures:
+        assert isinstance(model, MDN)
+        return model.fit(train_q, train_w, success_check=task.check, eval_queries=task.eval_q)
+    return model.fit(train_q, train_w)
 
 
 @dataclass(frozen=True)
@@ -157,29 +235,23 @@ class _SetResult:
     size: int
     index: int
     success: dict[str, float]  # method -> success rate of the most probable weights
+    strict_success: dict[str, float]  # method -> the same against the demonstrations' discs
     any_mode: dict[str, float]  # mixture method -> share of tasks some component mean solves
     examples: dict[str, np.ndarray]  # method -> (8, n_points, 2) trajectories of the first tasks
 
 
-def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray]) -> _SetResult:
-    """Fit every method on one training set (size, index, rows of the pool) and score it."""
-    size, index, rows = job
-    check = task.check
-    train_q, train_w = task.pool_q[rows], task.pool_w[rows]
-    success = {NEAREST: float(check(task.test_q, _nearest(train_q, train_w, task.test_q)).mean())}
-    any_mode, examples = {}, {}
-    for name, build in _models(task.settings, task.seed + index).items():
-        model = build()
-        if name in WITH_FAILURES:
-            assert isinstance(model, MDN)
-            model.fit(train_q, train_w, success_check=check, eval_queries=task.eval_q)
-        else:
-            model.fit(train_q, train_w)
-        success[name], solved, best = task.score(model)
+def _score_set(task: ObstacleTask, job: tuple[int, int, np.ndarray, int]) -> _SetResult:
+    """Fit every method on one training set (size, index, rows of the pool, seed) and score it."""
+    size, index, rows, model_seed = job
+    success, strict, any_mode, examples = {}, {}, {}, {}
+    for name, build in _models(task.settings, model_seed).items():
+        scores = task.score(fit(build(), task, rows, name in WITH_FAILURES))
+        success[name], strict[name] = scores.success, scores.strict_success
         if name in MIXTURES:
-            any_mode[name] = solved
-        examples[name] = check.trajectories(task.test_q[:8], best[:8])
-    return _SetResult(size, index, success, any_mode, examples)
+            any_mode[name] = scores.any_mode
+        if name in METHODS:
+            examples[name] = task.check.trajectories(task.scored_q[:8], scores.best[:8])
+    return _SetResult(size, index, success, strict, any_mode, examples)
 
 
 def run(
@@ -189,42 +261,39 @@ def run(
     progress: ProgressCallback | None = None,
     settings: Settings | None = None,
 ) -> Report:
-    """Run the experiment; ``out`` is where the caller writes results.json and plot.png.
+    """Run the experiment on the test tasks; ``out`` is where the caller writes results.json and plot.png.
 
     ``settings`` replaces the sizes ``quick`` selects (e.g. another number of workers).
     """
     settings = settings or (QUICK if quick else FULL)
-    task, demos, weights, rng = prepare(settings, seed)
-    check = task.check
-    world = ObstacleWorld()
-    jobs = [
-        (size, i, rng.choice(settings.n_pool, size, replace=False))
-        for size in settings.sizes
-        for i in range(settings.n_sets)
-    ]
+    task, demos, weights, rng = prepare(settings, seed, "test")
+    jobs = training_sets(settings, settings.sizes, rng)
     results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)", progress)
-    success = {
-        size: {name: [r.success[name] for r in results if r.size == size] for name in (*METHODS, NEAREST)}
-        for size in settings.sizes
-    }
-    any_mode = {
-        size: {name: [r.any_mode[name] for r in results if r.size == size] for name in MIXTURES}
-        for size in settings.sizes
-    }
-    straight = float(check(task.test_q, np.zeros((len(task.test_q), weights.shape[1]))).mean())
+    names = (*METHODS, *REFERENCES)
+
+    def per_size(field: str, methods: tuple[str, ...]) -> dict[int, dict[str, list[float]]]:
+        return {
+            size: {name: [getattr(r, field)[name] for r in results if r.size == size] for name in methods}
+            for size in settings.sizes
+        }
+
+    success, strict = per_size("success", names), per_size("strict_success", names)
+    any_mode = per_size("any_mode", MIXTURES)
+    world = ObstacleWorld()
+    strict_radius = world.radius + world.clearance
     report = Report("random-obstacles", seed, quick)
     for size in settings.sizes:
-        for name in (*METHODS, NEAREST):
+        for name in names:
             values = np.array(success[size][name])
             thesis = _BELOW if name in ("GPR", "SVR") else THESIS.get(name, {}).get(size)
-            note = "thesis: below 30 %" if name in ("GPR", "SVR") else ""
+            note = {"GPR": "thesis: below 30 %", "SVR": "thesis: below 30 %", STRAIGHT: "no learning"}
             spread = f"+- {values.std():.3f} over {len(values)} sets"
             report.add(
                 f"{name}, {size} demos",
                 "success rate (mode)",
                 values.mean(),
                 thesis,
-                f"{spread}; {note}".strip("; "),
+                f"{spread}; {note.get(name, '')}".strip("; "),
             )
         for name in MIXTURES:
             report.add(
@@ -234,34 +303,53 @@ def run(
                 None,
                 "the most a perfect choice of the mode could reach",
             )
-    report.add(STRAIGHT, "success rate", straight, None, "no learning: what the models must beat")
+        for name in names:
+            report.add(
+                f"{name}, {size} demos",
+                f"success rate (mode), discs of radius {strict_radius:g}",
+                float(np.mean(strict[size][name])),
+                None,
+                f"sensitivity: the clearance the demonstrations keep (evaluator: radius {world.radius:g})",
+            )
     report.data = {
         "settings": asdict(settings),
-        "straight_line_success": straight,
+        "scored_on": task.split,
+        "straight_line_success": float(np.mean([r.success[STRAIGHT] for r in results])),
         "success": {str(size): success[size] for size in settings.sizes},
+        "strict_radius": strict_radius,
+        "success_strict_radius": {str(size): strict[size] for size in settings.sizes},
         "solved_by_one_of_the_modes": {str(size): any_mode[size] for size in settings.sizes},
+        "training_sets": {
+            str(size): [rows.tolist() for s, _, rows, _ in jobs if s == size] for size in settings.sizes
+        },
         "demonstrator": {
             "modes": {MODES[k]: int((demos.modes == k - 1).sum()) for k in range(3)},
             "tasks_with_several_modes": float((demos.feasible.sum(axis=1) > 1).mean()),
-            "demo_weights_success": float(check(demos.queries, weights).mean()),
+            "demo_weights_success": float(task.check(demos.queries, weights).mean()),
+            "demo_weights_success_strict_radius": float(task.strict_check(demos.queries, weights).mean()),
         },
     }
     report.notes = [
         "Demonstrations from a seeded demonstrator (vmp.datasets.obstacles), not drawn by a person as the thesis's.",
-        f"Scored on {settings.n_test} held-out demonstrated tasks; the failure buffer is fed by "
-        f"{settings.n_eval} other random tasks, checked every 100 steps.",
+        f"Scored on {settings.n_test} held-out demonstrated test tasks; the design choices (failure cost, "
+        f"shared obstacle branch) were made by failure-ablation on {settings.n_val} other validation tasks. "
+        f"The failure buffer is fed by {settings.n_eval} other random tasks, checked every 100 steps.",
+        *_calibration_notes(success),
         *_gap_notes(success, any_mode),
     ]
     last = max(results, key=lambda r: (r.size, r.index))
-    report.figure = _figure(world, task.test_q[:8], last.examples, success)
+    report.figure = _figure(world, task.scored_q[:8], last.examples, success)
     return report
 
 
-def _nearest(train_q: np.ndarray, train_w: np.ndarray, queries: np.ndarray) -> np.ndarray:
-    """(m, D) weights of the nearest of the (n, n_inputs) training queries, in standardised units."""
-    mean, scale = train_q.mean(axis=0), train_q.std(axis=0)
-    distance = ((((queries - mean) / scale)[:, None] - ((train_q - mean) / scale)[None]) ** 2).sum(axis=2)
-    return np.asarray(train_w[distance.argmin(axis=1)])
+def _calibration_notes(success: dict[int, dict[str, list[float]]]) -> list[str]:
+    """What the straight line and the nearest demonstration already solve, per training size."""
+    return [
+        f"{size} demos: the straight line solves {np.mean(success[size][STRAIGHT]):.2f} of the test tasks "
+        f"and the nearest demonstration {np.mean(success[size][NEAREST]):.2f}; GPR {np.mean(success[size]['GPR']):.2f}, "
+        f"SVR {np.mean(success[size]['SVR']):.2f} (the thesis: below {_BELOW:.2f})."
+        for size in success
+    ]
 
 
 def _gap_notes(
@@ -301,6 +389,8 @@ _SHORT = {
     HEAVY_FAILURE: "+failure x10",
     "GPR": "GPR",
     "SVR": "SVR",
+    NEAREST: "nearest",
+    STRAIGHT: "line",
 }
 
 
@@ -322,7 +412,7 @@ def _figure(
     )
     for row, size in enumerate(sorted(success)):
         axis = figure.add_subplot(grid[row, :2])
-        axis.boxplot([success[size][name] for name in METHODS], tick_labels=[_SHORT[m] for m in METHODS])
+        axis.boxplot([success[size][name] for name in _SHORT], tick_labels=list(_SHORT.values()))
         if size in THESIS[FULL_MDN]:
             axis.axhline(THESIS[FULL_MDN][size], color="tab:red", ls="--", lw=1, label="thesis, full MDN")
         axis.axhline(_BELOW, color="grey", ls=":", lw=1, label="thesis, GPR/SVR below")

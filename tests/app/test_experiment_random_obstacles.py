@@ -1,12 +1,14 @@
-"""Quick run of the random-obstacles experiment (fig. 4.6).
+"""Quick run of the random-obstacles experiment (fig. 4.6) and its split of the tasks.
 
-Measured (quick: one training set of 20 and of 40 demonstrations, 40 MDN steps, 16 held-out
+Measured (quick: one training set of 20 and of 40 demonstrations, 40 MDN steps, 16 test
 tasks), seed 0 / 1 / 2: the straight line (zero shape weights) solves 0.25 / 0.44 / 0.06 of
-the tasks, one of the K component means of each MDN 0.62-0.75 / 0.88 / 0.50, the nearest
-demonstration 0.62 and 0.56 / 0.50 / 0.38. After 40 steps the MDNs' most probable mode (0.19
-for seed 0) is no better than the straight line: the mixing coefficients are not trained yet,
-so the quick test checks the component means, not the mode choice. The failure cost is first
-evaluated after ``failure_every`` = 100 steps, so at this size it never acts.
+the test tasks, the nearest demonstration 0.62-0.75 / 0.44-0.69 / 0.25-0.44, one of the K
+component means of each MDN 0.69-0.75 / 0.88-0.94 / 0.62-0.69. After 40 steps the MDNs' most
+probable mode (0.19-0.56) is often no better than the nearest demonstration: the mixing
+coefficients are not trained yet, so the test checks the component means, not the mode choice.
+The failure cost is first evaluated after ``failure_every`` = 100 steps, so at this size it
+never acts. Against discs of radius 3 (the clearance the demonstrations keep) every rate drops,
+e.g. seed 0 the nearest demonstration 0.62 -> 0.19 with 20 demonstrations.
 """
 
 from __future__ import annotations
@@ -16,17 +18,34 @@ from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.image
+import numpy as np
 
-from app.experiments.random_obstacles import FULL_MDN, MIXTURES, NEAREST, QUICK, run
+from app.experiments.random_obstacles import (
+    FULL_MDN,
+    MIXTURES,
+    NEAREST,
+    QUICK,
+    STRAIGHT,
+    prepare,
+    run,
+)
 from app.experiments.report import run_experiment
 from vmp.generalize.mdn import MDN
 
 
-def test_the_mdn_modes_solve_more_tasks_than_the_straight_line(tmp_path: Path) -> None:
+def _shared_rows(a: np.ndarray, b: np.ndarray) -> int:
+    """Number of rows of a (n, d) that also are rows of b (m, d)."""
+    return int((a[:, None] == b[None]).all(axis=2).any(axis=1).sum())
+
+
+def test_the_mdn_modes_beat_the_straight_line_and_the_references_are_what_they_say(tmp_path: Path) -> None:
     report = run_experiment("random-obstacles", 0, tmp_path, True)
     data = json.loads((tmp_path / "results.json").read_text())["data"]
+    assert data["scored_on"] == "test"
     assert data["demonstrator"]["demo_weights_success"] == 1.0  # every demonstration is a solution
+    task, _, _, _ = prepare(QUICK, 0, "test")
     straight = data["straight_line_success"]
+    assert straight == task.check(task.scored_q, np.zeros((QUICK.n_test, task.pool_w.shape[1]))).mean()
     assert QUICK.n_steps < MDN().failure_every
     assert set(data["success"]) == {str(size) for size in QUICK.sizes}
     for size, success in data["success"].items():
@@ -35,11 +54,44 @@ def test_the_mdn_modes_solve_more_tasks_than_the_straight_line(tmp_path: Path) -
             # the most probable mean is one of the K means: "one of the modes" bounds the mode's rate
             assert solved[name][0] >= success[name][0], (size, name)
             assert solved[name][0] > straight + 0.25, (size, name)
-        assert success[NEAREST][0] > straight + 0.25, size
+        assert success[STRAIGHT] == [straight]
         # fewer steps than failure_every: the failure cost never acts, the fits are the same
         assert success[FULL_MDN] == success["MDN NLL+entropy"], size
+        # a disc grown by the demonstrations' clearance contains the evaluator's: never more successes
+        strict = data["success_strict_radius"][size]
+        for name, rates in success.items():
+            assert all(s <= r for s, r in zip(strict[name], rates, strict=True)), (size, name)
+        # the nearest row, recomputed: the weights of the nearest training query in standardised units
+        for rows, rate in zip(data["training_sets"][size], success[NEAREST], strict=True):
+            train_q, train_w = task.pool_q[rows], task.pool_w[rows]
+            mean, scale = train_q.mean(axis=0), train_q.std(axis=0)
+            z, z_train = (task.scored_q - mean) / scale, (train_q - mean) / scale
+            nearest = np.linalg.norm(z[:, None] - z_train[None], axis=2).argmin(axis=1)
+            assert rate == task.check(task.scored_q, train_w[nearest]).mean(), size
     assert matplotlib.image.imread(tmp_path / "plot.png").ndim == 3
     assert report.figure is not None and len(report.figure.axes) == len(QUICK.sizes) + 8
+
+
+def test_validation_and_test_tasks_are_disjoint_and_every_seed_draws_its_own() -> None:
+    drawn = {}
+    for seed in (0, 1):
+        test, _, _, _ = prepare(QUICK, seed, "test")
+        validation, _, _, _ = prepare(QUICK, seed, "validation")
+        assert np.array_equal(test.pool_q, validation.pool_q) and np.array_equal(
+            test.eval_q, validation.eval_q
+        )
+        assert len(test.scored_q) == QUICK.n_test and len(validation.scored_q) == QUICK.n_val
+        assert _shared_rows(validation.scored_q, test.scored_q) == 0
+        assert _shared_rows(validation.scored_q, test.pool_q) == _shared_rows(test.scored_q, test.pool_q) == 0
+        drawn[seed] = test, validation
+    (test_0, validation_0), (test_1, validation_1) = drawn[0], drawn[1]
+    for a, b in (
+        (test_0.pool_q, test_1.pool_q),
+        (test_0.scored_q, test_1.scored_q),
+        (validation_0.scored_q, validation_1.scored_q),
+        (test_0.eval_q, test_1.eval_q),
+    ):
+        assert _shared_rows(a, b) == 0
 
 
 def test_the_result_does_not_depend_on_the_number_of_worker_processes(tmp_path: Path) -> None:
@@ -47,3 +99,4 @@ def test_the_result_does_not_depend_on_the_number_of_worker_processes(tmp_path: 
     alone = run(0, tmp_path, True, settings=small)
     spread = run(0, tmp_path, True, settings=replace(small, workers=2))
     assert alone.data["success"] == spread.data["success"]
+    assert alone.data["success_strict_radius"] == spread.data["success_strict_radius"]
