@@ -19,6 +19,9 @@ its final assignment separates the branches exactly. ``quick`` runs 3 small runs
 fewer Adam steps and rounds) for the tests; its leave-one-out models take 150 steps of the
 experts' 300, since with 100 only 1 of its 3 runs separates the branches within its 5 rounds
 (over seeds 0-19 of this setup: 12 with 100 steps, 14 with 150, 15 with fully trained models).
+
+Calibration rows: the output of the nearest training input, and zero output (zero weights),
+scored by the same error; both are fixed by the data, so one value, not one per run.
 """
 
 from __future__ import annotations
@@ -36,10 +39,14 @@ import torch
 from matplotlib.figure import Figure
 
 from app.experiments.report import ProgressCallback, Report, progress_bar
+from vmp.generalize.base import Generalizer
 from vmp.generalize.moe import MixtureOfExperts
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 
 THESIS_ERROR = {"em": 2.6, "loo": 0.7}
 METHODS = {"em": "EM (4.3-4.4)", "loo": "LOO-EM (4.5)"}
+#: Calibration rows: what a learned model must beat.
+REFERENCES = {"nearest training input": NearestDemonstration, "zero weights (w = 0)": ZeroWeights}
 
 
 @dataclass(frozen=True)
@@ -99,8 +106,8 @@ def train(setup: Setup, em: str, seed: int, x: np.ndarray) -> MixtureOfExperts:
     return model
 
 
-def error(model: MixtureOfExperts, test: np.ndarray) -> float:
-    """Mean absolute error of the selected experts' answers at the test x."""
+def error(model: Generalizer, test: np.ndarray) -> float:
+    """Mean absolute error of a fitted model's most probable answers (the selected expert's) at the test x."""
     return float(np.mean(np.abs(model.most_probable(test[:, None])[:, 0] - mapping(test))))
 
 
@@ -136,6 +143,11 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         )
         report.add(label, "median abs error", float(np.median(errors[em])))
         report.add(label, "share of runs separating branches", float(np.mean(found[em])))
+    references = {
+        name: error(make().fit(x[:, None], mapping(x)[:, None]), test) for name, make in REFERENCES.items()
+    }
+    for name, value in references.items():
+        report.add(name, "mean abs error", value, None, "calibration: fixed by the data")
     ratio = float(np.mean(errors["em"]) / np.mean(errors["loo"]))
     report.add("EM / LOO-EM", "error ratio", ratio, THESIS_ERROR["em"] / THESIS_ERROR["loo"])
     report.data = {
@@ -144,6 +156,7 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         "separates": found,
         "iterations": rounds,
         "mean_error": {em: float(np.mean(v)) for em, v in errors.items()},
+        "reference_error": references,
         "thesis_mean_error": THESIS_ERROR,
         "seconds": time.perf_counter() - started,
     }

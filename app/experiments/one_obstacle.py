@@ -15,7 +15,8 @@ bump, rejected if it comes within 0.05 of the obstacle), not drawn by a person.
 
 Success of a trajectory: it stays outside the obstacle (200 points) and ends within 0.02 of the
 goal. Compared: GPR (squared-exponential kernel; deterministic, so its samples are its mean), the
-original MDN (NLL only) and the entropy MDN (w_model = 50), K = 3.
+original MDN (NLL only) and the entropy MDN (w_model = 50), K = 3; calibrated by the nearest
+demonstration's weights and zero weights (the straight line), both deterministic.
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.generation import SuccessCheck
 from vmp.generalize.mdn import MDN
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 from vmp.generalize.regression import GaussianProcess
 
 START = np.array([0.0, 0.0])
@@ -54,6 +56,8 @@ LEFT, RIGHT = 1, -1
 RAW_NLL, RAW_ENTROPY = "MDN (NLL only, raw units)", "MDN (entropy, raw units)"
 #: Reference without learning: zero shape weights, the elementary trajectory's straight line.
 STRAIGHT = "straight line (zero weights)"
+#: Reference: copy the weights of the demonstration with the nearest goal (standardised units).
+NEAREST = "nearest demonstration"
 #: l_model / log K on the training queries: 0 = components used evenly, 1 = one takes all.
 USAGE = "component imbalance l_model / log K (1 = collapsed to one)"
 
@@ -147,6 +151,11 @@ def methods(n_steps: int, seed: int) -> dict[str, Callable[[], Generalizer]]:
     }
 
 
+def references() -> dict[str, Generalizer]:
+    """The calibration rows, unfitted: deterministic (variance 0), as GPR."""
+    return {NEAREST: NearestDemonstration(variance=0.0), STRAIGHT: ZeroWeights(variance=0.0)}
+
+
 def evaluate(
     model: Generalizer,
     vmp: VMP,
@@ -231,7 +240,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     names = list(methods(1, 0))
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
     examples: dict[str, dict] = {}
-    straight: dict[str, list[float]] = {setting: [] for setting in SETTINGS}
     start = time.perf_counter()
     try:
         total = sizes["repeats"] * len(SETTINGS) * len(names)
@@ -246,8 +254,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                     weights = vmp.demo_weights([(t, p) for p in paths])  # (n, 40)
                     test = goals(setting, N_TEST, rng)
                     model_seed = int(rng.integers(2**31))
-                    line = np.zeros((len(test), weights.shape[1]))  # zero shape weights
-                    straight[setting].append(float(success_check(vmp)(test, line).mean()))
                     for name, make in methods(sizes["steps"], model_seed).items():
                         model = make().fit(targets, weights)
                         metrics = evaluate(
@@ -259,6 +265,12 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                                 model, vmp, setting
                             )
                         advance()
+                    for name, reference in references().items():
+                        reference.fit(targets, weights)
+                        metrics = evaluate(
+                            reference, vmp, setting, test, np.random.default_rng(model_seed), targets
+                        )
+                        results.setdefault((setting, name), []).append(metrics)
     finally:
         torch.set_num_threads(threads)
 
@@ -281,22 +293,19 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         f"'modes'), {N_TEST} test goals from the same distribution, {sizes['repeats']} seeded demo sets.",
         "Thesis values: the text's reading of fig. 4.1/4.4 for one query (GPR and the NLL-only MDN "
         "keep one of the two modes, the entropy MDN both); the figures give no rates.",
+        f"Calibration rows: '{NEAREST}' copies the weights of the demonstration with the nearest goal, "
+        f"'{STRAIGHT}' is the elementary trajectory alone; both deterministic, as GPR.",
         f"MDNs: K = 3, DenseTrunk(40, 20), {sizes['steps']} Adam steps (lr 1e-3). GPR is used as a "
         "deterministic model (variance 0): its 5 samples are its mean, as in the thesis's fig. 4.1.",
         "'raw units': queries and weights unstandardised, as in the thesis author's code. "
         + _collapse_note(results),
         f"Run time {time.perf_counter() - start:.0f} s.",
     ]
-    for setting in SETTINGS:
-        report.add(
-            f"{STRAIGHT}, multiple {setting}",
-            "success rate",
-            float(np.mean(straight[setting])),
-            None,
-            "no learning: what the models must beat",
-        )
     report.data = {
-        "straight_line_success": {setting: float(np.mean(values)) for setting, values in straight.items()},
+        "straight_line_success": {
+            setting: float(np.mean([r["success rate (most probable)"] for r in results[(setting, STRAIGHT)]]))
+            for setting in SETTINGS
+        },
         "results": {f"{setting}/{name}": runs for (setting, name), runs in results.items()},
         "repeats": sizes["repeats"],
         "mdn_steps": sizes["steps"],

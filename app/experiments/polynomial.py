@@ -11,6 +11,9 @@ predicted weights (most probable weights for the MDNs), generated through the po
 start y(0) = 0 and goal y(1) = sum_k a_k, over the 100 points; averaged over the 20 test
 polynomials of a run. The table gives its mean over the runs.
 
+Calibration rows: the weights of the training polynomial with the nearest coefficients
+(standardised units) and zero weights (the straight line from y(0) to y(1)), scored alike.
+
 The mapping q -> w is exactly linear here (w is a linear function of the trajectory, which is linear
 in a), which is why a GP with the dot-product kernel reproduces it almost perfectly (appendix A).
 """
@@ -34,6 +37,7 @@ from app.experiments.report import ProgressCallback, Report, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.mdn import MDN
+from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 from vmp.generalize.regression import (
     GaussianProcess,
     KernelRegression,
@@ -66,6 +70,11 @@ def methods(n_steps: int, seed: int) -> dict[str, Callable[[], Generalizer]]:
 
 #: Methods of fig. 4.5, for the rank of the MDN (the extra LWR and MDN rows are ours).
 FIGURE_METHODS = ("KR", "LWR", "GPR-se", "GPR-dot", "SVR", "MDN (entropy)")
+#: Calibration rows (not in the figure): what a learned model must beat.
+REFERENCES: dict[str, Callable[[], Generalizer]] = {
+    "nearest demonstration": NearestDemonstration,
+    "straight line (zero weights)": ZeroWeights,
+}
 
 
 def trajectory_errors(vmp: VMP, weights: np.ndarray, truth: np.ndarray) -> np.ndarray:
@@ -97,10 +106,12 @@ def one_run(rng: np.random.Generator, n_steps: int, model_seed: int) -> tuple[di
         "VMP fit of the true weights": float(trajectory_errors(vmp, weights[test], curves[test]).mean())
     }
     example: dict[str, np.ndarray] = {"truth": curves[N_TRAIN]}
-    for name, make in methods(n_steps, model_seed).items():
+    for name, make in {**methods(n_steps, model_seed), **REFERENCES}.items():
         model = make().fit(coefficients[train], weights[train])
         predicted = model.most_probable(coefficients[test])
         errors[name] = float(trajectory_errors(vmp, predicted, curves[test]).mean())
+        if name in REFERENCES:
+            continue
         vmp.set_start(curves[N_TRAIN, :1])
         vmp.set_goal(curves[N_TRAIN, -1:])
         example[name] = vmp.mean_for_weights(predicted[:1], 1.0 - S)[0, :, 0]
@@ -110,7 +121,7 @@ def one_run(rng: np.random.Generator, n_steps: int, model_seed: int) -> tuple[di
 def plot(errors: dict[str, list[float]], example: dict[str, np.ndarray]) -> plt.Figure:
     """Box plot of the per-run errors, and one test polynomial with every method's trajectory."""
     figure, (boxes, curves) = plt.subplots(1, 2, figsize=(13, 4.8), width_ratios=(1.6, 1))
-    names = [name for name in errors if name != "VMP fit of the true weights"]
+    names = [name for name in errors if name not in ("VMP fit of the true weights", *REFERENCES)]
     boxes.boxplot([errors[name] for name in names], tick_labels=names)
     boxes.set_yscale("log")
     boxes.set_ylabel("mean trajectory RMSE on the test polynomials")

@@ -6,7 +6,10 @@ entropy 0.67 / 0.58; component imbalance of the raw NLL-only MDN 0.998 / 0.998 (
 the entropy MDNs below 0.001; most probable success between the goal groups of the multiple
 models, GPR 0.50 / 0.53, raw NLL only 0.17 / 0.41, MDN (entropy) 1.00 / 1.00. Seed 0: the
 straight line (zero shape weights) reaches 0.00 of the goals of the multiple modes and 0.44 of
-the multiple models; the trained models' most probable weights 0.14-1.00 and 0.90-1.00.
+the multiple models; the trained models' most probable weights 0.14-1.00 and 0.90-1.00. The
+nearest demonstration's weights reach 1.00 in both settings (seeds 0, 1, 2): these tasks are
+solved by remembering the demonstrations, and what a learned model adds is both modes (the
+nearest demonstration, deterministic, recovers 0.50 of them).
 """
 
 from __future__ import annotations
@@ -20,10 +23,12 @@ import numpy as np
 from app.experiments.one_obstacle import (
     LEFT,
     MIDDLE,
+    NEAREST,
     RAW_ENTROPY,
     RAW_NLL,
     RIGHT,
     SETTINGS,
+    STRAIGHT,
     USAGE,
     clearance,
     make_demos,
@@ -71,11 +76,18 @@ def test_entropy_keeps_both_modes_and_both_models_where_gpr_and_nll_lose_one(tmp
     line = results["data"]["straight_line_success"]
     assert line["modes"] == 0.0 and 0.0 < line["models"] < 1.0
     for setting in SETTINGS:
+        assert rate(STRAIGHT, setting, MODE) == line[setting]
         for name in ("GPR", "MDN (NLL only)", "MDN (entropy)", RAW_NLL, RAW_ENTROPY):
             assert rate(name, setting, MODE) > line[setting] + 0.1, (setting, name)
+            # remembering the nearest demonstration solves at least as many goals as any model
+            assert rate(NEAREST, setting, MODE) >= rate(name, setting, MODE), (setting, name)
+        # the references are deterministic: their samples are their mean
+        for name in (NEAREST, STRAIGHT):
+            assert rate(name, setting, MODE) == rate(name, setting, EACH) == rate(name, setting, ANY)
     # multiple modes: a deterministic model passes each query on one side, the entropy MDN samples
     # both (seed 0: GPR 0.07, entropy MDN 0.84; raw units: entropy 0.67, NLL only 0.37)
     assert rate("GPR", "modes", RECOVERED) <= 0.5 < rate("MDN (entropy)", "modes", RECOVERED)
+    assert rate(NEAREST, "modes", RECOVERED) <= 0.5 < rate("MDN (entropy)", "modes", RECOVERED)
     assert rate(RAW_ENTROPY, "modes", RECOVERED) > rate(RAW_NLL, "modes", RECOVERED) + 0.2
     # model collapse in raw units without the entropy cost (seed 0: 0.998 / 0.999 against < 0.001)
     for setting in SETTINGS:
