@@ -96,7 +96,7 @@ def run(
     settings = settings or (QUICK if quick else FULL)
     task, _, _, rng = prepare(settings, seed, "validation")
     (size,) = settings.sizes
-    sets = training_sets(settings, settings.sizes, rng)
+    sets = training_sets(settings, rng)
     jobs = [(variant, i, rows, model_seed) for _, i, rows, model_seed in sets for variant in VARIANTS]
     results = map_jobs(_fit_variant, task, jobs, settings.workers, "failure-cost ablation (fits)", progress)
     success = {v: [r.success for r in results if r.variant == v] for v in VARIANTS}
@@ -149,8 +149,8 @@ def _figure(
         for i, v in enumerate(success):
             axis.plot(np.full(len(values[v]), x[i] + offset), values[v], "k.", ms=4)
     axis.axhline(0.82, color="tab:red", ls="--", lw=1, label="thesis, full MDN (100 demos)")
-    for (name, values), style in zip(references.items(), (":", "-."), strict=True):
-        axis.axhline(float(np.mean(values)), color="grey", ls=style, lw=1, label=name)
+    for (name, rates), style in zip(references.items(), (":", "-."), strict=True):
+        axis.axhline(float(np.mean(rates)), color="grey", ls=style, lw=1, label=name)
     axis.set_xticks(x, [v.replace(", ", ",\n", 1) for v in success], fontsize=7)
     axis.set(ylabel="success rate on validation tasks", ylim=(0, 1), title="failure cost on random obstacles")
     axis.legend(fontsize=7, loc="upper right")

@@ -55,6 +55,7 @@ NEAREST = "nearest demonstration"
 STRAIGHT = "straight line (zero weights)"
 #: The calibration rows: what a learned model must beat.
 REFERENCES = (NEAREST, STRAIGHT)
+_NOTES = {"GPR": "thesis: below 30 %", "SVR": "thesis: below 30 %", STRAIGHT: "no learning"}
 #: The held-out demonstrated tasks a run can be scored on.
 Split = Literal["test", "validation"]
 
@@ -210,13 +211,11 @@ def prepare(
     return task, demos, weights, rng
 
 
-def training_sets(
-    settings: Settings, sizes: tuple[int, ...], rng: np.random.Generator
-) -> list[tuple[int, int, np.ndarray, int]]:
+def training_sets(settings: Settings, rng: np.random.Generator) -> list[tuple[int, int, np.ndarray, int]]:
     """(size, index, rows of the pool, model seed) of ``n_sets`` training sets per size."""
     return [
         (size, i, rng.choice(settings.n_pool, size, replace=False), int(rng.integers(2**31)))
-        for size in sizes
+        for size in settings.sizes
         for i in range(settings.n_sets)
     ]
 
@@ -267,7 +266,7 @@ def run(
     """
     settings = settings or (QUICK if quick else FULL)
     task, demos, weights, rng = prepare(settings, seed, "test")
-    jobs = training_sets(settings, settings.sizes, rng)
+    jobs = training_sets(settings, rng)
     results = map_jobs(_score_set, task, jobs, settings.workers, "random obstacles (training sets)", progress)
     names = (*METHODS, *REFERENCES)
 
@@ -280,20 +279,19 @@ def run(
     success, strict = per_size("success", names), per_size("strict_success", names)
     any_mode = per_size("any_mode", MIXTURES)
     world = ObstacleWorld()
-    strict_radius = world.radius + world.clearance
+    strict_radius = task.strict_check.world.radius
     report = Report("random-obstacles", seed, quick)
     for size in settings.sizes:
         for name in names:
             values = np.array(success[size][name])
             thesis = _BELOW if name in ("GPR", "SVR") else THESIS.get(name, {}).get(size)
-            note = {"GPR": "thesis: below 30 %", "SVR": "thesis: below 30 %", STRAIGHT: "no learning"}
             spread = f"+- {values.std():.3f} over {len(values)} sets"
             report.add(
                 f"{name}, {size} demos",
                 "success rate (mode)",
                 values.mean(),
                 thesis,
-                f"{spread}; {note.get(name, '')}".strip("; "),
+                f"{spread}; {_NOTES.get(name, '')}".strip("; "),
             )
         for name in MIXTURES:
             report.add(
