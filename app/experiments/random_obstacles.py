@@ -11,9 +11,14 @@ demonstrations keep, beside the evaluator's radius 2.
 The demonstrations come from the seeded demonstrator of :mod:`vmp.datasets.obstacles` (three
 modes: left of, right of, or close to the start-goal line), not from a person as in the thesis.
 
-Measured (seed 0 / seed 1), see ``run``'s figures in the report; quick (two sets of 20 and 40
-demonstrations, 40 MDN steps, 16 test tasks) and medium (n_sets = 2, n_steps = 1000, the full
-pool, test and evaluation sizes) figures are in the test's docstring and the issue-15 report.
+Measured at a medium size (n_sets = 2, n_steps = 1000, the full pool of 1000, 200 test, 200
+validation and 1000 evaluation tasks; one worker, 400 s / 473 s on a shared 2-core machine),
+seed 0 / seed 1, most probable mode on the test tasks, with 100 | 300 demonstrations: full MDN
+0.73 / 0.67 | 0.79 / 0.75, with w_neg = 10 0.74 / 0.68 | 0.83 / 0.79, GPR 0.30 / 0.32 | 0.31 /
+0.36, SVR 0.43 / 0.41 | 0.41 / 0.44, nearest demonstration 0.54 / 0.58 | 0.58 / 0.62, straight
+line 0.28 / 0.31. Against discs of radius 3: full MDN 0.53 / 0.50 | 0.63 / 0.57, GPR 0.15 /
+0.14 | 0.16 / 0.17, nearest demonstration 0.35 / 0.38 | 0.37 / 0.40, straight line 0.15 / 0.12.
+Not yet measured at the full size (30 sets, 3000 steps, about 40 min).
 """
 
 from __future__ import annotations
