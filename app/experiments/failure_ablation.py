@@ -17,6 +17,14 @@ all with one branch network shared by the three obstacles, and the default with 
 branch networks. Each is scored by the success of its most probable mode and by the share of
 tasks one of its K component means solves (the most a perfect choice of the mode could reach);
 the nearest demonstration and the straight line (zero weights) calibrate the table.
+
+Measured at a medium size (2 sets of 100 demonstrations, 1000 MDN steps, 200 validation tasks;
+one worker, 285 s / 243 s on a shared 2-core machine), seed 0 / seed 1, most probable mode: no
+failure cost 0.64 / 0.53, bounded on the mixing only 0.73 / 0.63, bounded on means and mixing
+0.65 / 0.55, eq. 4.18 capped 0.07 / 0.05, eq. 4.18 as printed 0.00 / 0.00; three separate
+branches 0.73 / 0.68 against the shared branch's 0.73 / 0.63, so at this size the validation
+tasks do not favour the shared branch; nearest demonstration 0.54 / 0.53, straight line 0.26 /
+0.27. Not yet measured at the full size (4 sets, 3000 steps).
 """
 
 from __future__ import annotations

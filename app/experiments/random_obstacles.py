@@ -103,7 +103,8 @@ def full_mdn(settings: Settings, seed: int, shared: bool = True, **options: Any)
     """The MDN of sec. 4.4.2: K = 3, one branch per obstacle; ``options`` go to MDN.
 
     ``shared``: one branch network for all three obstacles, which are interchangeable (our
-    default; ``failure-ablation`` compares it with three separate networks on validation tasks).
+    default; ``failure-ablation`` compares it with three separate networks on validation tasks,
+    where at its medium size neither is better: see its docstring).
     """
     trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=shared)
     return MDN(trunk=trunk, n_steps=settings.n_steps, seed=seed, **options)
