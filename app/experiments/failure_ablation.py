@@ -13,8 +13,8 @@ entropy weight 50) trained with each form of the failure cost
 - eq. 4.18 as printed (log form, pushing the means), capped at 3 sigma_neg per parameter;
 - eq. 4.18 as printed, uncapped;
 
-all with one branch network shared by the three obstacles, and the default with three separate
-branch networks. Each is scored by the success of its most probable mode and by the share of
+all with three separate obstacle branch networks (the thesis's), and the default failure cost
+with one branch network shared by the three obstacles. Each is scored by the success of its most probable mode and by the share of
 tasks one of its K component means solves (the most a perfect choice of the mode could reach);
 the nearest demonstration and the straight line (zero weights) calibrate the table.
 
@@ -22,8 +22,9 @@ Measured at a medium size (2 sets of 100 demonstrations, 1000 MDN steps, 200 val
 one worker, 285 s / 243 s on a shared 2-core machine), seed 0 / seed 1, most probable mode: no
 failure cost 0.64 / 0.53, bounded on the mixing only 0.73 / 0.63, bounded on means and mixing
 0.65 / 0.55, eq. 4.18 capped 0.07 / 0.05, eq. 4.18 as printed 0.00 / 0.00; three separate
-branches 0.73 / 0.68 against the shared branch's 0.73 / 0.63, so at this size the validation
-tasks do not favour the shared branch; nearest demonstration 0.54 / 0.53, straight line 0.26 /
+branches 0.73 / 0.68 against the shared branch's 0.73 / 0.63 (measured while the shared branch
+was the default): the validation tasks do not favour the shared branch, so the default is now
+the thesis's three separate branches; nearest demonstration 0.54 / 0.53, straight line 0.26 /
 0.27. Not yet measured at the full size (4 sets, 3000 steps).
 """
 
@@ -55,7 +56,7 @@ from app.experiments.report import ProgressCallback, Report
 from vmp.generalize.reference import NearestDemonstration, ZeroWeights
 
 DEFAULT = "bounded, mixing only (default)"
-SEPARATE = "bounded, mixing only, three separate obstacle branches"
+SHARED = "bounded, mixing only, one shared obstacle branch"
 #: name -> MDN options of the failure cost (None = trained without it); ``shared`` goes to the trunk.
 VARIANTS: dict[str, dict[str, Any] | None] = {
     "no failure cost (NLL+entropy)": None,
@@ -63,7 +64,7 @@ VARIANTS: dict[str, dict[str, Any] | None] = {
     "bounded, means and mixing": {"failure_moves_means": True},
     "eq. 4.18, capped at 3 sigma": {"failure_form": "log", "failure_moves_means": True},
     "eq. 4.18 as printed": {"failure_form": "log", "failure_moves_means": True, "failure_radius": None},
-    SEPARATE: {"shared": False},
+    SHARED: {"shared": True},
 }
 #: The thesis's full MDN with 100 demonstrations (sec. 4.4.2), beside its printed cost.
 THESIS = {"eq. 4.18 as printed": 0.82}
@@ -134,8 +135,8 @@ def run(
         "Demonstrations from a seeded demonstrator (vmp.datasets.obstacles), not drawn by a person.",
         f"Scored on {settings.n_val} validation tasks, disjoint from the pool and from the "
         f"{settings.n_test} test tasks random-obstacles reports: the choices made here do not see them.",
-        f"One shared obstacle branch {np.mean(success[DEFAULT]):.2f} against three separate branches "
-        f"{np.mean(success[SEPARATE]):.2f} (most probable mode, the default failure cost).",
+        f"Three separate obstacle branches (the default) {np.mean(success[DEFAULT]):.2f} against one shared "
+        f"branch {np.mean(success[SHARED]):.2f} (most probable mode, the default failure cost).",
         f"The thesis's 0.82 is its full MDN over 30 sets of 100 demonstrations; here {settings.n_sets} sets.",
     ]
     report.figure = _figure(success, solved, references)

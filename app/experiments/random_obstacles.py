@@ -3,7 +3,7 @@
 Three random discs, a random start and goal; success = the most probable trajectory joins start
 and goal without a point inside a disc. Training sets of 100 and 300 demonstrations are drawn
 from a pool of demonstrations; every model is scored on the same held-out demonstrated test
-tasks. Design choices (the failure cost's form and weight, one shared obstacle branch) are made
+tasks. Design choices (the failure cost's form and weight, shared or separate obstacle branches) are made
 by ``failure-ablation`` on validation tasks of the same distribution, disjoint from pool and test.
 Calibration rows: the nearest training demonstration's weights and zero weights (the straight
 line). Sensitivity: every method is also scored against discs of radius 3, the clearance the
@@ -12,7 +12,8 @@ The demonstrations come from the seeded demonstrator of :mod:`vmp.datasets.obsta
 modes: left of, right of, or close to the start-goal line), not from a person as in the thesis.
 
 Measured at a medium size (n_sets = 2, n_steps = 1000, the full pool of 1000, 200 test, 200
-validation and 1000 evaluation tasks; one worker, 400 s / 473 s on a shared 2-core machine),
+validation and 1000 evaluation tasks; one worker, 400 s / 473 s on a shared 2-core machine;
+with the shared obstacle branch, the default then),
 seed 0 / seed 1, most probable mode on the test tasks, with 100 | 300 demonstrations: full MDN
 0.73 / 0.67 | 0.79 / 0.75, with w_neg = 10 0.74 / 0.68 | 0.83 / 0.79, GPR 0.30 / 0.32 | 0.31 /
 0.36, SVR 0.43 / 0.41 | 0.41 / 0.44, nearest demonstration 0.54 / 0.58 | 0.58 / 0.62, straight
@@ -99,12 +100,12 @@ QUICK = Settings(sizes=(20, 40), n_sets=1, n_pool=50, n_test=16, n_val=16, n_eva
 MIXTURES = METHODS[:4]
 
 
-def full_mdn(settings: Settings, seed: int, shared: bool = True, **options: Any) -> MDN:
+def full_mdn(settings: Settings, seed: int, shared: bool = False, **options: Any) -> MDN:
     """The MDN of sec. 4.4.2: K = 3, one branch per obstacle; ``options`` go to MDN.
 
-    ``shared``: one branch network for all three obstacles, which are interchangeable (our
-    default; ``failure-ablation`` compares it with three separate networks on validation tasks,
-    where at its medium size neither is better: see its docstring).
+    ``shared``: one branch network for all three obstacles instead of the thesis's three
+    separate ones; ``failure-ablation`` compares the two on validation tasks, where the shared
+    one is no better (see its docstring), so the thesis's is the default.
     """
     trunk = BranchTrunk(n_branches=3, branch_inputs=2, shared=shared)
     return MDN(trunk=trunk, n_steps=settings.n_steps, seed=seed, **options)
@@ -336,7 +337,7 @@ def run(
     report.notes = [
         "Demonstrations from a seeded demonstrator (vmp.datasets.obstacles), not drawn by a person as the thesis's.",
         f"Scored on {settings.n_test} held-out demonstrated test tasks; the design choices (failure cost, "
-        f"shared obstacle branch) were made by failure-ablation on {settings.n_val} other validation tasks. "
+        f"separate obstacle branches) were made by failure-ablation on {settings.n_val} other validation tasks. "
         f"The failure buffer is fed by {settings.n_eval} other random tasks, checked every 100 steps.",
         *_calibration_notes(success),
         *_gap_notes(success, any_mode),

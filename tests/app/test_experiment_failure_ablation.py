@@ -1,12 +1,12 @@
 """Quick run of the failure-cost ablation on random obstacles, on validation tasks.
 
 At quick size (40 MDN steps) the failure cost, first evaluated after ``failure_every`` = 100
-steps, never acts, so every variant with the shared obstacle branch must reproduce the model
+steps, never acts, so every variant with the default three obstacle branches must reproduce the model
 trained without it: this checks that the variants are compared on the same training sets from
 the same initialisation. The run records the tasks it scored: they are the validation split,
 none of them a test task of random-obstacles or a pool task. What the forms change is measured
-only at larger sizes (seed 0, quick: the shared-branch variants 0.56 mode success on the 16
-validation tasks, 0.81 solved by one of the K modes; three separate branches 0.44 and 0.88; the
+only at larger sizes (seed 0, quick: the separate-branch variants 0.44 mode success on the 16
+validation tasks, 0.88 solved by one of the K modes; one shared branch 0.56 and 0.81; the
 nearest demonstration 0.50, the straight line 0.38).
 """
 
@@ -18,7 +18,7 @@ from pathlib import Path
 import matplotlib.image
 import numpy as np
 
-from app.experiments.failure_ablation import QUICK, SEPARATE, VARIANTS
+from app.experiments.failure_ablation import QUICK, SHARED, VARIANTS
 from app.experiments.random_obstacles import STRAIGHT, prepare
 from app.experiments.report import run_experiment
 from vmp.generalize.mdn import MDN
@@ -35,7 +35,7 @@ def test_quick_variants_share_training_sets_and_score_validation_tasks_only(tmp_
     for variant in VARIANTS:
         assert len(success[variant]) == QUICK.n_sets
         assert all(0.0 <= mode <= best for mode, best in zip(success[variant], solved[variant], strict=True))
-        if variant != SEPARATE:  # another network: not the same fit
+        if variant != SHARED:  # another network: not the same fit
             assert (success[variant], solved[variant]) == (success[NONE], solved[NONE]), variant
     # the scored tasks are the validation split: no test task of random-obstacles, no pool task
     scored = np.array(data["scored_tasks"])
