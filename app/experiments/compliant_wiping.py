@@ -34,22 +34,47 @@ adaptive force controller of :mod:`app.sim.wiping.compliant`. The steps follow t
    the contact and the first model recognises the wiping again: the robot tracks the stroke
    with high stiffness.
 
-Recovery time: from the end of the push until the stiffness factor is back above 0.9 (null if
-never). Tracking error: RMS in-plane distance between hand and stroke in board coordinates over
+6. **Held-out pushes.** Both controllers (one model; the two models as trained above) meet
+   pushes the second model never saw (:data:`HELD_OUT`, a fixed grid): the studio's grip on the
+   forearm (at most 40 N, 10 cm, :mod:`app.sim.grip`) pressing into the board, lifting off it,
+   along it, up and down the slope and diagonally, starting 0-1.5 s after the training push's
+   start (other phases of the 2 s stroke), for 0.5-3 s, with 10-40 N. Each run lasts until
+   ``after_two`` seconds after its push.
+
+Recovery time: from the end of the push until the stiffness factor is back above 0.9 for good
+(to the end of the run; 0 if already stiff when the person lets go; null if it never fell below
+0.9, "stayed stiff", or ends below: a brief flicker back above 0.9 before a second alarm does not
+count). Tracking error: RMS in-plane distance between hand and stroke in board coordinates over
 the run's last 2 s. The thesis gives no numbers for this experiment (fig. 5.13-5.14 are
-qualitative), so the table's thesis column is empty.
+qualitative), so the table's thesis column is empty. Rows: the training push's (as fig.
+5.13-5.14) and, per controller, over the held-out pushes: the share that made the arm compliant,
+the share of those it recovered from, the median and largest recovery time, the median tracking
+error; every push's alarm, outcome and error are in the notes, the JSON (``held_out``) and the
+figure's bottom panel.
 
-A limit this shows: the second model has only seen "no contact", and it predicts a zero force
-for any velocity (its band in the plot), so with the mixture every state without contact looks
-normal: a push that lifted the sponge off the board would not be detected any more. This push
-presses the arm onto the board, which neither model explains.
+A limit: the second model has only seen "no contact", and it predicts a zero force for any
+velocity (its band in the plot), so with the mixture every state without contact looks normal.
+The held-out lifting push does not show it, though: the stiff arm and the force PID keep the
+sponge on the board against the grip's 40 N (seen in the quick run of seed 0: the force stays
+near 8 N while pulled), and the disturbed force profile is found abnormal late (1-1.2 s into the
+1.5 s push in the quick runs, 0.55 s after the release in the full one); then the arm goes limp
+and only the two models bring it back. The weaker pushes that the force PID absorbs are not
+detected at all: both controllers stay stiff and keep wiping (right for the 10 N touch,
+arguable for the 30 N push down the slope).
 
-Measured (seed 0, full settings; 47-64 s wall on a loaded 2-core machine, 27 s CPU): alarm
-0.66 s into the push; one model: the stiffness stays at zero for the 7 s after the push,
-tracking error 128 mm RMS over the last 2 s; two models: back above 90% stiffness 0.83 s after
-the push, one alarm only, 8.6 mm RMS (normal stiff wiping: 8.5 mm, 8.05 N for 8 N). Seeds 1-5 (full) and
-0-7 (quick) give the same picture: recovery 0.68-0.88 s with two models, none with one, a
-single alarm per run.
+Measured (seed 0, full settings, 8 held-out pushes: 398 s wall on a 2-core machine at load 6-7
+shared with other jobs, 163 s CPU; without the held-out pushes it was 27 s CPU). Training push:
+alarm 0.66 s into it; one model: the stiffness stays at zero, 128 mm RMS tracking over the last
+2 s; two models: back above 90% stiffness 0.83 s after the push, one alarm, 8.6 mm (normal stiff
+wiping: 8.5 mm, 8.05 N for 8 N). Held-out pushes: 6 of 8 make the arm compliant (alarm 0.78-2.05
+s after their start), the same 6 for both controllers; the 10 N touch and the 30 N push down
+the slope are not detected (both controllers stay stiff, 8.6 mm). One model recovers from none
+of the 6 (65-94 mm RMS at the end; on the lifting push the stiffness is back above 0.9 for an
+instant between two alarms and ends at zero); two models recover from all 6, 0.86-1.76 s after
+the push's end (median 1.06 s; 1.76 s on the lifting push, after a second alarm 0.16 s after
+the first), 8.5-8.6 mm at the end. Quick runs (3 held-out pushes) of seeds 0-2: one model never
+recovers, two models recover from every push that made the arm compliant (seed 2's 20 N push is
+not detected).
 """
 
 from __future__ import annotations
@@ -66,6 +91,7 @@ import numpy as np
 import torch
 
 from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.sim.grip import GRIP_DAMPING, GRIP_STIFFNESS
 from app.sim.scene import Scene
 from app.sim.wiping import (
     BOARD_POSE,
@@ -108,6 +134,7 @@ class Settings:
         tail: Seconds at the end of a run for the tracking error.
         displacement: (3,) the person's hand displacement in board coordinates [m]: along the
             board (y) and into it (-z).
+        held_out: How many of :data:`HELD_OUT` (the first ones) are evaluated.
     """
 
     train_seconds: float = 20.0
@@ -124,26 +151,81 @@ class Settings:
     target_force: float = 8.0
     tail: float = 2.0
     displacement: tuple[float, float, float] = (0.0, 0.2, -0.1)
+    held_out: int = 8
 
+
+@dataclass(frozen=True)
+class HeldOutPush:
+    """A person's push the second model was not trained on: the studio's grip on the forearm.
+
+    Attributes:
+        name: What the person does.
+        delay: Start [s] after :attr:`Settings.push_start` (the stroke's period is 2 s).
+        duration: Length of the push [s] (the hand moves over its first 40%, then holds).
+        displacement: (3,) the person's hand displacement in board coordinates [m] (x up the
+            slope, y along the board, z out of it), at most :data:`~app.sim.grip.PERSON_REACH`.
+        force: Largest force of the grip [N], at most :data:`~app.sim.grip.PERSON_FORCE`.
+    """
+
+    name: str
+    delay: float
+    duration: float
+    displacement: tuple[float, float, float]
+    force: float
+
+    def push(self, settings: Settings) -> Push:
+        """The push in the world, the studio's grip spring and damping."""
+        return Push(
+            settings.push_start + self.delay,
+            self.duration,
+            _world(self.displacement),
+            stiffness=GRIP_STIFFNESS,
+            damping=GRIP_DAMPING,
+            max_force=self.force,
+        )
+
+
+#: The held-out pushes: a fixed grid of what a person standing by the board does, within the
+#: studio's limits (<= 40 N, <= 10 cm), at other phases of the stroke, for 0.5-3 s. The first
+#: three (the quick run's) vary the direction (into, off, along the board), the phase, the length
+#: and the force.
+HELD_OUT = (
+    HeldOutPush("press into the board", 0.75, 1.5, (0.0, 0.0, -0.10), 40.0),
+    HeldOutPush("lift off the board", 0.0, 1.5, (0.0, 0.0, 0.10), 40.0),
+    HeldOutPush("gentle, along and into", 1.5, 2.0, (0.0, 0.07, -0.07), 20.0),
+    HeldOutPush("short tap sideways", 0.5, 0.5, (0.0, -0.08, 0.0), 40.0),
+    HeldOutPush("up the slope", 1.0, 1.5, (0.10, 0.0, 0.0), 40.0),
+    HeldOutPush("down the slope and into", 0.25, 1.2, (-0.07, 0.0, -0.07), 30.0),
+    HeldOutPush("long hold, diagonal", 0.5, 3.0, (0.05, 0.05, -0.05), 40.0),
+    HeldOutPush("light touch", 1.25, 1.0, (0.0, 0.05, -0.05), 10.0),
+)
 
 FULL = Settings()
 QUICK = Settings(
-    train_seconds=8.0, calibration=2.5, push_start=3.0, after_one=2.5, after_two=3.5, n_steps=150
+    train_seconds=8.0, calibration=2.5, push_start=3.0, after_one=2.5, after_two=3.5, n_steps=150, held_out=3
 )
 
 
+def _world(displacement: tuple[float, float, float]) -> tuple[float, float, float]:
+    """(3,) board-frame displacement [m] in the world (the board's default pose)."""
+    world = pose_rotation(BOARD_POSE) @ np.asarray(displacement, dtype=float)
+    return (float(world[0]), float(world[1]), float(world[2]))
+
+
 def _push(settings: Settings) -> Push:
-    world = pose_rotation(BOARD_POSE) @ np.asarray(settings.displacement, dtype=float)
-    return Push(
-        settings.push_start, settings.push_duration, (float(world[0]), float(world[1]), float(world[2]))
-    )
+    """The training push (a firmer grip than the studio's, 60 N, 22 cm)."""
+    return Push(settings.push_start, settings.push_duration, _world(settings.displacement))
 
 
 def recovery_time(log: WipingLog, push: Push) -> float | None:
-    """Seconds from the push's end until the stiffness factor is >= 0.9 again; None if never."""
+    """Seconds from the push's end until the stiffness factor is >= 0.9 for good (to the end of
+    the run) after it fell below from the push's start on; 0 if stiff again when the person
+    lets go; None if it never fell or ends below (a flicker back above 0.9 does not count)."""
     times, stiffness = log.array("time"), log.array("stiffness")
-    back = np.nonzero((times >= push.end) & (stiffness >= RECOVERED))[0]
-    return None if back.size == 0 else round(float(times[back[0]] - push.end), 6)
+    below = np.nonzero((times >= push.start) & (stiffness < RECOVERED))[0]
+    if below.size == 0 or below[-1] == len(times) - 1:
+        return None
+    return round(max(float(times[below[-1] + 1]) - push.end, 0.0), 6)
 
 
 def tracking_rms(log: WipingLog, tail: float) -> float:
@@ -161,18 +243,42 @@ def _force_rms(log: WipingLog, tail: float) -> float:
 
 
 def _summary(log: WipingLog, push: Push, detector: AbnormalScore, tail: float) -> dict[str, Any]:
+    """A run's figures: ``detection_delay`` [s] (first abnormal score below the threshold from
+    the push's start on, after it), ``compliant`` (the stiffness fell below 0.9 from the push's
+    start on), ``recovery_time`` [s] (:func:`recovery_time`), tracking and force errors."""
     times, stiffness, modes = log.array("time"), log.array("stiffness"), log.array("mode")
-    during = (times >= push.start) & (times < push.end)
+    during, since = (times >= push.start) & (times < push.end), times >= push.start
     alarms = np.nonzero((modes[1:] == "adaptive") & (modes[:-1] == "normal"))[0] + 1
-    crossed = np.nonzero(during & (log.array("abnormal_score") < detector.threshold))[0]
+    crossed = np.nonzero(since & (log.array("abnormal_score") < detector.threshold))[0]
     return {
+        "push": asdict(push),
+        "compliant": bool(stiffness[since].min() < RECOVERED),
         "recovery_time": recovery_time(log, push),
         "tracking_error_rms": tracking_rms(log, tail),
         "final_stiffness": float(stiffness[-1]),
         "min_stiffness_during_push": float(stiffness[during].min()),
+        "min_stiffness_after_push_start": float(stiffness[since].min()),
         "alarm_times": [float(times[i]) for i in alarms],
         "detection_delay": None if crossed.size == 0 else round(float(times[crossed[0]] - push.start), 6),
         "normal_force_rms_error_last": _force_rms(log, tail),
+    }
+
+
+def held_out_summary(cases: list[dict[str, Any]]) -> dict[str, Any]:
+    """Shares and statistics over the held-out pushes' summaries (:func:`_summary`).
+
+    ``recovered_share`` is of the pushes that made the arm compliant (None if none did); the
+    recovery times [s] are the recovered ones'; the tracking error [m] is over every push.
+    """
+    compliant = [case for case in cases if case["compliant"]]
+    times = [case["recovery_time"] for case in compliant if case["recovery_time"] is not None]
+    return {
+        "n": len(cases),
+        "compliant_share": len(compliant) / len(cases),
+        "recovered_share": len(times) / len(compliant) if compliant else None,
+        "recovery_time_median": float(np.median(times)) if times else None,
+        "recovery_time_max": float(np.max(times)) if times else None,
+        "tracking_error_rms_median": float(np.median([case["tracking_error_rms"] for case in cases])),
     }
 
 
@@ -192,16 +298,19 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     push = _push(settings)
+    held_out = [case.push(settings) for case in HELD_OUT[: settings.held_out]]
     pattern = WipingPattern.learn(seed)
     dt = 0.01
-    steps = [
-        round(s / dt)
-        for s in (settings.train_seconds, push.end + settings.after_one, push.end + settings.after_two)
+    seconds = [
+        settings.train_seconds,
+        push.end + settings.after_one,
+        push.end + settings.after_two,
+        *(2 * (p.end + settings.after_two) for p in held_out),
     ]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)  # small networks and one window per step: one thread is fastest
     try:
-        with progress_bar("compliant-wiping", sum(steps) + 2, progress) as advance:
+        with progress_bar("compliant-wiping", sum(round(s / dt) for s in seconds) + 2, progress) as advance:
 
             def tick(_: StepRecord) -> None:
                 advance()
@@ -230,8 +339,8 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                 normal.between(settings.settle, split), settings.window, seed, n_steps=settings.n_steps
             )
             advance()
-            held_out = first.log_prob(*normal.between(split, settings.train_seconds).windows(settings.window))
-            detector = detector_from_normal(held_out, dt, settings.horizon, settings.tolerance)
+            scores = first.log_prob(*normal.between(split, settings.train_seconds).windows(settings.window))
+            detector = detector_from_normal(scores, dt, settings.horizon, settings.tolerance)
 
             # 2.-3. one model, the push, the failed recovery
             one = wiping(first, _copy(detector), push.end + settings.after_one, (push,))
@@ -240,10 +349,22 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                 one.between(push.end, np.inf), settings.window, seed + 1, n_steps=settings.n_steps
             )
             advance()
+            mixture = PredictiveMixture([first, second])
             # 5. the mixture of both, the same push
-            two = wiping(
-                PredictiveMixture([first, second]), _copy(detector), push.end + settings.after_two, (push,)
-            )
+            two = wiping(mixture, _copy(detector), push.end + settings.after_two, (push,))
+            # 6. both controllers on the held-out pushes
+            evaluated = {
+                key: [
+                    _summary(
+                        wiping(model, _copy(detector), p.end + settings.after_two, (p,)),
+                        p,
+                        detector,
+                        settings.tail,
+                    )
+                    for p in held_out
+                ]
+                for key, model in (("one_model", first), ("two_models", mixture))
+            }
     finally:
         torch.set_num_threads(threads)
 
@@ -253,6 +374,62 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     }
     normal_tail = normal.between(split, settings.train_seconds)
     report = Report("compliant-wiping", seed, quick)
+    _training_rows(report, results, settings)
+    held_out_summaries = {key: held_out_summary(cases) for key, cases in evaluated.items()}
+    _held_out_rows(report, held_out_summaries, settings.tail)
+    report.add(
+        "normal wiping (stiff)",
+        "tracking error RMS [mm]",
+        1000.0 * tracking_rms(normal, settings.calibration),
+        None,
+        f"normal force {np.mean(normal_tail.array('normal_force')):.2f} N for F_d = {settings.target_force:g} N",
+    )
+    report.data = {
+        "settings": asdict(settings),
+        "push": asdict(push),
+        "detector": {"threshold": detector.threshold, "horizon": detector.horizon, "floor": detector.floor},
+        "normal": {
+            "tracking_error_rms": tracking_rms(normal, settings.calibration),
+            "normal_force_mean": float(np.mean(normal_tail.array("normal_force"))),
+            "normal_force_rms_error": _force_rms(normal, settings.calibration),
+            "held_out_score_mean": float(np.mean(scores)),
+            "held_out_score_min": float(np.min(scores)),
+        },
+        "recovery_time": {key: results[name]["recovery_time"] for key, name in CASES.items()},
+        "tracking_error": {key: results[name]["tracking_error_rms"] for key, name in CASES.items()},
+        "one_model": results["one model"],
+        "two_models": results["two models"],
+        "held_out": {
+            "pushes": [asdict(case) for case in HELD_OUT[: settings.held_out]],
+            **{key: {"summary": held_out_summaries[key], "cases": cases} for key, cases in evaluated.items()},
+        },
+        "pattern": {"period": pattern.period, "demo_reproduction_error": pattern.demo_error},
+        "series": {"one_model": _series(one), "two_models": _series(two)},
+    }
+    report.notes = [
+        "Stroke learned from a generated (seeded) wiping demonstration on the board, in the board's frame (CC-MP); "
+        "the board is inclined 45 degrees towards the robot (the flat default board is outside the tool-down workspace).",
+        f"Training push: a spring-damper grip on the forearm (<= 60 N) moving {settings.displacement} m in board "
+        f"coordinates over {push.ramp * push.duration:g} s, held until {push.duration:g} s.",
+        f"Detector: horizon {settings.horizon:g} s, threshold {detector.threshold:.1f}, floor {detector.floor:.1f} "
+        f"(calibrated on {settings.calibration:g} s of held-out normal wiping).",
+        "One model: the limp arm rests off the board with zero force and velocity, which the first model never saw; "
+        "the stiffness stays at zero. Two models: the second, trained on that failed recovery, recognises the rest.",
+        f"Held-out pushes: the studio's grip (<= 40 N, <= 10 cm) on the forearm, {settings.held_out} of a fixed grid "
+        "(start after the training push's start, duration, board-frame displacement, force); per push, one model | two models:",
+        *(
+            _held_out_note(case, one_case, two_case)
+            for case, one_case, two_case in zip(
+                HELD_OUT, evaluated["one_model"], evaluated["two_models"], strict=False
+            )
+        ),
+    ]
+    report.figure = _figure(one, two, first, second, push, detector, evaluated)
+    return report
+
+
+def _training_rows(report: Report, results: dict[str, dict[str, Any]], settings: Settings) -> None:
+    """The training push's rows (fig. 5.13-5.14), as before the held-out evaluation."""
     notes = {
         "one model": "thesis: recovery fails with one model (fig. 5.13); no number given",
         "two models": "thesis: quick recovery with two models (fig. 5.14); no number given",
@@ -271,43 +448,58 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
             None,
             f"last {settings.tail:g} s, in the board plane; final stiffness {summary['final_stiffness']:.2f}",
         )
-    report.add(
-        "normal wiping (stiff)",
-        "tracking error RMS [mm]",
-        1000.0 * tracking_rms(normal, settings.calibration),
-        None,
-        f"normal force {np.mean(normal_tail.array('normal_force')):.2f} N for F_d = {settings.target_force:g} N",
+
+
+def _held_out_rows(report: Report, summaries: dict[str, dict[str, Any]], tail: float) -> None:
+    """One model's and two models' figures over the held-out pushes (no thesis numbers)."""
+    for key, summary in summaries.items():
+        method = f"{CASES[key]}, held-out pushes"
+        n = summary["n"]
+        report.add(method, "went compliant (share)", summary["compliant_share"], None, f"of {n} pushes")
+        if summary["recovered_share"] is not None:
+            report.add(
+                method,
+                "recovered (share)",
+                summary["recovered_share"],
+                None,
+                "of the pushes that made it compliant",
+            )
+        if summary["recovery_time_median"] is not None:
+            report.add(
+                method, "recovery time, median [s]", summary["recovery_time_median"], None, "recovered pushes"
+            )
+            report.add(
+                method, "recovery time, max [s]", summary["recovery_time_max"], None, "recovered pushes"
+            )
+        report.add(
+            method,
+            "tracking error RMS, median [mm]",
+            1000.0 * summary["tracking_error_rms_median"],
+            None,
+            f"last {tail:g} s, over all {n} pushes",
+        )
+
+
+def _outcome(case: dict[str, Any]) -> str:
+    """One controller's result on one push, in words."""
+    delay = "no alarm" if case["detection_delay"] is None else f"alarm +{case['detection_delay']:.2f} s"
+    if not case["compliant"]:
+        state = "stayed stiff"
+    elif case["recovery_time"] is None:
+        state = "never recovered"
+    else:
+        state = f"recovered {case['recovery_time']:.2f} s after the push"
+    return (
+        f"{delay}, {state}, {len(case['alarm_times'])} alarm(s), {1000.0 * case['tracking_error_rms']:.1f} mm"
     )
-    report.data = {
-        "settings": asdict(settings),
-        "push": asdict(push),
-        "detector": {"threshold": detector.threshold, "horizon": detector.horizon, "floor": detector.floor},
-        "normal": {
-            "tracking_error_rms": tracking_rms(normal, settings.calibration),
-            "normal_force_mean": float(np.mean(normal_tail.array("normal_force"))),
-            "normal_force_rms_error": _force_rms(normal, settings.calibration),
-            "held_out_score_mean": float(np.mean(held_out)),
-            "held_out_score_min": float(np.min(held_out)),
-        },
-        "recovery_time": {key: results[name]["recovery_time"] for key, name in CASES.items()},
-        "tracking_error": {key: results[name]["tracking_error_rms"] for key, name in CASES.items()},
-        "one_model": results["one model"],
-        "two_models": results["two models"],
-        "pattern": {"period": pattern.period, "demo_reproduction_error": pattern.demo_error},
-        "series": {"one_model": _series(one), "two_models": _series(two)},
-    }
-    report.notes = [
-        "Stroke learned from a generated (seeded) wiping demonstration on the board, in the board's frame (CC-MP); "
-        "the board is inclined 45 degrees towards the robot (the flat default board is outside the tool-down workspace).",
-        f"Push: a spring-damper grip on the forearm (<= 60 N) moving {settings.displacement} m in board coordinates "
-        f"over {push.ramp * push.duration:g} s, held until {push.duration:g} s.",
-        f"Detector: horizon {settings.horizon:g} s, threshold {detector.threshold:.1f}, floor {detector.floor:.1f} "
-        f"(calibrated on {settings.calibration:g} s of held-out normal wiping).",
-        "One model: the limp arm rests off the board with zero force and velocity, which the first model never saw; "
-        "the stiffness stays at zero. Two models: the second, trained on that failed recovery, recognises the rest.",
-    ]
-    report.figure = _figure(one, two, first, second, push, detector)
-    return report
+
+
+def _held_out_note(case: HeldOutPush, one: dict[str, Any], two: dict[str, Any]) -> str:
+    """A held-out push and both controllers' results, one line."""
+    return (
+        f"{case.name} (+{case.delay:g} s, {case.duration:g} s, {case.displacement} m, {case.force:g} N): "
+        f"{_outcome(one)} | {_outcome(two)}"
+    )
 
 
 def _copy(detector: AbnormalScore) -> AbnormalScore:
@@ -322,9 +514,18 @@ def _figure(
     second: ForcePredictiveModel,
     push: Push,
     detector: AbnormalScore,
+    held_out: dict[str, list[dict[str, Any]]],
 ) -> plt.Figure:
-    """Fig. 5.13 / 5.14: force with the predicted band, score, abnormal score, stiffness, tracking error."""
-    figure, axes = plt.subplots(5, 2, figsize=(14, 12), sharex="col")
+    """Fig. 5.13 / 5.14 (force with the predicted band, score, abnormal score, stiffness,
+    tracking error) for the training push, and below it the recovery time per held-out push."""
+    figure = plt.figure(figsize=(14, 15))
+    grid = figure.add_gridspec(6, 2, height_ratios=(1, 1, 1, 1, 1, 1.3))
+    axes = np.empty((5, 2), dtype=object)
+    for row in range(5):
+        for column in range(2):
+            share = None if row == 0 else axes[0, column]
+            axes[row, column] = figure.add_subplot(grid[row, column], sharex=share)
+            axes[row, column].tick_params(labelbottom=row == 4)
     cases = (("one model (fig. 5.13)", one, (first,)), ("two models (fig. 5.14)", two, (first, second)))
     colours = ("tab:blue", "tab:orange")
     for column, (title, log, models) in enumerate(cases):
@@ -364,5 +565,25 @@ def _figure(
         tracking.set(ylabel="tracking error [mm]", xlabel="time [s]")
         for axis in axes[:, column]:
             axis.axvspan(push.start, push.end, color="gold", alpha=0.2, lw=0)
+    _recovery_panel(figure.add_subplot(grid[5, :]), held_out)
     figure.tight_layout()
     return figure
+
+
+def _recovery_panel(axis: plt.Axes, held_out: dict[str, list[dict[str, Any]]]) -> None:
+    """Bars of the recovery time per held-out push and controller; a label where there is none."""
+    names = [case.name for case in HELD_OUT[: len(held_out["two_models"])]]
+    width = 0.38
+    for i, (key, colour) in enumerate((("one_model", "tab:blue"), ("two_models", "tab:orange"))):
+        x = np.arange(len(names)) + (i - 0.5) * width
+        times = [case["recovery_time"] for case in held_out[key]]
+        axis.bar(x, [np.nan if t is None else t for t in times], width, color=colour, label=CASES[key])
+        for xi, case in zip(x, held_out[key], strict=True):
+            if case["recovery_time"] is None:
+                label = "never" if case["compliant"] else "stiff"
+                axis.text(xi, 0.02, label, ha="center", va="bottom", rotation=90, fontsize=8, color=colour)
+    axis.set_xticks(np.arange(len(names)), names, fontsize=8)
+    axis.set(
+        ylabel="recovery time [s]", title=f"held-out pushes: push end to stiffness >= {RECOVERED:g} K_p,max"
+    )
+    axis.legend(fontsize=8, loc="upper right")
