@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import subprocess
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -193,6 +194,25 @@ def write(report: Report, out: Path, console: Console | None = None) -> Path:
     return out / "results.json"
 
 
+def _commit() -> str | None:
+    """The source's git commit (with "+changes" if the work tree differs), or None outside git."""
+    root = Path(__file__).resolve().parents[2]
+    try:
+        head = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=root, capture_output=True, text=True, check=True
+        ).stdout.strip()
+        changes = subprocess.run(
+            ["git", "status", "--porcelain", "--", "app", "vmp"],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    return head + ("+changes" if changes else "")
+
+
 def run_experiment(
     name: str, seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None
 ) -> Report:
@@ -217,6 +237,7 @@ def run_experiment(
         "load_average_before": load_before[0],
         "load_average_after": os.getloadavg()[0],
         "python": platform.python_version(),
+        "commit": _commit(),
         "finished": datetime.now(UTC).isoformat(timespec="seconds"),
     }
     write(report, out)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from app.experiments.failure_ablation import VARIANTS
 from app.experiments.report import EXPERIMENTS, progress_bar, run_experiment
 
 
@@ -34,8 +35,9 @@ def test_progress_increases_to_one_and_the_same_seed_gives_the_same_rows(tmp_pat
     fractions: list[float] = []
     run_experiment("failure-ablation", 0, tmp_path / "a", True, progress=fractions.append)
     run_experiment("failure-ablation", 0, tmp_path / "b", True)
-    # one call per fitted model: 1 training set x 5 variants at quick size
-    assert fractions == pytest.approx([0.2, 0.4, 0.6, 0.8, 1.0])
+    # one call per fitted model: 1 training set x every variant at quick size
+    n = len(VARIANTS)
+    assert fractions == pytest.approx([(k + 1) / n for k in range(n)])
     assert all(a < b for a, b in itertools.pairwise(fractions))
     first, second = (json.loads((tmp_path / run / "results.json").read_text()) for run in "ab")
     assert first["rows"] == second["rows"] and first["data"] == second["data"]
@@ -50,7 +52,7 @@ def test_an_exception_from_progress_stops_the_run_and_writes_nothing(tmp_path: P
 
     with pytest.raises(Cancelled):
         run_experiment("failure-ablation", 0, tmp_path, True, progress=cancel)
-    assert calls == [0.2]  # no model is fitted after the first report
+    assert calls == [1 / len(VARIANTS)]  # no model is fitted after the first report
     assert not tmp_path.exists() or not any(tmp_path.iterdir())
 
 
