@@ -3,12 +3,16 @@
 A VMP over the hand's (x, y) runs from a fixed start 15 cm behind the ball to the ball's initial
 centre in ``duration`` seconds, with the hand's height and orientation held. The orientation is
 the arm's own at the start point (position-only IK from ``home``): fingers pointing forward and
-11 degrees down, one finger above the other, the lower one 4 mm above the table, so the lower
-finger and the palm hit the ball. (Fingers pointing down cannot reach the table: the arm ends
-4-8 cm short.) The ball then rolls, may bounce off the borders, and the rollout returns where it
+11 degrees down, one finger above the other. The ball has the thesis's 5 cm radius, its centre
+0.80 m high; at the hand height of 0.845 m the lower finger's front face spans the ball's centre
+height, so the finger pushes the ball horizontally (it alone touches the ball), and the hand
+stays above the table's 4 cm borders when a fast hit first swings back over the near border
+(the quintic demonstrations swing back up to 31 cm; the servo's lag lets a few graze it by
+under 2 mm for under 25 ms). (Fingers pointing down cannot reach the table: the arm ends 4-8 cm
+short.) The ball then rolls, may bounce off the borders, and the rollout returns where it
 stopped, i.e. where its speed fell below ``stop_speed`` or where it was after ``max_roll``. The
-scene's rolling friction slows the ball by only about 0.08 m/s^2, so hits of 0.1-0.9 m/s spread
-the stops over the table.
+scene's rolling friction (1 mm) slows the ball by about 0.085 m/s^2, so the stops spread over
+the table.
 
 How the arm is driven (fast, and physical at the contact): before stepping, the whole hand path
 is turned into joint positions by damped-least-squares IK on a kinematics-only copy of the model
@@ -18,7 +22,7 @@ velocity feed-forward, ``ctrl = q + (kv / kp) * dq/dt``, so the PD tracks positi
 Hand, arm and ball are ordinary MuJoCo bodies at the scene's 2 ms step; the hit is a contact
 between the hand's collision geoms and the ball. Each rollout starts with the arm at rest in the
 IK solution of the start pose (set directly, no approach motion), so it is deterministic; it
-takes 0.07-0.17 s of CPU for up to 13.8 s of simulated time.
+takes 0.1-0.3 s of CPU for up to 13.8 s of simulated time.
 
 :func:`rollout_many` spreads a batch over worker processes (spawn context); each worker loads its
 own :class:`~app.sim.scene.Scene`.
@@ -46,8 +50,10 @@ class HitBallSetup:
     """Geometry and timing of a hit-ball rollout.
 
     Attributes:
-        hand_start: (x, y) in [m] of the hand site at the start of the motion.
-        height: Height in [m] of the hand site during the motion (table top at 0.75 m).
+        hand_start: (x, y) in [m] of the hand site at the start of the motion (the palm then
+            clears the table's near border, which ends at x = 0.35 m).
+        height: Height in [m] of the hand site during the motion (table top at 0.75 m, ball
+            centre at 0.80 m).
         duration: Duration in [s] of the hand motion.
         n_kernels: VMP kernels per dimension (the author's hit-ball TCP: 10).
         control_dt: Control period in [s] (rounded to whole MuJoCo steps).
@@ -56,8 +62,8 @@ class HitBallSetup:
         arm: Arm that hits.
     """
 
-    hand_start: tuple[float, float] = (0.45, -0.25)
-    height: float = 0.805
+    hand_start: tuple[float, float] = (0.50, -0.25)
+    height: float = 0.845
     duration: float = 1.8
     n_kernels: int = 10
     control_dt: float = 0.01
@@ -78,6 +84,7 @@ class HitBallSim:
 
     Attributes:
         ball_start: (2,) initial (x, y) in [m] of the ball, the goal of every hand path.
+        ball_radius: Radius in [m] of the ball (the scene's ``ball_geom``).
         vmp: The hand's (x, y) VMP; its weights are what :meth:`rollout` takes.
         orientation: (3, 3) hand-site orientation held during the motion (world frame).
 
@@ -99,6 +106,7 @@ class HitBallSim:
         self._substeps = max(1, round(setup.control_dt / model.opt.timestep))
         self.control_dt = self._substeps * model.opt.timestep
         self.ball_start = self.scene.data.qpos[self._ball : self._ball + 2].copy()
+        self.ball_radius = float(model.geom("ball_geom").size[0])
         self.vmp = setup.vmp(self.ball_start)
         home = self.scene.data.qpos[self._indices.qpos].copy()
         start = np.array([*setup.hand_start, setup.height])

@@ -20,7 +20,7 @@ from app.service.skills import Skills
 from app.service.views import ViaPointView
 
 #: Height in [m] of the path of a 2-D position skill (the hit-ball hand height; table at 0.75 m).
-PATH_HEIGHT = 0.805
+PATH_HEIGHT = 0.845
 #: Height in [m] of the hit-ball table top, where task-parameter markers lie.
 TABLE_HEIGHT = 0.75
 #: The band is the mean +- this many standard deviations.

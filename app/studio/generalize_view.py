@@ -3,7 +3,7 @@
 Shown when the selected skill has a trained generalizer. The marker (node
 ``/generalize/target``, a gizmo moving only in the table plane at z = 0.75 m) is where the ball
 should stop; on release the generalizer is queried and each mode is drawn in its own colour
-(``/generalize/mode_<k>``, at the hand height 0.805 m) with a label of its mixing weight
+(``/generalize/mode_<k>``, at the hand height 0.845 m) with a label of its mixing weight
 (``/generalize/labels/mode_<k>``). "Replay" and "Try samples" run the task's simulation in a
 worker thread, then play its frames through the scene view and notify the outcome.
 """
@@ -32,7 +32,7 @@ if TYPE_CHECKING:
 NONE = "(none)"
 #: Where the marker starts: on the hit-ball table, 0.5 m ahead of the ball and in line with it, left
 #: of the GUI panel in the initial view.
-DEFAULT_TARGET = (1.1, -0.25)
+DEFAULT_TARGET = (1.15, -0.25)
 #: Samples tried by "Try samples".
 N_TRY = 10
 MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))

@@ -1,4 +1,5 @@
-<!-- Hit a ball: a 2.6 m x 2.0 m table with borders and a 5 cm ball (thesis fig. 4.8). -->
+<!-- Hit a ball: a 2.6 m x 2.0 m table with borders and a ball of 5 cm radius (thesis sec. 4.4.4:
+     "the ball has radius 5 cm"; the thesis gives no mass), fig. 4.8. -->
 <mujoco model="humanoid hit_ball">
   <include file="robot.xml"/>
 
@@ -28,7 +29,7 @@
     <!-- Table top surface at z = 0.75 m, near edge at x = 0.35 m; borders 4 cm high. -->
     <body name="ball_table" pos="1.65 0 0">
       <geom name="ball_table_top" type="box" size="1.3 1.0 0.02" pos="0 0 0.73" rgba="0.1 0.45 0.25 1"
-        friction="0.6 0.005 0.0005"/>
+        friction="0.6 0.005 0.001"/>
       <geom name="border_near" type="box" size="1.33 0.015 0.02" pos="0 -1.015 0.77" material="wood"/>
       <geom name="border_far" type="box" size="1.33 0.015 0.02" pos="0 1.015 0.77" material="wood"/>
       <geom name="border_left" type="box" size="0.015 1.0 0.02" pos="-1.315 0 0.77" material="wood"/>
@@ -38,10 +39,12 @@
       <geom type="box" size="0.04 0.04 0.355" pos="-1.2 0.9 0.355" material="metal"/>
       <geom type="box" size="0.04 0.04 0.355" pos="-1.2 -0.9 0.355" material="metal"/>
     </body>
-    <body name="ball" pos="0.6 -0.25 0.775">
+    <!-- Ball: radius 5 cm, centre 0.80 m high, resting on the table top. Rolling friction 1 mm
+         (ball and table): a rolling ball slows by about 0.085 m/s^2. -->
+    <body name="ball" pos="0.65 -0.25 0.8">
       <freejoint name="ball_joint"/>
-      <geom name="ball_geom" type="sphere" size="0.025" mass="0.16" rgba="0.95 0.95 0.9 1" condim="6"
-        friction="0.6 0.005 0.0005"/>
+      <geom name="ball_geom" type="sphere" size="0.05" mass="0.16" rgba="0.95 0.95 0.9 1" condim="6"
+        friction="0.6 0.005 0.001"/>
     </body>
   </worldbody>
 </mujoco>

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -55,3 +56,27 @@ def test_rollout_many_with_two_workers_equals_one(sim: HitBallSim) -> None:
 def test_rollout_many_rejects_zero_workers() -> None:
     with pytest.raises(ValueError, match="workers"):
         rollout_many(np.zeros((1, 20)), SHORT, workers=0)
+
+
+def test_the_hand_starts_clear_of_the_table_and_its_borders(sim: HitBallSim) -> None:
+    model, data = sim.scene.model, sim.scene.data
+    sim.scene.reset_home()
+    data.qpos[sim._indices.qpos] = sim._q_start
+    mujoco.mj_forward(model, data)
+    hand = sim.scene.hand_body(sim.setup.arm)
+    touching = {
+        model.geom(int(g)).name
+        for contact in data.contact[: data.ncon]
+        for g in (contact.geom1, contact.geom2)
+        if model.body(int(model.geom_bodyid[g])).name == hand
+    }
+    assert not touching
+
+
+def test_a_fast_hit_pushes_the_ball_along_the_table(sim: HitBallSim) -> None:
+    ball = sim.scene.model.body("ball").id
+    heights: list[float] = []
+    stop = sim.rollout(_hit(sim, 1.0, 0.3), on_frame=lambda t, poses: heights.append(poses[ball, 2]))
+    assert np.linalg.norm(stop - sim.ball_start) > 0.5  # the ball was hit, even after the back-swing
+    # it rolls: its centre stays within 1 cm of resting on the table top (z = 0.75 m)
+    assert np.all(np.abs(np.asarray(heights) - (0.75 + sim.ball_radius)) < 0.01)
