@@ -1,13 +1,14 @@
 """Quick run of the hit-ball experiment (fig. 4.9): every check is a MuJoCo rollout.
 
-Quick size: 10 demonstrations, 20 reference hits, 3 validation and 4 test targets, 2 samples,
+Quick size: 10 demonstrations, 16 reference hits, 2 validation and 4 test targets, 2 samples,
 300 MDN steps. Four targets make success rates too coarse to order methods, so the test checks
 what holds at any size: the targets are reachable and on the table, the reported share near a
 training stop is what the stops give, each baseline's Sigma is its validation best, success
-never falls with more samples, replaying the nearest demonstration reproduces its training stop,
-and the MDN's mode lands nearer the targets than uniform random weights. Measured, seeds 0 / 1 /
-2: mean distance [m] of the MDN's mode stop from the target 0.58 / 0.85 / 0.82, of the first
-uniform sample 1.38 / 1.26 / 1.34.
+never falls with more samples, replaying the nearest demonstration reproduces its training stop
+(so its mode success cannot exceed that share), and the MDN's mode lands nearer the targets than
+the straight line and than uniform random weights. Measured, seeds 0 / 1 / 2: mean distance [m]
+of the stop from the target for the MDN's mode 0.38 / 0.26 / 0.43, the straight line 1.02 /
+0.92 / 1.28, the first uniform sample 1.35 / 1.35 / 1.09; about 45 s of CPU in all.
 """
 
 from __future__ import annotations
@@ -24,7 +25,9 @@ from app.experiments import hit_ball
 from app.experiments.report import write
 
 
-def test_targets_are_reachable_sigma_is_the_validation_best_and_the_mdn_beats_uniform(tmp_path: Path) -> None:
+def test_targets_are_reachable_sigma_is_the_validation_best_and_the_mdn_beats_the_references(
+    tmp_path: Path,
+) -> None:
     report = hit_ball.run(seed=0, out=tmp_path, quick=True)
     write(report, tmp_path)
     data = json.loads((tmp_path / "results.json").read_text())["data"]
@@ -66,6 +69,6 @@ def test_targets_are_reachable_sigma_is_the_validation_best_and_the_mdn_beats_un
         <= targets["share_within_10cm_of_a_training_stop"]["test"]
     )
     mode, first = data["mean_distance"]["mode"], data["mean_distance"]["first_sample"]
-    assert mode[hit_ball.MDN_NAME] < first["uniform"]
+    assert mode[hit_ball.MDN_NAME] < min(first["uniform"], mode[hit_ball.STRAIGHT])
     assert matplotlib.image.imread(tmp_path / "plot.png").ndim == 3
     assert report.figure is not None and len(report.figure.axes) == 3
