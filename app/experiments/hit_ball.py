@@ -26,7 +26,19 @@ baseline takes the Sigma with the best validation success at ``max_samples`` sam
 best mean over the curve), and its test figures are at that Sigma. All Sigmas see the same
 standard-normal draws, so the sweep compares Sigmas rather than luck.
 
-Measured (seed 0, full settings, 2 workers; see the module's README figures): filled in below.
+A full run is 11,850 rollouts (the sweep 6,000, the test 5,500; repeated weight vectors are
+rolled out once): 2,180 s of CPU; 47 min on 2 cores shared with other jobs (load 4-6), about
+18 min on 2 idle cores (estimated from the CPU time).
+
+Measured (seed 0, full settings, 2 workers): 51% of the table is reachable; 33% of the test
+targets lie within 10 cm of a training stop. Success within 10 cm, mode / 1 / 5 / 10 samples:
+MDN 0.21 / 0.20 / 0.47 / 0.57, nearest demonstration 0.33 / 0.26 / 0.45 / 0.54 (Sigma 0.1 cm^2),
+SVR 0.08 / 0.06 / 0.18 / 0.27 and GPR 0.11 / 0.06 / 0.19 / 0.24 (both Sigma 10 cm^2, the top
+of the grid), uniform (samples only) 0.02 / 0.05 / 0.07, straight line (mode only) 0.00. The
+MDN beats GPR, SVR and uniform at every sample count but not the nearest demonstration: its mode
+is below it (5 of its 100 mode paths miss the ball) and it leads only from 5 samples on. On
+validation the thesis's Sigma = 0.01 I gave SVR 0.23 and GPR 0.12 at 10 samples, their chosen
+Sigma 0.30 and 0.40.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ velocity feed-forward, ``ctrl = q + (kv / kp) * dq/dt``, so the PD tracks positi
 Hand, arm and ball are ordinary MuJoCo bodies at the scene's 2 ms step; the hit is a contact
 between the hand's collision geoms and the ball. Each rollout starts with the arm at rest in the
 IK solution of the start pose (set directly, no approach motion), so it is deterministic; it
-takes 0.1-0.3 s of CPU for up to 13.8 s of simulated time.
+takes about 0.2 s of CPU for up to 13.8 s of simulated time.
 
 :func:`rollout_many` spreads a batch over worker processes (spawn context); each worker loads its
 own :class:`~app.sim.scene.Scene`.
