@@ -21,16 +21,17 @@ demonstration (the weights of the training demonstration with the nearest query)
 samples from N(mean, Sigma); the straight line (zero shape weights, mode only); and a uniform
 baseline over the demonstrated range of each weight. The models see the weights in cm (x 100,
 as the author's code did for this task), the unit of Sigma. Sigma is swept over 0.01 (the
-thesis's, a 1 mm std), 0.1, 1 and 10 cm^2 times I and each weight's demonstrated variance; each
+thesis's, a 1 mm std), 0.1, 1, 10 and 100 cm^2 times I and each weight's demonstrated variance; each
 baseline takes the Sigma with the best validation success at ``max_samples`` samples (ties: the
 best mean over the curve), and its test figures are at that Sigma. All Sigmas see the same
 standard-normal draws, so the sweep compares Sigmas rather than luck.
 
-A full run is 11,850 rollouts (the sweep 6,000, the test 5,500; repeated weight vectors are
-rolled out once): 2,180 s of CPU; 47 min on 2 cores shared with other jobs (load 4-6), about
-18 min on 2 idle cores (estimated from the CPU time).
+A full run with the four Sigmas up to 10 cm^2 was 11,850 rollouts (the sweep 6,000, the test
+5,500; repeated weight vectors are rolled out once): 2,180 s of CPU; 47 min on 2 cores shared
+with other jobs (load 4-6), about 18 min on 2 idle cores (estimated from the CPU time). GPR and
+SVR chose the top of that grid, so the grid now goes on to 100 cm^2 (1,200 rollouts more).
 
-Measured (seed 0, full settings, 2 workers): 51% of the table is reachable; 33% of the test
+Measured with the grid up to 10 cm^2 (seed 0, full settings, 2 workers): 51% of the table is reachable; 33% of the test
 targets lie within 10 cm of a training stop. Success within 10 cm, mode / 1 / 5 / 10 samples:
 MDN 0.21 / 0.20 / 0.47 / 0.57, nearest demonstration 0.33 / 0.26 / 0.45 / 0.54 (Sigma 0.1 cm^2),
 SVR 0.08 / 0.06 / 0.18 / 0.27 and GPR 0.11 / 0.06 / 0.19 / 0.24 (both Sigma 10 cm^2, the top
@@ -70,7 +71,7 @@ SWEPT = ("SVR", "GPR", NEAREST)
 MODE_METHODS = (MDN_NAME, *SWEPT, STRAIGHT)
 SAMPLED = (MDN_NAME, *SWEPT, "uniform")
 #: Sigma candidates in [cm^2] (times I); the sweep adds each weight's demonstrated variance.
-SIGMAS = (0.01, 0.1, 1.0, 10.0)
+SIGMAS = (0.01, 0.1, 1.0, 10.0, 100.0)
 DEMO_VARIANCE = "demonstrated variance"
 #: Success radii in [m]: the thesis's, and the author's code's.
 RADIUS, AUTHOR_RADIUS = 0.10, 0.18
