@@ -130,38 +130,62 @@ class Advance(Protocol):
 
 @contextmanager
 def progress_bar(
-    description: str, total: int, report_to: ProgressCallback | None = None
+    description: str, total: int, report_to: ProgressCallback | None = None, console: Console | None = None
 ) -> Iterator[Advance]:
-    """A rich progress bar on the terminal that also reports its fraction done to ``report_to``.
+    """A rich progress bar on a terminal, a line per tenth done otherwise (a log file, CI), that
+    also reports its fraction done to ``report_to``.
 
     Args:
         description: The bar's label.
         total: Steps of the work (>= 1).
         report_to: Called with ``done / total`` after every advance; what it raises propagates.
+        console: Where the bar or the lines go (default: standard output).
 
     Yields:
         ``advance(n)``: n more steps done.
     """
     if total < 1:
         raise ValueError(f"a progress bar needs total >= 1 steps, got {total}")
+    console = console or Console()
     done = 0
-    with Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        transient=False,
-    ) as bar:
-        task = bar.add_task(description, total=total)
+    with _shown(description, total, console) as show:
 
         def advance(n: int = 1) -> None:
             nonlocal done
             done += n
-            bar.advance(task, n)
+            show(done, n)
             if report_to is not None:
                 report_to(done / total)
 
         yield advance
+
+
+@contextmanager
+def _shown(description: str, total: int, console: Console) -> Iterator[Callable[[int, int], None]]:
+    """``show(done, n)`` for a rich bar on a terminal, or for plain lines at every tenth done."""
+    if console.is_terminal:
+        columns = (
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+        )
+        with Progress(*columns, console=console, transient=False) as bar:
+            task = bar.add_task(description, total=total)
+            yield lambda done, n: bar.advance(task, n)
+        return
+    started, tenths = time.perf_counter(), 0
+
+    def line(done: int, n: int) -> None:
+        nonlocal tenths
+        if 10 * done // total > tenths:
+            tenths = 10 * done // total
+            elapsed = time.perf_counter() - started
+            console.print(
+                f"{description}: {done}/{total} after {elapsed:.0f} s", highlight=False, markup=False
+            )
+
+    yield line
 
 
 def write(report: Report, out: Path, console: Console | None = None) -> Path:

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import inspect
+import io
 import itertools
 import json
 from importlib import import_module
 from pathlib import Path
 
 import pytest
+from rich.console import Console
 
 from app.experiments.failure_ablation import VARIANTS
 from app.experiments.report import EXPERIMENTS, progress_bar, run_experiment
@@ -65,3 +67,19 @@ def test_progress_bar_reports_each_advance_as_a_fraction() -> None:
     assert fractions == [0.25, 0.75, 1.0]
     with pytest.raises(ValueError, match="total >= 1 steps, got 0"), progress_bar("nothing", 0):
         pass
+
+
+def test_off_a_terminal_the_bar_is_a_plain_line_per_tenth_done() -> None:
+    out = io.StringIO()
+    fractions: list[float] = []
+    with progress_bar("fits", 20, fractions.append, Console(file=out)) as advance:
+        for _ in range(20):
+            advance()
+    lines = out.getvalue().splitlines()
+    assert [line.split(" after ")[0] for line in lines] == [f"fits: {2 * k}/20" for k in range(1, 11)]
+    assert fractions[-1] == 1.0 and len(fractions) == 20
+    out = io.StringIO()
+    with progress_bar("big steps", 3, console=Console(file=out)) as advance:
+        advance(3)  # one advance past several tenths: one line
+    assert out.getvalue().splitlines()[0].startswith("big steps: 3/3 after ")
+    assert len(out.getvalue().splitlines()) == 1
