@@ -12,6 +12,7 @@ import typer
 
 from app.bench.output import write_figures
 from app.experiments.report import EXPERIMENTS
+from app.experiments.results_page import PAGE, RUNS, run_missing, write_page
 
 if TYPE_CHECKING:  # imported by the command itself (it loads MuJoCo)
     from app.service.exports import ExportFormat, MotionKind
@@ -96,8 +97,8 @@ def experiment(
 def results(
     runs: Annotated[
         Path, typer.Option(help="Directory of the runs: RUNS/EXPERIMENT/seed-K/results.json.")
-    ] = Path("docs/results"),
-    page: Annotated[Path, typer.Option(help="The markdown page to write.")] = Path("docs/results.md"),
+    ] = RUNS,
+    page: Annotated[Path, typer.Option(help="The markdown page to write.")] = PAGE,
     run: Annotated[
         bool, typer.Option("--run", help="First run, at full size, every experiment missing from RUNS.")
     ] = False,
@@ -106,8 +107,6 @@ def results(
     ] = False,
 ) -> None:
     """Write the results page: every experiment's table beside the thesis's, from its results.json."""
-    from app.experiments.results_page import run_missing, write_page
-
     if run:
         run_missing(runs, force)
     typer.echo(f"wrote {write_page(runs, page)}")
