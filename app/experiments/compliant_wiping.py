@@ -88,9 +88,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 
-from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from app.sim.grip import GRIP_DAMPING, GRIP_STIFFNESS
 from app.sim.scene import Scene
 from app.sim.wiping import (
@@ -307,9 +306,7 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
         push.end + settings.after_two,
         *(2 * (p.end + settings.after_two) for p in held_out),
     ]
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small networks and one window per step: one thread is fastest
-    try:
+    with one_torch_thread():
         with progress_bar("compliant-wiping", sum(round(s / dt) for s in seconds) + 2, progress) as advance:
 
             def tick(_: StepRecord) -> None:
@@ -365,8 +362,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                 ]
                 for key, model in (("one_model", first), ("two_models", mixture))
             }
-    finally:
-        torch.set_num_threads(threads)
 
     results = {
         "one model": _summary(one, push, detector, settings.tail),

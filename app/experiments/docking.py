@@ -31,9 +31,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 
-from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from vmp import VMP
 from vmp.datasets.docking import DockingCheck, DockingWorld, make_demos
 from vmp.generalize import Generalizer, success_by_samples, try_samples
@@ -109,10 +108,8 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     mode = {size: {name: [] for name in names} for size in settings.sizes}  # size -> name -> per set
     curves = {size: {name: [] for name in names} for size in settings.sizes}  # ... -> (max_samples,)
     fitted: dict[str, Generalizer] = {}
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
     total = len(settings.sizes) * settings.n_sets * len(names)
-    try:
+    with one_torch_thread():
         with progress_bar("docking", total, progress) as advance:
             for size in settings.sizes:
                 for i in range(settings.n_sets):
@@ -124,8 +121,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                         curves[size][name].append(curve.tolist())
                         fitted[name] = model
                         advance()
-    finally:
-        torch.set_num_threads(threads)
     report = Report("docking", seed, quick)
     for size in settings.sizes:
         for name in names:

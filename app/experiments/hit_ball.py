@@ -55,9 +55,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 
-from app.experiments.report import Advance, ProgressCallback, Report, progress_bar
+from app.experiments.report import Advance, ProgressCallback, Report, one_torch_thread, progress_bar
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from vmp.generalize import Generalizer
 from vmp.generalize.mdn import MDN
@@ -190,13 +189,9 @@ def _models(settings: Settings, seed: int) -> dict[str, Generalizer]:
 
 
 def _fit(models: dict[str, Generalizer], queries: np.ndarray, weights: np.ndarray) -> None:
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small full-batch networks: one thread is fastest
-    try:
+    with one_torch_thread():
         for model in models.values():
             model.fit(queries, weights)
-    finally:
-        torch.set_num_threads(threads)
 
 
 def sigma_candidates(weights_cm: np.ndarray) -> dict[str, np.ndarray]:

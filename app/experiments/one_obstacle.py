@@ -32,11 +32,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 from matplotlib.patches import Circle
 from sklearn.exceptions import ConvergenceWarning
 
-from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.generation import SuccessCheck
@@ -235,13 +234,11 @@ def plot(examples: dict[str, dict]) -> plt.Figure:
 def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run both settings; ``quick`` = 1 repeat and 400 MDN steps (instead of 5 and 3000)."""
     sizes = QUICK if quick else FULL
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     names = list(methods(1, 0))
     results: dict[tuple[str, str], list[dict[str, float]]] = {}
     examples: dict[str, dict] = {}
     start = time.perf_counter()
-    try:
+    with one_torch_thread():
         total = sizes["repeats"] * len(SETTINGS) * len(names)
         with progress_bar("one-obstacle fits", total, progress) as advance, warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # GP length scale at a bound
@@ -271,8 +268,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                             reference, vmp, setting, test, np.random.default_rng(model_seed), targets
                         )
                         results.setdefault((setting, name), []).append(metrics)
-    finally:
-        torch.set_num_threads(threads)
 
     report = Report("one-obstacle", seed, quick)
     for (setting, name), runs in results.items():

@@ -30,10 +30,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 from sklearn.exceptions import ConvergenceWarning
 
-from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from vmp import VMP
 from vmp.generalize.base import Generalizer
 from vmp.generalize.mdn import MDN
@@ -145,12 +144,10 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     """Run the polynomial test; ``quick`` = 2 runs and 300 MDN steps (instead of 60 and 2000)."""
     n_runs = QUICK_RUNS if quick else FULL_RUNS
     n_steps = QUICK_STEPS if quick else FULL_STEPS
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # small networks: one thread is fastest and leaves a core free
     errors: dict[str, list[float]] = {}
     example: dict[str, np.ndarray] = {}
     start = time.perf_counter()
-    try:
+    with one_torch_thread():
         with progress_bar("polynomial runs", n_runs, progress) as advance, warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)  # GP bounds hit on noise-free data
             for index in range(n_runs):
@@ -161,8 +158,6 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
                     errors.setdefault(name, []).append(value)
                 example = example or run_example
                 advance()
-    finally:
-        torch.set_num_threads(threads)
 
     report = Report("polynomial", seed, quick)
     means = {name: float(np.mean(values)) for name, values in errors.items()}

@@ -188,6 +188,20 @@ def _shown(description: str, total: int, console: Console) -> Iterator[Callable[
     yield line
 
 
+@contextmanager
+def one_torch_thread() -> Iterator[None]:
+    """Torch on one thread while the block runs, then as before: the experiments' networks are
+    small and full-batch, where one thread is fastest (and leaves the other cores to workers)."""
+    import torch  # here, not at import: the command line starts without torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
 def write(report: Report, out: Path, console: Console | None = None) -> Path:
     """Print the table, write ``results.json`` and ``plot.png`` (if a figure exists) to ``out``."""
     out.mkdir(parents=True, exist_ok=True)
