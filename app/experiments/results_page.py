@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from app.experiments.report import EXPERIMENTS
+from app.experiments.report import EXPERIMENTS, run_experiment
 
 #: Where the runs and the page live in the repository.
 RUNS, PAGE = Path("docs/results"), Path("docs/results.md")
@@ -150,8 +150,6 @@ def render(runs: list[Run], page: Path) -> str:
 def run_missing(runs: Path = RUNS, force: bool = False) -> list[tuple[str, int]]:
     """Run every experiment of :data:`SEEDS` at full size into ``runs/<name>/seed-<k>`` unless it
     is there already (or ``force``); returns the (name, seed) pairs it ran."""
-    from app.experiments.report import run_experiment
-
     ran = []
     for name, seeds in SEEDS.items():
         for seed in seeds:
