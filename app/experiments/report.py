@@ -71,6 +71,10 @@ EXPERIMENTS: dict[str, Experiment] = {
         "compliant_wiping",
         "fig. 5.13-5.14: compliant wiping recovers from a push with two force models, not one",
     ),
+    "discriminator": Experiment(
+        "discriminator",
+        "sec. 6.2.2 (future work): a success discriminator ranks the MDN's modes and samples on random obstacles",
+    ),
 }
 
 
