@@ -35,10 +35,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
-import torch
 from matplotlib.figure import Figure
 
-from app.experiments.report import ProgressCallback, Report, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from vmp.generalize.base import Generalizer
 from vmp.generalize.moe import MixtureOfExperts
 from vmp.generalize.reference import NearestDemonstration, ZeroWeights
@@ -119,7 +118,6 @@ def separates(model: MixtureOfExperts, x: np.ndarray) -> bool:
 
 def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run EM and LOO-EM from the same random associations; report their mean errors."""
-    torch.set_num_threads(1)
     setup = QUICK if quick else FULL
     x, test = data(setup)
     errors: dict[str, list[float]] = {"em": [], "loo": []}
@@ -127,7 +125,7 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     rounds: dict[str, list[int]] = {"em": [], "loo": []}
     shown: dict[str, MixtureOfExperts] = {}
     started = time.perf_counter()
-    with progress_bar("fig. 4.2: EM vs LOO-EM", 2 * setup.n_runs, progress) as advance:
+    with one_torch_thread(), progress_bar("fig. 4.2: EM vs LOO-EM", 2 * setup.n_runs, progress) as advance:
         for r in range(setup.n_runs):
             for em in ("em", "loo"):
                 model = train(setup, em, seed * 1000 + r, x)

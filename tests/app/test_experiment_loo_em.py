@@ -24,10 +24,8 @@ from app.experiments.report import run_experiment
 
 def test_loo_em_beats_em_from_the_same_initial_associations(tmp_path: Path) -> None:
     threads = torch.get_num_threads()
-    try:
-        report = run_experiment("loo-em", seed=0, out=tmp_path, quick=True)
-    finally:
-        torch.set_num_threads(threads)
+    report = run_experiment("loo-em", seed=0, out=tmp_path, quick=True)
+    assert torch.get_num_threads() == threads  # it trains on one thread and gives the others back
     data = json.loads((tmp_path / "results.json").read_text())["data"]
     errors, separates, rounds = data["errors"], data["separates"], data["iterations"]
     assert len(errors["em"]) == len(errors["loo"]) == data["setup"]["n_runs"] == 3
