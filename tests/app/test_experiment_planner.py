@@ -1,0 +1,41 @@
+"""Quick run of the planner experiment (sec. 6.2.1) on random obstacles' test tasks.
+
+Measured (quick, seed 0): one VMP of 20 / 40 demonstrations solves 0.25 / 0.25 of the 16 test
+tasks by its mean and 0.94 / 1.00 with the planner's via-points (2.1 / 1.4 per task).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from app.experiments.planner import PLANNED, QUICK, UNPLANNED, plan_task
+from app.experiments.random_obstacles import prepare, training_sets
+from app.experiments.report import run_experiment
+from vmp import VMP
+
+
+def test_the_planner_solves_more_tasks_than_the_same_vmp_without_it(tmp_path: Path) -> None:
+    run_experiment("planner", 0, tmp_path, True)
+    data = json.loads((tmp_path / "results.json").read_text())["data"]
+    task, demos, _, rng = prepare(QUICK.obstacles, 0, "test")
+    for size, success in data["success"].items():
+        assert success[PLANNED][0] >= success[UNPLANNED][0] + 0.5, size
+        strict = data["success_strict_radius"][size]
+        assert all(strict[name][0] <= success[name][0] for name in success)
+        assert sum(data["via_points"][size]) == QUICK.obstacles.n_test
+    # the unplanned row, recomputed: each training set's VMP, its mean weights through each task's start and goal
+    world = task.check.world
+    for size, _, rows, _ in training_sets(QUICK.obstacles, rng):
+        vmp = VMP(2, n_kernels=QUICK.obstacles.n_kernels, elementary="linear").fit(
+            [demos.as_demos()[i] for i in rows]
+        )
+        paths = task.check.trajectories(task.scored_q, np.tile(vmp.weight_mean, (QUICK.obstacles.n_test, 1)))
+        assert data["success"][str(size)][UNPLANNED][0] == (~world.collides(task.scored_q, paths)).mean()
+    # every path the planner calls clear keeps the margin from every disc, at the evaluator's points
+    for q in task.scored_q:
+        path, _, clear = plan_task(vmp, q, world, QUICK)
+        if clear:
+            assert world.gaps(q[None], path[None])[0] >= QUICK.margin - 1e-9
