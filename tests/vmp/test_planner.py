@@ -50,7 +50,7 @@ def test_overlapping_discs_are_passed_round_as_one() -> None:
 
 def test_bad_input_gets_a_specific_error() -> None:
     vmp = _straight_vmp()
-    with pytest.raises(ConfigError, match="start or the goal is within the margin 0.5"):
+    with pytest.raises(ConfigError, match=r"start or the goal is within the margin 0\.5"):
         place_via_points(vmp, Spheres(np.array([[0.0, 0.5]]), np.array([0.2])), margin=0.5)
     with pytest.raises(ShapeError, match="3-D but the VMP has 2 dims"):
         place_via_points(vmp, Spheres(np.zeros((1, 3)), np.array([1.0])), margin=0.5)
