@@ -8,6 +8,11 @@ within ``margin`` of a disc. The same pool, test tasks and training sets as ``ra
 data, so the two answer different questions: what the geometry alone buys, and how many
 via-points it costs. Scored like ``random-obstacles``: the evaluator's discs (radius 2) and the
 demonstrations' clearance (radius 3); beside it the same VMP without the planner.
+
+The VMP has the minimum-jerk elementary trajectory (the studio's default), so the via-points
+bend the motion without a corner in its velocity; with the line elementary trajectory of
+``random-obstacles`` the paths have corners at the via-points (0.98 instead of 0.965 of one
+set's test tasks, measured on seed 0's first set of 100).
 """
 
 from __future__ import annotations
@@ -61,24 +66,30 @@ class _SetResult:
     strict_success: dict[str, float]  # method -> the same against the demonstrations' discs
     clear: float  # share of test tasks on which the planner reached its margin
     via_points: list[int]  # per test task, via-points placed
-    example: list[np.ndarray]  # planned paths of the first test tasks
+    example: list[PlannedTask]  # the first test tasks
 
 
-def plan_task(
-    vmp: VMP, query: np.ndarray, world: ObstacleWorld, settings: Settings
-) -> tuple[np.ndarray, int, bool]:
-    """The planned (n_points, 2) path of one task, the via-points it took and whether it is clear."""
+@dataclass(frozen=True)
+class PlannedTask:
+    """One task's paths, (n_points, 2) each, before and after planning, and what the planner did."""
+
+    unplanned: np.ndarray
+    planned: np.ndarray
+    via_points: int
+    clear: bool
+
+
+def plan_task(vmp: VMP, query: np.ndarray, world: ObstacleWorld, settings: Settings) -> PlannedTask:
+    """Set the task's start and goal on a copy of ``vmp`` and plan round its discs."""
     centres, starts, goals = world.split(query[None])
     task_vmp = VMP.from_dict(vmp.to_dict())
     task_vmp.set_start(starts[0])
     task_vmp.set_goal(goals[0])
-    plan = place_via_points(
-        task_vmp,
-        Spheres(centres[0], np.full(world.n_obstacles, world.radius)),
-        settings.margin,
-        settings.max_via_points,
-    )
-    return task_vmp.mean(np.linspace(1.0, 0.0, world.n_points)), len(plan.via_points), plan.clear
+    x = np.linspace(1.0, 0.0, world.n_points)
+    unplanned = task_vmp.mean(x)
+    discs = Spheres(centres[0], np.full(world.n_obstacles, world.radius))
+    plan = place_via_points(task_vmp, discs, settings.margin, settings.max_via_points)
+    return PlannedTask(unplanned, task_vmp.mean(x), len(plan.via_points), plan.clear)
 
 
 def _solved(task: random_obstacles.ObstacleTask, paths: np.ndarray, world: ObstacleWorld) -> float:
@@ -94,10 +105,10 @@ def _score_set(
     settings, task, demos = shared
     size, index, rows, _ = job
     world, strict = task.check.world, task.strict_check.world
-    vmp = VMP(2, n_kernels=settings.obstacles.n_kernels, elementary="linear").fit([demos[i] for i in rows])
+    vmp = VMP(2, n_kernels=settings.obstacles.n_kernels).fit([demos[i] for i in rows])
     planned = [plan_task(vmp, q, world, settings) for q in task.scored_q]
-    paths = np.stack([path for path, _, _ in planned])
-    unplanned = task.check.trajectories(task.scored_q, np.tile(vmp.weight_mean, (len(task.scored_q), 1)))
+    paths = np.stack([p.planned for p in planned])
+    unplanned = np.stack([p.unplanned for p in planned])
     success = {PLANNED: _solved(task, paths, world), UNPLANNED: _solved(task, unplanned, world)}
     strict_success = {PLANNED: _solved(task, paths, strict), UNPLANNED: _solved(task, unplanned, strict)}
     return _SetResult(
@@ -105,9 +116,9 @@ def _score_set(
         index,
         success,
         strict_success,
-        float(np.mean([clear for _, _, clear in planned])),
-        [count for _, count, _ in planned],
-        list(paths[:4]),
+        float(np.mean([p.clear for p in planned])),
+        [p.via_points for p in planned],
+        planned[:4],
     )
 
 
@@ -184,18 +195,20 @@ def _figure(task: random_obstacles.ObstacleTask, last: _SetResult, world: Obstac
     """Planned paths of the first test tasks of the last training set."""
     figure, axes = plt.subplots(1, len(last.example), figsize=(4 * len(last.example), 4.2), squeeze=False)
     centres, starts, goals = world.split(task.scored_q[: len(last.example)])
-    for k, (axis, path) in enumerate(zip(axes[0], last.example, strict=True)):
+    for k, (axis, example) in enumerate(zip(axes[0], last.example, strict=True)):
         for centre in centres[k]:
             axis.add_patch(plt.Circle(tuple(centre), world.radius, color="grey", alpha=0.5))
-        axis.plot(path[:, 0], path[:, 1], color="tab:red", lw=1.5)
+        axis.plot(*example.unplanned.T, color="tab:blue", ls="--", lw=1, label="demonstrated VMP")
+        axis.plot(*example.planned.T, color="tab:red", lw=1.5, label="with the planner's via-points")
         axis.plot(*starts[k], "ko", ms=4)
         axis.plot(*goals[k], "k*", ms=7)
         axis.set(
             xlim=(-world.workspace, world.workspace),
             ylim=(-world.workspace, world.workspace),
             aspect="equal",
-            title=f"{last.via_points[k]} via-points",
+            title=f"{example.via_points} via-point{'s' * (example.via_points != 1)}",
         )
+    axes[0, 0].legend(fontsize=7, loc="lower right")
     figure.suptitle(f"planner, {last.size} demonstrations: one VMP, via-points placed round the discs")
     figure.tight_layout()
     return figure

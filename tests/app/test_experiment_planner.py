@@ -1,7 +1,7 @@
 """Quick run of the planner experiment (sec. 6.2.1) on random obstacles' test tasks.
 
-Measured (quick, seed 0): one VMP of 20 / 40 demonstrations solves 0.25 / 0.25 of the 16 test
-tasks by its mean and 0.94 / 1.00 with the planner's via-points (2.1 / 1.4 per task).
+Measured (quick, seed 0): one VMP of 20 / 40 demonstrations solves 0.31 / 0.31 of the 16 test
+tasks by its mean and 1.00 / 1.00 with the planner's via-points (1.9 / 1.8 per task).
 """
 
 from __future__ import annotations
@@ -26,16 +26,23 @@ def test_the_planner_solves_more_tasks_than_the_same_vmp_without_it(tmp_path: Pa
         strict = data["success_strict_radius"][size]
         assert all(strict[name][0] <= success[name][0] for name in success)
         assert sum(data["via_points"][size]) == QUICK.obstacles.n_test
-    # the unplanned row, recomputed: each training set's VMP, its mean weights through each task's start and goal
+    # the unplanned row, recomputed: each training set's VMP through each task's start and goal
     world = task.check.world
+    x = np.linspace(1.0, 0.0, world.n_points)
     for size, _, rows, _ in training_sets(QUICK.obstacles, rng):
-        vmp = VMP(2, n_kernels=QUICK.obstacles.n_kernels, elementary="linear").fit(
-            [demos.as_demos()[i] for i in rows]
+        vmp = VMP(2, n_kernels=QUICK.obstacles.n_kernels).fit([demos.as_demos()[i] for i in rows])
+        paths = []
+        for q in task.scored_q:
+            through = VMP.from_dict(vmp.to_dict())
+            through.set_start(q[6:8])
+            through.set_goal(q[8:10])
+            paths.append(through.mean(x))
+        assert (
+            data["success"][str(size)][UNPLANNED][0]
+            == (~world.collides(task.scored_q, np.stack(paths))).mean()
         )
-        paths = task.check.trajectories(task.scored_q, np.tile(vmp.weight_mean, (QUICK.obstacles.n_test, 1)))
-        assert data["success"][str(size)][UNPLANNED][0] == (~world.collides(task.scored_q, paths)).mean()
     # every path the planner calls clear keeps the margin from every disc, at the evaluator's points
     for q in task.scored_q:
-        path, _, clear = plan_task(vmp, q, world, QUICK)
-        if clear:
-            assert world.gaps(q[None], path[None])[0] >= QUICK.margin - 1e-9
+        planned = plan_task(vmp, q, world, QUICK)
+        if planned.clear:
+            assert world.gaps(q[None], planned.planned[None])[0] >= QUICK.margin - 1e-9
