@@ -177,7 +177,7 @@ def reachable_targets(
     return targets[:n], len(targets) / drawn
 
 
-def _models(settings: Settings, seed: int) -> dict[str, Generalizer]:
+def build_models(settings: Settings, seed: int) -> dict[str, Generalizer]:
     """The trained methods; the baselines' own variances go unused (Sigma is swept here)."""
     return {
         MDN_NAME: MDN(n_components=3, entropy_weight=50.0, n_steps=settings.n_steps, seed=seed),
@@ -216,7 +216,7 @@ def _success(distances: np.ndarray, radius: float) -> np.ndarray:
     return np.cumsum(distances < radius, axis=1).astype(bool).mean(axis=0)
 
 
-def _rollouts(weights: np.ndarray, setup: HitBallSetup, workers: int, advance: Advance) -> np.ndarray:
+def rollouts(weights: np.ndarray, setup: HitBallSetup, workers: int, advance: Advance) -> np.ndarray:
     """(..., 2) stops for (..., D) weights in [m]; each distinct row is rolled out once (deterministic)."""
     flat = weights.reshape(-1, weights.shape[-1])
     distinct, inverse = np.unique(flat, axis=0, return_inverse=True)
@@ -293,14 +293,14 @@ def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = N
     with progress_bar("hit-ball rollouts", settings.n_rollouts(), progress) as advance:
 
         def roll(weights_cm: np.ndarray) -> np.ndarray:
-            return _rollouts(weights_cm / WEIGHT_SCALE, setup, settings.workers, advance)
+            return rollouts(weights_cm / WEIGHT_SCALE, setup, settings.workers, advance)
 
         stops = roll(weights)
         train_q, reference = stops[: settings.n_train], stops[settings.n_train :]
         train_w = weights[: settings.n_train]
         validation_q, _ = reachable_targets(reference, settings.n_validation, sim.ball_radius, validation_rng)
         test_q, reachable_share = reachable_targets(reference, settings.n_test, sim.ball_radius, test_rng)
-        models = _models(settings, seed)
+        models = build_models(settings, seed)
         _fit(models, train_q, train_w)
         sigmas = sigma_candidates(train_w)
         normal = sample_rng.standard_normal((settings.n_validation, s, train_w.shape[1]))

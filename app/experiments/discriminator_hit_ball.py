@@ -1,0 +1,103 @@
+"""The success discriminator on hit-ball (thesis sec. 4.4.4 and 6.2.2): every check is a MuJoCo rollout.
+
+The same demonstrations, reachable area, test targets and entropy MDN as ``hit-ball`` seed k,
+so the most probable mode here is that experiment's MDN mode row. The discriminator learns from
+the MDN's K means and ``label_samples`` samples rolled out at ``n_label`` other reachable
+targets (success: the ball stops within 10 cm of its target); on the test targets it then picks
+one candidate per target, which is rolled out once. The thesis's own discriminator (a fully
+connected network) did not beat the most probable mode here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.experiments import hit_ball
+from app.experiments.report import ProgressCallback, one_torch_thread, progress_bar
+from app.sim.rollout import HitBallSetup, HitBallSim
+from vmp.generalize.discriminator import SuccessDiscriminator, checked_candidates
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Sizes of the hit-ball part.
+
+    Attributes:
+        hit_ball: The hit-ball run whose demonstrations, targets and MDN are used.
+        n_label: Reachable targets (not test targets) whose rolled-out candidates train the discriminator.
+        label_samples: Samples per labelled target, besides the K means.
+        sample_counts: Numbers of samples the discriminator ranks per test target.
+        hidden: The discriminator's hidden layers.
+        n_steps: Its training steps.
+    """
+
+    hit_ball: hit_ball.Settings = hit_ball.FULL
+    n_label: int = 200
+    label_samples: int = 4
+    sample_counts: tuple[int, ...] = (1, 5, 10, 30)
+    hidden: tuple[int, ...] = (64, 64)
+    n_steps: int = 1500
+
+    def n_rollouts(self) -> int:
+        """Most rollouts of a run: demonstrations and references, labels, the test's K means and picks."""
+        k = 3
+        setup = self.hit_ball.n_train + self.hit_ball.n_reference
+        return (
+            setup
+            + self.n_label * (k + self.label_samples)
+            + self.hit_ball.n_test * (k + len(self.sample_counts))
+        )
+
+
+FULL = Settings()
+QUICK = Settings(hit_ball.QUICK, n_label=6, label_samples=2, sample_counts=(1, 2), hidden=(8,), n_steps=30)
+
+
+def score(seed: int, settings: Settings, progress: ProgressCallback | None = None) -> dict[str, float]:
+    """Success on the test targets of the MDN's mode, the discriminator's picks and the best-of-K bound."""
+    options = settings.hit_ball
+    setup = HitBallSetup()
+    sim = HitBallSim(setup)
+    demo_rng, reference_rng, _, test_rng, _ = map(
+        np.random.default_rng, np.random.SeedSequence(seed).spawn(5)
+    )
+    demos, _ = hit_ball.quintic_demos(setup, sim.ball_start, options.n_train, options, demo_rng)
+    references, _ = hit_ball.quintic_demos(setup, sim.ball_start, options.n_reference, options, reference_rng)
+    weights = hit_ball.WEIGHT_SCALE * sim.vmp.demo_weights(demos + references)  # [cm]
+    with progress_bar("discriminator, hit-ball rollouts", settings.n_rollouts(), progress) as advance:
+
+        def stops(weights_cm: np.ndarray) -> np.ndarray:
+            return hit_ball.rollouts(weights_cm / hit_ball.WEIGHT_SCALE, setup, options.workers, advance)
+
+        def hits(queries: np.ndarray, weights_cm: np.ndarray) -> np.ndarray:
+            return np.asarray(np.linalg.norm(stops(weights_cm) - queries, axis=-1) < hit_ball.RADIUS)
+
+        demo_stops = stops(weights)
+        train_q, reference = demo_stops[: options.n_train], demo_stops[options.n_train :]
+        test_q, _ = hit_ball.reachable_targets(reference, options.n_test, sim.ball_radius, test_rng)
+        label_rng = np.random.default_rng([seed, 7])
+        label_q, _ = hit_ball.reachable_targets(reference, settings.n_label, sim.ball_radius, label_rng)
+        mdn = hit_ball.build_models(options, seed)[hit_ball.MDN_NAME]
+        with one_torch_thread():
+            mdn.fit(train_q, weights[: options.n_train])
+            q, found, solved = checked_candidates(
+                mdn.predict(label_q), label_q, hits, settings.label_samples, label_rng
+            )
+            judge = SuccessDiscriminator(settings.hidden, settings.n_steps, seed=seed).fit(q, found, solved)
+        mixture = mdn.predict(test_q)
+        pick_rng = np.random.default_rng([seed, 8])
+        per_mode = np.stack([hits(test_q, mixture.means[:, k]) for k in range(mixture.n_components)])
+        best = np.argmax(mixture.weights, axis=1)
+        ranked, _ = judge.choose(mixture, test_q, 0)
+        success = {
+            "most probable mode": float(per_mode[best, np.arange(len(test_q))].mean()),
+            "top-ranked of the K modes": float(hits(test_q, ranked).mean()),
+        }
+        for count in settings.sample_counts:
+            chosen, _ = judge.choose(mixture, test_q, count, pick_rng, modes=False)
+            success[f"top-ranked of {count} sample{'s' * (count > 1)}"] = float(hits(test_q, chosen).mean())
+        success["one of the K modes (bound)"] = float(per_mode.any(axis=0).mean())
+    success["labelled candidates that succeeded"] = float(solved.mean())
+    return success
