@@ -10,7 +10,8 @@ demonstrated (the same kind as the failure buffer's evaluation tasks), and a
 On the test tasks it then picks the top-ranked of the K means, of S samples (S = 1, 5, 10, 30)
 and of both; beside them the most probable mode and the best-of-K bound (a perfect choice of
 the mode). No candidate is checked on a test task before it is chosen. The same on hit-ball,
-where every check is a MuJoCo rollout: :mod:`app.experiments.discriminator_hit_ball`.
+where every check is a MuJoCo rollout, is ``discriminator-hit-ball``
+(:mod:`app.experiments.discriminator_hit_ball`).
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from app.experiments import discriminator_hit_ball, hit_ball, random_obstacles
+from app.experiments import random_obstacles
 from app.experiments.parallel import map_jobs
 from app.experiments.report import ProgressCallback, Report
 from vmp.datasets.obstacles import ObstacleWorld
@@ -53,7 +54,6 @@ class Settings:
 
     Attributes:
         obstacles: The random-obstacles run whose pool, test tasks and training sets are used.
-        hit_ball: The hit-ball part (None: random obstacles only).
         n_label: Random tasks whose checked candidates train the discriminator.
         label_samples: Samples per labelled task, besides the K means.
         hidden: The discriminator's hidden layers.
@@ -61,7 +61,6 @@ class Settings:
     """
 
     obstacles: random_obstacles.Settings = random_obstacles.FULL
-    hit_ball: discriminator_hit_ball.Settings | None = discriminator_hit_ball.FULL
     n_label: int = 16000
     label_samples: int = 4
     hidden: tuple[int, ...] = (128, 128)
@@ -69,14 +68,7 @@ class Settings:
 
 
 FULL = Settings()
-QUICK = Settings(
-    random_obstacles.QUICK,
-    discriminator_hit_ball.QUICK,
-    n_label=60,
-    label_samples=4,
-    hidden=(16,),
-    n_steps=60,
-)
+QUICK = Settings(random_obstacles.QUICK, n_label=60, label_samples=4, hidden=(16,), n_steps=60)
 
 
 @dataclass(frozen=True)
@@ -152,13 +144,8 @@ def run(
             thesis = THESIS.get(size) if name == MODE else None
             note = f"+- {values.std():.3f} over {len(values)} sets"
             report.add(f"full MDN, {name}, {size} demos", "success rate", values.mean(), thesis, note)
-    on_hit_ball = {} if settings.hit_ball is None else discriminator_hit_ball.score(seed, settings.hit_ball)
-    for name, value in on_hit_ball.items():
-        thesis = hit_ball.THESIS_MODE[hit_ball.MDN_NAME] if name == MODE else None
-        report.add(f"hit-ball, entropy MDN, {name}", "success rate (10 cm)", value, thesis)
     report.data = {
         "settings": asdict(settings),
-        "hit_ball": on_hit_ball,
         "success": {str(size): success[size] for size in sizes},
         "labelled_candidates_success": {
             str(size): [r.label_success for r in results if r.size == size] for size in sizes
@@ -171,12 +158,6 @@ def run(
         "a candidate is chosen.",
         *(_gain_note(size, success[size]) for size in sizes),
     ]
-    if settings.hit_ball is not None:
-        report.notes.append(
-            f"Hit-ball: the same demonstrations, test targets and MDN as hit-ball seed {seed}; the discriminator "
-            f"learns from {settings.hit_ball.label_samples} samples and the K means rolled out at each of "
-            f"{settings.hit_ball.n_label} other reachable targets. The thesis's discriminator did not beat the mode here."
-        )
     report.figure = _figure(success)
     return report
 

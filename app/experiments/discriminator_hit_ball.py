@@ -1,5 +1,7 @@
 """The success discriminator on hit-ball (thesis sec. 4.4.4 and 6.2.2): every check is a MuJoCo rollout.
 
+``vmp-studio experiment discriminator-hit-ball``, the hit-ball half of ``discriminator``.
+
 The same demonstrations, reachable area, test targets and entropy MDN as ``hit-ball`` seed k,
 so the most probable mode here is that experiment's MDN mode row. The discriminator learns from
 the MDN's K means and ``label_samples`` samples rolled out at ``n_label`` other reachable
@@ -10,12 +12,17 @@ connected network) did not beat the most probable mode here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
 
 from app.experiments import hit_ball
-from app.experiments.report import ProgressCallback, one_torch_thread, progress_bar
+from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from app.sim.rollout import HitBallSetup, HitBallSim
 from vmp.generalize.discriminator import SuccessDiscriminator, checked_candidates
 
@@ -25,7 +32,7 @@ class Settings:
     """Sizes of the hit-ball part.
 
     Attributes:
-        hit_ball: The hit-ball run whose demonstrations, targets and MDN are used.
+        hit_ball: The hit-ball run whose demonstrations, test targets and MDN are used.
         n_label: Reachable targets (not test targets) whose rolled-out candidates train the discriminator.
         label_samples: Samples per labelled target, besides the K means.
         sample_counts: Numbers of samples the discriminator ranks per test target.
@@ -99,5 +106,57 @@ def score(seed: int, settings: Settings, progress: ProgressCallback | None = Non
             chosen, _ = judge.choose(mixture, test_q, count, pick_rng, modes=False)
             success[f"top-ranked of {count} sample{'s' * (count > 1)}"] = float(hits(test_q, chosen).mean())
         success["one of the K modes (bound)"] = float(per_mode.any(axis=0).mean())
-    success["labelled candidates that succeeded"] = float(solved.mean())
+    success[LABELLED] = float(solved.mean())
     return success
+
+
+MODE, BOUND = "most probable mode", "one of the K modes (bound)"
+LABELLED = "labelled candidates that succeeded"
+
+
+def run(
+    seed: int,
+    out: Path,
+    quick: bool,
+    progress: ProgressCallback | None = None,
+    settings: Settings | None = None,
+) -> Report:
+    """Run the hit-ball part; ``out`` is where the caller writes results.json and plot.png."""
+    settings = settings or (QUICK if quick else FULL)
+    success = score(seed, settings, progress)
+    report = Report("discriminator-hit-ball", seed, quick)
+    thesis = hit_ball.THESIS_MODE[hit_ball.MDN_NAME]
+    for name, value in success.items():
+        if name != LABELLED:
+            report.add(
+                f"entropy MDN, {name}", "success rate (10 cm)", value, thesis if name == MODE else None
+            )
+    report.data = {"settings": asdict(settings), "success": success}
+    report.notes = [
+        f"The same demonstrations, test targets and MDN as hit-ball seed {seed}; the discriminator learns from "
+        f"the K means and {settings.label_samples} samples rolled out at each of {settings.n_label} other "
+        f"reachable targets ({success[LABELLED]:.2f} of them succeeded). The thesis's discriminator did not "
+        "beat the most probable mode here.",
+    ]
+    report.figure = _figure(success)
+    return report
+
+
+def _figure(success: dict[str, float]) -> plt.Figure:
+    """Success per way of choosing, the thesis's MDN mode dashed."""
+    names = [name for name in success if name != LABELLED]
+    figure, axis = plt.subplots(figsize=(8, 4.5))
+    axis.bar(range(len(names)), [success[name] for name in names], color="tab:green")
+    axis.axhline(
+        hit_ball.THESIS_MODE[hit_ball.MDN_NAME], color="tab:red", ls="--", lw=1, label="thesis, MDN mode"
+    )
+    axis.set_xticks(
+        range(len(names)), [name.replace("top-ranked of ", "rank ") for name in names], rotation=25
+    )
+    axis.set(
+        title="hit-ball: the discriminator picks one candidate per target", ylabel="success rate (10 cm)"
+    )
+    axis.set_ylim(0, 1)
+    axis.legend(fontsize=8)
+    figure.tight_layout()
+    return figure

@@ -75,6 +75,10 @@ EXPERIMENTS: dict[str, Experiment] = {
         "discriminator",
         "sec. 6.2.2 (future work): a success discriminator ranks the MDN's modes and samples on random obstacles",
     ),
+    "discriminator-hit-ball": Experiment(
+        "discriminator_hit_ball",
+        "sec. 6.2.2 (future work): the success discriminator on hit-ball, every check a MuJoCo rollout",
+    ),
     "planner": Experiment(
         "planner",
         "sec. 6.2.1 (future work): one demonstrated VMP with via-points placed round the random obstacles",

@@ -1,22 +1,20 @@
 """Quick run of the discriminator experiment (sec. 6.2.2): its rows are what they say.
 
 At the quick size (one training set of 20 and of 40 demonstrations, 40 MDN steps, 60 labelled
-tasks; on hit-ball 10 demonstrations, 4 test and 6 labelled targets) the discriminator is too
-small to be measured here; the figures of its gain come from the full run (docs/results). What
-the test holds: the MDN's most probable mode is random-obstacles' own row for the same training
-set, the best-of-K bound bounds every way of choosing among the K modes, and the run is
-deterministic.
+tasks) the discriminator is too small to be measured here; the figures of its gain come from the
+full run (docs/results). What the test holds: the MDN's most probable mode is random-obstacles'
+own row for the same training set, the best-of-K bound bounds every way of choosing among the K
+modes, and the run is deterministic.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import matplotlib.image
 
-from app.experiments.discriminator import BEST_OF_K, METHODS, MODE, QUICK, RANKED_MODES, run
+from app.experiments.discriminator import BEST_OF_K, METHODS, MODE, QUICK, RANKED_MODES
 from app.experiments.random_obstacles import FULL_MDN
 from app.experiments.report import run_experiment
 
@@ -35,18 +33,10 @@ def test_the_rows_match_random_obstacles_and_the_bound_holds(tmp_path: Path) -> 
         # a choice among the K means can never beat a perfect one
         assert success[RANKED_MODES][0] <= success[BEST_OF_K][0]
         assert all(0.0 < share < 1.0 for share in data["labelled_candidates_success"][size])
-    # hit-ball: every check a rollout; no pick among the K means beats a perfect one
-    on_hit_ball = data["hit_ball"]
-    bound = on_hit_ball["one of the K modes (bound)"]
-    assert on_hit_ball[MODE] <= bound and on_hit_ball[RANKED_MODES] <= bound
-    assert {f"top-ranked of {s} sample{'s' * (s > 1)}" for s in QUICK.hit_ball.sample_counts} < set(
-        on_hit_ball
-    )
     assert matplotlib.image.imread(tmp_path / "discriminator" / "plot.png").ndim == 3
 
 
 def test_the_same_seed_gives_the_same_results(tmp_path: Path) -> None:
-    obstacles_only = replace(QUICK, hit_ball=None)
-    first, second = (run(1, tmp_path, True, settings=obstacles_only) for _ in range(2))
+    first = run_experiment("discriminator", 1, tmp_path / "a", True)
+    second = run_experiment("discriminator", 1, tmp_path / "b", True)
     assert [row.ours for row in first.rows] == [row.ours for row in second.rows]
-    assert not any(row.method.startswith("hit-ball") for row in first.rows)
