@@ -48,6 +48,8 @@ from vmp.viapoint import ViaPoint, check_mode
 
 _CACHED = 8  # kernel matrices, designs, priors and frames kept (see VMP._frame)
 _SHARED = ("_kernel_rows", "_frames", "_priors", "_designs")  # caches a copy shares (VMP.__deepcopy__)
+#: Relative difference below which the auto rule counts a via-point value as equal to the mean.
+_ROUNDING = 1e-9
 _PER_MODEL = ("_model", "_planned", "_base", "_base_key", "_base_count", "_bands")  # what a copy starts anew
 
 
@@ -543,15 +545,19 @@ class VMP(DiscretePrimitive):
             )
             self._bands.put(key, band)
         means, variances = band
+        # rounding: where the band has no width (a dimension the demonstrations never vary), a
+        # via-point on the mean differs from this mean only by the arithmetic of another path
+        rounding = _ROUNDING * np.maximum(1.0, np.abs(means))
         if self.config.auto_rule == "band":
             values = np.array([p.y for p in points])
-            inside_band = (np.abs(values - means) <= self.config.n_sigma * np.sqrt(variances)).all(axis=1)
+            width = self.config.n_sigma * np.sqrt(variances) + rounding
+            inside_band = (np.abs(values - means) <= width).all(axis=1)
             return ["conditioning" if inside else "elementary" for inside in inside_band.tolist()]
         modes = []
-        for point, mean, variance in zip(points, means, variances, strict=True):
+        for point, mean, variance, tolerance in zip(points, means, variances, rounding, strict=True):
             total = variance + np.asarray(point.sigma) ** 2
             if np.any(total == 0):
-                inside = bool(np.all(point.y == mean))
+                inside = bool(np.all(np.abs(point.y - mean) <= tolerance))
             else:
                 log_density = -0.5 * np.sum((point.y - mean) ** 2 / total + np.log(2 * np.pi * total))
                 inside = bool(log_density > np.log(self.config.density_threshold))
