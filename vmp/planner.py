@@ -117,19 +117,21 @@ def place_via_points(
             "no via-point can clear it"
         )
     placed: list[ViaPoint] = []
-    gap = obstacles.gaps(vmp.mean(x))
+    path = vmp.mean(x)
+    gap = obstacles.gaps(path)
     history = [float(gap.min())]
     inner = (x < 1.0 - protected) & (x > protected)
     while history[-1] < margin and len(placed) < max_via_points:
         i, k = np.unravel_index(np.argmin(np.where(inner[:, None], gap, np.inf)), gap.shape)
-        point = _pushed(vmp.mean(x[i : i + 1])[0], obstacles, int(k), overshoot * margin)
+        point = _pushed(path[i], obstacles, int(k), overshoot * margin)
         via = ViaPoint(float(x[i]), point)
         try:
             vmp.add_via_point(via, mode)
         except ViaPointError:
             break  # the VMP cannot pass there (the VMP is unchanged): report what was reached
         placed.append(via)
-        gap = obstacles.gaps(vmp.mean(x))
+        path = vmp.mean(x)
+        gap = obstacles.gaps(path)
         history.append(float(gap.min()))
     return Plan(tuple(placed), history[-1] >= margin, history[-1], tuple(history))
 

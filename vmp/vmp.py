@@ -465,7 +465,7 @@ class VMP(DiscretePrimitive):
         self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
         self._base_key: tuple[Any, ...] = ()
         self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
-        self._bands: LRU[tuple[np.ndarray, np.ndarray]] = LRU(_CACHED)  # base mean, variance at phases
+        self._bands: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(_CACHED)  # mean, variance, rounding
 
     def _new_caches(self) -> None:
         """Fresh caches of the value-independent parts; copies made before keep sharing the old ones."""
@@ -539,15 +539,16 @@ class VMP(DiscretePrimitive):
         band = self._bands.get(key)
         if band is None:  # a drag asks again at the same phases
             observation = base.frame.prior.observation(x)  # shared with the conditioning solve
+            means = observation.predicted + observation.inputs @ base.u
+            # rounding: where the band has no width (a dimension the demonstrations never vary), a
+            # via-point on the mean differs from this mean only by the arithmetic of another path
             band = (
-                observation.predicted + observation.inputs @ base.u,
+                means,
                 observation.variance + self.config.sigma_f**2,
+                _ROUNDING * np.maximum(1.0, np.abs(means)),
             )
             self._bands.put(key, band)
-        means, variances = band
-        # rounding: where the band has no width (a dimension the demonstrations never vary), a
-        # via-point on the mean differs from this mean only by the arithmetic of another path
-        rounding = _ROUNDING * np.maximum(1.0, np.abs(means))
+        means, variances, rounding = band
         if self.config.auto_rule == "band":
             values = np.array([p.y for p in points])
             width = self.config.n_sigma * np.sqrt(variances) + rounding

@@ -28,7 +28,6 @@ import numpy as np
 from app.experiments import random_obstacles
 from app.experiments.parallel import map_jobs
 from app.experiments.report import ProgressCallback, Report
-from vmp.datasets.obstacles import ObstacleWorld
 from vmp.generalize.discriminator import SuccessDiscriminator, checked_candidates
 
 #: Samples the discriminator ranks per test task.
@@ -87,19 +86,14 @@ def _score_set(
     size, index, rows, model_seed = job
     mdn = random_obstacles.fit(random_obstacles.full_mdn(settings.obstacles, model_seed), task, rows, True)
     label_rng = np.random.default_rng([model_seed, 1])
-    label_q = ObstacleWorld().sample_queries(settings.n_label, label_rng)
+    label_q = task.check.world.sample_queries(settings.n_label, label_rng)
     q, found, solved = checked_candidates(
         mdn.predict(label_q), label_q, task.check, settings.label_samples, label_rng
     )
     judge = SuccessDiscriminator(settings.hidden, settings.n_steps, seed=model_seed).fit(q, found, solved)
     mixture = mdn.predict(task.scored_q)
     test_rng = np.random.default_rng([model_seed, 2])
-
-    def solves(weights: np.ndarray) -> float:
-        return float(task.check(task.scored_q, weights).mean())
-
     chosen = {
-        MODE: mixture.most_probable(),
         RANKED_MODES: judge.choose(mixture, task.scored_q, 0)[0],
         **{
             ranked_samples(s): judge.choose(mixture, task.scored_q, s, test_rng, modes=False)[0]
@@ -107,9 +101,14 @@ def _score_set(
         },
         RANKED_ALL: judge.choose(mixture, task.scored_q, max(SAMPLE_COUNTS), test_rng)[0],
     }
-    success = {name: solves(weights) for name, weights in chosen.items()}
-    per_mode = [task.check(task.scored_q, mixture.means[:, k]) for k in range(mixture.n_components)]
-    success[BEST_OF_K] = float(np.any(per_mode, axis=0).mean())
+    scores = task.score(
+        mdn
+    )  # the most probable mode and the best-of-K bound, as random-obstacles scores them
+    success = {
+        MODE: scores.success,
+        **{name: float(task.check(task.scored_q, weights).mean()) for name, weights in chosen.items()},
+        BEST_OF_K: scores.any_mode,
+    }
     return _SetResult(size, index, success, float(solved.mean()))
 
 

@@ -49,7 +49,7 @@ class Settings:
 
     def n_rollouts(self) -> int:
         """Most rollouts of a run: demonstrations and references, labels, the test's K means and picks."""
-        k = 3
+        k = hit_ball.N_COMPONENTS
         setup = self.hit_ball.n_train + self.hit_ball.n_reference
         return (
             setup
@@ -67,12 +67,6 @@ def score(seed: int, settings: Settings, progress: ProgressCallback | None = Non
     options = settings.hit_ball
     setup = HitBallSetup()
     sim = HitBallSim(setup)
-    demo_rng, reference_rng, _, test_rng, _ = map(
-        np.random.default_rng, np.random.SeedSequence(seed).spawn(5)
-    )
-    demos, _ = hit_ball.quintic_demos(setup, sim.ball_start, options.n_train, options, demo_rng)
-    references, _ = hit_ball.quintic_demos(setup, sim.ball_start, options.n_reference, options, reference_rng)
-    weights = hit_ball.WEIGHT_SCALE * sim.vmp.demo_weights(demos + references)  # [cm]
     with progress_bar("discriminator, hit-ball rollouts", settings.n_rollouts(), progress) as advance:
 
         def stops(weights_cm: np.ndarray) -> np.ndarray:
@@ -81,14 +75,13 @@ def score(seed: int, settings: Settings, progress: ProgressCallback | None = Non
         def hits(queries: np.ndarray, weights_cm: np.ndarray) -> np.ndarray:
             return np.asarray(np.linalg.norm(stops(weights_cm) - queries, axis=-1) < hit_ball.RADIUS)
 
-        demo_stops = stops(weights)
-        train_q, reference = demo_stops[: options.n_train], demo_stops[options.n_train :]
-        test_q, _ = hit_ball.reachable_targets(reference, options.n_test, sim.ball_radius, test_rng)
+        data, _ = hit_ball.demonstrated(seed, options, sim, stops)
+        test_q = data.test_q
         label_rng = np.random.default_rng([seed, 7])
-        label_q, _ = hit_ball.reachable_targets(reference, settings.n_label, sim.ball_radius, label_rng)
+        label_q, _ = hit_ball.reachable_targets(data.reference, settings.n_label, sim.ball_radius, label_rng)
         mdn = hit_ball.build_models(options, seed)[hit_ball.MDN_NAME]
         with one_torch_thread():
-            mdn.fit(train_q, weights[: options.n_train])
+            mdn.fit(data.train_q, data.train_w)
             q, found, solved = checked_candidates(
                 mdn.predict(label_q), label_q, hits, settings.label_samples, label_rng
             )

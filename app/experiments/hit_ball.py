@@ -69,6 +69,8 @@ SWEPT = ("SVR", "GPR", NEAREST)
 #: Methods with a mode row, and methods with sample rows.
 MODE_METHODS = (MDN_NAME, *SWEPT, STRAIGHT)
 SAMPLED = (MDN_NAME, *SWEPT, "uniform")
+#: Components of the entropy MDN.
+N_COMPONENTS = 3
 #: Sigma candidates in [cm^2] (times I); the sweep adds each weight's demonstrated variance.
 SIGMAS = (0.01, 0.1, 1.0, 10.0, 100.0)
 DEMO_VARIANCE = "demonstrated variance"
@@ -180,7 +182,7 @@ def reachable_targets(
 def build_models(settings: Settings, seed: int) -> dict[str, Generalizer]:
     """The trained methods; the baselines' own variances go unused (Sigma is swept here)."""
     return {
-        MDN_NAME: MDN(n_components=3, entropy_weight=50.0, n_steps=settings.n_steps, seed=seed),
+        MDN_NAME: MDN(n_components=N_COMPONENTS, entropy_weight=50.0, n_steps=settings.n_steps, seed=seed),
         "SVR": SupportVectorRegression(),
         "GPR": GaussianProcess(),
         NEAREST: NearestDemonstration(),
@@ -279,27 +281,70 @@ def _test_weights(
     return np.stack(list(modes.values())), np.stack(samples)
 
 
+@dataclass(frozen=True)
+class Demonstrated:
+    """A run's rolled-out demonstrations and its targets.
+
+    Attributes:
+        train_q: (n_train, 2) where the training demonstrations' balls stopped [m] (their queries).
+        train_w: (n_train, D) their weights [cm].
+        velocities: (n_train, 2) their end velocities [m/s].
+        reference: (n_reference, 2) where the reference hits stopped [m].
+        validation_q: (n_validation, 2) validation targets [m].
+        test_q: (n_test, 2) test targets [m].
+        reachable_share: Share of the table that is reachable.
+    """
+
+    train_q: np.ndarray
+    train_w: np.ndarray
+    velocities: np.ndarray
+    reference: np.ndarray
+    validation_q: np.ndarray
+    test_q: np.ndarray
+    reachable_share: float
+
+
+def demonstrated(
+    seed: int, settings: Settings, sim: HitBallSim, roll: Roll
+) -> tuple[Demonstrated, np.random.Generator]:
+    """The demonstrations and targets of seed ``seed`` (every experiment on hit-ball shares them),
+    rolled out by ``roll``, and the generator of the run's samples."""
+    streams = np.random.SeedSequence(seed).spawn(5)
+    demo_rng, reference_rng, validation_rng, test_rng, sample_rng = map(np.random.default_rng, streams)
+    setup = sim.setup
+    demos, velocities = quintic_demos(setup, sim.ball_start, settings.n_train, settings, demo_rng)
+    references, _ = quintic_demos(setup, sim.ball_start, settings.n_reference, settings, reference_rng)
+    weights = WEIGHT_SCALE * sim.vmp.demo_weights(demos + references)  # (n_train + n_reference, 2 N) [cm]
+    stops = roll(weights)
+    reference = stops[settings.n_train :]
+    validation_q, _ = reachable_targets(reference, settings.n_validation, sim.ball_radius, validation_rng)
+    test_q, reachable_share = reachable_targets(reference, settings.n_test, sim.ball_radius, test_rng)
+    data = Demonstrated(
+        stops[: settings.n_train],
+        weights[: settings.n_train],
+        velocities,
+        reference,
+        validation_q,
+        test_q,
+        reachable_share,
+    )
+    return data, sample_rng
+
+
 def run(seed: int, out: Path, quick: bool, progress: ProgressCallback | None = None) -> Report:
     """Run the experiment; ``out`` is where the caller writes results.json and plot.png."""
     settings = QUICK if quick else FULL
     setup = HitBallSetup()
     sim = HitBallSim(setup)
-    streams = np.random.SeedSequence(seed).spawn(5)
-    demo_rng, reference_rng, validation_rng, test_rng, sample_rng = map(np.random.default_rng, streams)
-    demos, velocities = quintic_demos(setup, sim.ball_start, settings.n_train, settings, demo_rng)
-    references, _ = quintic_demos(setup, sim.ball_start, settings.n_reference, settings, reference_rng)
-    weights = WEIGHT_SCALE * sim.vmp.demo_weights(demos + references)  # (n_train + n_reference, 2 N) [cm]
     s = settings.max_samples
     with progress_bar("hit-ball rollouts", settings.n_rollouts(), progress) as advance:
 
         def roll(weights_cm: np.ndarray) -> np.ndarray:
             return rollouts(weights_cm / WEIGHT_SCALE, setup, settings.workers, advance)
 
-        stops = roll(weights)
-        train_q, reference = stops[: settings.n_train], stops[settings.n_train :]
-        train_w = weights[: settings.n_train]
-        validation_q, _ = reachable_targets(reference, settings.n_validation, sim.ball_radius, validation_rng)
-        test_q, reachable_share = reachable_targets(reference, settings.n_test, sim.ball_radius, test_rng)
+        data, sample_rng = demonstrated(seed, settings, sim, roll)
+        train_q, train_w, reference, velocities = data.train_q, data.train_w, data.reference, data.velocities
+        validation_q, test_q, reachable_share = data.validation_q, data.test_q, data.reachable_share
         models = build_models(settings, seed)
         _fit(models, train_q, train_w)
         sigmas = sigma_candidates(train_w)

@@ -17,6 +17,7 @@ set's test tasks, measured on seed 0's first set of 100).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -82,7 +83,7 @@ class PlannedTask:
 def plan_task(vmp: VMP, query: np.ndarray, world: ObstacleWorld, settings: Settings) -> PlannedTask:
     """Set the task's start and goal on a copy of ``vmp`` and plan round its discs."""
     centres, starts, goals = world.split(query[None])
-    task_vmp = VMP.from_dict(vmp.to_dict())
+    task_vmp = copy.deepcopy(vmp)  # shares the caches the task's start and goal leave unchanged
     task_vmp.set_start(starts[0])
     task_vmp.set_goal(goals[0])
     x = np.linspace(1.0, 0.0, world.n_points)

@@ -6,6 +6,7 @@ tasks by its mean and 1.00 / 1.00 with the planner's via-points (1.9 / 1.8 per t
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 
@@ -33,7 +34,7 @@ def test_the_planner_solves_more_tasks_than_the_same_vmp_without_it(tmp_path: Pa
         vmp = VMP(2, n_kernels=QUICK.obstacles.n_kernels).fit([demos.as_demos()[i] for i in rows])
         paths = []
         for q in task.scored_q:
-            through = VMP.from_dict(vmp.to_dict())
+            through = copy.deepcopy(vmp)
             through.set_start(q[6:8])
             through.set_goal(q[8:10])
             paths.append(through.mean(x))

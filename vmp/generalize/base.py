@@ -47,13 +47,18 @@ class Mixture:
 
     def sample(self, n: int, rng: SeedLike = None) -> np.ndarray:
         """(m, n, n_params) draws: a component by its weight, then its Gaussian."""
+        return self.draw(n, rng)[0]
+
+    def draw(self, n: int, rng: SeedLike = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`sample`'s draws (m, n, n_params) with the component each came from (m, n) and its
+        standard-normal noise (m, n, n_params)."""
         generator = as_generator(rng)
         m, _, d = self.means.shape
         cumulative = np.cumsum(self.weights, axis=1)
         picks = (generator.random((m, n, 1)) > cumulative[:, None, :-1]).sum(axis=2)  # (m, n)
         rows = np.arange(m)[:, None]
         noise = generator.standard_normal((m, n, d))
-        return self.means[rows, picks] + np.sqrt(self.variances[rows, picks]) * noise
+        return self.means[rows, picks] + np.sqrt(self.variances[rows, picks]) * noise, picks, noise
 
     def log_density(self, w: npt.ArrayLike) -> np.ndarray:
         """(m,) log density of w (m, n_params) under each query's mixture."""

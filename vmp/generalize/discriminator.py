@@ -32,7 +32,7 @@ import numpy.typing as npt
 import torch
 from torch import nn
 
-from vmp._validate import SeedLike, as_generator, finite_array
+from vmp._validate import SeedLike, finite_array
 from vmp.exceptions import ConfigError, NotFittedError, ShapeError
 from vmp.generalize.base import Mixture
 from vmp.generalize.generation import SuccessCheck
@@ -75,8 +75,7 @@ def candidates(mixture: Mixture, n_samples: int, rng: SeedLike = None, modes: bo
         raise ConfigError(f"n_samples must be an integer >= 0, got {n_samples!r}")
     if n_samples == 0 and not modes:
         raise ConfigError("no candidates: n_samples = 0 and modes = False")
-    generator = as_generator(rng)
-    m, k, d = mixture.means.shape
+    m, k, _ = mixture.means.shape
     rows = np.arange(m)[:, None]
     parts_w, parts_pi, parts_d = [], [], []
     if modes:
@@ -84,10 +83,8 @@ def candidates(mixture: Mixture, n_samples: int, rng: SeedLike = None, modes: bo
         parts_pi.append(np.log(np.maximum(mixture.weights, 1e-300)))
         parts_d.append(np.zeros((m, k)))
     if n_samples > 0:
-        cumulative = np.cumsum(mixture.weights, axis=1)
-        picks = (generator.random((m, n_samples, 1)) > cumulative[:, None, :-1]).sum(axis=2)  # (m, S)
-        noise = generator.standard_normal((m, n_samples, d))
-        parts_w.append(mixture.means[rows, picks] + np.sqrt(mixture.variances[rows, picks]) * noise)
+        draws, picks, noise = mixture.draw(n_samples, rng)
+        parts_w.append(draws)
         parts_pi.append(np.log(np.maximum(mixture.weights[rows, picks], 1e-300)))
         parts_d.append(np.mean(noise**2, axis=2))
     return Candidates(
