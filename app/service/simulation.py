@@ -297,11 +297,15 @@ class Simulation:
             raise ConflictError("no skill is active in the simulation; select a taskspace skill first")
         if self._unplayable is not None:
             raise ConflictError(self._unplayable)
+
+        def start_and_record() -> None:  # one command: no snapshot of the run falls before its log
+            start()
+            self._start_run()
+
         try:
-            self._need_loop().call(start)
+            self._need_loop().call(start_and_record)
         except RuntimeError as error:
             raise ConflictError(str(error)) from error
-        self._start_run()
 
     def pause(self) -> None:
         """Freeze the phase (the hand holds the skill's pose)."""
@@ -309,8 +313,13 @@ class Simulation:
 
     def stop(self) -> None:
         """Stop and hold: freeze the phase and hold the hand where it is (ready to correct)."""
-        self._need_loop().call(self._skill_runner().hold)
-        self._end_run("stopped")
+        hold = self._skill_runner().hold
+
+        def hold_and_record() -> None:  # one command: the run's log ends where the hand stopped
+            hold()
+            self._end_run("stopped")
+
+        self._need_loop().call(hold_and_record)
 
     def seek(self, phase: float) -> None:
         """Jump to ``phase`` in [0, 1]."""

@@ -57,12 +57,17 @@ def test_the_log_of_a_played_skill_holds_every_topic_once_per_snapshot(studio: S
     sim = studio.simulation()
     with pytest.raises(ConflictError, match="no run of a skill has been recorded yet"):
         sim.last_run()
+    playing: list[float] = []  # every snapshot of the run, seen from outside the log
+    sim.on_snapshot(lambda s: playing.append(s.time) if s.status.stage in ("playing", "finished") else None)
     sim.play()
     wait_for(lambda: studio.executions(skill_id)[-1].outcome == "success", timeout=60.0, message="the reach")
     run = sim.last_run()
     n = len(run.time)
     duration = studio.skills.get(skill_id).duration
-    assert abs(n - duration * sim.snapshot_hz) <= 2  # one sample per snapshot while it played
+    # one sample per snapshot from the first that played (the log starts in the play command,
+    # not after it returns: on a loaded machine the loop ran ahead of the caller and lost two)
+    assert run.time[0] == playing[0] and run.time.tolist() == playing[:n]
+    assert abs(n - duration * sim.snapshot_hz) <= 1
     assert run.outcome == "success" and run.stage[-1] == "finished" and run.phase[-1] == 0.0
     assert run.phase[0] > 0.95 and np.all(np.diff(run.time) > 0)
 
