@@ -357,6 +357,17 @@ class QueryIn(RequestBody):
     n_samples: NSamples = 0
     seed: Seed = 0
     n_steps: NSteps = 100
+    rank: bool = Field(
+        default=False, description="Add each mode's and sample's predicted success (needs a trained ranker)"
+    )
+
+
+class RankerIn(RequestBody):
+    """What "Rank samples" checks: the K modes and n_samples draws at n_tasks tasks."""
+
+    n_tasks: int = Field(default=30, ge=1, le=200, description="Tasks near the training queries")
+    n_samples: int = Field(default=4, ge=0, le=20, description="Draws checked per task beside the K modes")
+    seed: Seed = 0
 
 
 class ModeExportIn(RequestBody):
@@ -383,6 +394,7 @@ class ModeOut(BaseModel):
     weights: list[float]
     variances: list[float]
     path: list[list[float]]
+    predicted_success: float | None = None
 
 
 class QueryOut(BaseModel):
@@ -391,6 +403,7 @@ class QueryOut(BaseModel):
     most_probable: int
     samples: list[list[list[float]]]
     phase: list[float]
+    sample_success: list[float] | None = Field(default=None, description="(n_samples,) if ranked")
 
     @classmethod
     def of(cls, result: QueryResult) -> QueryOut:
@@ -401,6 +414,7 @@ class QueryOut(BaseModel):
                 weights=m.weights.tolist(),
                 variances=m.variances.tolist(),
                 path=m.path.tolist(),
+                predicted_success=m.predicted_success,
             )
             for m in result.modes
         ]
@@ -410,6 +424,7 @@ class QueryOut(BaseModel):
             most_probable=result.most_probable,
             samples=result.samples.tolist(),
             phase=result.phase.tolist(),
+            sample_success=None if result.sample_success is None else result.sample_success.tolist(),
         )
 
 
@@ -417,6 +432,11 @@ class ReplayIn(RequestBody):
     query: list[FiniteFloat] = Field(min_length=1, max_length=100)
     n_samples: NSamples = 0
     seed: Seed = 0
+    rank: bool | None = Field(
+        default=None,
+        description="Try the best-ranked candidates first: null if the generalizer has a ranker, "
+        "true requires one, false never",
+    )
 
 
 class ReplayOut(BaseModel):

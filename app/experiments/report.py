@@ -25,6 +25,8 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from app.torch_threads import one_torch_thread as one_torch_thread  # the experiments' import
+
 #: Called with the fraction of an experiment done, in (0, 1], increasing; an exception it raises
 #: (e.g. a cancelled job) stops the experiment and propagates to the caller.
 ProgressCallback = Callable[[float], None]
@@ -198,20 +200,6 @@ def _shown(description: str, total: int, console: Console) -> Iterator[Callable[
             )
 
     yield line
-
-
-@contextmanager
-def one_torch_thread() -> Iterator[None]:
-    """Torch on one thread while the block runs, then as before: the experiments' networks are
-    small and full-batch, where one thread is fastest (and leaves the other cores to workers)."""
-    import torch  # here, not at import: the command line starts without torch
-
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
 
 
 def write(report: Report, out: Path, console: Console | None = None) -> Path:

@@ -241,16 +241,23 @@ class Studio:
         return self.exports.export_mode(info.skill_id, result.modes[mode].weights, fmt, rate, label)
 
     def replay(
-        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0
+        self,
+        generalizer_id: int,
+        query: npt.ArrayLike,
+        n_samples: int = 0,
+        seed: int = 0,
+        rank: bool | None = None,
     ) -> ReplayResult:
-        """Replay a generalized motion in the task's simulation and store the execution.
+        """Replay a generalized motion in the task's simulation and store the execution
+        (best-ranked candidates first if the generalizer has a ranker, see
+        :meth:`~app.service.generalizers.Generalizers.replay`).
 
         Returns:
             The outcome, with the frames of the last try for a viewer to animate.
         """
         info = self.generalizers.get(generalizer_id)
         started = datetime.now(UTC)
-        outcome, tries, weights = self.generalizers.replay(generalizer_id, query, n_samples, seed)
+        outcome, tries, weights = self.generalizers.replay(generalizer_id, query, n_samples, seed, rank)
         summary = {"success": outcome.success, "tries": tries, "details": outcome.details}
         with self._store.transaction() as session:
             row = Execution(

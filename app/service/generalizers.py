@@ -4,16 +4,21 @@ A stored generalizer belongs to one skill, names its task parameters and, option
 (:mod:`app.sim.success`) whose success check replays a generalized motion. Its trained state is
 the engine's :meth:`~vmp.generalize.base.Generalizer.save` directory (JSON config plus torch
 state dicts or ``.npz``, no pickle), zipped into the store, with the training pairs beside it.
-The models see the weights times ``weight_scale`` (the hit-ball task trains in [cm]).
+The models see the weights times ``weight_scale`` (the hit-ball task trains in [cm]). A
+generalizer with a task can also rank its candidates by predicted success before any trial
+(:mod:`app.service.ranking`); its replays then run the best-ranked candidate.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
 import tempfile
 import threading
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
@@ -25,22 +30,30 @@ from app.errors import ConflictError, NotFoundError
 from app.jobs import Jobs, JobView, Report
 from app.limits import MAX_TRAINING_PAIRS, check_generalizer_config
 from app.service.events import Events
+from app.service.ranking import (
+    RANK_SAMPLES,
+    RANKER_DIR,
+    Outcomes,
+    Ranked,
+    fit_ranker,
+    load_ranker,
+    rank,
+    ranking_tasks,
+)
 from app.service.skills import Skills, check_name
 from app.service.views import GeneralizerView, Mode, QueryResult
 from app.sim.loop import frozen
-from app.sim.success import SUCCESS_CHECKS, Outcome, success_check
+from app.sim.success import SUCCESS_CHECKS, Outcome, SuccessCheck, success_check
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
+from app.torch_threads import one_torch_thread
 from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
-from vmp.generalize.base import Generalizer
+from vmp.generalize.base import Generalizer, Mixture
 from vmp.generalize.registry import KINDS, generalizer_class
 
-
-class SuccessCheck(Protocol):
-    """A success check of :mod:`app.sim.success`: runs skill weights for a query and checks success."""
-
-    def run(self, weights: np.ndarray, query: np.ndarray) -> Outcome: ...
+if TYPE_CHECKING:
+    from vmp.generalize.discriminator import SuccessDiscriminator
 
 
 #: Training pairs file inside a stored state directory.
@@ -60,6 +73,8 @@ class Generalizers:
     def __init__(self, store: Store, events: Events, jobs: Jobs, skills: Skills) -> None:
         self._store, self._events, self._jobs, self._skills = store, events, jobs, skills
         self._models: dict[int, Generalizer] = {}
+        self._rankers: dict[int, SuccessDiscriminator | None] = {}
+        self._ranking: set[int] = set()  # generalizers whose ranker is being trained
         self._tasks: dict[str, SuccessCheck] = {}
         self._lock = threading.RLock()
 
@@ -133,6 +148,7 @@ class Generalizers:
             session.delete(row)
         with self._lock:
             self._models.pop(generalizer_id, None)
+            self._rankers.pop(generalizer_id, None)
         self._events.publish("generalizer", {"id": generalizer_id, "deleted": True})
 
     # ------------------------------------------------------------------ training
@@ -160,6 +176,10 @@ class Generalizers:
             raise ConflictError(f"generalizer {generalizer_id} belongs to no skill (it was deleted)")
         if status == "training":
             raise ConflictError(f"generalizer {generalizer_id} is training already")
+        if generalizer_id in self._ranking:
+            raise ConflictError(
+                f"generalizer {generalizer_id} is learning to rank its samples; wait for that job"
+            )
         q = finite_array("queries", queries, ndim=2)
         if q.shape[1] != len(names):
             raise ShapeError(f"queries must have {len(names)} columns ({names}), got shape {q.shape}")
@@ -205,7 +225,8 @@ class Generalizers:
 
             assert isinstance(model, MDN)
             model.on_progress = lambda done, total: self._progress(generalizer_id, done / total, report)
-        model.fit(q, config["weight_scale"] * w)
+        with one_torch_thread():  # small networks: torch's thread pool only costs on shared cores
+            model.fit(q, config["weight_scale"] * w)
         report(1.0)  # a cancellation asked during a fit without progress reports stops here
         with tempfile.TemporaryDirectory() as directory:
             path = Path(directory)
@@ -213,8 +234,9 @@ class Generalizers:
             np.savez(path / TRAINING_FILE, queries=q, weights=w, allow_pickle=False)
             state = pack_directory(path)
         self._set(generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)})
-        with self._lock:
+        with self._lock:  # the ranker described the old model's candidates: the new state has none
             self._models[generalizer_id] = model
+            self._rankers[generalizer_id] = None
         return {"n_pairs": len(q)}
 
     def _progress(self, generalizer_id: int, fraction: float, report: Report) -> None:
@@ -236,27 +258,50 @@ class Generalizers:
         )
 
     # ------------------------------------------------------------------ queries
+    @contextmanager
+    def _state(self, generalizer_id: int) -> Iterator[Path]:
+        """The stored state directory of a trained generalizer, unpacked into a temporary one."""
+        with self._store.read() as session:
+            row = _row(session, generalizer_id)
+            if row.state is None:
+                raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
+            state = row.state
+        with tempfile.TemporaryDirectory() as directory:
+            unpack_directory(state, Path(directory))
+            yield Path(directory)
+
     def _model(self, generalizer_id: int) -> Generalizer:
         """The trained engine model (loaded once from the store)."""
         with self._lock:
-            if generalizer_id in self._models:
-                return self._models[generalizer_id]
-            with self._store.read() as session:
-                row = _row(session, generalizer_id)
-                if row.state is None:
-                    raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
-                state = row.state
-            with tempfile.TemporaryDirectory() as directory:
-                unpack_directory(state, Path(directory))
-                model = Generalizer.load(Path(directory) / "model")
-            self._models[generalizer_id] = model
-            return model
+            if generalizer_id not in self._models:
+                with self._state(generalizer_id) as directory:
+                    self._models[generalizer_id] = Generalizer.load(directory / "model")
+            return self._models[generalizer_id]
+
+    def _ranker(self, generalizer_id: int) -> SuccessDiscriminator | None:
+        """The generalizer's fitted success discriminator, None before "Rank samples"."""
+        with self._lock:
+            if generalizer_id not in self._rankers:
+                with self._state(generalizer_id) as directory:
+                    self._rankers[generalizer_id] = load_ranker(directory)
+            return self._rankers[generalizer_id]
 
     def query(
-        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0, n_steps: int = 100
+        self,
+        generalizer_id: int,
+        query: npt.ArrayLike,
+        n_samples: int = 0,
+        seed: int = 0,
+        n_steps: int = 100,
+        rank: bool = False,
     ) -> QueryResult:
         """The mixture for one query: its modes by weight (skill weights, variances in model
-        units, (n_steps, d) mean path), the most probable one's index (0) and sampled paths."""
+        units, (n_steps, d) mean path), the most probable one's index (0) and sampled paths;
+        with ``rank``, the predicted success of every mode and sample.
+
+        Raises:
+            ConflictError: ``rank`` but the generalizer has not learned to rank its samples.
+        """
         info = self.get(generalizer_id)
         q = _query(info, query, n_samples)
         if not isinstance(n_steps, int) or not 2 <= n_steps <= 10_000:
@@ -265,15 +310,17 @@ class Generalizers:
         mixture = self._model(generalizer_id).predict(q[None])
         skill_id = self._skill_id(info)
         x = np.linspace(1.0, 0.0, n_steps)
-        order = np.argsort(-mixture.weights[0])
+        order = np.argsort(-mixture.weights[0], kind="stable")
         means = mixture.means[0, order] / scale
         paths = self._skills.mean_for_weights(skill_id, means, x)
+        ranked = self._ranked(info, mixture, q, n_samples, seed) if rank else None
         modes = tuple(
             Mode(
                 float(mixture.weights[0, k]),
                 frozen(means[i]),
                 frozen(mixture.variances[0, k]),
                 frozen(paths[i]),
+                None if ranked is None else float(ranked.success[i]),
             )
             for i, k in enumerate(order)
         )
@@ -281,12 +328,35 @@ class Generalizers:
         if n_samples:
             drawn = mixture.sample(n_samples, seed)[0] / scale
             samples = self._skills.mean_for_weights(skill_id, drawn, x)
-        return QueryResult(frozen(q), modes, 0, frozen(samples), frozen(x))
+        sample_success = None if ranked is None else frozen(ranked.success[len(order) :])
+        return QueryResult(frozen(q), modes, 0, frozen(samples), frozen(x), sample_success)
+
+    def _ranked(
+        self, info: GeneralizerView, mixture: Mixture, q: np.ndarray, n_samples: int, seed: int
+    ) -> Ranked:
+        ranker = self._ranker(info.id)
+        if ranker is None:
+            raise ConflictError(
+                f"generalizer {info.id} ({info.name!r}) has not learned to rank its samples yet: "
+                "run Rank samples (POST /generalizers/{id}/ranker) first"
+            )
+        return rank(ranker, mixture, q, n_samples, seed)
 
     def replay(
-        self, generalizer_id: int, query: npt.ArrayLike, n_samples: int = 0, seed: int = 0
+        self,
+        generalizer_id: int,
+        query: npt.ArrayLike,
+        n_samples: int = 0,
+        seed: int = 0,
+        rank: bool | None = None,
     ) -> tuple[Outcome, int, np.ndarray]:
         """Run the most probable mode (``n_samples`` = 0) or samples in turn until one succeeds.
+
+        With a ranker (``rank`` None: if the generalizer has one; True: it must), the candidates
+        are its K modes and ``max(n_samples, RANK_SAMPLES)`` draws, tried best-ranked first: one
+        try for ``n_samples`` = 0, else up to ``n_samples``. The tries' outcomes are stored for
+        the ranker's next training. The outcome's details then name the candidate
+        ("candidate": "mode 2") and its predicted success.
 
         Returns:
             The last try's outcome (with its frames), the number of tries and the
@@ -299,20 +369,135 @@ class Generalizers:
         q = _query(info, query, n_samples)
         scale = info.weight_scale
         model = self._model(generalizer_id)
-        if n_samples:
+        runner = self._check(task_name)
+        use_ranker = self._ranker(generalizer_id) is not None if rank is None else rank
+        if use_ranker:
+            ranked = self._ranked(info, model.predict(q[None]), q, max(n_samples, RANK_SAMPLES), seed)
+            tried = ranked.order[: max(1, n_samples)]
+            candidates = ranked.found.weights[0, tried] / scale
+        elif n_samples:
             candidates = np.atleast_2d(model.sample(q, n_samples, seed)) / scale
         else:
             candidates = model.most_probable(q)[None] / scale
-        with self._lock:
-            if task_name not in self._tasks:
-                self._tasks[task_name] = success_check(task_name)
-            runner = self._tasks[task_name]
         outcomes = []
         for weights in candidates:
             outcomes.append(runner.run(weights, q))
             if outcomes[-1].success:
                 break
-        return outcomes[-1], len(outcomes), candidates[len(outcomes) - 1]
+        last = outcomes[-1]
+        if use_ranker:
+            index = int(tried[len(outcomes) - 1])
+            last.details.update(candidate=ranked.label(index), predicted_success=float(ranked.success[index]))
+            done = tried[: len(outcomes)]
+            self._add_outcomes(
+                generalizer_id,
+                Outcomes(
+                    q[None],
+                    ranked.found.weights[:, done],
+                    ranked.found.log_pi[:, done],
+                    ranked.found.distance[:, done],
+                    np.array([[o.success for o in outcomes]]),
+                ),
+            )
+        return last, len(outcomes), candidates[len(outcomes) - 1]
+
+    def _check(self, task_name: str) -> SuccessCheck:
+        with self._lock:
+            if task_name not in self._tasks:
+                self._tasks[task_name] = success_check(task_name)
+            return self._tasks[task_name]
+
+    # ------------------------------------------------------------------ ranking
+    def train_ranker(
+        self, generalizer_id: int, n_tasks: int = 30, n_samples: int = 4, seed: int = 0, workers: int = 0
+    ) -> JobView:
+        """Start learning to rank the generalizer's candidates ("Rank samples"); returns the job.
+
+        The job checks the K modes and ``n_samples`` draws at ``n_tasks`` tasks near the training
+        queries (:func:`~app.service.ranking.ranking_tasks`) with the task's simulation (``workers`` processes, 0 = one per
+        CPU), adds the outcomes stored before, fits the discriminator and stores both.
+
+        Raises:
+            ConflictError: The generalizer is untrained, has no task, or trains or ranks already.
+            ConfigError: ``n_tasks`` outside [1, 200] or ``n_samples`` outside [0, 20].
+        """
+        info = self.get(generalizer_id)
+        if info.task is None:
+            raise ConflictError(
+                f"generalizer {generalizer_id} has no task whose check could label its samples"
+            )
+        if not info.trained or info.status == "training":
+            raise ConflictError(
+                f"generalizer {generalizer_id} must be trained (and not training) to rank samples"
+            )
+        for name, value, low, high in (("n_tasks", n_tasks, 1, 200), ("n_samples", n_samples, 0, 20)):
+            if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
+                raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+        with self._lock:
+            if generalizer_id in self._ranking:
+                raise ConflictError(f"generalizer {generalizer_id} is learning to rank its samples already")
+            self._ranking.add(generalizer_id)
+
+        def work(report: Report) -> dict[str, Any]:
+            return self._train_ranker(info, n_tasks, n_samples, seed, workers or os.cpu_count() or 1, report)
+
+        def ended(job: JobView) -> None:
+            with self._lock:
+                self._ranking.discard(generalizer_id)
+            self._events.publish("generalizer", {"id": generalizer_id})
+
+        return self._jobs.start("rank", f"generalizer {generalizer_id}", work, on_end=ended)
+
+    def _train_ranker(
+        self, info: GeneralizerView, n_tasks: int, n_samples: int, seed: int, workers: int, report: Report
+    ) -> dict[str, Any]:
+        assert info.task is not None
+        with self._state(info.id) as directory:
+            digest = _model_digest(directory)
+            with np.load(directory / TRAINING_FILE, allow_pickle=False) as training:
+                tasks = ranking_tasks(training["queries"], n_tasks, np.random.default_rng(seed))
+        from vmp.generalize.discriminator import candidates
+
+        scale = info.weight_scale
+        found = candidates(self._model(info.id).predict(tasks), n_samples, seed)
+        m, n, d = found.weights.shape
+        done = [0]
+
+        def advance(count: int) -> None:
+            done[0] += count
+            report(0.9 * done[0] / (m * n))
+
+        solved = self._check(info.task).run_many(
+            found.weights.reshape(m * n, d) / scale, np.repeat(tasks, n, axis=0), workers, advance
+        )
+        checked = Outcomes.of(tasks, found, solved.reshape(m, n))
+        with self._lock:  # replays add outcomes meanwhile: join them with the latest stored ones
+            with self._state(info.id) as directory:
+                if _model_digest(directory) != digest:
+                    raise ConflictError(
+                        f"generalizer {info.id} was retrained while it learned to rank; rank again"
+                    )
+                outcomes = checked.joined(Outcomes.load(directory))
+                report(0.9)
+                ranker = fit_ranker(outcomes, seed)
+                outcomes.save(directory)
+                ranker.save(directory / RANKER_DIR)
+                self._store_state(info.id, directory, ranker=_ranker_metrics(outcomes, checked))
+            self._rankers[info.id] = ranker
+        return {"checked": checked.count, "solved": int(checked.solved.sum()), "outcomes": outcomes.count}
+
+    def _add_outcomes(self, generalizer_id: int, tried: Outcomes) -> None:
+        """Store the outcomes of a ranked replay's tries beside the earlier ones."""
+        with self._lock, self._state(generalizer_id) as directory:
+            tried.joined(Outcomes.load(directory)).save(directory)
+            self._store_state(generalizer_id, directory)
+
+    def _store_state(self, generalizer_id: int, directory: Path, **metrics: Any) -> None:
+        with self._store.transaction() as session:
+            row = _row(session, generalizer_id)
+            row.state = pack_directory(directory)
+            if metrics:
+                row.metrics = {**(row.metrics or {}), **metrics}
 
     @staticmethod
     def _skill_id(info: GeneralizerView) -> int:
@@ -327,6 +512,25 @@ class Generalizers:
                 setattr(row, name, value)
         if publish:
             self._events.publish("generalizer", {"id": generalizer_id})
+
+
+def _model_digest(directory: Path) -> str:
+    """SHA-256 of the model files of a state directory (what a ranker was learned for)."""
+    digest = hashlib.sha256()
+    for path in sorted((directory / "model").rglob("*")):
+        if path.is_file():
+            digest.update(path.relative_to(directory).as_posix().encode() + b"\0" + path.read_bytes())
+    return digest.hexdigest()
+
+
+def _ranker_metrics(outcomes: Outcomes, checked: Outcomes) -> dict[str, int]:
+    """What the ranker learned from: checked candidates in all and solved, and those of its last run."""
+    return {
+        "outcomes": outcomes.count,
+        "solved": int(outcomes.solved.sum()),
+        "last_checked": checked.count,
+        "last_solved": int(checked.solved.sum()),
+    }
 
 
 def _query(info: GeneralizerView, query: npt.ArrayLike, n_samples: int) -> np.ndarray:

@@ -199,23 +199,37 @@ class Mode:
     Attributes:
         weight: Mixing weight. weights: (n_weights,) skill weights.
         variances: (n_weights,) variances (model units). path: (n_steps, d) mean path.
+        predicted_success: The ranker's predicted success, if the query asked for a ranking.
     """
 
     weight: float
     weights: np.ndarray
     variances: np.ndarray
     path: np.ndarray
+    predicted_success: float | None = None
 
 
 @dataclass(frozen=True)
 class QueryResult:
-    """A generalizer's answer to one query: modes by weight, samples (n_samples, n_steps, d)."""
+    """A generalizer's answer to one query: modes by weight, samples (n_samples, n_steps, d) and,
+    if ranked, each sample's predicted success (n_samples,)."""
 
     query: np.ndarray
     modes: tuple[Mode, ...]
     most_probable: int
     samples: np.ndarray
     phase: np.ndarray
+    sample_success: np.ndarray | None = None
+
+    @property
+    def best(self) -> tuple[str, int] | None:
+        """The best-ranked candidate, ("mode" or "sample", index), or None without a ranking."""
+        if self.sample_success is None:
+            return None
+        scores = [(m.predicted_success or 0.0, "mode", i) for i, m in enumerate(self.modes)]
+        scores += [(float(p), "sample", i) for i, p in enumerate(self.sample_success)]
+        _, kind, index = max(scores, key=lambda score: score[0])
+        return kind, index
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ it was trained for. (The live chapter-5 tasks are another thing: :mod:`app.sim.l
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -16,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.errors import NotFoundError
-from app.sim.rollout import HitBallSetup, HitBallSim
+from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from vmp._validate import vector
 
 
@@ -49,6 +50,15 @@ class SuccessCheck(Protocol):
 
     def run(self, weights: npt.ArrayLike, target: npt.ArrayLike) -> Outcome:
         """Roll out ``weights`` and judge the result against the task parameter ``target``."""
+
+    def run_many(
+        self,
+        weights: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        workers: int = 1,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
+        """(n,) success of each row of ``weights`` at its row of ``targets``, without frames."""
 
 
 class HitBallCheck:
@@ -88,6 +98,21 @@ class HitBallCheck:
             "radius": self.radius,
         }
         return Outcome(distance <= self.radius, details, frames)
+
+    def run_many(
+        self,
+        weights: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        workers: int = 1,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
+        """(n,) whether each of the (n, 2 n_kernels) ``weights`` stops the ball within ``radius``
+        of its (n, 2) target, in ``workers`` processes (no frames); ``progress(1)`` per rollout."""
+        targets = np.asarray(targets, dtype=float)
+        stops = rollout_many(weights, self.setup, workers, progress)
+        if targets.shape != stops.shape:
+            raise ValueError(f"targets must have shape {stops.shape}, one (x, y) per weight vector")
+        return np.linalg.norm(stops - targets, axis=1) <= self.radius
 
 
 #: Success checks by name.

@@ -6,11 +6,17 @@ should stop; on release the generalizer is queried and each mode is drawn in its
 (``/generalize/mode_<k>``, at the hand height 0.845 m) with a label of its mixing weight
 (``/generalize/labels/mode_<k>``). "Replay" and "Try samples" run the task's simulation in a
 worker thread, then play its frames through the scene view and notify the outcome.
+
+"Rank samples" (thesis sec. 6.2.2) checks the generalizer's modes and samples in the task's
+simulation and learns which succeed (:mod:`app.service.ranking`, a background job). From then on
+every query shows each mode's predicted success in its label, draws the best-ranked candidate
+(``/generalize/best``, dashed white, when it is a sample) and "Replay" runs that candidate.
 """
 
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -20,6 +26,7 @@ import viser
 
 from app.errors import ConflictError
 from app.io.trajectories import TrajectoryFile
+from app.service.ranking import RANK_SAMPLES
 from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
@@ -36,6 +43,10 @@ DEFAULT_TARGET = (1.15, -0.25)
 #: Samples tried by "Try samples".
 N_TRY = 10
 MODE_COLOURS = ((31, 119, 180), (44, 160, 44), (214, 39, 40), (148, 103, 189), (255, 127, 14))
+#: Colour of the best-ranked sample.
+BEST_COLOUR = (255, 255, 255)
+#: Seconds between two looks at a running ranking job.
+JOB_POLL = 0.2
 
 
 #: Rate [Hz] of a downloaded mode.
@@ -48,10 +59,12 @@ class GeneralizeView:
     def __init__(self, front: FrontEnd) -> None:
         self.front, gui, self.scene = front, front.server.gui, front.server.scene
         self.generalizers: dict[str, GeneralizerView] = {}
-        self.modes: list[viser.SplineCatmullRomHandle] = []
+        self.modes: list[viser.SplineCatmullRomHandle | viser.LineSegmentsHandle] = []
         self.labels: list[viser.LabelHandle] = []
         self.last_query: QueryResult | None = None
         self.last_replay: ReplayResult | None = None
+        #: What "Rank samples" checks: tasks, and draws per task beside the modes.
+        self.rank_tasks, self.rank_draws = 30, 4
         self._thread: threading.Thread | None = None
         self._training: dict[int, Progress] = {}  # a loading notification per generalizer training
         self._training_lock = threading.Lock()
@@ -59,8 +72,15 @@ class GeneralizeView:
         with self.folder:
             self.dropdown = gui.add_dropdown("Generalizer", (NONE,), initial_value=NONE)
             self.info = gui.add_markdown("Drag the marker on the table to where the ball should stop.")
-            self.replay_button = gui.add_button("Replay")
+            self.replay_button = gui.add_button(
+                "Replay", hint="Run the most probable mode (the best-ranked candidate once ranked)"
+            )
             self.samples_button = gui.add_button("Try samples")
+            self.rank_button = gui.add_button(
+                "Rank samples",
+                hint="Check modes and samples in the task's simulation and learn which succeed; "
+                "then queries show their predicted success and Replay runs the best",
+            )
             self.download_button = gui.add_button(
                 "Download mode",
                 icon=viser.Icon.DOWNLOAD,
@@ -79,6 +99,7 @@ class GeneralizeView:
         self.dropdown.on_update(front.callback(lambda: self.query() if self.generalizers else None))
         self.replay_button.on_click(front.callback(lambda: self.replay()))
         self.samples_button.on_click(front.callback(lambda: self.replay(n_samples=N_TRY)))
+        self.rank_button.on_click(front.callback(lambda: self.rank_samples()))
         self.download_button.on_click(self._on_download)
 
     async def _on_download(self, event: viser.GuiEvent[viser.GuiButtonHandle]) -> None:
@@ -95,7 +116,7 @@ class GeneralizeView:
     # ------------------------------------------------------------------ state
     @property
     def busy(self) -> bool:
-        """Whether a replay is running."""
+        """Whether a replay or a ranking runs."""
         return self._thread is not None and self._thread.is_alive()
 
     @property
@@ -146,13 +167,25 @@ class GeneralizeView:
         """Query the mixture at ``target`` (default: the marker) and draw its modes."""
         gid = self.generalizer_id() if generalizer_id is None else generalizer_id
         q = self.target if target is None else [float(v) for v in np.asarray(target, dtype=float)]
-        result = self.front.studio.generalizers.query(gid, q, n_steps=100)
+        ranked = "ranker" in self.front.studio.generalizers.get(gid).metrics
+        n_samples = RANK_SAMPLES if ranked else 0
+        result = self.front.studio.generalizers.query(gid, q, n_samples, n_steps=100, rank=ranked)
         if target is not None and len(q) == 2:
             self.marker.position = (q[0], q[1], TABLE_HEIGHT)
         self.last_query = result
         self.draw_modes(result.modes)
         weights = ", ".join(f"{m.weight:.0%}" for m in result.modes)
-        self.info.content = f"Target ({q[0]:.2f}, {q[1]:.2f}) m · modes {weights}"
+        text = f"Target ({q[0]:.2f}, {q[1]:.2f}) m · modes {weights}"
+        best = result.best
+        if best is not None and result.sample_success is not None:
+            kind, index = best
+            if kind == "sample":
+                self.draw_best(result.samples[index], float(result.sample_success[index]), index)
+                p = float(result.sample_success[index])
+            else:
+                p = result.modes[index].predicted_success or 0.0
+            text += f" · Replay runs {kind} {index + 1} (predicted success {p:.0%})"
+        self.info.content = text
         return result
 
     def draw_modes(self, modes: Sequence[Mode]) -> None:
@@ -173,11 +206,30 @@ class GeneralizeView:
                     )
                 )
                 middle = points[len(points) // 2] + np.array([0.0, 0.0, 0.05])
+                text = f"mode {k + 1}: {mode.weight:.0%}"
+                if mode.predicted_success is not None:
+                    text += f" · success {mode.predicted_success:.0%}"
                 self.labels.append(
-                    self.scene.add_label(
-                        f"/generalize/labels/mode_{k}", f"mode {k + 1}: {mode.weight:.0%}", position=middle
-                    )
+                    self.scene.add_label(f"/generalize/labels/mode_{k}", text, position=middle)
                 )
+
+    def draw_best(self, path: np.ndarray, success: float, index: int) -> None:
+        """The best-ranked sample's (n_steps, d) path, dashed, labelled with its predicted success."""
+        points = to_points(path, "position")
+        if points is None:
+            return
+        with self.front.server.atomic():
+            dashes = np.stack([points[:-1:2], points[1::2]], axis=1)  # every other segment
+            self.modes.append(
+                self.scene.add_line_segments("/generalize/best", dashes, colors=BEST_COLOUR, thickness=0.008)
+            )
+            self.labels.append(
+                self.scene.add_label(
+                    "/generalize/labels/best",
+                    f"best: sample {index + 1} · success {success:.0%}",
+                    position=points[-1] + np.array([0.0, 0.0, 0.05]),
+                )
+            )
 
     def clear_modes(self) -> None:
         """Remove the drawn modes."""
@@ -185,13 +237,51 @@ class GeneralizeView:
             handle.remove()
         self.modes, self.labels = [], []
 
+    # ------------------------------------------------------------------ ranking
+    def rank_samples(self, generalizer_id: int | None = None) -> threading.Thread:
+        """Start learning to rank the generalizer's candidates; a thread waits for the job, then
+        notifies what was checked and queries the marker again with the ranking."""
+        if self.busy:
+            raise ConflictError("a replay or a ranking is running; wait for it to end")
+        gid = self.generalizer_id() if generalizer_id is None else generalizer_id
+        job = self.front.studio.generalizers.train_ranker(gid, self.rank_tasks, self.rank_draws)
+        thread = threading.Thread(
+            target=self._await_ranking, args=(gid, job.id), name="vmp-front-rank", daemon=True
+        )
+        self._thread = thread
+        thread.start()
+        return thread
+
+    def _await_ranking(self, generalizer_id: int, job_id: int) -> None:
+        front = self.front
+        try:
+            with front.notifier.progress(
+                "Ranking samples", "checking modes and samples in the task's simulation"
+            ):
+                while (job := front.studio.job(job_id)).status in ("queued", "running"):
+                    time.sleep(JOB_POLL)
+            if job.status != "done":
+                front.notifier.notify(f"Ranking {job.status}", job.error or "", "warning")
+                return
+            result = job.result
+            front.notifier.notify(
+                "Samples ranked",
+                f"{result['solved']} of {result['checked']} checked candidates succeeded; "
+                f"the ranker learned from {result['outcomes']}. Replay now runs the best-ranked one.",
+                "success",
+            )
+            if self.generalizers:
+                self.query(generalizer_id)
+        except Exception as error:  # shown, never raised into a thread nobody joins
+            front.notifier.error(error)
+
     # ------------------------------------------------------------------ replays
     def replay(
         self, generalizer_id: int | None = None, target: npt.ArrayLike | None = None, n_samples: int = 0
     ) -> threading.Thread:
         """Start a replay (most probable mode, or up to ``n_samples`` samples) in a thread."""
         if self.busy:
-            raise ConflictError("a replay is running; wait for it to end")
+            raise ConflictError("a replay or a ranking is running; wait for it to end")
         gid = self.generalizer_id() if generalizer_id is None else generalizer_id
         q = self.target if target is None else [float(v) for v in np.asarray(target, dtype=float)]
         thread = threading.Thread(
@@ -226,6 +316,9 @@ class GeneralizeView:
                 title = f"{'succeeded' if success else 'failed'} after {tries} tries"
             else:
                 title = "success" if success else "failure"
+            if "candidate" in result.details:
+                p = result.details["predicted_success"]
+                body += f" It ran {result.details['candidate']} (predicted success {p:.0%})."
             front.notifier.notify(title, body, "success" if success else "warning")
         except Exception as error:  # shown, never raised into a thread nobody joins
             front.notifier.error(error)

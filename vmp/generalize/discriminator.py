@@ -25,7 +25,9 @@ Example:
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
@@ -33,7 +35,7 @@ import torch
 from torch import nn
 
 from vmp._validate import SeedLike, finite_array
-from vmp.exceptions import ConfigError, NotFittedError, ShapeError
+from vmp.exceptions import ConfigError, NotFittedError, SerializationError, ShapeError
 from vmp.generalize.base import Mixture
 from vmp.generalize.generation import SuccessCheck
 
@@ -248,6 +250,47 @@ class SuccessDiscriminator:
         best = np.argmax(p, axis=1)
         rows = np.arange(len(best))
         return found.weights[rows, best], p[rows, best]
+
+    def save(self, directory: str | Path) -> None:
+        """Write ``config.json``, the network's ``network.pt`` and the input scaling ``scaling.npz``
+        into ``directory`` (no pickle: torch reads the state dict back with ``weights_only``)."""
+        if self.network is None:
+            raise NotFittedError("SuccessDiscriminator must be fitted before saving")
+        path = Path(directory)
+        path.mkdir(parents=True, exist_ok=True)
+        config = {
+            "hidden": list(self.hidden),
+            "n_steps": self.n_steps,
+            "batch_size": self.batch_size,
+            "learning_rate": self.learning_rate,
+            "weight_decay": self.weight_decay,
+            "seed": self.seed,
+            "losses": self.losses,
+        }
+        (path / "config.json").write_text(json.dumps(config, indent=2))
+        torch.save(self.network.state_dict(), path / "network.pt")
+        np.savez(path / "scaling.npz", mean=self._mean, scale=self._scale, allow_pickle=False)
+
+    @classmethod
+    def load(cls, directory: str | Path) -> SuccessDiscriminator:
+        """Read a discriminator written by :meth:`save`.
+
+        Raises:
+            SerializationError: A file is missing or does not fit the configuration.
+        """
+        path = Path(directory)
+        try:
+            config = json.loads((path / "config.json").read_text())
+            losses = config.pop("losses")
+            judge = cls(**{**config, "hidden": tuple(config["hidden"])})
+            with np.load(path / "scaling.npz", allow_pickle=False) as scaling:
+                judge._mean, judge._scale = scaling["mean"], scaling["scale"]
+            network = judge._build(len(judge._mean))
+            network.load_state_dict(torch.load(path / "network.pt", weights_only=True))
+        except (OSError, ValueError, KeyError, TypeError, RuntimeError) as error:
+            raise SerializationError(f"cannot read a success discriminator from {path}: {error}") from error
+        judge.network, judge.losses = network.eval(), list(losses)
+        return judge
 
     def _inputs(self, queries: np.ndarray, found: Candidates) -> np.ndarray:
         """(m n, n_inputs + D + 2) one row per candidate: task, weights, mixture features."""

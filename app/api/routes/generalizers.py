@@ -19,6 +19,7 @@ from app.api.schemas import (
     ModeExportIn,
     QueryIn,
     QueryOut,
+    RankerIn,
     ReplayIn,
     ReplayOut,
     TrainIn,
@@ -80,7 +81,22 @@ def train_generalizer(generalizer_id: GeneralizerId, body: TrainIn, studio: Stud
 )
 def query_generalizer(generalizer_id: GeneralizerId, body: QueryIn, studio: StudioDep) -> QueryOut:
     return QueryOut.of(
-        studio.generalizers.query(generalizer_id, body.query, body.n_samples, body.seed, body.n_steps)
+        studio.generalizers.query(
+            generalizer_id, body.query, body.n_samples, body.seed, body.n_steps, rank=body.rank
+        )
+    )
+
+
+@router.post(
+    "/{generalizer_id}/ranker",
+    response_model=JobOut,
+    status_code=202,
+    summary="Learn to rank the generalizer's modes and samples by predicted success (checks them in "
+    "its task); poll the job at /api/jobs/{job_id}",
+)
+def train_ranker(generalizer_id: GeneralizerId, body: RankerIn, studio: StudioDep) -> JobOut:
+    return JobOut.of(
+        studio.generalizers.train_ranker(generalizer_id, body.n_tasks, body.n_samples, body.seed)
     )
 
 
@@ -101,7 +117,7 @@ def export_mode(generalizer_id: GeneralizerId, body: ModeExportIn, studio: Studi
     summary="Run the generalized motion in the generalizer's task and store the execution",
 )
 def replay_generalizer(generalizer_id: GeneralizerId, body: ReplayIn, studio: StudioDep) -> ReplayOut:
-    replay = ReplayOut.of(studio.replay(generalizer_id, body.query, body.n_samples, body.seed))
+    replay = ReplayOut.of(studio.replay(generalizer_id, body.query, body.n_samples, body.seed, body.rank))
     return replay.model_copy(update={"details": finite_json(replay.details)})
 
 

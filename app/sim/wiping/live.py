@@ -32,15 +32,12 @@ from __future__ import annotations
 import logging
 import math
 import threading
-from collections.abc import Iterator
 from concurrent.futures import Future
-from contextlib import contextmanager
 from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 import numpy.typing as npt
-import torch
 
 from app.sim.grip import GRIP_DAMPING, GRIP_STIFFNESS, PERSON_FORCE, HandGrip
 from app.sim.loop import ControllerStatus, frozen
@@ -52,6 +49,7 @@ from app.sim.wiping.gains import ForceControlGains
 from app.sim.wiping.pattern import WipingPattern
 from app.sim.wiping.push import Push
 from app.sim.wiping.records import StepRecord
+from app.torch_threads import one_torch_thread
 from vmp.control import AbnormalScore
 from vmp.control.predictive import ForcePredictiveModel, PredictiveMixture
 
@@ -126,32 +124,6 @@ class _LiveWiping(CompliantWiping):
         if self.grip is not None:
             self.grip.apply()
         return np.asarray(self.scene.data.xfrc_applied[:, :3].sum(axis=0), dtype=float)
-
-
-_torch_users = 0
-_torch_threads = 1
-_torch_lock = threading.Lock()
-
-
-@contextmanager
-def one_torch_thread() -> Iterator[None]:
-    """Run torch on one intra-op thread inside the block: the models are small and score one
-    window per tick; measured on 2 shared cores, one second of wiping with the models took 5.5 s
-    with torch's default 2 threads, 1.3 s with one. The setting is process-wide: the first of
-    overlapping blocks (any thread) lowers it, the last restores it."""
-    global _torch_users, _torch_threads
-    with _torch_lock:
-        if _torch_users == 0:
-            _torch_threads = torch.get_num_threads()
-            torch.set_num_threads(1)
-        _torch_users += 1
-    try:
-        yield
-    finally:
-        with _torch_lock:
-            _torch_users -= 1
-            if _torch_users == 0:
-                torch.set_num_threads(_torch_threads)
 
 
 def _fresh(detector: AbnormalScore) -> AbnormalScore:

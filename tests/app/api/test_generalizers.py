@@ -66,6 +66,21 @@ def test_replay_without_a_task_is_409(client: TestClient) -> None:
     assert "no task" in response.json()["detail"]
 
 
+def test_ranking_needs_a_task_and_a_ranker_and_bounded_sizes(client: TestClient) -> None:
+    _, generalizer = trained(client)
+    url = f"/api/generalizers/{generalizer['id']}"
+    for body, field in (({"n_tasks": 201}, "n_tasks"), ({"n_samples": -1}, "n_samples"), ({"seed": -1}, "seed")):
+        response = client.post(f"{url}/ranker", json=body)
+        assert response.status_code == 422 and field in response.text, body
+    response = client.post(f"{url}/ranker", json={})
+    assert response.status_code == 409 and "has no task whose check could label" in response.json()["detail"]
+    response = client.post(f"{url}/query", json={"query": [1.0], "rank": True})
+    assert response.status_code == 409 and "has not learned to rank its samples yet" in response.json()["detail"]
+    response = client.post(f"{url}/replay", json={"query": [1.0], "rank": True})
+    assert response.status_code == 409  # no task: nothing to replay, ranked or not
+    assert ok(client.get(url)) == generalizer  # nothing changed
+
+
 def test_bad_queries_are_422(client: TestClient) -> None:
     _, generalizer = trained(client)
     url = f"/api/generalizers/{generalizer['id']}/query"
@@ -141,13 +156,13 @@ def test_train_from_weights(client: TestClient) -> None:
         ("post", "/api/generalizers/999/train"),
         ("post", "/api/generalizers/999/query"),
         ("post", "/api/generalizers/999/replay"),
+        ("post", "/api/generalizers/999/ranker"),
         ("get", "/api/jobs/999"),
     ],
 )
 def test_unknown_ids_are_404(client: TestClient, method: str, path: str) -> None:
-    body = (
-        {"queries": [[0.0], [1.0]], "weights": [[0.0], [1.0]]} if path.endswith("train") else {"query": [1.0]}
-    )
+    bodies = {"train": {"queries": [[0.0], [1.0]], "weights": [[0.0], [1.0]]}, "ranker": {}}
+    body = bodies.get(path.rsplit("/", 1)[1], {"query": [1.0]})
     response = client.request(method.upper(), path, json=body if method == "post" else None)
     assert response.status_code == 404, response.text
 

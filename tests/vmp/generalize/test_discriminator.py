@@ -1,9 +1,11 @@
 """The success discriminator: its candidates, its inputs, and that it corrects a mixture's wrong preference."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from vmp.exceptions import ConfigError, NotFittedError, ShapeError
+from vmp.exceptions import ConfigError, NotFittedError, SerializationError, ShapeError
 from vmp.generalize.base import Mixture
 from vmp.generalize.discriminator import SuccessDiscriminator, candidates, checked_candidates
 
@@ -72,6 +74,22 @@ def test_the_same_seed_gives_the_same_discriminator() -> None:
         for _ in range(2)
     )
     np.testing.assert_array_equal(one.probability(q, found), two.probability(q, found))
+
+
+def test_a_saved_discriminator_loads_with_the_same_predictions(tmp_path: Path) -> None:
+    rng = np.random.default_rng(4)
+    q0 = rng.uniform(-1, 1, (60, 1))
+    q, found, solved = checked_candidates(_two_modes(q0), q0, _sign_check, 2, rng)
+    judge = SuccessDiscriminator(hidden=(8, 4), n_steps=60, seed=2).fit(q, found, solved)
+    judge.save(tmp_path / "judge")
+    loaded = SuccessDiscriminator.load(tmp_path / "judge")
+    assert loaded.hidden == (8, 4) and loaded.losses == judge.losses
+    np.testing.assert_array_equal(loaded.probability(q, found), judge.probability(q, found))
+    (tmp_path / "judge" / "scaling.npz").unlink()
+    with pytest.raises(SerializationError, match="cannot read a success discriminator"):
+        SuccessDiscriminator.load(tmp_path / "judge")
+    with pytest.raises(NotFittedError, match="before saving"):
+        SuccessDiscriminator().save(tmp_path / "unfitted")
 
 
 def test_bad_input_gets_a_specific_error() -> None:
