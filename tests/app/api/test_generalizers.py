@@ -69,13 +69,19 @@ def test_replay_without_a_task_is_409(client: TestClient) -> None:
 def test_ranking_needs_a_task_and_a_ranker_and_bounded_sizes(client: TestClient) -> None:
     _, generalizer = trained(client)
     url = f"/api/generalizers/{generalizer['id']}"
-    for body, field in (({"n_tasks": 201}, "n_tasks"), ({"n_samples": -1}, "n_samples"), ({"seed": -1}, "seed")):
+    for body, field in (
+        ({"n_tasks": 201}, "n_tasks"),
+        ({"n_samples": -1}, "n_samples"),
+        ({"seed": -1}, "seed"),
+    ):
         response = client.post(f"{url}/ranker", json=body)
         assert response.status_code == 422 and field in response.text, body
     response = client.post(f"{url}/ranker", json={})
     assert response.status_code == 409 and "has no task whose check could label" in response.json()["detail"]
     response = client.post(f"{url}/query", json={"query": [1.0], "rank": True})
-    assert response.status_code == 409 and "has not learned to rank its samples yet" in response.json()["detail"]
+    assert (
+        response.status_code == 409 and "has not learned to rank its samples yet" in response.json()["detail"]
+    )
     response = client.post(f"{url}/replay", json={"query": [1.0], "rank": True})
     assert response.status_code == 409  # no task: nothing to replay, ranked or not
     assert ok(client.get(url)) == generalizer  # nothing changed

@@ -43,9 +43,16 @@ def _hit_ball(studio: Studio, task: str | None = "hit_ball") -> tuple[int, np.nd
     views = studio.skills.add_demonstrations(skill.id, demos)
     studio.skills.fit(skill.id)
     generalizer = studio.generalizers.create(
-        f"stops {task}", skill.id, "kernel_regression", ["stop_x", "stop_y"], task_name=task, weight_scale=100.0
+        f"stops {task}",
+        skill.id,
+        "kernel_regression",
+        ["stop_x", "stop_y"],
+        task_name=task,
+        weight_scale=100.0,
     )
-    _finish(studio, studio.generalizers.train(generalizer.id, stops, demonstration_ids=[v.id for v in views]).id)
+    _finish(
+        studio, studio.generalizers.train(generalizer.id, stops, demonstration_ids=[v.id for v in views]).id
+    )
     return generalizer.id, stops
 
 
@@ -63,7 +70,9 @@ def test_the_ranker_learns_from_rollouts_and_replays_and_replay_runs_the_best(tm
     with pytest.raises(ConflictError, match="has not learned to rank its samples yet"):
         studio.generalizers.query(gid, stops[0], rank=True)
 
-    result = _finish(studio, studio.generalizers.train_ranker(gid, n_tasks=4, n_samples=2, seed=0, workers=2).id)
+    result = _finish(
+        studio, studio.generalizers.train_ranker(gid, n_tasks=4, n_samples=2, seed=0, workers=2).id
+    )
     assert result["checked"] == 12 and result["outcomes"] == 12 and 0 < result["solved"] < 12
     assert studio.generalizers.get(gid).metrics["ranker"] == {
         "outcomes": 12,
@@ -101,7 +110,9 @@ def test_the_ranker_learns_from_rollouts_and_replays_and_replay_runs_the_best(tm
     np.testing.assert_allclose(plain.weights, answer.modes[0].weights)
 
     # the next ranking learns from what it checks, the earlier checks and the ranked replay's try
-    again = _finish(studio, studio.generalizers.train_ranker(gid, n_tasks=1, n_samples=2, seed=1, workers=1).id)
+    again = _finish(
+        studio, studio.generalizers.train_ranker(gid, n_tasks=1, n_samples=2, seed=1, workers=1).id
+    )
     assert again["checked"] == 3 and again["outcomes"] == 12 + 1 + 3
 
     # a retrained generalizer has new candidates: its old ranker is dropped
