@@ -27,7 +27,7 @@ from vmp.vmp import VMP
 #: definition; the REST schemas build their ``Literal``s from these).
 SkillKind = Literal["taskspace", "position"]
 ElementaryKind = Literal["linear", "minjerk", "optimized"]
-Source = Literal["drag", "button", "correction", "api", "seed", "teach"]
+Source = Literal["drag", "button", "correction", "api", "seed", "teach", "planner"]
 DemoSource = Literal["api", "teach", "bundled"]
 KINDS: tuple[SkillKind, ...] = get_args(SkillKind)
 ELEMENTARY: tuple[ElementaryKind, ...] = get_args(ElementaryKind)
@@ -108,7 +108,7 @@ class ViaPointRecord:
         orientation_sigma: Tolerance of the orientation in [rad], >= 0.
         mode: Insertion: "auto", "elementary" or "conditioning".
         source: Where it came from: "drag" (a gizmo), "button" ("Add via-point"), "correction",
-            "api", "seed" or "teach".
+            "api", "seed", "teach" or "planner" ("Avoid obstacles").
     """
 
     phase: float

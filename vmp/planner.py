@@ -8,9 +8,9 @@ phase, pushed along the direction from the obstacle's centre to that point until
 the margin or ``max_via_points`` are placed. The motion keeps going round an obstacle on the
 side it already passes, so it does not jump to the other side of the obstacle.
 
-Obstacles are spheres (discs in 2-D): :class:`Spheres`. Via-points go in with the VMP's own
-``auto`` rule (conditioning while the learned distribution can explain them, else the
-elementary trajectory), so the motion stays close to what was demonstrated.
+Obstacles are spheres (discs in 2-D): :class:`Spheres`. Via-points go in through the
+elementary trajectory by default (``mode``), so the mean passes exactly through each pushed
+point and the shape between them stays the demonstrated one.
 
 Example:
     >>> plan = place_via_points(vmp, Spheres(centres, radii), margin=0.05)

@@ -254,6 +254,24 @@ class ViaPointOut(OutBody):
     source: Source
 
 
+class AvoidanceIn(RequestBody):
+    margin: float = Field(
+        default=0.03,
+        ge=0.0,
+        le=0.5,
+        allow_inf_nan=False,
+        description="Distance [m] to keep from every obstacle",
+    )
+
+
+class AvoidanceOut(OutBody):
+    via_points: list[ViaPointOut] = Field(description="The via-points placed (none if the motion was clear)")
+    clear: bool = Field(description="Whether the motion now keeps the margin from every obstacle")
+    gap_before: float = Field(description="Closest approach [m] to an obstacle before (< 0: inside)")
+    gap_after: float = Field(description="Closest approach [m] after the placed via-points")
+    margin: float
+
+
 # ---------------------------------------------------------------------- trajectories
 class GenerateIn(RequestBody):
     """A trajectory request (its size is bounded: see the schema's description)."""

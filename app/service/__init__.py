@@ -24,6 +24,7 @@ from sqlalchemy import select
 from app.errors import ConflictError, NotFoundError
 from app.experiments.report import EXPERIMENTS
 from app.jobs import Jobs, JobView, Report
+from app.service.avoidance import ObstacleAvoidance
 from app.service.events import Events, Listener
 from app.service.exports import Exported, ExportFormat, Exports
 from app.service.generalizers import Generalizers
@@ -61,6 +62,7 @@ class Studio:
         self.skills = Skills(store, self._events)
         self.generalizers = Generalizers(store, self._events, self._jobs, self.skills)
         self.exports = Exports(self.skills)
+        self.avoidance = ObstacleAvoidance(self.skills)
         self._sim = Simulation(scene, realtime=realtime) if simulate else None
         self._execution: int | None = None
         self._lock = threading.RLock()

@@ -478,6 +478,18 @@ class Skills:
         views = self._change(skill_id, change)
         return next(view for view in views if view.phase == record.phase)
 
+    def add_via_points(self, skill_id: int, records: Sequence[ViaPointRecord]) -> list[ViaPointView]:
+        """Add several via-points (each replacing one at its phase) as one change: one undo removes
+        them all. Returns the views of the added ones, in the order of ``records``."""
+        phases = [record.phase for record in records]
+
+        def change(points: list[Keyed]) -> list[Keyed]:
+            kept = [(i, r) for i, r in points if r.phase not in phases]
+            return kept + [(None, record) for record in records]
+
+        views = {view.phase: view for view in self._change(skill_id, change)}
+        return [views[phase] for phase in phases]
+
     def update_via_point(self, skill_id: int, via_point_id: int, **changes: ViaPointChange) -> ViaPointView:
         """Change fields of a stored via-point (phase, position, orientation, tolerances, mode)."""
         holder: dict[str, float] = {}

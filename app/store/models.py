@@ -142,7 +142,7 @@ class ViaPoint(Base):
     ``phase`` lies in [0, 1] (1 = start, 0 = goal). ``position`` and ``orientation`` (a unit
     quaternion w, x, y, z) may each be None when only the other is constrained; the sigmas are
     the allowed deviations (0 = pass exactly). ``mode`` is "auto", "elementary" or
-    "conditioning"; ``source`` is "drag", "button", "correction", "api", "seed" or
+    "conditioning"; ``source`` is "drag", "button", "correction", "api", "seed", "planner" or
     "teach".
     """
 

@@ -185,6 +185,10 @@ class ViaPointPanel:
             self.delete = gui.add_button("Delete via-point", disabled=True, color="red")
             self.new_phase = gui.add_slider("New via-point phase", 0.0, 1.0, 0.01, 0.5)
             self.add = gui.add_button("Add via-point", hint="At the new phase, on the mean")
+            self.avoid = gui.add_button(
+                "Avoid obstacles",
+                hint="Place via-points that keep the motion clear of the scene's obstacles (one Undo removes them)",
+            )
             self.undo = gui.add_button("Undo", disabled=True)
             self.redo = gui.add_button("Redo", disabled=True)
         self.dropdown.on_update(front.quiet.wrap(lambda _: self._pick(self._labels.get(self.dropdown.value))))
@@ -197,6 +201,7 @@ class ViaPointPanel:
         self.mode.on_update(front.callback(lambda: self._change(mode=self.mode.value)))
         self.delete.on_click(front.callback(lambda: front.delete_via_point(self._selected_id())))
         self.add.on_click(front.callback(lambda: front.add_via_point(self.new_phase.value)))
+        self.avoid.on_click(front.callback(front.avoid_obstacles))
         self.undo.on_click(front.callback(front.undo))
         self.redo.on_click(front.callback(front.redo))
 

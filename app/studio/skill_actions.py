@@ -26,6 +26,7 @@ from app.io.recordings import RECORDING_FORMATS, RecordingOptions, decode_upload
 from app.io.trajectories import TrajectoryFile, TrajectoryFormat, encode_trajectory
 from app.seed import reset_examples
 from app.service import Studio
+from app.service.avoidance import Avoidance
 from app.service.exports import Exported, ExportFormat
 from app.service.views import DemonstrationView, SkillView, ViaPointView
 from app.sim.scene import SCENE_NAME
@@ -222,6 +223,27 @@ class SkillActions:
     def delete_via_point(self, via_point_id: int) -> None:
         """Delete a stored via-point."""
         self.studio.skills.delete_via_point(self._need_skill(), via_point_id)
+
+    def avoid_obstacles(self) -> Avoidance:
+        """Place via-points that keep the skill clear of its scene's obstacles (one undo removes
+        them) and say what they did."""
+        result = self.studio.avoidance.avoid(self._need_skill())
+        if not result.via_points:
+            self.notifier.notify(
+                "Already clear",
+                f"the motion keeps {result.gap_before:.3f} m from every obstacle (margin {result.margin:g} m)",
+                "info",
+            )
+        else:
+            phases = ", ".join(f"{view.phase:.2f}" for view in result.via_points)
+            count = len(result.via_points)
+            body = (
+                f"{count} via-point{'s' if count > 1 else ''} at phase{'s' if count > 1 else ''} {phases}: the closest approach went "
+                f"from {result.gap_before:.3f} m to {result.gap_after:.3f} m. Drag them like any other; Undo removes them."
+            )
+            title = "Obstacles avoided" if result.clear else "Obstacles not cleared"
+            self.notifier.notify(title, body, "success" if result.clear else "warning")
+        return result
 
     def undo(self) -> list[ViaPointView]:
         """Undo the last via-point change."""

@@ -1,4 +1,5 @@
-"""Via-points of a skill: add, change, delete, undo and redo (each change re-plans the skill).
+"""Via-points of a skill: add, change, delete, undo and redo, and let the planner place some
+that avoid the scene's obstacles (each change re-plans the skill).
 
 The routes are ``async``: a change runs in the thread pool once, and its small response is
 validated on the event loop (a sync route would take a second hop for that); a read answered
@@ -14,7 +15,16 @@ from fastapi.concurrency import run_in_threadpool
 
 from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.routes.skills import SkillId
-from app.api.schemas import CONFLICT, MAX_ID, NOT_FOUND, ViaPointIn, ViaPointOut, ViaPointUpdate
+from app.api.schemas import (
+    CONFLICT,
+    MAX_ID,
+    NOT_FOUND,
+    AvoidanceIn,
+    AvoidanceOut,
+    ViaPointIn,
+    ViaPointOut,
+    ViaPointUpdate,
+)
 from app.service.views import ViaPointView
 from app.skills import ViaPointRecord
 
@@ -90,3 +100,14 @@ async def undo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
 )
 async def redo(skill_id: SkillId, studio: StudioDep) -> list[ViaPointView]:
     return await run_in_threadpool(studio.skills.redo, skill_id)
+
+
+@router.post(
+    "/avoid-obstacles",
+    dependencies=[ENGINE_LANE],
+    response_model=AvoidanceOut,
+    summary="Place via-points that keep the skill's motion clear of its scene's obstacles (one undo removes them)",
+)
+async def avoid_obstacles(skill_id: SkillId, body: AvoidanceIn, studio: StudioDep) -> AvoidanceOut:
+    result = await run_in_threadpool(studio.avoidance.avoid, skill_id, body.margin)
+    return AvoidanceOut.model_validate(result)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from tests.app.api.conftest import create_skill, fitted_position_skill, ok, stored
+from tests.app.api.conftest import MakeClient, create_skill, fitted_position_skill, ok, stored
 
 GRID = 101  # n_steps with phase 0.5 on the grid (index 50), and 0.25 (index 75)
 
@@ -212,3 +212,28 @@ def test_a_skill_says_whether_undo_and_redo_have_a_step(client: TestClient) -> N
     ok(client.post(f"{url}/via-points", json={"phase": 0.75, "position": [0.1, 0.1]}), 201)
     assert steps() == (True, False)  # a change after an undo drops the undone branch
     assert "nothing to redo" in ok(client.post(f"{url}/via-points/redo"), 409)["detail"]
+
+
+def test_avoid_obstacles_over_rest_places_via_points_that_one_undo_removes(make_client: MakeClient) -> None:
+    client = make_client(simulate=False, seed_examples=True, train_examples=False)
+    skill = next(s for s in ok(client.get("/api/skills")) if s["name"] == "pick and place")
+    url = f"/api/skills/{skill['id']}/via-points"
+    user = ok(client.post(url, json={"phase": 0.85, "position": [0.42, -0.28, 0.82]}), 201)
+    before = stored(client, skill["id"])
+    for margin in (-0.1, 0.51, "far"):
+        response = client.post(f"{url}/avoid-obstacles", json={"margin": margin})
+        assert response.status_code == 422 and "margin" in response.text
+    assert stored(client, skill["id"]) == before
+    result = ok(client.post(f"{url}/avoid-obstacles", json={}))
+    assert (
+        result["clear"]
+        and result["margin"] == 0.03
+        and result["gap_before"] < 0 <= 0.03 <= result["gap_after"]
+    )
+    placed = result["via_points"]
+    assert placed and all(v["source"] == "planner" for v in placed)
+    assert {v["id"] for v in ok(client.get(url))} == {user["id"], *(v["id"] for v in placed)}
+    assert ok(client.post(f"{url}/undo")) == [user]
+    reach = next(s for s in ok(client.get("/api/skills")) if s["name"] == "reach to the gap")
+    response = client.post(f"/api/skills/{reach['id']}/via-points/avoid-obstacles", json={})
+    assert response.status_code == 409 and "the scene has no obstacle" in response.json()["detail"]
