@@ -27,10 +27,11 @@ robots: $(STAMP)
 studio: $(STAMP)
 	$(BIN)/vmp-studio serve
 
-# Browser tests drive Debian's Chromium; the script installs it once (apt-get).
+# Browser tests drive Debian's Chromium; the script installs it once (apt-get). loadgroup: the
+# tests on a Ray head (tests/conftest.py) share one xdist worker, so one head starts.
 test: $(STAMP)
 	scripts/install-chromium
-	$(BIN)/python -m pytest -n 2
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -24,13 +24,14 @@ between the hand's collision geoms and the ball. Each rollout starts with the ar
 IK solution of the start pose (set directly, no approach motion), so it is deterministic; it
 takes about 0.2 s of CPU for up to 13.8 s of simulated time.
 
-:func:`rollout_many` spreads a batch over worker processes (spawn context); each worker loads its
-own :class:`~app.sim.scene.Scene`.
+:func:`rollout_many` runs a batch on a backend of :mod:`app.batch` (this process, a local pool of
+spawned processes, or Ray tasks); each worker process loads its own :class:`~app.sim.scene.Scene`
+once and reuses it for every rollout it is handed.
 """
 
 from __future__ import annotations
 
-import multiprocessing
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,6 +39,7 @@ import mujoco
 import numpy as np
 import numpy.typing as npt
 
+from app.batch import Backend, current
 from app.sim.scene import Scene
 from vmp import VMP
 
@@ -199,17 +201,15 @@ class HitBallSim:
         return solutions
 
 
-_WORKER: HitBallSim | None = None
+_LOCAL = threading.local()
 
 
-def _init_worker(setup: HitBallSetup) -> None:
-    global _WORKER
-    _WORKER = HitBallSim(setup)
-
-
-def _worker_rollout(weights: np.ndarray) -> np.ndarray:
-    assert _WORKER is not None, "worker not initialised"
-    return _WORKER.rollout(weights)
+def _rollout(setup: HitBallSetup, weights: np.ndarray) -> np.ndarray:
+    """One rollout on this thread's simulation of ``setup`` (loaded on first use, then reused)."""
+    sim: HitBallSim | None = getattr(_LOCAL, "sim", None)
+    if sim is None or sim.setup != setup:
+        sim = _LOCAL.sim = HitBallSim(setup)
+    return sim.rollout(weights)
 
 
 def rollout_many(
@@ -217,14 +217,18 @@ def rollout_many(
     setup: HitBallSetup = HitBallSetup(),
     workers: int = 1,
     progress: Callable[[int], None] | None = None,
+    backend: Backend | None = None,
 ) -> np.ndarray:
-    """Rolls out many hand motions; the result does not depend on ``workers``.
+    """Rolls out many hand motions; the result does not depend on ``backend`` or ``workers``.
 
     Args:
         weights_batch: (m, 2 * n_kernels) VMP weights.
         setup: Geometry and timing shared by all rollouts.
-        workers: 1 = in this process; more = that many spawned processes, each with its own scene.
+        workers: Local processes: 1 = in this process; more = that many spawned processes, each
+            with its own scene. A Ray cluster uses all its CPUs instead.
         progress: Called with the number of rollouts just finished (1 each), e.g. a bar's advance.
+        backend: Where the rollouts run; default :func:`app.batch.current` (the local pool
+            unless the command line chose Ray).
 
     Returns:
         (m, 2) where each ball stopped, (x, y) in [m].
@@ -232,18 +236,5 @@ def rollout_many(
     batch = np.atleast_2d(np.asarray(weights_batch, dtype=float))
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
-    stops = np.empty((len(batch), 2))
-    if workers == 1 or len(batch) <= 1:
-        sim = HitBallSim(setup)
-        for i, weights in enumerate(batch):
-            stops[i] = sim.rollout(weights)
-            if progress is not None:
-                progress(1)
-        return stops
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(min(workers, len(batch)), initializer=_init_worker, initargs=(setup,)) as pool:
-        for i, stop in enumerate(pool.imap(_worker_rollout, batch, chunksize=4)):
-            stops[i] = stop
-            if progress is not None:
-                progress(1)
-    return stops
+    stops = (backend or current()).map(_rollout, setup, list(batch), workers, progress)
+    return np.array(stops, dtype=float).reshape(len(batch), 2)
