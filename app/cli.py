@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
 from importlib import import_module
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, cast
 
 import typer
 
+from app.batch import BACKENDS, RAY_ADDRESS_ENV, Backend, BatchError, make_backend, use
 from app.bench.output import write_figures
 from app.experiments.report import EXPERIMENTS
 from app.experiments.results_page import PAGE, RUNS, run_missing, write_page
@@ -48,6 +50,46 @@ def experiment_summaries() -> dict[str, str]:
     return {name: experiment.summary for name, experiment in EXPERIMENTS.items()}
 
 
+#: ``--backend``: where batch work (rollouts, training sets) runs.
+BackendOption = Annotated[
+    str,
+    typer.Option(
+        help="Where batch work runs: "
+        + "; ".join(f"{name}: {summary}" for name, summary in BACKENDS.items())
+        + ". Results are the same bit for bit."
+    ),
+]
+#: ``--ray-address``: the Ray cluster of ``--backend ray``.
+RayAddressOption = Annotated[
+    str | None,
+    typer.Option(
+        metavar="ADDRESS",
+        help=f"With --backend ray: the cluster's HOST:PORT (what `ray start --head` prints), "
+        f"ray://HOST:PORT or auto. Default: the environment variable {RAY_ADDRESS_ENV}, else a new "
+        "local Ray instance.",
+    ),
+]
+
+
+@contextmanager
+def batch_backend(name: str, ray_address: str | None) -> Iterator[Backend]:
+    """The backend chosen on the command line, connected and current while the block runs.
+
+    Raises:
+        typer.BadParameter: An unknown backend, a malformed address or one nobody answers at.
+    """
+    try:
+        chosen = make_backend(name, ray_address, os.environ)
+        chosen.connect()
+    except BatchError as error:
+        raise typer.BadParameter(str(error)) from error
+    try:
+        with use(chosen):
+            yield chosen
+    finally:
+        chosen.close()
+
+
 @app.callback()
 def _root() -> None:
     """Teach, correct and generalise movement primitives."""
@@ -66,14 +108,24 @@ def bench(
     out: Annotated[
         Path | None, typer.Option(help="Also write the figures and the machine's load to this JSON file.")
     ] = None,
+    backend: BackendOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Measure the engine against peers and baselines in the same run; prints medians and ratios.
 
-    Piped or written to a file, the tables are plain text wide enough not to cut a cell.
+    Piped or written to a file, the tables are plain text wide enough not to cut a cell. The sim
+    benchmark always times the local pool; with `--backend ray` it also times Ray.
     """
     if name not in BENCHMARKS:
         raise typer.BadParameter(f"unknown benchmark {name!r}; choose one of {sorted(BENCHMARKS)}")
-    figures = import_module(f"app.bench.{name}").run(repeats=repeats, quick=quick)
+    if name != "sim" and (backend != "local" or ray_address is not None):
+        raise typer.BadParameter(f"--backend and --ray-address are for the sim benchmark, not {name!r}")
+    module = import_module(f"app.bench.{name}")
+    if name == "sim":
+        with batch_backend(backend, ray_address) as chosen:
+            figures = module.run(repeats=repeats, quick=quick, backend=chosen)
+    else:
+        figures = module.run(repeats=repeats, quick=quick)
     if out is not None:
         write_figures(out, name, figures)
 
@@ -84,13 +136,17 @@ def experiment(
     seed: Annotated[int, typer.Option(help="Seed of the demonstration generators and learners.")] = 0,
     out: Annotated[Path | None, typer.Option(help="Directory for results.json and plot.png.")] = None,
     quick: Annotated[bool, typer.Option(help="A small version (used by the tests).")] = False,
+    backend: BackendOption = "local",
+    ray_address: RayAddressOption = None,
 ) -> None:
     """Reproduce one of the thesis's experiments; prints a table beside the thesis's figures."""
     from app.experiments.report import run_experiment
 
     if name not in EXPERIMENTS:
         raise typer.BadParameter(f"unknown experiment {name!r}; choose one of {sorted(EXPERIMENTS)}")
-    run_experiment(name, seed, out or Path("results") / name, quick)
+    with batch_backend(backend, ray_address) as chosen:
+        typer.echo(f"batch work on {chosen.describe()}")
+        run_experiment(name, seed, out or Path("results") / name, quick)
 
 
 @app.command()

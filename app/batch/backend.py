@@ -86,10 +86,14 @@ class Backend(ABC):
         """One line on where the jobs run, for a table or a log."""
         return self.name
 
-    def close(self) -> None:  # noqa: B027 - a backend without resources has nothing to release
-        """Release what the backend holds (a cluster connection); the base holds nothing."""
+    def connect(self) -> None:  # noqa: B027 - a backend without resources has nothing to open
+        """Open what the backend needs (a cluster connection) or fail by name; the base needs nothing."""
+
+    def close(self) -> None:  # noqa: B027
+        """Release what :meth:`connect` opened."""
 
     def __enter__(self) -> Backend:
+        self.connect()
         return self
 
     def __exit__(self, *exc: object) -> None:

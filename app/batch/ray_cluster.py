@@ -119,7 +119,3 @@ class RayCluster(Backend):
         if self._owned:
             ray.shutdown()
             self._owned = False
-
-    def __enter__(self) -> RayCluster:
-        self.connect()
-        return self

@@ -9,8 +9,9 @@ the motion planned at once (as :func:`~app.sim.controller.execute` does) and (b)
 :class:`~app.sim.runner.SkillRunner` stepped by a :class:`~app.sim.loop.SimulationLoop` with
 ``run_for`` (no realtime sleeping; it reads the skill at every tick from its phase table),
 without snapshots and with snapshots at 30 Hz to a subscriber, and with the right arm alone (the
-runner's own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 worker processes;
-(d) times ``Simulation.start_task("compliant-wiping")`` in a process where the force model is not
+runner's own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 local worker
+processes and, given the Ray backend, as Ray tasks, and the overhead per task of each backend
+(:mod:`app.bench.batch`); (d) times ``Simulation.start_task("compliant-wiping")`` in a process where the force model is not
 trained yet, and the wait until it is. Medians are printed beside the targets, the real-time
 factors also as ratios to MuJoCo alone (measured in the same run); nothing is asserted.
 """
@@ -29,12 +30,14 @@ import numpy.typing as npt
 from rich import box
 from rich.table import Table
 
+from app.batch import Backend, LocalPool
+from app.bench.batch import rollout_seconds, task_overhead
 from app.bench.load import load_average
 from app.bench.output import console as bench_console
 from app.service.simulation import Simulation
 from app.sim.controller import Target, TaskSpaceController, site_pose
 from app.sim.loop import SimulationLoop, Snapshot
-from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
+from app.sim.rollout import HitBallSetup, HitBallSim
 from app.sim.runner import SkillRunner
 from app.sim.scene import Scene
 from app.sim.skill_table import SkillTable
@@ -51,16 +54,18 @@ TASK_START_TARGET = 1.0
 
 @dataclass(frozen=True)
 class Sizes:
-    """Simulated seconds per timed run, rollouts per batch and most timed batches."""
+    """Simulated seconds per timed run, rollouts per batch, most timed batches, the ball's longest
+    roll in [s] and the no-op jobs of the overhead batch."""
 
     sim_seconds: float
     n_rollouts: int
     rollout_repeats: int
     max_roll: float
+    n_noops: int
 
 
-FULL = Sizes(sim_seconds=2.0, n_rollouts=48, rollout_repeats=3, max_roll=12.0)
-QUICK = Sizes(sim_seconds=0.3, n_rollouts=4, rollout_repeats=1, max_roll=1.0)
+FULL = Sizes(sim_seconds=2.0, n_rollouts=48, rollout_repeats=3, max_roll=12.0, n_noops=400)
+QUICK = Sizes(sim_seconds=0.3, n_rollouts=4, rollout_repeats=1, max_roll=1.0, n_noops=20)
 CASES = {
     "mujoco": "(0) MuJoCo alone, same steps",
     "direct": "(a) two-arm skill + IK, direct loop",
@@ -69,6 +74,12 @@ CASES = {
     "one arm": f"(b) right-arm skill + IK, SkillRunner, {SNAPSHOT_HZ:g} Hz snapshots",
     "rollouts 1": "(c) hit-ball rollouts, 1 worker",
     "rollouts 2": "(c) hit-ball rollouts, 2 workers",
+    "overhead local": "(c) overhead per task, local pool, 2 workers",
+}
+#: The rows of the Ray backend (with ``backend`` a Ray one).
+RAY_CASES = {
+    "rollouts ray": "(c) hit-ball rollouts, Ray tasks",
+    "overhead ray": "(c) overhead per task, Ray",
 }
 
 
@@ -201,13 +212,16 @@ def hit_weights(n: int, seed: int = 0) -> np.ndarray:
     return sim.vmp.demo_weights(demos)
 
 
-def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
-    """Time every case, print the table and return the medians (sim s / wall s, rollouts / s).
+def run(repeats: int = 15, quick: bool = False, backend: Backend | None = None) -> dict[str, float]:
+    """Time every case, print the table and return the medians (sim s / wall s, rollouts / s;
+    ``overhead *`` and ``batch start *`` in [s]).
 
     Args:
         repeats: Timed runs of the skill cases, interleaved (median reported) after a warm-up;
             the rollout batches repeat at most ``Sizes.rollout_repeats`` times.
         quick: Short runs and few rollouts, for a smoke test.
+        backend: A Ray backend also times the rollouts and the overhead as Ray tasks (the local
+            pool is always timed).
     """
     started = load_average()
     if repeats < 1:
@@ -232,10 +246,23 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     medians = {name: seconds / statistics.median(values) for name, values in walls.items()}
     setup, weights = HitBallSetup(max_roll=sizes.max_roll), hit_weights(sizes.n_rollouts)
     n_batches = min(repeats, sizes.rollout_repeats)
+    backends: dict[str, tuple[Backend, int]] = {"1": (LocalPool(), 1), "2": (LocalPool(), 2)}
+    cases = dict(CASES)
+    if backend is not None and backend.name == "ray":
+        backends["ray"] = (backend, 2)
+        cases.update(RAY_CASES, {"rollouts ray": f"(c) hit-ball rollouts, {backend.describe()}"})
     with console.status("benchmarking the rollouts"):
-        for workers in (1, 2):
-            batches = [_rollout_seconds(weights, setup, workers) for _ in range(n_batches)]
-            medians[f"rollouts {workers}"] = sizes.n_rollouts / statistics.median(batches)
+        for key, (timed, workers) in backends.items():
+            batches = [rollout_seconds(timed, weights, setup, workers) for _ in range(n_batches)]
+            medians[f"rollouts {key}"] = sizes.n_rollouts / statistics.median(batches)
+    with console.status("benchmarking the overhead per task"):
+        for key, (timed, workers) in backends.items():
+            if key == "1":
+                continue
+            name = "local" if key == "2" else key
+            overheads = [task_overhead(timed, workers, sizes.n_noops) for _ in range(n_batches)]
+            medians[f"overhead {name}"] = statistics.median(o.per_task for o in overheads)
+            medians[f"batch start {name}"] = statistics.median(o.start for o in overheads)
     with console.status("starting the compliant-wiping task (force model not trained yet)"):
         medians["task start"], ready = task_start_seconds(wait=not quick)
 
@@ -243,9 +270,14 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     table.add_column("case", no_wrap=True)
     for header in ("median", "repeats", "target", "met"):
         table.add_column(header, justify="right")
-    for name, label in CASES.items():
+    for name, label in cases.items():
         if name.startswith("rollouts"):
             table.add_row(label, f"{medians[name]:#.3g} rollouts/s", str(n_batches), "-", "-")
+            continue
+        if name.startswith("overhead"):
+            start = medians[name.replace("overhead", "batch start")]
+            cost = f"{1e3 * medians[name]:.3f} ms/task (batch start {start:.3f} s)"
+            table.add_row(label, cost, str(n_batches), "-", "-")
             continue
         met = "yes" if medians[name] >= TARGET else "no"
         ratio = medians[name] / medians["mujoco"]
@@ -276,17 +308,13 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         "call; the runner queries mean + velocity at one phase per tick and arm (two-arm: the left hand "
         "is added to its QP); 'no snapshots' publishes only the first one.",
         f"rollouts: {sizes.n_rollouts} hit-ball rollouts per batch (max_roll {sizes.max_roll:g} s), wall time "
-        "of rollout_many including the workers' spawn and scene loading.",
+        "of rollout_many including the workers' spawn and scene loading (a local pool spawns its "
+        "processes per batch; Ray keeps its workers, so only its first batch loads their scenes).",
+        f"overhead per task: the wall time each no-op job adds to a batch of {sizes.n_noops} (against a "
+        "batch of 2, whose wall time is the batch start).",
         f"mujoco {mujoco.__version__}; the machine is shared: medians of interleaved runs after a warm-up.",
     ]
     notes += [f"at the start: {started}", f"at the end: {load_average()}"]
     for line in notes:
         console.print(line, highlight=False)
     return medians
-
-
-def _rollout_seconds(weights: np.ndarray, setup: HitBallSetup, workers: int) -> float:
-    """Wall time in [s] of one ``rollout_many`` batch (with the workers' spawn)."""
-    start = time.perf_counter()
-    rollout_many(weights, setup, workers)
-    return time.perf_counter() - start

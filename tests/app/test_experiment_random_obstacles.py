@@ -16,18 +16,25 @@ from __future__ import annotations
 import json
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import matplotlib.image
 import numpy as np
+import pytest
 
+from app.batch import RayCluster
+from app.experiments.parallel import map_jobs
 from app.experiments.random_obstacles import (
     FULL_MDN,
     MIXTURES,
     NEAREST,
     QUICK,
     STRAIGHT,
+    ObstacleTask,
+    _score_set,
+    _SetResult,
     prepare,
-    run,
+    training_sets,
 )
 from app.experiments.report import run_experiment
 from vmp.generalize.mdn import MDN
@@ -94,9 +101,40 @@ def test_validation_and_test_tasks_are_disjoint_and_every_seed_draws_its_own() -
         assert _shared_rows(a, b) == 0
 
 
-def test_the_result_does_not_depend_on_the_number_of_worker_processes(tmp_path: Path) -> None:
-    small = replace(QUICK, sizes=(20,), n_steps=20)
-    alone = run(0, tmp_path, True, settings=small)
-    spread = run(0, tmp_path, True, settings=replace(small, workers=2))
-    assert alone.data["success"] == spread.data["success"]
-    assert alone.data["success_strict_radius"] == spread.data["success_strict_radius"]
+#: Two training sets of 20 demonstrations: two jobs, so two workers share them.
+SMALL = replace(QUICK, sizes=(20,), n_sets=2, n_steps=20)
+
+
+@pytest.fixture(scope="module")
+def small_sets() -> tuple[ObstacleTask, list[Any], list[_SetResult]]:
+    """The task, the jobs and the scores of :data:`SMALL`'s training sets, in this process."""
+    task, _, _, rng = prepare(SMALL, 0, "test")
+    jobs = training_sets(SMALL, rng)
+    return task, jobs, map_jobs(_score_set, task, jobs, 1, "training sets here")
+
+
+def _assert_same(here: list[_SetResult], there: list[_SetResult]) -> None:
+    """Every score and example trajectory equal, bit for bit, in the same order."""
+    for a, b in zip(here, there, strict=True):
+        assert (a.size, a.index, a.success, a.strict_success) == (
+            b.size,
+            b.index,
+            b.success,
+            b.strict_success,
+        )
+        assert a.any_mode == b.any_mode and a.examples.keys() == b.examples.keys()
+        assert all(np.array_equal(a.examples[k], b.examples[k]) for k in a.examples)
+
+
+def test_the_result_does_not_depend_on_the_number_of_worker_processes(
+    small_sets: tuple[ObstacleTask, list[Any], list[_SetResult]],
+) -> None:
+    task, jobs, here = small_sets
+    _assert_same(here, map_jobs(_score_set, task, jobs, 2, "training sets in 2 processes"))
+
+
+def test_the_result_on_ray_is_the_local_one_bit_for_bit(
+    small_sets: tuple[ObstacleTask, list[Any], list[_SetResult]], ray_cluster: RayCluster
+) -> None:
+    task, jobs, here = small_sets
+    _assert_same(here, map_jobs(_score_set, task, jobs, 2, "training sets on Ray", backend=ray_cluster))

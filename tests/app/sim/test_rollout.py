@@ -1,4 +1,4 @@
-"""Headless hit-ball rollouts: deterministic, physical, and independent of the worker count."""
+"""Headless hit-ball rollouts: deterministic, physical, independent of the worker count and backend."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import mujoco
 import numpy as np
 import pytest
 
+from app.batch import RayCluster
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 
 SHORT = HitBallSetup(max_roll=3.0)
@@ -51,6 +52,16 @@ def test_rollout_many_with_two_workers_equals_one(sim: HitBallSim) -> None:
     parallel = rollout_many(batch, SHORT, workers=2, progress=done.append)
     assert np.array_equal(serial, parallel) and sum(done) == 6
     assert np.array_equal(serial[1], sim.rollout(batch[1]))
+
+
+def test_rollout_many_on_ray_equals_the_local_pool_bit_for_bit(
+    sim: HitBallSim, ray_cluster: RayCluster
+) -> None:
+    batch = np.stack([_hit(sim, v, a) for v, a in ((0.2, -0.3), (0.3, 0.0), (0.25, 0.4), (0.35, -0.1))])
+    done: list[int] = []
+    on_ray = rollout_many(batch, SHORT, workers=2, progress=done.append, backend=ray_cluster)
+    assert np.array_equal(on_ray, rollout_many(batch, SHORT, workers=2)) and done == [1] * 4
+    assert np.array_equal(on_ray[2], sim.rollout(batch[2]))  # and in job order
 
 
 def test_rollout_many_rejects_zero_workers() -> None:
