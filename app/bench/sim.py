@@ -250,7 +250,7 @@ def run(repeats: int = 15, quick: bool = False, backend: Backend | None = None) 
     cases = dict(CASES)
     if backend is not None and backend.name == "ray":
         backends["ray"] = (backend, 2)
-        cases.update(RAY_CASES, {"rollouts ray": f"(c) hit-ball rollouts, {backend.describe()}"})
+        cases.update({**RAY_CASES, "rollouts ray": f"(c) hit-ball rollouts, {backend.describe()}"})
     with console.status("benchmarking the rollouts"):
         for key, (timed, workers) in backends.items():
             batches = [rollout_seconds(timed, weights, setup, workers) for _ in range(n_batches)]

@@ -1,4 +1,5 @@
-"""The command line: help that lists what can be run, where the token comes from, exposing viser."""
+"""The command line: help that lists what can be run, where the token comes from, exposing viser,
+where batch work runs."""
 
 from __future__ import annotations
 
@@ -7,12 +8,14 @@ from pathlib import Path
 
 import pytest
 import typer
+from click.testing import Result
 from pydantic import ValidationError
 from typer.testing import CliRunner
 
 from app.cli import BENCHMARKS, TOKEN_ENV, app, read_token
 from app.experiments.report import EXPERIMENTS
 from app.settings import Settings
+from tests.support.ray_head import free_port
 
 runner = CliRunner()
 
@@ -87,3 +90,37 @@ def test_a_piped_benchmark_prints_whole_rows_and_writes_its_figures(tmp_path: Pa
     assert report["benchmark"] == "engine" and report["load"].startswith("load average")
     assert set(report["figures"]) >= {row.ours for row in _rows(QUICK)}
     assert all(isinstance(ms, float) and ms > 0 for ms in report["figures"].values())
+
+
+def _said(result: Result) -> str:
+    """The command's output with rich's wrapping and panel borders undone."""
+    return " ".join(result.output.replace("│", " ").split())
+
+
+def test_a_bad_backend_or_a_silent_ray_address_fails_before_the_run_by_name(tmp_path: Path) -> None:
+    wide = {"COLUMNS": "200", "NO_COLOR": "1"}
+    result = runner.invoke(app, ["experiment", "planner", "--quick", "--backend", "foo"], env=wide)
+    assert result.exit_code == 2
+    assert "unknown backend 'foo'; choose one of ['local', 'ray']" in _said(result)
+    address = f"127.0.0.1:{free_port()}"
+    command = ["experiment", "planner", "--quick", "--backend", "ray", "--ray-address", address]
+    result = runner.invoke(app, [*command, "--out", str(tmp_path)], env=wide)
+    assert result.exit_code == 2 and f"no Ray cluster answers at '{address}'" in _said(result)
+    assert not (tmp_path / "results.json").exists()
+    result = runner.invoke(app, ["bench", "engine", "--backend", "ray"], env=wide)
+    assert result.exit_code == 2 and "--backend and --ray-address are for the sim benchmark" in _said(result)
+
+
+def test_an_experiment_on_ray_at_the_environment_address_gives_the_local_results(
+    tmp_path: Path, ray_address: str
+) -> None:
+    here, there = tmp_path / "here", tmp_path / "there"
+    result = runner.invoke(app, ["experiment", "planner", "--quick", "--out", str(here)])
+    assert result.exit_code == 0, result.output
+    assert "batch work on local process pool" in result.output
+    command = ["experiment", "planner", "--quick", "--backend", "ray", "--out", str(there)]
+    result = runner.invoke(app, command, env={"RAY_ADDRESS": ray_address})
+    assert result.exit_code == 0, result.output
+    assert f"batch work on Ray at {ray_address} (2 CPUs)" in result.output
+    local, on_ray = (json.loads((out / "results.json").read_text()) for out in (here, there))
+    assert (local["rows"], local["data"]) == (on_ray["rows"], on_ray["data"])
