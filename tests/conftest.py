@@ -8,9 +8,9 @@ from collections.abc import Iterator
 import pytest
 
 from app.batch import RayCluster
-from tests.support.ray_head import LOOPBACK_ENV, ray_head
+from tests.support.ray_head import HEAD_ENV, ray_head
 
-os.environ.setdefault(*LOOPBACK_ENV)  # before anything imports ray (see tests/support/ray_head.py)
+os.environ.update(HEAD_ENV)  # before anything imports ray (see tests/support/ray_head.py)
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

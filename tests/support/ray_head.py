@@ -2,7 +2,9 @@
 
 Ray maps 127.0.0.1 to the machine's network address unless ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER``
 is 0 (its loopback mode), both in the head and in the driver, which reads it when ``ray`` is
-first imported: :data:`LOOPBACK_ENV` is set by ``tests/conftest.py`` before any test runs.
+first imported; and a head turns token authentication on when ``~/.ray/auth_token`` exists (a
+local ``ray.init`` writes one), which the driver then lacks. :data:`HEAD_ENV` fixes both, for
+the head and, set by ``tests/conftest.py`` before any test runs, for the tests' process.
 """
 
 from __future__ import annotations
@@ -20,8 +22,8 @@ from pathlib import Path
 
 from tests.support.waiting import wait_for
 
-#: Ray's switch to keep a node on 127.0.0.1.
-LOOPBACK_ENV = ("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
+#: Ray's switches: nodes on 127.0.0.1, no token authentication (nothing but loopback reaches it).
+HEAD_ENV = {"RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER": "0", "RAY_AUTH_MODE": "disabled"}
 
 
 def free_port() -> int:
@@ -63,7 +65,7 @@ def ray_head(num_cpus: int = 2) -> Iterator[str]:
         "--disable-usage-stats",
         f"--temp-dir={temp}",
     ]
-    env = {**os.environ, LOOPBACK_ENV[0]: LOOPBACK_ENV[1]}
+    env = {**os.environ, **HEAD_ENV}
     with open(temp / "head.log", "w") as log:
         head = subprocess.Popen(
             command, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True
