@@ -100,7 +100,7 @@ class Settings:
         speed: (low, high) hitting speed in [m/s] of the demonstrations; fast hits bounce off
             the borders, so one stop is reached by several hits (the modes).
         angle: Largest angle in [rad] of the hitting direction from the +x axis.
-        workers: Rollout processes.
+        workers: Local rollout processes (a Ray backend uses its cluster instead).
     """
 
     n_train: int = 50

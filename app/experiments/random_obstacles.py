@@ -79,7 +79,8 @@ class Settings:
         n_eval: Evaluation queries (not demonstrated) that feed the failure buffer.
         n_steps: MDN training steps.
         n_kernels: VMP kernels per dimension.
-        workers: Processes the training sets are spread over (0 = one per CPU).
+        workers: Local processes the training sets are spread over (0 = one per CPU; a Ray
+            backend spreads them over its cluster instead).
     """
 
     sizes: tuple[int, ...] = (100, 300)

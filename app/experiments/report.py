@@ -25,6 +25,8 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from app.batch import current
+
 #: Called with the fraction of an experiment done, in (0, 1], increasing; an exception it raises
 #: (e.g. a cancelled job) stops the experiment and propagates to the caller.
 ProgressCallback = Callable[[float], None]
@@ -289,6 +291,7 @@ def run_experiment(
         "python": platform.python_version(),
         "commit": _commit(),
         "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+        "batch": current().describe(),  # where the batches ran: cpus is this machine's only
     }
     write(report, out)
     return report

@@ -108,6 +108,8 @@ def _run_line(run: Run) -> str:
             f"{machine.get('cpus')} CPUs, load {machine.get('load_average_before', float('nan')):.2f} before"
             f" and {machine.get('load_average_after', float('nan')):.2f} after, finished {machine.get('finished')}"
         )
+        if machine.get("batch"):
+            parts.append(f"batch work on {machine['batch']}")
         if machine.get("commit"):
             parts.append(f"code at {machine['commit']}")
     settings = run.results.get("data", {}).get("settings")

@@ -124,3 +124,5 @@ def test_an_experiment_on_ray_at_the_environment_address_gives_the_local_results
     assert f"batch work on Ray at {ray_address} (2 CPUs)" in result.output
     local, on_ray = (json.loads((out / "results.json").read_text()) for out in (here, there))
     assert (local["rows"], local["data"]) == (on_ray["rows"], on_ray["data"])
+    assert local["machine"]["batch"].startswith("local process pool")
+    assert on_ray["machine"]["batch"] == f"Ray at {ray_address} (2 CPUs)"

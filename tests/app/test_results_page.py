@@ -24,6 +24,7 @@ def _run(runs: Path, name: str, seed: int, ours: float, quick: bool = False) -> 
             "load_average_before": 0.1,
             "load_average_after": 1.9,
             "finished": "2026-12-18T00:00:00+00:00",
+            "batch": "Ray at 10.0.0.5:6379 (16 CPUs)",
         },
     )
     figure, _ = plt.subplots(figsize=(2, 2))
@@ -63,6 +64,7 @@ def test_page_puts_seeds_side_by_side_and_every_number_comes_from_the_runs(tmp_p
             for cell in cells[2:-1]:  # the value columns
                 assert cell == "–" or cell in numbers, (cell, line)
     assert "2.1 min wall" in text and "load 0.10 before and 1.90 after" in text
+    assert "batch work on Ray at 10.0.0.5:6379 (16 CPUs)" in text
     for link in re.findall(r"!\[[^]]*\]\(([^)]+)\)", text):
         assert (page.parent / link).is_file(), link
     assert len(re.findall(r"!\[", text)) == 3

@@ -24,3 +24,19 @@ def fail_on_three(message: str, job: int) -> int:
     if job == 3:
         raise ValueError(f"job {job} cannot run: {message}")
     return job
+
+
+class CountedPickles:
+    """Shared data that counts how often the process holding it pickles it (to send it)."""
+
+    pickled = 0
+
+    def __reduce__(self) -> tuple[type, tuple[()]]:
+        type(self).pickled += 1
+        return (CountedPickles, ())
+
+
+def count_of(shared: CountedPickles, job: int) -> int:
+    """``job``, once ``shared`` has arrived."""
+    assert isinstance(shared, CountedPickles)
+    return job

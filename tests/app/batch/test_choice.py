@@ -41,3 +41,15 @@ def test_the_default_path_never_imports_ray() -> None:
     )
     result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
+
+
+def test_the_ray_backend_without_ray_says_what_to_install() -> None:
+    script = (
+        "import sys\n"
+        "sys.modules['ray'] = None  # as if it were not installed\n"
+        "from app.batch import make_backend\n"
+        "make_backend('ray').connect()\n"
+    )
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
+    assert result.returncode == 1
+    assert "BatchError: the ray backend needs the ray package: pip install 'vmp-studio[ray]'" in result.stderr

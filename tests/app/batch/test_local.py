@@ -21,6 +21,12 @@ def test_results_come_in_job_order_bit_for_bit(workers: int) -> None:
     assert done == [1] * 5
 
 
+def test_the_shared_data_is_sent_once_per_worker() -> None:
+    jobs.CountedPickles.pickled = 0
+    assert LocalPool().map(jobs.count_of, jobs.CountedPickles(), list(range(6)), 2) == list(range(6))
+    assert jobs.CountedPickles.pickled == 2
+
+
 def test_the_pool_hands_results_back_as_they_finish() -> None:
     delays = [1.0, 0.0, 0.0, 0.0]
     order = [index for index, _ in LocalPool().completed(jobs.sleep_then_index, delays, range(4), 2)]

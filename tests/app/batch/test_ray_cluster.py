@@ -27,6 +27,12 @@ def test_ray_hands_results_back_as_they_finish(ray_cluster: RayCluster) -> None:
     assert ray_cluster.map(jobs.sleep_then_index, delays, list(range(4))) == [0, 1, 2, 3]
 
 
+def test_the_shared_data_is_sent_once_per_batch_not_per_task(ray_cluster: RayCluster) -> None:
+    jobs.CountedPickles.pickled = 0
+    assert ray_cluster.map(jobs.count_of, jobs.CountedPickles(), list(range(6))) == list(range(6))
+    assert jobs.CountedPickles.pickled == 1  # ray.put once; the six tasks read it from the store
+
+
 def test_a_task_error_propagates_with_its_message(ray_cluster: RayCluster) -> None:
     with pytest.raises(ValueError, match="job 3 cannot run: bad input"):
         ray_cluster.map(jobs.fail_on_three, "bad input", list(range(5)))
