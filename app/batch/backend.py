@@ -82,9 +82,9 @@ class Backend(ABC):
                 advance(1)
         return results
 
+    @abstractmethod
     def describe(self) -> str:
-        """One line on where the jobs run, for a table or a log."""
-        return self.name
+        """One line on where the jobs run (and on how many CPUs), for a table or a log."""
 
     def connect(self) -> None:  # noqa: B027 - a backend without resources has nothing to open
         """Open what the backend needs (a cluster connection) or fail by name; the base needs nothing."""

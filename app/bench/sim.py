@@ -11,8 +11,8 @@ the motion planned at once (as :func:`~app.sim.controller.execute` does) and (b)
 without snapshots and with snapshots at 30 Hz to a subscriber, and with the right arm alone (the
 runner's own one-arm use); (c) times batches of hit-ball rollouts with 1 and 2 local worker
 processes and, given the Ray backend, as Ray tasks, and the overhead per task of each backend
-(:mod:`app.bench.batch`); (d) times ``Simulation.start_task("compliant-wiping")`` in a process where the force model is not
-trained yet, and the wait until it is. Medians are printed beside the targets, the real-time
+(:mod:`app.bench.batch`); (d) times ``Simulation.start_task("compliant-wiping")`` in a process
+where the force model is not trained yet, and the wait until it is. Medians are printed beside the targets, the real-time
 factors also as ratios to MuJoCo alone (measured in the same run); nothing is asserted.
 """
 
@@ -246,23 +246,22 @@ def run(repeats: int = 15, quick: bool = False, backend: Backend | None = None) 
     medians = {name: seconds / statistics.median(values) for name, values in walls.items()}
     setup, weights = HitBallSetup(max_roll=sizes.max_roll), hit_weights(sizes.n_rollouts)
     n_batches = min(repeats, sizes.rollout_repeats)
-    backends: dict[str, tuple[Backend, int]] = {"1": (LocalPool(), 1), "2": (LocalPool(), 2)}
+    # row key -> (backend, local workers)
+    rollouts: dict[str, tuple[Backend, int]] = {"1": (LocalPool(), 1), "2": (LocalPool(), 2)}
+    overheads: dict[str, tuple[Backend, int]] = {"local": (LocalPool(), 2)}
     cases = dict(CASES)
     if backend is not None and backend.name == "ray":
-        backends["ray"] = (backend, 2)
+        rollouts["ray"] = overheads["ray"] = (backend, 2)
         cases.update({**RAY_CASES, "rollouts ray": f"(c) hit-ball rollouts, {backend.describe()}"})
     with console.status("benchmarking the rollouts"):
-        for key, (timed, workers) in backends.items():
+        for key, (timed, workers) in rollouts.items():
             batches = [rollout_seconds(timed, weights, setup, workers) for _ in range(n_batches)]
             medians[f"rollouts {key}"] = sizes.n_rollouts / statistics.median(batches)
     with console.status("benchmarking the overhead per task"):
-        for key, (timed, workers) in backends.items():
-            if key == "1":
-                continue
-            name = "local" if key == "2" else key
-            overheads = [task_overhead(timed, workers, sizes.n_noops) for _ in range(n_batches)]
-            medians[f"overhead {name}"] = statistics.median(o.per_task for o in overheads)
-            medians[f"batch start {name}"] = statistics.median(o.start for o in overheads)
+        for key, (timed, workers) in overheads.items():
+            costs = [task_overhead(timed, workers, sizes.n_noops) for _ in range(n_batches)]
+            medians[f"overhead {key}"] = statistics.median(cost.per_task for cost in costs)
+            medians[f"batch start {key}"] = statistics.median(cost.start for cost in costs)
     with console.status("starting the compliant-wiping task (force model not trained yet)"):
         medians["task start"], ready = task_start_seconds(wait=not quick)
 
