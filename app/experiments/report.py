@@ -25,6 +25,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from app.batch import current
 from app.torch_threads import one_torch_thread as one_torch_thread  # the experiments' import
 
 #: Called with the fraction of an experiment done, in (0, 1], increasing; an exception it raises
@@ -277,6 +278,7 @@ def run_experiment(
         "python": platform.python_version(),
         "commit": _commit(),
         "finished": datetime.now(UTC).isoformat(timespec="seconds"),
+        "batch": current().describe(),  # where the batches ran: cpus is this machine's only
     }
     write(report, out)
     return report
