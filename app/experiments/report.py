@@ -79,6 +79,10 @@ EXPERIMENTS: dict[str, Experiment] = {
         "discriminator_hit_ball",
         "sec. 6.2.2 (future work): the success discriminator on hit-ball, every check a MuJoCo rollout",
     ),
+    "improve": Experiment(
+        "improve",
+        "sec. 6.2.2 (future work): CMA-ES and PI^BB improve the MDN's failed hit-ball modes; the results refit the MDN",
+    ),
     "planner": Experiment(
         "planner",
         "sec. 6.2.1 (future work): one demonstrated VMP with via-points placed round the random obstacles",
