@@ -8,7 +8,8 @@ models' units (cm), and three ways spend the same rollouts on it, ``batch_size``
 ``n_updates`` updates: CMA-ES and PI^BB (:mod:`vmp.improve`, cost = the stop's distance from the
 target in m), and plain sampling from the MDN's mixture at the target. A robot keeps the best
 motion it has seen, so each curve is the best stop distance so far (the mode's at 0 rollouts).
-All searches of an update are rolled out in one batch of worker processes.
+All searches of an update are rolled out in one batch of worker processes. At a target CMA-ES and
+PI^BB draw from the same random stream, so their first batches are the same weights.
 
 Feedback ("the RL result can be further used to improve SL"): the best weights of CMA-ES and
 PI^BB that succeeded join the training set, each with the query where its ball stopped (as the
@@ -62,7 +63,7 @@ class Settings:
     n_targets: int = 10
     n_updates: int = 15
     batch_size: int = 10
-    spread: float = 10.0
+    spread: float = 100.0
     n_near: int = 5
     near_radius: float = 0.2
 
@@ -229,10 +230,10 @@ def _improve(
     rows = np.arange(t)
     means = mixture.means[rows, component]  # (T, D) [cm]
     variances = settings.spread * mixture.variances[rows, component]  # (T, D) [cm^2]
-    streams = np.random.SeedSequence([seed, 16]).spawn(len(SEARCHES) * t)
+    streams = np.random.SeedSequence([seed, 16]).spawn(t)  # one per target, shared by the searches
     searches = [
-        SEARCHES[name](means[i], np.diag(variances[i]), b, rng=np.random.default_rng(streams[j * t + i]))
-        for j, name in enumerate(SEARCHES)
+        SEARCHES[name](means[i], np.diag(variances[i]), b, rng=np.random.default_rng(streams[i]))
+        for name in SEARCHES
         for i in range(t)
     ]
     owners = np.tile(targets, (len(SEARCHES), 1))  # (P, 2): the target of each search
