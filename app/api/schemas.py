@@ -264,12 +264,22 @@ class AvoidanceIn(RequestBody):
     )
 
 
+class ReachOut(OutBody):
+    within_tolerance: bool = Field(description="Whether the arm's IK reaches every checked pose")
+    summary: str = Field(description="Worst IK errors and out-of-reach spans")
+    min_manipulability: float = Field(description="Lowest Yoshikawa manipulability of the hand position")
+    manipulability_phase: float
+
+
 class AvoidanceOut(OutBody):
     via_points: list[ViaPointOut] = Field(description="The via-points placed (none if the motion was clear)")
     clear: bool = Field(description="Whether the motion now keeps the margin from every obstacle")
     gap_before: float = Field(description="Closest approach [m] to an obstacle before (< 0: inside)")
     gap_after: float = Field(description="Closest approach [m] after the placed via-points")
     margin: float
+    reach: ReachOut | None = Field(
+        description="How the skill's arm follows the new motion (task-space skills)"
+    )
 
 
 # ---------------------------------------------------------------------- trajectories

@@ -12,14 +12,19 @@ from __future__ import annotations
 import threading
 from dataclasses import dataclass
 
+import numpy as np
+
 from app.errors import ConflictError
 from app.service.skills import Skills
 from app.service.views import ViaPointView
+from app.sim.kinematics import JointTrajectory, manipulability, solve_joint_trajectory
 from app.sim.obstacles import obstacle_spheres
 from app.sim.scene import Scene
 from app.skills import ViaPointRecord
-from vmp.exceptions import ConfigError
+from vmp.exceptions import ConfigError, ViaPointError
 from vmp.planner import Spheres, place_via_points
+from vmp.taskspace import TaskSpaceVMP
+from vmp.viapoint import ViaPoint
 from vmp.vmp import VMP
 
 #: Distance in [m] the hand keeps from every obstacle's covering spheres by default.
@@ -28,6 +33,28 @@ DEFAULT_MARGIN = 0.03
 MAX_PLACED = 6
 #: How the placed via-points go in: the mean passes exactly through them.
 PLACED_MODE = "elementary"
+#: Poses of the motion at which the arm's reach is checked.
+REACH_STEPS = 60
+#: Most via-points placed to bring out-of-reach poses back into reach.
+MAX_REACH_FIXES = 2
+
+
+@dataclass(frozen=True)
+class Reach:
+    """How the skill's arm follows its motion (a task-space skill's IK along the path).
+
+    Attributes:
+        within_tolerance: Whether every checked pose is within the IK's tolerances.
+        summary: The IK report's one-line summary (worst errors, out-of-reach spans).
+        min_manipulability: Smallest Yoshikawa manipulability of the hand's position along the
+            path [m^3 / rad^3]; near 0: close to a singularity.
+        manipulability_phase: Its phase.
+    """
+
+    within_tolerance: bool
+    summary: str
+    min_manipulability: float
+    manipulability_phase: float
 
 
 @dataclass(frozen=True)
@@ -40,6 +67,7 @@ class Avoidance:
         gap_before: The mean's smallest distance in [m] from an obstacle before (< 0: inside).
         gap_after: The same after the placed via-points.
         margin: The distance in [m] it had to keep.
+        reach: How the arm follows the new motion (None for a skill without an arm).
     """
 
     via_points: tuple[ViaPointView, ...]
@@ -47,6 +75,7 @@ class Avoidance:
     gap_before: float
     gap_after: float
     margin: float
+    reach: Reach | None = None
 
 
 class ObstacleAvoidance:
@@ -58,14 +87,21 @@ class ObstacleAvoidance:
 
     def __init__(self, skills: Skills) -> None:
         self._skills = skills
+        self._scenes: dict[str, Scene] = {}
         self._spheres: dict[str, Spheres] = {}
         self._lock = threading.Lock()
 
+    def _scene(self, scene: str) -> Scene:
+        with self._lock:
+            if scene not in self._scenes:
+                self._scenes[scene] = Scene.load(scene)
+            return self._scenes[scene]
+
     def obstacles(self, scene: str) -> Spheres:
         """The covering spheres of ``scene``'s obstacles (read once per scene: they do not move)."""
+        loaded = self._scene(scene)
         with self._lock:
             if scene not in self._spheres:
-                loaded = Scene.load(scene)
                 self._spheres[scene] = obstacle_spheres(loaded.model, loaded.data)
             return self._spheres[scene]
 
@@ -102,9 +138,67 @@ class ObstacleAvoidance:
                         f"within the margin {margin:g} m: move it out (or lower the margin) first"
                     )
         plan = place_via_points(position, obstacles, margin, MAX_PLACED, mode=PLACED_MODE)
+        placed, reach = list(plan.via_points), None
+        if isinstance(model, TaskSpaceVMP) and skill.arm is not None:
+            taken = {
+                1.0,
+                0.0,
+                *(view.phase for view in self._skills.via_points(skill_id)),
+                *(v.x for v in placed),
+            }
+            placed_for_reach, reach = self._follow(
+                self._scene(skill.scene), skill.arm, model, obstacles, margin, taken
+            )
+            placed += placed_for_reach
         records = [
-            ViaPointRecord(phase=v.x, position=tuple(v.y), mode=PLACED_MODE, source="planner")
-            for v in plan.via_points
+            ViaPointRecord(phase=v.x, position=tuple(v.y), mode=PLACED_MODE, source="planner") for v in placed
         ]
         views = self._skills.add_via_points(skill_id, records) if records else []
-        return Avoidance(tuple(views), plan.clear, plan.gaps[0], plan.min_gap, float(margin))
+        gap_after = float(obstacles.gaps(position.mean(np.linspace(1.0, 0.0, 200))).min())
+        return Avoidance(tuple(views), gap_after >= margin, plan.gaps[0], gap_after, float(margin), reach)
+
+    @staticmethod
+    def _follow(
+        scene: Scene, arm: str, model: TaskSpaceVMP, obstacles: Spheres, margin: float, taken: set[float]
+    ) -> tuple[list[ViaPoint], Reach]:
+        """Check ``arm`` along ``model``'s motion; place via-points (on ``model``) where it is out of
+        reach. Returns them and the final check."""
+        placed: list[ViaPoint] = []
+        trajectory = _joint_trajectory(scene, arm, model)
+        for _ in range(MAX_REACH_FIXES):
+            # a span holding a via-point is out of reach because of it: only its owner can move it
+            runs = [
+                run
+                for run in trajectory.report.out_of_reach
+                if not any(run.last_phase <= phase <= run.first_phase for phase in taken)
+            ]
+            if not runs:
+                break
+            worst = max(runs, key=lambda run: run.distance)
+            i = int(np.argmin(np.abs(trajectory.phase - worst.phase)))
+            reached = trajectory.poses[i, :3]
+            if float(obstacles.gaps(reached[None]).min()) < margin:
+                break  # pulling the pose into reach would bring it near an obstacle
+            via = ViaPoint(float(worst.phase), reached)
+            try:
+                model.position.add_via_point(via, PLACED_MODE)
+            except ViaPointError:
+                break
+            placed.append(via)
+            taken.add(via.x)
+            trajectory = _joint_trajectory(scene, arm, model)
+        values = manipulability(scene, arm, trajectory.positions)
+        lowest = int(np.argmin(values))
+        reach = Reach(
+            trajectory.report.within_tolerance,
+            trajectory.report.summary(),
+            float(values[lowest]),
+            float(trajectory.phase[lowest]),
+        )
+        return placed, reach
+
+
+def _joint_trajectory(scene: Scene, arm: str, model: TaskSpaceVMP) -> JointTrajectory:
+    """IK of ``model``'s mean poses at :data:`REACH_STEPS` phases for ``arm``."""
+    x = np.linspace(1.0, 0.0, REACH_STEPS)
+    return solve_joint_trajectory(scene, arm, model.mean(x), (1.0 - x) * model.duration, x)

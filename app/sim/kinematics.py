@@ -12,6 +12,7 @@ of reach (farther than the tolerances).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import cast
 
@@ -152,6 +153,30 @@ def forward_kinematics(scene: Scene, arm: str, positions: npt.ArrayLike) -> np.n
         pose[:3] = data.site_xpos[indices.site]
         mujoco.mju_mat2Quat(pose[3:], data.site_xmat[indices.site])
     return poses
+
+
+def manipulability(scene: Scene, arm: str, positions: npt.ArrayLike) -> np.ndarray:
+    """(n,) Yoshikawa's manipulability sqrt(det(J J^T)) of ``arm``'s hand-site position at (n, j)
+    joint ``positions`` [m^3 / rad^3 for revolute joints]; 0 at a singularity.
+
+    J (3, j) is the site's translational Jacobian over the arm's joints; every other joint stays
+    at the home keyframe; ``scene.data`` is not touched.
+    """
+    q = finite_array("joint positions", positions, ndim=2)
+    indices = scene.arm(arm)
+    model = scene.model
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.key_qpos[scene.home_key]
+    jacobian = np.zeros((3, model.nv))
+    values = np.empty(len(q))
+    for i, row in enumerate(q):
+        data.qpos[indices.qpos] = row
+        mujoco.mj_kinematics(model, data)
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_jacSite(model, data, jacobian, None, indices.site)
+        arm_jacobian = jacobian[:, indices.qvel]
+        values[i] = math.sqrt(max(0.0, float(np.linalg.det(arm_jacobian @ arm_jacobian.T))))
+    return values
 
 
 def solve_joint_trajectory(

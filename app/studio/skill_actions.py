@@ -241,8 +241,25 @@ class SkillActions:
                 f"{count} via-point{'s' if count > 1 else ''} at phase{'s' if count > 1 else ''} {phases}: the closest approach went "
                 f"from {result.gap_before:.3f} m to {result.gap_after:.3f} m. Drag them like any other; Undo removes them."
             )
-            title = "Obstacles avoided" if result.clear else "Obstacles not cleared"
-            self.notifier.notify(title, body, "success" if result.clear else "warning")
+            reach = result.reach
+            if reach is not None:
+                body += (
+                    (
+                        " The arm follows it"
+                        if reach.within_tolerance
+                        else f" The arm cannot follow it: {reach.summary}"
+                    )
+                    + f" (lowest manipulability {reach.min_manipulability:.3g} at phase {reach.manipulability_phase:.2f})."
+                )
+            good = result.clear and (reach is None or reach.within_tolerance)
+            title = (
+                "Obstacles avoided"
+                if good
+                else "Obstacles not cleared"
+                if not result.clear
+                else "Out of reach"
+            )
+            self.notifier.notify(title, body, "success" if good else "warning")
         return result
 
     def undo(self) -> list[ViaPointView]:

@@ -160,7 +160,7 @@ def train_force_models(seed: int = 0) -> TrainedForceModels:
 
 
 class ForceModelTraining:
-    """:func:`train_force_models` for one seed, run once in a daemon thread.
+    """:func:`train_force_models` for one seed, run once in a background thread.
 
     Args:
         seed: Seed of the stroke, the recordings and the models.
@@ -169,7 +169,9 @@ class ForceModelTraining:
     def __init__(self, seed: int) -> None:
         self.seed = seed
         self._future: Future[TrainedForceModels] = Future()
-        thread = threading.Thread(target=self._train, name=f"ForceModelTraining-{seed}", daemon=True)
+        # not a daemon: the interpreter waits for it at exit (torch in a daemon thread that is still
+        # training when Python finalizes crashes the process)
+        thread = threading.Thread(target=self._train, name=f"ForceModelTraining-{seed}")
         thread.start()
 
     def _train(self) -> None:

@@ -13,7 +13,9 @@ import pytest
 from app.errors import ConflictError
 from app.seed import seed_examples
 from app.service import Studio
-from app.service.avoidance import DEFAULT_MARGIN
+from app.service.avoidance import DEFAULT_MARGIN, REACH_STEPS
+from app.sim.kinematics import solve_joint_trajectory
+from app.sim.scene import Scene
 from app.skills import ViaPointRecord
 from app.store import Store
 from vmp.exceptions import ConfigError
@@ -90,3 +92,37 @@ def test_what_cannot_be_avoided_is_refused_with_its_reason_and_changes_nothing(s
         studio.avoidance.avoid(_skill(studio, "reach to the gap"))
     with pytest.raises(ConflictError, match=r"obstacles are 3-D; skill .* moves in 2 dimensions"):
         studio.avoidance.avoid(_skill(studio, "hit ball"))
+
+
+def test_the_arm_is_checked_along_the_new_motion_and_pulled_back_into_reach(studio: Studio) -> None:
+    skill = _skill(studio, "pick and place")
+    high = [
+        ViaPointRecord(phase=0.65, position=(0.42, -0.30, 1.25), source="drag"),
+        ViaPointRecord(phase=0.35, position=(0.42, -0.45, 1.25), source="drag"),
+    ]
+    users = studio.skills.add_via_points(skill, high)  # both reachable; the arc between them is not
+    scene = Scene.load("pick_place")
+    x = np.linspace(1.0, 0.0, REACH_STEPS)
+    duration = studio.skills.get(skill).duration
+    before = solve_joint_trajectory(scene, "right", studio.skills.mean(skill, x), (1.0 - x) * duration, x)
+    assert not before.report.within_tolerance
+    (span,) = before.report.out_of_reach
+    assert 0.35 < span.last_phase <= span.first_phase < 0.65  # between the user's via-points
+
+    result = studio.avoidance.avoid(skill)
+    assert result.reach is not None and result.reach.within_tolerance, result.reach
+    assert result.via_points and all(
+        span.last_phase <= v.phase <= span.first_phase for v in result.via_points
+    )
+    after = solve_joint_trajectory(scene, "right", studio.skills.mean(skill, x), (1.0 - x) * duration, x)
+    assert after.report.within_tolerance
+    assert result.reach.min_manipulability > 0.0 and 0.0 <= result.reach.manipulability_phase <= 1.0
+    assert [v.id for v in studio.skills.undo(skill)] == [v.id for v in users]
+
+
+def test_a_via_point_out_of_reach_is_reported_and_left_to_the_user(studio: Studio) -> None:
+    skill = _skill(studio, "pick and place")
+    studio.skills.add_via_point(skill, ViaPointRecord(phase=0.45, position=(0.4, -0.38, 1.45), source="drag"))
+    result = studio.avoidance.avoid(skill)
+    assert result.reach is not None and not result.reach.within_tolerance
+    assert result.via_points == () and "out of reach: phases" in result.reach.summary

@@ -19,7 +19,7 @@ import pytest
 
 from app.seed import EXAMPLES
 from app.sim.controller import site_pose
-from app.sim.kinematics import forward_kinematics, joint_limits, solve_joint_trajectory
+from app.sim.kinematics import forward_kinematics, joint_limits, manipulability, solve_joint_trajectory
 from app.sim.scene import Scene
 from app.skills import SkillConfig, fit_model
 from vmp import quaternion as quat
@@ -178,3 +178,22 @@ def test_a_six_joint_arm_of_another_robot_is_solved_too() -> None:
         assert joints.positions.shape == (101, 6) and joints.report.within_tolerance, joints.report.summary()
         limits = joints.limits
         assert np.all(joints.positions >= limits[:, 0]) and np.all(joints.positions <= limits[:, 1])
+
+
+def test_manipulability_is_yoshikawa_s_measure_of_the_hand_position_jacobian() -> None:
+    scene = Scene.load("reach")
+    home = scene.model.key_qpos[scene.home_key][scene.arm("right").qpos]
+    rng = np.random.default_rng(0)
+    configurations = home + rng.normal(0.0, 0.2, (4, len(home)))
+    step = 1e-6
+    for q, value in zip(configurations, manipulability(scene, "right", configurations), strict=True):
+        jacobian = np.empty((3, len(q)))  # central differences of the hand's position
+        for j in range(len(q)):
+            offset = np.zeros(len(q))
+            offset[j] = step
+            ahead, behind = forward_kinematics(scene, "right", np.stack([q + offset, q - offset]))[:, :3]
+            jacobian[:, j] = (ahead - behind) / (2 * step)
+        assert value == pytest.approx(np.sqrt(np.linalg.det(jacobian @ jacobian.T)), rel=1e-5)
+        assert value > 0.0
+    stretched = np.zeros((1, len(home)))  # every joint at zero: the arm hangs straight, a singularity
+    assert manipulability(scene, "right", stretched)[0] < 0.2 * manipulability(scene, "right", home[None])[0]
