@@ -7,7 +7,9 @@ within ``margin`` of a disc. The same pool, test tasks and training sets as ``ra
 (so its MDN rows are the comparison); the planner sees the discs, which the MDN learns from
 data, so the two answer different questions: what the geometry alone buys, and how many
 via-points it costs. Scored like ``random-obstacles``: the evaluator's discs (radius 2) and the
-demonstrations' clearance (radius 3); beside it the same VMP without the planner.
+demonstrations' clearance (radius 3); beside it the same VMP without the planner. Then, in
+MuJoCo, the humanoid's reach around an obstacle put where no demonstration went
+(:mod:`app.experiments.planner_reach`), played as demonstrated and as planned.
 
 The VMP has the minimum-jerk elementary trajectory (the studio's default), so the via-points
 bend the motion without a corner in its velocity; with the line elementary trajectory of
@@ -27,7 +29,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from app.experiments import random_obstacles
+from app.experiments import planner_reach, random_obstacles
 from app.experiments.parallel import map_jobs
 from app.experiments.report import ProgressCallback, Report
 from vmp import VMP
@@ -48,11 +50,14 @@ class Settings:
         obstacles: The random-obstacles run whose pool, test tasks and training sets are used.
         margin: Distance the planner keeps from the discs of the evaluator's radius.
         max_via_points: Most via-points per task.
+        reach_margin: Distance [m] the MuJoCo reach keeps from its unseen obstacle
+            (:mod:`app.experiments.planner_reach`).
     """
 
     obstacles: random_obstacles.Settings = random_obstacles.FULL
     margin: float = 0.5
     max_via_points: int = 6
+    reach_margin: float = 0.06
 
 
 FULL = Settings()
@@ -169,7 +174,15 @@ def run(
             None,
             f"max {counts.max()}",
         )
+    reach = planner_reach.reach_around(seed, settings.reach_margin)
+    for name, outcome in reach.items():
+        row = f"MuJoCo reach round an unseen obstacle, {name}"
+        report.add(row, "control ticks in contact with the obstacle", float(outcome.contact_ticks))
+        report.add(row, "hand's closest approach to the obstacle (m)", outcome.clearance)
+        report.add(row, "hand's distance from the goal at the end (m)", outcome.goal_error)
+        report.add(row, "via-points placed", float(outcome.via_points))
     report.data = {
+        "mujoco_reach": {name: asdict(outcome) for name, outcome in reach.items()},
         "settings": asdict(settings),
         "success": {
             str(s): {n: [r.success[n] for r in results if r.size == s] for n in METHODS} for s in sizes

@@ -47,3 +47,10 @@ def test_the_planner_solves_more_tasks_than_the_same_vmp_without_it(tmp_path: Pa
         planned = plan_task(vmp, q, world, QUICK)
         if planned.clear:
             assert world.gaps(q[None], planned.planned[None])[0] >= QUICK.margin - 1e-9
+    # in MuJoCo: as demonstrated the hand runs into the unseen obstacle; planned, it goes round
+    reach = data["mujoco_reach"]
+    assert reach["demonstrated"]["contact_ticks"] > 0 and reach["demonstrated"]["clearance"] < 0.0
+    assert reach["demonstrated"]["goal_error"] > 0.05  # held up by the obstacle
+    planned_reach = reach["planned"]
+    assert planned_reach["contact_ticks"] == 0 and planned_reach["via_points"] >= 1
+    assert planned_reach["clearance"] >= QUICK.reach_margin and planned_reach["goal_error"] < 0.005
