@@ -14,8 +14,9 @@ from app.bench.output import write_figures
 from app.experiments.report import EXPERIMENTS
 from app.experiments.results_page import PAGE, RUNS, run_missing, write_page
 
-if TYPE_CHECKING:  # imported by the command itself (it loads MuJoCo)
+if TYPE_CHECKING:  # imported by the commands themselves (they load MuJoCo, SQLAlchemy)
     from app.service.exports import ExportFormat, MotionKind
+    from app.store import Store
 
 app = typer.Typer(
     help="VMP Studio: Via-points Movement Primitives for teaching robots by demonstration.",
@@ -34,6 +35,11 @@ BENCHMARKS: dict[str, str] = {
 
 #: Environment variable holding the REST bearer token (read when neither option gives one).
 TOKEN_ENV = "VMP_STUDIO_TOKEN"
+#: What ``--db`` takes.
+DB_HELP = (
+    "The skill store: an SQLite file (default: studio.sqlite3 in the user data dir) or a "
+    "postgresql://USER@HOST/DATABASE URL, which several studio processes may share."
+)
 
 
 def choices(summaries: Mapping[str, str]) -> str:
@@ -131,9 +137,7 @@ def serve(
             help="Allow --viser-host off loopback: anyone who reaches that port can edit skills.",
         ),
     ] = False,
-    db: Annotated[
-        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
-    ] = None,
+    db: Annotated[str | None, typer.Option(help=DB_HELP)] = None,
     scene: Annotated[
         str, typer.Option(help="Scene at start: a name in the bundled humanoid scenes or an MJCF path.")
     ] = "reach",
@@ -199,6 +203,17 @@ def serve(
         serve_studio(settings.model_copy(update={"port": rest.getsockname()[1]}), rest, typer.echo)
 
 
+def open_store(db: str | Path) -> Store:
+    """The store at ``db``; one that cannot be used ends the command with the reason (exit code 1)."""
+    from app.store import Store, StoreError
+
+    try:
+        return Store(db)
+    except StoreError as error:
+        typer.secho(f"cannot open the store: {error}", err=True, fg="red")
+        raise typer.Exit(1) from error
+
+
 def read_token(flag: str | None, path: Path | None, environ: Mapping[str, str]) -> str | None:
     """The REST token from ``--token`` (deprecated, with a warning), ``--token-file`` or the environment.
 
@@ -254,9 +269,7 @@ def import_demos(
             "or a rosbag2 directory (listed below).",
         ),
     ],
-    db: Annotated[
-        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
-    ] = None,
+    db: Annotated[str | None, typer.Option(help=DB_HELP)] = None,
     columns: Annotated[
         list[str] | None,
         typer.Option(
@@ -332,7 +345,7 @@ def import_demos(
     from app.io.recordings import RecordingOptions, load_file
     from app.service.events import Events
     from app.service.skills import Skills
-    from app.store import Store, default_path
+    from app.store import default_path
     from vmp.exceptions import VmpError
 
     try:
@@ -342,7 +355,7 @@ def import_demos(
         demos = load_file(file, options)
     except (VmpError, ValidationError) as error:
         raise typer.BadParameter(str(error)) from error
-    store = Store(db or default_path())
+    store = open_store(db or default_path())
     try:
         views = Skills(store, Events()).add_demonstrations(skill, demos)
     except (VmpError, NotFoundError, ValidationError) as error:
@@ -370,19 +383,17 @@ def export(
     out: Annotated[
         Path | None, typer.Option(help="File to write (default: the export's own name, in this directory).")
     ] = None,
-    db: Annotated[
-        Path | None, typer.Option(help="SQLite file of the skill store (default: the user data dir).")
-    ] = None,
+    db: Annotated[str | None, typer.Option(help=DB_HELP)] = None,
 ) -> None:
     """Export a skill's motion for a robot, as the export route makes it; prints the IK report of joints."""
     from app.errors import ConflictError, NotFoundError
     from app.service.events import Events
     from app.service.exports import Exports
     from app.service.skills import Skills
-    from app.store import Store, default_path
+    from app.store import default_path
     from vmp.exceptions import VmpError
 
-    store = Store(db or default_path())
+    store = open_store(db or default_path())
     try:
         exports = Exports(Skills(store, Events()))
         exported = exports.export(

@@ -22,7 +22,7 @@ from app.resources import STATIC
 from app.seed import seed_examples, select_default
 from app.service import Studio
 from app.settings import Settings
-from app.store import Store, StoreError
+from app.store import Store, StoreError, parse_location
 
 logger = logging.getLogger(__name__)
 
@@ -131,7 +131,7 @@ def banner(settings: Settings, rest_port: int, viser_port: int | None) -> str:
         lines.append(f"3D studio: http://{settings.viser_host}:{viser_port}")
         if settings.viser_port and viser_port != settings.viser_port:
             lines[-1] += f"  (port {settings.viser_port} was taken when it started)"
-    lines.append(f"skill store: {settings.db}")
+    lines.append(f"skill store: {parse_location(settings.db)}")  # a URL without its password
     return "\n".join(lines)
 
 

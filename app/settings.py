@@ -5,9 +5,9 @@ from __future__ import annotations
 import ipaddress
 from pathlib import Path
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, field_validator, model_validator
 
-from app.store import default_path
+from app.store import LocationError, default_path, parse_location
 
 LOOPBACK_NAMES = ("localhost",)
 
@@ -30,7 +30,8 @@ class Settings(BaseModel):
         port: REST port (0: a free port).
         viser_host: Host of the 3D studio (viser has no authentication: loopback by default).
         viser_port: Port of the 3D studio (0: a free port), or None to run without it.
-        db: SQLite file of the skill store.
+        db: The skill store: an SQLite file, or a ``postgresql://`` URL of a database several
+            studio processes may share.
         scene: Scene loaded at start (a name in scenes/humanoid or an MJCF path).
         token: Bearer token every REST call must carry (required off loopback).
         seed_examples: Seed an empty store with the bundled example skills.
@@ -49,7 +50,7 @@ class Settings(BaseModel):
     port: int = Field(8000, ge=0, le=65535)
     viser_host: str = "127.0.0.1"
     viser_port: int | None = Field(8080, ge=0, le=65535)
-    db: Path = Field(default_factory=default_path)
+    db: str | Path = Field(default_factory=default_path)
     scene: str = "reach"
     token: str | None = None
     seed_examples: bool = True
@@ -60,6 +61,15 @@ class Settings(BaseModel):
     max_upload_bytes: int = Field(8 * 1024 * 1024, ge=1)
     db_max_bytes: int | None = Field(None, ge=64 * 1024)
     expose_viser: bool = False
+
+    @field_validator("db")
+    @classmethod
+    def _known_location(cls, db: str | Path) -> str | Path:
+        try:
+            parse_location(db)
+        except LocationError as error:
+            raise ValueError(str(error)) from error
+        return db
 
     @model_validator(mode="after")
     def _off_loopback_needs_consent(self) -> Settings:

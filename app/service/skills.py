@@ -21,6 +21,14 @@ base model without them), replaced after every successful commit. Evaluations ru
 service's locks: a lock of the snapshot only (engine models cache lazily) and a short one around
 the cache lookups, so a long generate on one skill never holds up another skill. Trajectories
 are cached in a byte-bounded LRU (:data:`TRAJECTORY_CACHE_BYTES`).
+
+Every cache entry belongs to one stored generation of its skill (:attr:`Skill.generation`, which
+every committed change of the model, via-points or undo cursor raises). On a shared store
+(PostgreSQL, where other studio processes write too) each use of a cached model or via-point
+list first reads the stored generation (one primary-key lookup) and drops what is older. A
+change is planned on what the process knows and committed only if the skill's row, locked in
+the transaction, still has that generation; otherwise it is planned again on the newer state,
+so undo and redo move one cursor per skill whichever process asks.
 """
 
 from __future__ import annotations
@@ -69,12 +77,14 @@ from app.skills import (
 from app.store import Demonstration, Skill, Store, ViaPoint, ViaPointRevision, from_npy, to_npy
 from app.store.via_point_rows import (
     Revision,
+    SkillState,
+    lock_skill,
     record_revision,
     replace_via_point_rows,
     revision,
     set_params,
     set_revision,
-    skill_revision,
+    skill_state,
     via_point_rows,
 )
 from vmp._validate import finite_array
@@ -98,11 +108,21 @@ TRAJECTORY_CACHE_BYTES = 64 * 2**20
 
 #: Cache key of a trajectory: skill id, model generation, n_steps, n_samples, seed, velocity.
 TrajectoryKey = tuple[int, int, int, int, int, VelocityDomain | None]
+#: Most times a change is planned again because another process changed the skill meanwhile.
+CHANGE_ATTEMPTS = 50
+
+
+class _Stale(Exception):
+    """The skill's stored generation moved on since the change was planned (rolls it back)."""
+
+    def __init__(self, generation: int) -> None:
+        super().__init__(f"the skill is at generation {generation} now")
+        self.generation = generation
 
 
 @dataclass(frozen=True)
 class _Snapshot:
-    """A skill's model as of one generation; never changed once published.
+    """A skill's model as of one stored generation; never changed once published.
 
     ``lock``: engine models fill caches lazily, so evaluations of one snapshot go one at a time.
     """
@@ -219,7 +239,7 @@ class Skills:
     def __init__(self, store: Store, events: Events, cache_bytes: int = TRAJECTORY_CACHE_BYTES) -> None:
         self.store, self._events = store, events
         self._models: dict[int, _Snapshot] = {}
-        self._generations: dict[int, int] = {}  # bumped by every change of a skill's model
+        self._generations: dict[int, int] = {}  # newest stored generation known; never goes back
         self._configs: dict[int, SkillConfig] = {}
         self._via_point_views: dict[int, tuple[int, tuple[ViaPointView, ...]]] = {}  # by generation
         self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(cache_bytes, lambda t: t.nbytes)
@@ -287,7 +307,7 @@ class Skills:
         """
         name = check_name(name)
         with _unique_name(name), self.store.transaction() as session:
-            original = self._skill(session, skill_id)
+            original = self._skill(session, skill_id, lock=True)  # its rows as of one state
             copy_row = Skill(
                 name=name,
                 kind=original.kind,
@@ -323,6 +343,11 @@ class Skills:
         """Delete a skill with its demonstrations, via-points, generalizers and executions."""
         with self.store.transaction() as session:
             session.delete(self._skill(session, skill_id))
+        self._forget(skill_id)
+        self._events.publish("skills", {"id": skill_id, "deleted": True})
+
+    def _forget(self, skill_id: int) -> None:
+        """Drops everything cached of a deleted skill (ids are never reused)."""
         with self._cache_lock:
             self._models.pop(skill_id, None)
             self._configs.pop(skill_id, None)
@@ -331,7 +356,6 @@ class Skills:
             self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
         self._previews.invalidate(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
-        self._events.publish("skills", {"id": skill_id, "deleted": True})
 
     # ------------------------------------------------------------------ demonstrations
     def add_demonstrations(
@@ -422,52 +446,60 @@ class Skills:
             seen = [(r.id, r.excluded) for r in skill.demonstrations]
             demos = [(from_npy(r.times), from_npy(r.values)) for r in rows]
         base = fit_model(config, demos)
-        with self._change_lock(skill_id):
-            points = [_stored_dict(view) for view in self.via_points(skill_id)]
-            with self.store.transaction() as session:
-                skill = self._skill(session, skill_id)
-                if [(r.id, r.excluded) for r in skill.demonstrations] != seen:
-                    raise ConflictError(
-                        f"the demonstrations of skill {skill_id} changed during the fit; fit again"
-                    )
-                model = copy_model(base)
-                apply_via_points(model, [_record(row) for row in skill.via_points])
-                previous, params = skill.params, base.to_dict()
-                if previous is not None:  # a re-fit: undoable
-                    fitted = Revision(points, params, copy.deepcopy(dict(previous)))
-                    record_revision(session.connection(), skill_id, skill.revision + 1, fitted)
-                    skill.revision += 1
-                skill.params = params
-                session.flush()
-                view = self._view(session, skill)
-            self._cache(skill_id, model, base)
+        with self._change_lock(skill_id), self.store.transaction() as session:
+            skill = self._skill(session, skill_id, lock=True)  # its rows read after the lock
+            if [(r.id, r.excluded) for r in skill.demonstrations] != seen:
+                raise ConflictError(f"the demonstrations of skill {skill_id} changed during the fit; fit again")
+            records = [_record(row) for row in skill.via_points]
+            model = copy_model(base)
+            apply_via_points(model, records)
+            previous, params = skill.params, base.to_dict()
+            if previous is not None:  # a re-fit: undoable
+                points = [{"id": row.id, **record.to_dict()} for row, record in zip(skill.via_points, records, strict=True)]
+                fitted = Revision(points, params, copy.deepcopy(dict(previous)))
+                record_revision(session.connection(), skill_id, skill.revision + 1, fitted)
+                skill.revision += 1
+            skill.params = params
+            skill.generation += 1
+            session.flush()
+            view = self._view(session, skill)
+            generation = skill.generation
+        self._cache(skill_id, model, base, generation)
         self._events.publish("skill", {"id": skill_id, "fitted": True})
         return view
 
     # ------------------------------------------------------------------ via-points
     def cached_via_points(self, skill_id: int) -> list[ViaPointView] | None:
-        """:meth:`via_points` if known without reading the store (after any change), else None."""
+        """:meth:`via_points` as this process last knew them, if it knows them without reading the
+        store (after any change), else None. On a shared store another process may have changed
+        them since: :meth:`via_points` checks."""
         with self._cache_lock:
             cached = self._via_point_views.get(skill_id)
-            current = cached is not None and cached[0] == self._generations.get(skill_id, 0)
+            current = cached is not None and cached[0] == self._generations.get(skill_id)
         return list(cached[1]) if cached is not None and current else None
 
     def via_points(self, skill_id: int) -> list[ViaPointView]:
         """A skill's stored via-points, from phase 1 to 0 (read once per change of the skill)."""
-        cached = self.cached_via_points(skill_id)
-        if cached is not None:
-            return cached
+        return list(self._points(skill_id)[1])
+
+    def _points(self, skill_id: int) -> tuple[int, tuple[ViaPointView, ...]]:
+        """The skill's stored via-points and the generation they are of."""
+        self._refresh(skill_id)
         with self._cache_lock:
-            generation = self._generations.get(skill_id, 0)
+            cached = self._via_point_views.get(skill_id)
+            if cached is not None and cached[0] == self._generations.get(skill_id):
+                return cached
         with self.store.read() as session:
-            if skill_revision(session.connection(), skill_id) is None:
+            state = skill_state(session.connection(), skill_id)
+            if state is None:
                 raise NotFoundError(f"no skill with id {skill_id}")
             rows = via_point_rows(session.connection(), skill_id)
-        views = [ViaPointView.of(row["id"], ViaPointRecord.from_dict(row)) for row in rows]
+        views = tuple(ViaPointView.of(row["id"], ViaPointRecord.from_dict(row)) for row in rows)
+        self._seen(skill_id, state.generation)
         with self._cache_lock:
-            if self._generations.get(skill_id, 0) == generation:
-                self._via_point_views[skill_id] = (generation, tuple(views))
-        return views
+            if self._generations.get(skill_id) == state.generation:
+                self._via_point_views[skill_id] = (state.generation, views)
+        return state.generation, views
 
     def add_via_point(self, skill_id: int, record: ViaPointRecord) -> ViaPointView:
         """Add (or replace at the same phase) a via-point; re-plans and stores it."""
@@ -658,49 +690,96 @@ class Skills:
 
     def _loaded(self, skill_id: int) -> _Snapshot | None:
         """The skill's current model snapshot, loaded from the store on first use; None if not fitted."""
+        self._refresh(skill_id)
         with self._cache_lock:
             snapshot = self._models.get(skill_id)
-            generation = self._generations.get(skill_id, 0)
         if snapshot is not None:
             return snapshot
         with self.store.read() as session:
             skill = self._skill(session, skill_id)
             if skill.params is None:
                 return None
-            config, params = SkillConfig.from_dict(skill.config), skill.params
+            config, params, generation = SkillConfig.from_dict(skill.config), skill.params, skill.generation
             records = [_record(row) for row in skill.via_points]
         base = model_from_params(config, params)
         model = copy_model(base)
         apply_via_points(model, records)
         snapshot = _Snapshot(model, base, generation)
+        self._seen(skill_id, generation)
         with self._cache_lock:
-            if self._generations.get(skill_id, 0) != generation:
+            if self._generations.get(skill_id) != generation:
                 return snapshot  # changed meanwhile: use it once, cache only the newer one
             return self._models.setdefault(skill_id, snapshot)
+
+    def _refresh(self, skill_id: int) -> None:
+        """On a shared store: drops the skill's cached entries older than its stored generation
+        (one primary-key lookup). Raises NotFoundError when the skill is gone."""
+        if not self.store.shared:
+            return  # this process is the only writer: its caches follow every change
+        with self.store.read() as session:
+            state = skill_state(session.connection(), skill_id)
+        if state is None:
+            self._forget(skill_id)
+            raise NotFoundError(f"no skill with id {skill_id}")
+        self._seen(skill_id, state.generation)
+
+    def _seen(self, skill_id: int, generation: int) -> None:
+        """Raises the skill's known generation to ``generation`` (read from the store), dropping
+        the cached entries of older ones."""
+        with self._cache_lock:
+            if generation <= self._generations.get(skill_id, -1):
+                return
+            self._generations[skill_id] = generation
+            self._models.pop(skill_id, None)
+            self._via_point_views.pop(skill_id, None)
+        self._previews.invalidate(skill_id)
+        self._trajectories.discard(lambda key: key[0] != skill_id)
 
     # ------------------------------------------------------------------ internals
     def _change(self, skill_id: int, change: Callable[[list[Keyed]], list[Keyed]]) -> list[ViaPointView]:
         """Apply ``change`` to the (id, record) list as a new revision; returns the views of its result.
 
         The new list is validated and re-planned first; only then one short transaction writes
-        the rows that differ and the revision.
+        the rows that differ and the revision (planned again if another process changed the
+        skill meanwhile).
         """
         with self._change_lock(skill_id):
-            stored = self.via_points(skill_id)
-            points = change([(view.id, view.record) for view in stored])
-            planned = self._replanned(skill_id, points)
-            with self.store.transaction() as session:
-                revision = skill_revision(session.connection(), skill_id)
-                if revision is None:
-                    raise NotFoundError(f"no skill with id {skill_id}")
-                views = self._write(session, skill_id, stored, points)
-                record_revision(
-                    session.connection(), skill_id, revision + 1, Revision([_stored_dict(v) for v in views])
-                )
-                set_revision(session.connection(), skill_id, revision + 1)
-            self._cache(skill_id, *planned, views=_by_phase(views))
+            for _ in range(CHANGE_ATTEMPTS):
+                try:
+                    generation, stored = self._points(skill_id)
+                    points = change([(view.id, view.record) for view in stored])
+                    model, base = self._replanned(skill_id, generation, points)
+                    with self.store.transaction() as session:
+                        state = self._locked(session, skill_id, generation)
+                        views = self._write(session, skill_id, stored, points)
+                        stored_views = Revision([_stored_dict(v) for v in views])
+                        record_revision(session.connection(), skill_id, state.revision + 1, stored_views)
+                        set_revision(session.connection(), skill_id, state.revision + 1)
+                except _Stale as stale:
+                    self._seen(skill_id, stale.generation)
+                    continue
+                self._cache(skill_id, model, base, generation + 1, views=_by_phase(views))
+                break
+            else:
+                raise self._contended(skill_id)
         self._events.publish("skill", {"id": skill_id})
         return views
+
+    def _locked(self, session: Session, skill_id: int, generation: int) -> SkillState:
+        """Locks the skill's row for the transaction; raises _Stale unless it is at ``generation``."""
+        state = lock_skill(session.connection(), skill_id)
+        if state is None:
+            self._forget(skill_id)
+            raise NotFoundError(f"no skill with id {skill_id}")
+        if state.generation != generation:
+            raise _Stale(state.generation)
+        return state
+
+    def _contended(self, skill_id: int) -> ConflictError:
+        return ConflictError(
+            f"skill {skill_id} changed {CHANGE_ATTEMPTS} times in other studio processes while this "
+            "change was planned; try again"
+        )
 
     def _change_lock(self, skill_id: int) -> threading.Lock:
         """The lock that orders the changes of one skill's model and via-points with their cache
@@ -713,12 +792,16 @@ class Skills:
         skill_id: int,
         model: Model | None,
         base: Model | None,
+        generation: int,
         views: tuple[ViaPointView, ...] | None = None,
     ) -> None:
-        """After a commit: the skill's new model and its base (None: not fitted) and, if known, its
-        via-points; drops its previews and trajectories."""
+        """After a commit that took the skill to stored ``generation``: its new model and its base
+        (None: not fitted) and, if known, its via-points; drops its previews and trajectories.
+        Nothing changes if a newer generation is known already (another process's later change)."""
         with self._cache_lock:
-            generation = self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
+            if generation < self._generations.get(skill_id, -1):
+                return
+            self._generations[skill_id] = generation
             if model is None or base is None:
                 self._models.pop(skill_id, None)
             else:
@@ -731,15 +814,17 @@ class Skills:
         self._trajectories.discard(lambda key: key[0] != skill_id)
 
     def _replanned(
-        self, skill_id: int, points: Sequence[Keyed], params: dict[str, Any] | None = None
+        self, skill_id: int, generation: int, points: Sequence[Keyed], params: dict[str, Any] | None = None
     ) -> tuple[Model | None, Model | None]:
         """The skill's model with ``points`` and its base, on a fresh copy (both None: not fitted).
 
         Args:
+            generation: The stored generation the change is planned on.
             params: Fitted parameters of a new base (None: the current base).
 
         Raises:
             ShapeError, ViaPointError: A point does not fit the skill or cannot be met.
+            _Stale: The current base is of another generation than ``generation``.
         """
         config = self.config(skill_id)
         for _, record in points:
@@ -750,6 +835,8 @@ class Skills:
             snapshot = self._loaded(skill_id)
             if snapshot is None:
                 return None, None
+            if snapshot.generation != generation:
+                raise _Stale(snapshot.generation)
             base = snapshot.base
         model = copy_model(base)
         apply_via_points(model, sorted((r for _, r in points), key=lambda r: -r.phase))
@@ -781,37 +868,53 @@ class Skills:
         """Move the undo cursor one revision (``step`` -1 or +1): its via-points and, past a
         re-fit, the fitted parameters before (undo) or after it (redo)."""
         with self._change_lock(skill_id):
-            stored = self.via_points(skill_id)
-            with self.store.read() as session:
-                connection = session.connection()
-                current = skill_revision(connection, skill_id)
-                if current is None:
-                    raise NotFoundError(f"no skill with id {skill_id}")
-                target = current + step
-                if target < 0:
-                    raise ConflictError("nothing to undo")
-                saved = revision(connection, skill_id, target) if target > 0 else Revision([])
-                crossed = revision(connection, skill_id, max(current, target))  # the step's revision
-            if saved is None:
-                raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
-            params = None if crossed is None else crossed.params if step > 0 else crossed.previous_params
-            # Revisions of schema version 1 hold no ids: those points get new ones.
-            points: list[Keyed] = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in saved.points]
-            planned = self._replanned(skill_id, points, params)
-            with self.store.transaction() as session:
-                if skill_revision(session.connection(), skill_id) is None:
-                    raise NotFoundError(f"no skill with id {skill_id}")
-                views = _by_phase(self._write(session, skill_id, stored, points))
-                if params is not None:
-                    set_params(session.connection(), skill_id, params)
-                set_revision(session.connection(), skill_id, target)
-            self._cache(skill_id, *planned, views=views)
+            for _ in range(CHANGE_ATTEMPTS):
+                try:
+                    views, params = self._step_once(skill_id, step)
+                except _Stale as stale:
+                    self._seen(skill_id, stale.generation)
+                    continue
+                break
+            else:
+                raise self._contended(skill_id)
         self._events.publish("skill", {"id": skill_id, "fitted": params is not None})
         return list(views)
 
+    def _step_once(self, skill_id: int, step: int) -> tuple[tuple[ViaPointView, ...], dict[str, Any] | None]:
+        """One attempt of :meth:`_step_revision`: the via-points after it and the parameters it set
+        (None: kept). Raises _Stale if the skill changed since this process knew it."""
+        generation, stored = self._points(skill_id)
+        with self.store.read() as session:
+            connection = session.connection()
+            state = skill_state(connection, skill_id)
+            if state is None:
+                raise NotFoundError(f"no skill with id {skill_id}")
+            if state.generation != generation:
+                raise _Stale(state.generation)
+            target = state.revision + step
+            if target < 0:
+                raise ConflictError("nothing to undo")
+            saved = revision(connection, skill_id, target) if target > 0 else Revision([])
+            crossed = revision(connection, skill_id, max(state.revision, target))  # the step's revision
+        if saved is None:
+            raise ConflictError("nothing to redo" if step > 0 else "nothing to undo")
+        params = None if crossed is None else crossed.params if step > 0 else crossed.previous_params
+        # Revisions of schema version 1 hold no ids: those points get new ones.
+        points: list[Keyed] = [(p.get("id"), ViaPointRecord.from_dict(p)) for p in saved.points]
+        model, base = self._replanned(skill_id, generation, points, params)
+        with self.store.transaction() as session:
+            self._locked(session, skill_id, generation)
+            views = _by_phase(self._write(session, skill_id, stored, points))
+            if params is not None:
+                set_params(session.connection(), skill_id, params)
+            set_revision(session.connection(), skill_id, target)
+        self._cache(skill_id, model, base, generation + 1, views=views)
+        return views, params
+
     @staticmethod
-    def _skill(session: Session, skill_id: int) -> Skill:
-        skill = session.get(Skill, skill_id)
+    def _skill(session: Session, skill_id: int, lock: bool = False) -> Skill:
+        """The skill's row (locked until the transaction ends if ``lock``); NotFoundError if none."""
+        skill = session.get(Skill, skill_id, with_for_update=lock)
         if skill is None:
             raise NotFoundError(f"no skill with id {skill_id}")
         return skill

@@ -13,7 +13,7 @@ from pathlib import Path, PurePosixPath
 import numpy as np
 import numpy.typing as npt
 
-from app.store.database import StoreError
+from app.store.errors import StoreError
 
 _NUMERIC_KINDS = "biufc"  # bool, signed and unsigned integer, float, complex
 _ZIP_DATE_TIME = (1980, 1, 1, 0, 0, 0)  # the earliest zip date: packed bytes do not depend on mtimes

@@ -1,46 +1,36 @@
-"""The studio's SQLite database: opening, schema check and sessions.
+"""The studio's database: opening, schema check and sessions, on SQLite or PostgreSQL.
 
-One :class:`Store` per database file at a time: opening takes an exclusive OS lock on
-``<file>.lock`` for the store's life (released by :meth:`Store.close`, and by the OS when the
-process dies), so a second server on the same file is refused instead of serving stale caches.
-Opening also checks the file (``PRAGMA quick_check``), upgrades an older schema
-(:mod:`app.store.migrations`) and marks work that a stopped server left running as failed
-(:mod:`app.store.recovery`).
+An SQLite file serves one studio process at a time (:mod:`app.store.sqlite`); a PostgreSQL
+database serves several at once (:mod:`app.store.postgres`), which then look for each other's
+changes (:attr:`Store.shared`). Opening creates or upgrades the schema
+(:mod:`app.store.migrations`) and, when no other process has the database open, marks work a
+stopped server left running as failed (:mod:`app.store.recovery`).
 
-Writers go through :meth:`Store.transaction`, which serializes them with a lock (SQLite allows
-one writer at a time) and starts each with ``BEGIN IMMEDIATE``, so a write never fails half-way
-because another connection wrote first. Readers use :meth:`Store.read`; in WAL mode they neither
-block nor wait for the writer and see the database as of their first query.
+Writers go through :meth:`Store.transaction`, readers through :meth:`Store.read`, which sees
+the database as of its first query.
 """
 
 from __future__ import annotations
 
 import logging
-import sqlite3
-import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import TracebackType
 
-import filelock
 import platformdirs
-from sqlalchemy import Connection, create_engine, event, inspect, text
 from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm import Session, sessionmaker
 
-from app.store.migrations import SchemaVersionError, create_schema, upgrade_schema
-from app.store.models import SCHEMA_VERSION
+from app.store.backend import Backend
+from app.store.errors import StoreError
+from app.store.location import parse_location
+from app.store.migrations import SchemaVersionError, prepare_schema
+from app.store.postgres import PostgresBackend
 from app.store.recovery import fail_interrupted
-from vmp.exceptions import VmpError
+from app.store.sqlite import SQLiteBackend
 
 logger = logging.getLogger(__name__)
-
-_IMMEDIATE = "vmp_begin_immediate"  # execution option: begin with a write lock
-
-
-class StoreError(VmpError):
-    """The database or a stored value cannot be used (wrong schema version, corrupt bytes)."""
 
 
 def default_path() -> Path:
@@ -48,113 +38,73 @@ def default_path() -> Path:
     return platformdirs.user_data_path("vmp-studio") / "studio.sqlite3"
 
 
-def _configure(dbapi_connection: sqlite3.Connection, max_bytes: int | None) -> None:
-    """Configures a new SQLite connection and hands transaction control to SQLAlchemy."""
-    dbapi_connection.isolation_level = None  # sqlite3 emits no BEGIN of its own; _on_begin does
-    cursor = dbapi_connection.cursor()
-    cursor.execute("PRAGMA foreign_keys=ON")
-    cursor.execute("PRAGMA journal_mode=WAL")
-    cursor.execute("PRAGMA synchronous=NORMAL")
-    if max_bytes is not None:
-        page_size = cursor.execute("PRAGMA page_size").fetchone()[0]
-        cursor.execute(f"PRAGMA max_page_count={max(1, max_bytes // page_size)}")
-    cursor.close()
-
-
-def _on_begin(connection: Connection) -> None:
-    """Begins a real transaction: DDL and reads included, immediate for writers."""
-    immediate = connection.get_execution_options().get(_IMMEDIATE, False)
-    connection.exec_driver_sql("BEGIN IMMEDIATE" if immediate else "BEGIN")
-
-
-def lock_path(path: Path) -> Path:
-    """The sidecar file a store locks while it has ``path`` open: ``<path>.lock``."""
-    return path.with_name(path.name + ".lock")
-
-
 class Store:
-    """The studio database in one SQLite file.
+    """The studio database: an SQLite file or a PostgreSQL database.
 
-    A new or empty file gets the tables and ``schema_info.version`` = :data:`SCHEMA_VERSION`
-    in one transaction; an older version is upgraded, another one refused. Usable as a context
+    A new or empty database gets the tables at the newest schema revision in one transaction;
+    an older one is upgraded, another program's or a newer one refused. Usable as a context
     manager that closes the store.
 
     Attributes:
-        path: The database file.
+        location: The database as given, parsed (its ``str`` hides a URL's password).
+        path: The SQLite file, or None for PostgreSQL.
     """
 
-    def __init__(self, path: str | Path, max_bytes: int | None = None) -> None:
-        """Opens (creating if needed) the database at ``path``.
+    def __init__(self, location: str | Path, max_bytes: int | None = None) -> None:
+        """Opens (creating if needed) the database at ``location``.
 
         Args:
-            path: The SQLite file; missing parent directories are created.
-            max_bytes: Largest size of the file in bytes (None: as large as the disk allows).
-                A write beyond it fails as on a full disk ("database or disk is full") and
-                changes nothing.
+            location: The SQLite file (missing parent directories are created) or a
+                ``postgresql://`` URL.
+            max_bytes: Largest size of an SQLite file in bytes (None: as large as the disk
+                allows). A write beyond it fails as on a full disk ("database or disk is full")
+                and changes nothing. PostgreSQL sizes are the server's business.
 
         Raises:
-            StoreError: If another store (in this or another process) has the file open, or the
-                file is not an SQLite database, is damaged, or is one of another schema version
-                or of another program.
+            StoreError: If ``location`` is neither a path nor a PostgreSQL URL, another store
+                (in this or another process) has the SQLite file open, the database cannot be
+                reached or is damaged, or it holds another program's tables or a newer schema.
         """
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._lock = filelock.FileLock(lock_path(self.path), timeout=0, thread_local=False)
+        self.location = parse_location(location)
+        self.path = self.location.path
+        self._backend: Backend
+        if self.path is not None:
+            self._backend = SQLiteBackend(self.path, max_bytes)
+        elif max_bytes is not None:
+            raise StoreError(f"max_bytes limits SQLite files only, not the PostgreSQL database {self.location}")
+        else:
+            self._backend = PostgresBackend(self.location.url, str(self.location))
+        self._read_sessions = sessionmaker(self._backend.reader, expire_on_commit=False)
+        self._write_sessions = sessionmaker(self._backend.writer, expire_on_commit=False)
         try:
-            self._lock.acquire()
-        except filelock.Timeout as exc:
-            raise StoreError(
-                f"the database {self.path} is in use by another VMP Studio server (it holds the lock "
-                f"{self._lock.lock_file}); stop that server first, or give this one another file "
-                "with --db"
-            ) from exc
-        self._engine = create_engine(f"sqlite:///{self.path}", connect_args={"check_same_thread": False})
-        event.listen(self._engine, "connect", lambda connection, _record: _configure(connection, max_bytes))
-        event.listen(self._engine, "begin", _on_begin)
-        self._writer = self._engine.execution_options(**{_IMMEDIATE: True})
-        self._read_sessions = sessionmaker(self._engine, expire_on_commit=False)
-        self._write_sessions = sessionmaker(self._writer, expire_on_commit=False)
-        self._write_lock = threading.Lock()
-        try:
-            self._check_integrity()
             self._prepare_schema()
+            self._backend.opened()
         except SQLAlchemyError as exc:
             self.close()
-            if "malformed" in str(exc):  # a damaged page met before quick_check could report it
-                raise StoreError(self._damaged("database disk image is malformed")) from exc
-            raise StoreError(f"cannot open the database {self.path}: {exc}") from exc
+            raise self._backend.error(exc) from exc
         except BaseException:
             self.close()
             raise
 
-    def _check_integrity(self) -> None:
-        """Refuses a damaged file (``PRAGMA quick_check``: page and index structure, not contents)."""
-        with self._engine.connect() as connection:
-            problems = [row[0] for row in connection.execute(text("PRAGMA quick_check"))]
-        if problems != ["ok"]:
-            found = "; ".join(" ".join(str(problem).split()) for problem in problems[:5])  # one line
-            raise StoreError(self._damaged(f"PRAGMA quick_check: {found}"))
-
-    def _damaged(self, finding: str) -> str:
-        """The message refusing a damaged file, with what was found."""
-        return (
-            f"the database {self.path} is damaged ({finding}); restore it from a backup, or start "
-            "with another --db file"
-        )
+    @property
+    def shared(self) -> bool:
+        """Whether other studio processes may change the database meanwhile (PostgreSQL)."""
+        return self._backend.shared
 
     def _prepare_schema(self) -> None:
         """Creates, or checks and upgrades, the tables, then fails what a stopped server left running."""
-        with self._write_lock, self._writer.begin() as connection:
-            tables = inspect(connection).get_table_names()
+        with self._backend.writing(), self._backend.writer.begin() as connection:
+            self._backend.lock_schema(connection)
             try:
-                if not tables:
-                    create_schema(connection)
-                elif (old := upgrade_schema(connection, tables)) is not None:
-                    logger.warning("upgraded %s from schema version %d to %d", self.path, old, SCHEMA_VERSION)
+                old = prepare_schema(connection)
             except SchemaVersionError as exc:
                 raise StoreError(
-                    f"the database {self.path} has {exc}; use another --db file or remove this one"
+                    f"the database {self.location} has {exc}; use another --db or remove this one"
                 ) from exc
+            if old is not None:
+                logger.warning("upgraded %s from schema %s", self.location, old)
+            if not self._backend.alone():
+                return
             with Session(connection) as session:
                 recovered = fail_interrupted(session)
             for kind, ids in (("generalizers", recovered.generalizers), ("executions", recovered.executions)):
@@ -163,24 +113,26 @@ class Store:
 
     @contextmanager
     def transaction(self) -> Iterator[Session]:
-        """Opens a session for writing, one writer at a time.
+        """Opens a session for writing (on SQLite one writer at a time).
 
         The session commits when the block ends and rolls back (re-raising) on any exception.
         Objects stay loaded after the commit (``expire_on_commit=False``); attributes not loaded
         by then cannot be lazy-loaded once the session is closed. Not reentrant: do not open a
-        transaction inside another one in the same thread.
+        transaction inside another one in the same thread. On PostgreSQL, lock the rows a change
+        depends on (``with_for_update``) before reading them.
 
         Yields:
             The session.
         """
-        with self._write_lock, self._write_sessions.begin() as session:
+        with self._backend.writing(), self._write_sessions.begin() as session:
             yield session
 
     @contextmanager
     def read(self) -> Iterator[Session]:
-        """Opens a session for reading, concurrent with the writer and other readers.
+        """Opens a session for reading, concurrent with the writers and other readers.
 
-        Nothing is committed: any change made in the session is rolled back when the block ends.
+        Every query of the session sees the database as of its first one. Nothing is committed:
+        any change made in the session is rolled back when the block ends.
 
         Yields:
             The session.
@@ -192,9 +144,8 @@ class Store:
                 session.rollback()
 
     def close(self) -> None:
-        """Closes all connections and releases the file's lock (do not use the store afterwards)."""
-        self._engine.dispose()
-        self._lock.release()
+        """Closes all connections and releases the database's locks (do not use the store afterwards)."""
+        self._backend.close()
 
     def __enter__(self) -> Store:
         """Returns the store itself."""

@@ -8,7 +8,8 @@ generalizer may also exist without a skill (``skill_id`` NULL).
 Arrays are stored as ``.npy`` bytes and saved directories as zip bytes (see
 :mod:`app.store.arrays`). JSON columns track assignment and top-level changes (``d[k] = v``,
 ``lst.append(v)``); a change deeper inside (``points[0]["phase"] = 0.5``) needs the whole value
-assigned again. Timestamps are timezone-aware UTC datetimes.
+assigned again. Timestamps are timezone-aware UTC datetimes. Byte columns are BLOB on SQLite, bytea on
+PostgreSQL. :mod:`app.store.migrations` holds the revisions of these tables.
 """
 
 from __future__ import annotations
@@ -20,11 +21,6 @@ from sqlalchemy import JSON, DateTime, Dialect, ForeignKey, UniqueConstraint, fa
 from sqlalchemy.ext.mutable import MutableDict, MutableList
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 from sqlalchemy.types import TypeDecorator
-
-SCHEMA_VERSION = 3
-"""Version of the tables below. Version 1 lacked AUTOINCREMENT (SQLite could hand a deleted row's id
-to a new row), version 2 the demonstrations' ``excluded`` flag and the fitted parameters of
-revisions; :mod:`app.store.migrations` upgrades both, any other version is refused."""
 
 _JSON_DICT = MutableDict.as_mutable(JSON(none_as_null=True))  # None is SQL NULL, not "null"
 _JSON_LIST = MutableList.as_mutable(JSON(none_as_null=True))
@@ -64,22 +60,15 @@ class Base(DeclarativeBase):
     type_annotation_map = {datetime: UTCDateTime}  # noqa: RUF012 (read by SQLAlchemy, never mutated)
 
 
-class SchemaInfo(Base):
-    """Key-value facts about the database itself; ``version`` holds :data:`SCHEMA_VERSION`."""
-
-    __tablename__ = "schema_info"
-
-    key: Mapped[str] = mapped_column(primary_key=True)
-    value: Mapped[str]
-
-
 class Skill(Base):
     """A learned movement: its configuration, the fitted model and everything attached to it.
 
     ``kind`` is "taskspace" or "position". ``config`` holds the learning settings (kernel count,
     elementary kind, duration, n_dims, ...), ``params`` the fitted engine model's ``to_dict()``
     without user via-points (None before fitting). ``revision`` is the undo cursor: the number
-    of the :class:`ViaPointRevision` the current via-points correspond to.
+    of the :class:`ViaPointRevision` the current via-points correspond to; it moves back on undo.
+    ``generation`` only grows: by one in every transaction that changes ``params``, the
+    via-points or ``revision``, so a process's cached model is current while it matches.
     """
 
     __tablename__ = "skills"
@@ -93,6 +82,7 @@ class Skill(Base):
     config: Mapped[dict[str, Any]] = mapped_column(_JSON_DICT)
     params: Mapped[dict[str, Any] | None] = mapped_column(_JSON_DICT)
     revision: Mapped[int] = mapped_column(default=0)
+    generation: Mapped[int] = mapped_column(default=0, server_default="0")
     created_at: Mapped[datetime] = mapped_column(default=_utcnow)
     updated_at: Mapped[datetime] = mapped_column(default=_utcnow, onupdate=_utcnow)
 

@@ -1,4 +1,4 @@
-"""A skill's via-point rows and undo revisions (and its fitted parameters), written with SQLAlchemy Core.
+"""A skill's state, via-point rows and undo revisions (and its fitted parameters), in SQLAlchemy Core.
 
 A via-point change rewrites a few rows of one skill many times a second while a user drags;
 these statements skip the ORM's unit of work (identity map, flush ordering, refreshes), are
@@ -24,7 +24,8 @@ _POINTS = ViaPoint.__table__.c
 _REVISIONS = ViaPointRevision.__table__.c
 _SKILLS = Skill.__table__.c
 
-_SELECT_REVISION = select(_SKILLS.revision).where(_SKILLS.id == bindparam("skill"))
+_SELECT_STATE = select(_SKILLS.revision, _SKILLS.generation).where(_SKILLS.id == bindparam("skill"))
+_LOCK_STATE = _SELECT_STATE.with_for_update()  # SQLite has no row locks: there the file's writer lock
 _SELECT_ROWS = (
     select(_POINTS.id, *(_POINTS[name] for name in VALUE_COLUMNS))
     .where(_POINTS.skill_id == bindparam("skill"))
@@ -42,7 +43,9 @@ _SELECT_REVISION_ROW = select(_REVISIONS.points, _REVISIONS.params, _REVISIONS.p
     _REVISIONS.skill_id == bindparam("skill"), _REVISIONS.number == bindparam("number")
 )
 _SET_REVISION = (
-    update(Skill.__table__).where(_SKILLS.id == bindparam("skill")).values(revision=bindparam("number"))
+    update(Skill.__table__)
+    .where(_SKILLS.id == bindparam("skill"))
+    .values(revision=bindparam("number"), generation=_SKILLS.generation + 1)
 )
 _SET_PARAMS = update(Skill.__table__).where(_SKILLS.id == bindparam("skill"))
 
@@ -57,9 +60,25 @@ class Revision:
     previous_params: dict[str, Any] | None = None
 
 
-def skill_revision(connection: Connection, skill_id: int) -> int | None:
-    """The skill's undo cursor (:attr:`Skill.revision`), or None when there is no such skill."""
-    return connection.scalar(_SELECT_REVISION, {"skill": skill_id})
+@dataclass(frozen=True)
+class SkillState:
+    """A skill's undo cursor (:attr:`Skill.revision`) and change count (:attr:`Skill.generation`)."""
+
+    revision: int
+    generation: int
+
+
+def skill_state(connection: Connection, skill_id: int) -> SkillState | None:
+    """The skill's state (one primary-key lookup), or None when there is no such skill."""
+    row = connection.execute(_SELECT_STATE, {"skill": skill_id}).first()
+    return None if row is None else SkillState(row.revision, row.generation)
+
+
+def lock_skill(connection: Connection, skill_id: int) -> SkillState | None:
+    """:func:`skill_state`, locking the skill's row until the transaction ends (``FOR UPDATE`` on
+    PostgreSQL; SQLite writers hold the whole file), so no other writer changes the skill meanwhile."""
+    row = connection.execute(_LOCK_STATE, {"skill": skill_id}).first()
+    return None if row is None else SkillState(row.revision, row.generation)
 
 
 def via_point_rows(connection: Connection, skill_id: int) -> list[dict[str, Any]]:
@@ -126,7 +145,8 @@ def set_params(connection: Connection, skill_id: int, params: dict[str, Any]) ->
 
 
 def set_revision(connection: Connection, skill_id: int, number: int) -> None:
-    """Move the skill's undo cursor to ``number`` (its ``updated_at`` becomes now)."""
+    """Move the skill's undo cursor to ``number`` and count the change in its ``generation``
+    (its ``updated_at`` becomes now)."""
     connection.execute(_SET_REVISION, {"skill": skill_id, "number": number})
 
 
