@@ -449,13 +449,18 @@ class Skills:
         with self._change_lock(skill_id), self.store.transaction() as session:
             skill = self._skill(session, skill_id, lock=True)  # its rows read after the lock
             if [(r.id, r.excluded) for r in skill.demonstrations] != seen:
-                raise ConflictError(f"the demonstrations of skill {skill_id} changed during the fit; fit again")
+                raise ConflictError(
+                    f"the demonstrations of skill {skill_id} changed during the fit; fit again"
+                )
             records = [_record(row) for row in skill.via_points]
             model = copy_model(base)
             apply_via_points(model, records)
             previous, params = skill.params, base.to_dict()
             if previous is not None:  # a re-fit: undoable
-                points = [{"id": row.id, **record.to_dict()} for row, record in zip(skill.via_points, records, strict=True)]
+                points = [
+                    {"id": row.id, **record.to_dict()}
+                    for row, record in zip(skill.via_points, records, strict=True)
+                ]
                 fitted = Revision(points, params, copy.deepcopy(dict(previous)))
                 record_revision(session.connection(), skill_id, skill.revision + 1, fitted)
                 skill.revision += 1

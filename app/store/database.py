@@ -71,7 +71,9 @@ class Store:
         if self.path is not None:
             self._backend = SQLiteBackend(self.path, max_bytes)
         elif max_bytes is not None:
-            raise StoreError(f"max_bytes limits SQLite files only, not the PostgreSQL database {self.location}")
+            raise StoreError(
+                f"max_bytes limits SQLite files only, not the PostgreSQL database {self.location}"
+            )
         else:
             self._backend = PostgresBackend(self.location.url, str(self.location))
         self._read_sessions = sessionmaker(self._backend.reader, expire_on_commit=False)

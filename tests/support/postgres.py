@@ -42,10 +42,14 @@ class Cluster:
             shutil.chown(self.directory, "postgres", "postgres")
         self._names = itertools.count()
         self._lock = threading.Lock()
-        self._run("initdb", "-D", str(self._data), "-U", "postgres", "--auth=trust", "-E", "UTF8", "--no-sync")
+        self._run(
+            "initdb", "-D", str(self._data), "-U", "postgres", "--auth=trust", "-E", "UTF8", "--no-sync"
+        )
         options = f"-k {self.directory} -c listen_addresses='' -c fsync=off -c synchronous_commit=off"
         options += " -c full_page_writes=off -c max_connections=200"
-        self._run("pg_ctl", "-D", str(self._data), "-o", options, "-l", str(self.directory / "log"), "-w", "start")
+        self._run(
+            "pg_ctl", "-D", str(self._data), "-o", options, "-l", str(self.directory / "log"), "-w", "start"
+        )
 
     def _run(self, program: str, *args: str) -> None:
         command = [str(self._bin / program), *args]

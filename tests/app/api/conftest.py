@@ -1,4 +1,5 @@
-"""The real app over a fresh SQLite file per test, driven through FastAPI's TestClient.
+"""The real app over a fresh database per test, driven through FastAPI's TestClient: every test
+runs on an SQLite file and on a PostgreSQL database (:func:`tests.conftest.make_database`).
 
 ``client`` runs without the live simulation (a simulation with ``realtime=False`` steps flat out
 in its thread and would slow every other test); ``sim_client`` runs the whole app as
@@ -11,7 +12,6 @@ from __future__ import annotations
 import time
 import warnings
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,6 +23,7 @@ with warnings.catch_warnings():
 
 from app.main import create_app
 from app.settings import Settings
+from tests.conftest import MakeDatabase
 
 MakeClient = Callable[..., TestClient]
 
@@ -34,12 +35,13 @@ POSITION_CONFIG = {"kind": "position", "n_dims": 2, "n_kernels": 5, "elementary"
 
 
 @pytest.fixture
-def make_client(tmp_path: Path) -> Iterator[MakeClient]:
-    """``make_client(**settings)``: a started app (its lifespan runs until the test ends)."""
+def make_client(make_database: MakeDatabase) -> Iterator[MakeClient]:
+    """``make_client(**settings)``: a started app on a new database (its lifespan runs until the
+    test ends)."""
     clients: list[TestClient] = []
 
     def make(**overrides: Any) -> TestClient:
-        settings = Settings(**{**BASE, "db": tmp_path / f"studio{len(clients)}.db", **overrides})
+        settings = Settings(**{**BASE, "db": make_database(), **overrides})
         client = TestClient(create_app(settings))
         client.__enter__()
         clients.append(client)

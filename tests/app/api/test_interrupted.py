@@ -2,29 +2,32 @@
 
 from __future__ import annotations
 
-import sqlite3
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import create_engine, text
 
 from app.main import create_app
 from app.settings import Settings
-from app.store import INTERRUPTED
+from app.store import INTERRUPTED, parse_location
 from tests.app.api.conftest import BASE, fitted_position_skill, ok, wait_job
 
 pytestmark = pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
 
 
-def test_a_generalizer_stuck_in_training_can_be_trained_and_deleted_after_restart(tmp_path: Path) -> None:
-    settings = Settings(**{**BASE, "db": tmp_path / "studio.db", "simulate": False})
+def test_a_generalizer_stuck_in_training_can_be_trained_and_deleted_after_restart(
+    database: str | Path,
+) -> None:
+    settings = Settings(**{**BASE, "db": database, "simulate": False})
     with TestClient(create_app(settings)) as client:
         skill = fitted_position_skill(client, bends=(0.0, 1.0))
         body = {"name": "g", "skill_id": skill["id"], "kind": "kernel_regression", "parameter_names": ["b"]}
         generalizer = ok(client.post("/api/generalizers", json=body), 201)
-    with sqlite3.connect(settings.db) as connection:  # what a SIGTERM during the first training leaves
-        connection.execute("UPDATE generalizers SET status = 'training', progress = 0.3")
-    connection.close()
+    engine = create_engine(parse_location(database).url)
+    with engine.begin() as connection:  # what a SIGTERM during the first training leaves
+        connection.execute(text("UPDATE generalizers SET status = 'training', progress = 0.3"))
+    engine.dispose()
 
     with TestClient(create_app(settings)) as client:
         url = f"/api/generalizers/{generalizer['id']}"

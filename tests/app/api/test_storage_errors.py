@@ -3,17 +3,28 @@
 from __future__ import annotations
 
 import sqlite3
+from pathlib import Path
 
 import pytest
+from fastapi.testclient import TestClient
 from sqlalchemy.exc import OperationalError
 
 from app.api.errors import document_errors, storage_status
 from app.main import create_app
-from tests.app.api.conftest import MakeClient, ok
+from app.settings import Settings
+from tests.app.api.conftest import BASE, ok
 
 
-def test_a_full_disk_is_507_with_a_message_and_keeps_acknowledged_writes(make_client: MakeClient) -> None:
-    client = make_client(simulate=False, db_max_bytes=128 * 1024)
+def test_a_full_disk_is_507_with_a_message_and_keeps_acknowledged_writes(tmp_path: Path) -> None:
+    settings = Settings(
+        **{**BASE, "db": tmp_path / "full.sqlite3", "simulate": False, "db_max_bytes": 128 * 1024}
+    )
+    with TestClient(create_app(settings)) as client:
+        written(client)
+
+
+def written(client: TestClient) -> None:
+    """Skills created until the SQLite file is full: a 507, and every acknowledged one stored."""
     acknowledged, response = [], None
     for index in range(2000):
         body = {"name": f"skill-{index:03d}-" + "x" * 80, "config": {"kind": "position", "n_dims": 2}}

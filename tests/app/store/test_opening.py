@@ -1,4 +1,5 @@
-"""What opening a store checks and repairs: the file lock, damage, old schemas, interrupted work."""
+"""What opening a store checks and repairs: the file lock, damage, old schemas, interrupted work,
+bad locations."""
 
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ from app.store import (
     Base,
     Execution,
     Generalizer,
+    LocationError,
     Skill,
     Store,
     StoreError,
@@ -25,6 +27,7 @@ from app.store import (
     lock_path,
     to_npy,
 )
+from tests.support.postgres import Cluster
 
 
 def new_skill(store: Store, name: str) -> int:
@@ -46,8 +49,17 @@ def test_a_second_store_on_the_same_file_is_refused_until_the_first_closes(tmp_p
         assert new_skill(second, "after") == 1
 
 
-def test_ids_of_deleted_rows_are_never_reused(tmp_path: Path) -> None:
-    with Store(tmp_path / "s.sqlite3") as store:
+def test_several_stores_share_a_postgresql_database(postgres: Cluster) -> None:
+    url = postgres.create()
+    with Store(url) as first, Store(url) as second:
+        assert first.shared and second.shared and first.path is None
+        made = new_skill(first, "made by the first")
+        with second.read() as session:
+            assert session.get(Skill, made).name == "made by the first"
+
+
+def test_ids_of_deleted_rows_are_never_reused(database: str | Path) -> None:
+    with Store(database) as store:
         first, second = new_skill(store, "a"), new_skill(store, "b")
         with store.transaction() as session:
             session.delete(session.get(Skill, second))
@@ -62,6 +74,9 @@ def write_version_1(path: Path) -> None:
             connection.execute(ddl.replace(" AUTOINCREMENT", ""))
             for index in table.indexes:
                 connection.execute(str(CreateIndex(index).compile(dialect=sqlite.dialect())))
+        connection.execute(
+            "CREATE TABLE schema_info (key VARCHAR NOT NULL PRIMARY KEY, value VARCHAR NOT NULL)"
+        )
         connection.execute("INSERT INTO schema_info VALUES ('version', '1')")
         for skill_id, name in ((1, "kept"), (2, "deleted")):
             connection.execute(
@@ -117,9 +132,9 @@ def test_a_damaged_file_is_refused_naming_it(tmp_path: Path, page: str) -> None:
     Store(tmp_path / "other.sqlite3").close()  # the refused store released its lock and connections
 
 
-def test_work_left_running_by_a_stopped_server_is_marked_failed(tmp_path: Path) -> None:
-    path = tmp_path / "s.sqlite3"
-    with Store(path) as store, store.transaction() as session:
+def leave_running(store: Store) -> None:
+    """A training generalizer, a trained one and a running execution, as a server killed meanwhile leaves them."""
+    with store.transaction() as session:
         skill = Skill(name="reach", kind="position", config={})
         skill.generalizers.append(Generalizer(name="g", kind="gpr", parameter_names=["x"], config={}))
         skill.generalizers[0].status = "training"
@@ -127,12 +142,66 @@ def test_work_left_running_by_a_stopped_server_is_marked_failed(tmp_path: Path) 
         skill.generalizers[1].status = "trained"
         skill.executions.append(Execution(kind="play", outcome="running", details={"speed": 1.0}))
         session.add(skill)
-    with Store(path) as store, store.read() as session:
-        statuses = {g.name: (g.status, g.error) for g in session.scalars(select(Generalizer))}
-        assert statuses == {"g": ("failed", INTERRUPTED), "done": ("trained", None)}
+
+
+def statuses(store: Store) -> tuple[dict[str, tuple[str, str | None]], tuple[str, dict[str, object]]]:
+    """Each generalizer's (status, error) by name, and the execution's (outcome, details)."""
+    with store.read() as session:
         execution = session.scalars(select(Execution)).one()
-        assert execution.outcome == "failure" and execution.finished_at is not None
-        assert execution.details == {"speed": 1.0, "error": INTERRUPTED_EXECUTION}
+        generalizers = {g.name: (g.status, g.error) for g in session.scalars(select(Generalizer))}
+        return generalizers, (execution.outcome, execution.details)
+
+
+FAILED = (
+    {"g": ("failed", INTERRUPTED), "done": ("trained", None)},
+    ("failure", {"speed": 1.0, "error": INTERRUPTED_EXECUTION}),
+)
+
+
+def test_work_left_running_by_a_stopped_server_is_marked_failed(database: str | Path) -> None:
+    with Store(database) as store:
+        leave_running(store)
+    with Store(database) as store:
+        assert statuses(store) == FAILED
+        with store.read() as session:
+            assert session.scalars(select(Execution)).one().finished_at is not None
+
+
+def test_work_running_in_another_process_of_a_shared_database_is_left_alone(postgres: Cluster) -> None:
+    url = postgres.create()
+    with Store(url) as serving:
+        leave_running(serving)
+        running = statuses(serving)
+        with Store(url) as joining:  # the first store still has the database open: its work runs on
+            assert statuses(joining) == running
+    with Store(url) as alone:  # every store closed: what was running is left over
+        assert statuses(alone) == FAILED
+
+
+@pytest.mark.parametrize(
+    ("location", "message"),
+    [
+        (
+            "mysql://host/studio",
+            "--db mysql://... is not supported: give the path of an SQLite file or a PostgreSQL URL",
+        ),
+        (
+            "postgresql://user:secret@host",
+            "--db postgresql\\+psycopg://user:\\*\\*\\*@host names no database",
+        ),
+    ],
+)
+def test_a_bad_location_is_refused_naming_what_is_allowed(location: str, message: str) -> None:
+    with pytest.raises(LocationError, match=message):
+        Store(location)
+
+
+def test_an_unreachable_postgresql_server_is_refused_without_the_password(tmp_path: Path) -> None:
+    with pytest.raises(
+        StoreError, match="cannot open the database postgresql\\+psycopg://user:\\*\\*\\*@/studio"
+    ) as refused:
+        Store(f"postgresql://user:secret@/studio?host={tmp_path}")
+    assert "secret" not in str(refused.value)
 
 
 def test_a_full_disk_fails_the_write_and_keeps_every_acknowledged_one(tmp_path: Path) -> None:

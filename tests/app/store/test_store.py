@@ -1,18 +1,18 @@
-"""The SQLite store on real files: byte encodings, round trip, rollback, cascades, constraints, threads."""
+"""The store on real SQLite files and PostgreSQL databases: byte encodings, round trip, rollback,
+cascades, constraints, schema checks, threads."""
 
 from __future__ import annotations
 
 import io
-import sqlite3
 import zipfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 import pytest
-from sqlalchemy import func, select, text
+from sqlalchemy import create_engine, func, select, text
 from sqlalchemy.exc import IntegrityError
 
 from app.store import (
@@ -25,7 +25,9 @@ from app.store import (
     ViaPoint,
     ViaPointRevision,
     from_npy,
+    head,
     pack_directory,
+    parse_location,
     to_npy,
     unpack_directory,
 )
@@ -34,9 +36,14 @@ OWNED = {Demonstration: 2, ViaPoint: 2, ViaPointRevision: 1, Generalizer: 1, Exe
 
 
 @pytest.fixture
-def store(tmp_path: Path) -> Iterator[Store]:
-    with Store(tmp_path / "data" / "studio.sqlite3") as opened:
+def store(database: str | Path) -> Iterator[Store]:
+    with Store(database) as opened:
         yield opened
+
+
+def test_an_sqlite_file_gets_its_missing_folders(tmp_path: Path) -> None:
+    with Store(tmp_path / "data" / "studio.sqlite3") as store:
+        assert store.path == tmp_path / "data" / "studio.sqlite3" and not store.shared
 
 
 def via_point(phase: float, mode: str = "auto", source: str = "api", **columns: object) -> ViaPoint:
@@ -115,12 +122,12 @@ def test_unpack_refuses_escaping_names_and_bad_zips(tmp_path: Path, name: str) -
         unpack_directory(b"PK not a zip", tmp_path / "out")
 
 
-def test_everything_reads_back_after_reopening(store: Store) -> None:
+def test_everything_reads_back_after_reopening(store: Store, database: str | Path) -> None:
     skill_id = add_skill(store)
     with store.read() as session:
         demos = [(from_npy(d.times), from_npy(d.values)) for d in session.get(Skill, skill_id).demonstrations]
     store.close()
-    with Store(store.path) as reopened, reopened.read() as session:
+    with Store(database) as reopened, reopened.read() as session:
         skill = session.get(Skill, skill_id)
         assert (skill.name, skill.kind, skill.scene, skill.arm) == ("reach", "taskspace", "reach", "left")
         assert skill.revision == 0
@@ -194,18 +201,33 @@ def test_same_phase_twice_leaves_nothing(store: Store) -> None:
     assert count(store, ViaPoint) == 2
 
 
-def test_schema_version_is_checked(tmp_path: Path, store: Store) -> None:
+def test_a_newer_schema_revision_is_refused_naming_both(store: Store, database: str | Path) -> None:
+    assert head() == "0004"
+    with store.read() as session:
+        assert session.scalar(text("SELECT version_num FROM alembic_version")) == head()
     with store.transaction() as session:
-        session.execute(text("UPDATE schema_info SET value = '99' WHERE key = 'version'"))
+        session.execute(text("UPDATE alembic_version SET version_num = '0099'"))
     store.close()
-    with pytest.raises(StoreError, match="schema version 99, this program needs 3"):
-        Store(store.path)
-    foreign = tmp_path / "foreign.sqlite3"
-    with sqlite3.connect(foreign) as connection:
-        connection.execute("CREATE TABLE photos (id INTEGER PRIMARY KEY)")
-    connection.close()
-    with pytest.raises(StoreError, match="no VMP Studio schema version"):
+    with pytest.raises(
+        StoreError,
+        match=f"has schema revision 0099, which this program does not know .* needs revision {head()}",
+    ):
+        Store(database)
+
+
+def test_another_programs_database_is_refused_naming_its_tables(
+    make_database: Callable[[], str | Path],
+) -> None:
+    foreign = make_database()
+    engine = create_engine(parse_location(foreign).url)
+    with engine.begin() as connection:
+        connection.execute(text("CREATE TABLE photos (id INTEGER PRIMARY KEY)"))
+    engine.dispose()
+    with pytest.raises(StoreError, match="has no VMP Studio schema version \\(tables photos"):
         Store(foreign)
+
+
+def test_a_file_that_is_no_database_is_refused(tmp_path: Path) -> None:
     (tmp_path / "garbage.sqlite3").write_bytes(b"x" * 4096)
     with pytest.raises(StoreError, match="cannot open"):
         Store(tmp_path / "garbage.sqlite3")

@@ -35,6 +35,8 @@ def upgrade() -> None:
     for table in tables:
         old = columns(connection, f"{table.name}_v1")
         names = ", ".join(f'"{column.name}"' for column in table.columns if column.name in old)
-        connection.exec_driver_sql(f'INSERT INTO "{table.name}" ({names}) SELECT {names} FROM "{table.name}_v1"')
+        connection.exec_driver_sql(
+            f'INSERT INTO "{table.name}" ({names}) SELECT {names} FROM "{table.name}_v1"'
+        )
     for table in reversed(tables):
         connection.exec_driver_sql(f'DROP TABLE "{table.name}_v1"')
