@@ -31,6 +31,8 @@ BENCHMARKS: dict[str, str] = {
     "human": "quality on real human drawings (LASA): held-out error against ProMP, far via-point, new goal",
     "sim": "real-time factor of the two-arm humanoid under task-space IK, and rollout rate",
     "studio": "drag-to-redraw time, REST generate latency and throughput, memory of a live studio",
+    "shared": "8 clients x 200 mixed requests on one and two studio processes sharing a PostgreSQL database: "
+    "p50/p99, lost writes",
 }
 
 #: Environment variable holding the REST bearer token (read when neither option gives one).

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.postgres import INSTALL_HINT, Cluster, binaries
+from app.bench.cluster import INSTALL_HINT, Cluster, binaries
 
 #: ``make_database()``: the location of a new, empty database (an SQLite file or a PostgreSQL URL).
 MakeDatabase = Callable[[], "str | Path"]

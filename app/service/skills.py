@@ -475,9 +475,10 @@ class Skills:
 
     # ------------------------------------------------------------------ via-points
     def cached_via_points(self, skill_id: int) -> list[ViaPointView] | None:
-        """:meth:`via_points` as this process last knew them, if it knows them without reading the
-        store (after any change), else None. On a shared store another process may have changed
-        them since: :meth:`via_points` checks."""
+        """:meth:`via_points` if known without reading the store (after any change), else None;
+        always None on a shared store, where another process may have changed them."""
+        if self.store.shared:
+            return None
         with self._cache_lock:
             cached = self._via_point_views.get(skill_id)
             current = cached is not None and cached[0] == self._generations.get(skill_id)

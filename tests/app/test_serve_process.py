@@ -16,9 +16,9 @@ def port_is_free(url: str) -> bool:
         return sock.connect_ex((host, int(port))) != 0
 
 
-def test_skills_and_via_points_survive_sigkill_and_ctrl_c_frees_both_ports(tmp_path):
-    db = tmp_path / "studio.sqlite3"
-    server = start_server(db, "--no-seed")
+def test_skills_and_via_points_survive_sigkill_and_ctrl_c_frees_both_ports(tmp_path, database):
+    db, log = database, tmp_path / "server.log"
+    server = start_server(db, "--no-seed", log=log)
     try:
         api = httpx.Client(base_url=server.url, timeout=30)
         skill = api.post(
@@ -46,7 +46,7 @@ def test_skills_and_via_points_survive_sigkill_and_ctrl_c_frees_both_ports(tmp_p
         )
     finally:
         server.kill()
-    again = start_server(db, "--no-seed")
+    again = start_server(db, "--no-seed", log=log)
     try:
         api = httpx.Client(base_url=again.url, timeout=30)
         after = (

@@ -1,4 +1,4 @@
-"""Start `vmp-studio serve` as a real subprocess on free loopback ports, with its own SQLite file."""
+"""Start `vmp-studio serve` as a real subprocess on free loopback ports, on an SQLite file or a PostgreSQL URL."""
 
 from __future__ import annotations
 
@@ -41,10 +41,20 @@ class ServerProcess:
         return int(self.process.returncode)
 
 
-def start_server(db: Path, *args: str, timeout: float = 120.0) -> ServerProcess:
-    """Start the server and wait until /api/health answers (the lifespan has run)."""
+def start_server(
+    db: str | Path, *args: str, log: Path | None = None, timeout: float = 120.0
+) -> ServerProcess:
+    """Start the server and wait until /api/health answers (the lifespan has run).
+
+    Args:
+        db: The ``--db`` value.
+        log: Where the server's output goes (default: beside an SQLite file, ``<db>.log``).
+    """
     port, viser_port = free_port(), free_port()
-    log = db.with_suffix(".log")
+    if log is None:
+        if not isinstance(db, Path):
+            raise ValueError(f"give a log file for the server on {db}")
+        log = db.with_suffix(".log")
     command = [sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--viser-port", str(viser_port)]
     command += ["--db", str(db), *args]
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}

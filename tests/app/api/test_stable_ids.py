@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import sqlite3
-
 from fastapi.testclient import TestClient
+from sqlalchemy import create_engine, select, update
 
+from app.store import ViaPointRevision, parse_location
 from tests.app.api.conftest import create_skill, fitted_position_skill, ok
 
 
@@ -58,9 +58,14 @@ def test_undo_to_a_revision_written_without_ids_restores_the_points_under_new_id
     url = f"/api/skills/{skill['id']}/via-points"
     first = ok(client.post(url, json={"phase": 0.25, "position": [0.5, 0.5]}), 201)
     second = ok(client.post(url, json={"phase": 0.75, "position": [0.2, 0.8]}), 201)
-    with sqlite3.connect(client.app.state.settings.db) as connection:  # as schema version 1 wrote it
-        connection.execute("UPDATE via_point_revisions SET points = json_remove(points, '$[0].id')")
-    connection.close()
+    engine = create_engine(parse_location(client.app.state.settings.db).url)
+    with engine.begin() as connection:  # as schema version 1 wrote them: the first point without id
+        for row in connection.execute(select(ViaPointRevision.id, ViaPointRevision.points)).all():
+            points = [{k: v for k, v in p.items() if k != "id" or i > 0} for i, p in enumerate(row.points)]
+            connection.execute(
+                update(ViaPointRevision).where(ViaPointRevision.id == row.id).values(points=points)
+            )
+    engine.dispose()
     (restored,) = ok(client.post(f"{url}/undo"))
     assert (restored["phase"], restored["position"]) == (0.25, [0.5, 0.5])
     assert restored["id"] > second["id"] > first["id"]

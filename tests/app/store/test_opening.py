@@ -13,6 +13,7 @@ from sqlalchemy.dialects import sqlite
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.schema import CreateIndex, CreateTable
 
+from app.bench.cluster import Cluster
 from app.store import (
     INTERRUPTED,
     INTERRUPTED_EXECUTION,
@@ -27,7 +28,6 @@ from app.store import (
     lock_path,
     to_npy,
 )
-from tests.support.postgres import Cluster
 
 
 def new_skill(store: Store, name: str) -> int:

@@ -1,4 +1,5 @@
-"""A throwaway PostgreSQL cluster for tests: initdb in a temporary folder, a server on a Unix socket there.
+"""A throwaway PostgreSQL cluster for the shared-studio benchmark and the tests: initdb in a temporary
+folder, a server on a Unix socket there.
 
 The binaries are Debian's (``apt-get install -y postgresql``, under /usr/lib/postgresql/*/bin).
 PostgreSQL refuses to run as root: as root, the cluster belongs to the ``postgres`` user and its
