@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import shutil
 import socket
+import sqlite3
 import subprocess
 import sys
 import sysconfig
@@ -23,6 +24,8 @@ import venv
 from pathlib import Path
 
 import httpx
+
+from app.store import head  # of the checkout: the revision the installed wheel must create
 
 ROOT = Path(__file__).resolve().parent.parent
 #: What a wheel is built from (app/scenes and app/static link to the top-level folders).
@@ -71,6 +74,14 @@ def install(wheel: Path, env_dir: Path) -> Path:
     return env_dir / "bin"
 
 
+def revision(db: Path) -> str | None:
+    """The Alembic revision an SQLite file is at (None: none)."""
+    with sqlite3.connect(db) as connection:
+        row = connection.execute("SELECT version_num FROM alembic_version").fetchone()
+    connection.close()
+    return None if row is None else str(row[0])
+
+
 def check_serves(bin_dir: Path, work: Path) -> None:
     """Starts ``vmp-studio serve`` from ``work`` and checks /, /api/skills and /api/sim."""
     where = subprocess.run(
@@ -110,6 +121,10 @@ def check_serves(bin_dir: Path, work: Path) -> None:
             "GET /docs loads Swagger UI from this server": docs.status_code == 200
             and "/docs-assets/swagger-ui-bundle.js" in docs.text
             and swagger.status_code == 200,
+            "the store is at the newest schema revision (the migrations ship)": revision(
+                work / "studio.sqlite3"
+            )
+            == head(),
         }
         for what, passed in checks.items():
             print(f"{'ok  ' if passed else 'FAIL'} {what}")
