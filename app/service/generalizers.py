@@ -12,6 +12,7 @@ from __future__ import annotations
 import tempfile
 import threading
 from collections.abc import Sequence
+from datetime import datetime
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -59,7 +60,7 @@ class Generalizers:
 
     def __init__(self, store: Store, events: Events, jobs: Jobs, skills: Skills) -> None:
         self._store, self._events, self._jobs, self._skills = store, events, jobs, skills
-        self._models: dict[int, Generalizer] = {}
+        self._models: dict[int, tuple[datetime, Generalizer]] = {}  # with the row's updated_at
         self._tasks: dict[str, SuccessCheck] = {}
         self._lock = threading.RLock()
 
@@ -212,9 +213,11 @@ class Generalizers:
             model.save(path / "model")
             np.savez(path / TRAINING_FILE, queries=q, weights=w, allow_pickle=False)
             state = pack_directory(path)
-        self._set(generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)})
+        stamp = self._set(
+            generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)}
+        )
         with self._lock:
-            self._models[generalizer_id] = model
+            self._models[generalizer_id] = (stamp, model)
         return {"n_pairs": len(q)}
 
     def _progress(self, generalizer_id: int, fraction: float, report: Report) -> None:
@@ -237,19 +240,27 @@ class Generalizers:
 
     # ------------------------------------------------------------------ queries
     def _model(self, generalizer_id: int) -> Generalizer:
-        """The trained engine model (loaded once from the store)."""
+        """The trained engine model, loaded from the store once per change of its row: on a shared
+        store (where other processes may train it again) one query checks its ``updated_at``."""
         with self._lock:
-            if generalizer_id in self._models:
-                return self._models[generalizer_id]
+            cached = self._models.get(generalizer_id)
+            if cached is not None and not self._store.shared:
+                return cached[1]
             with self._store.read() as session:
+                if cached is not None:
+                    stamp = session.scalar(
+                        select(GeneralizerRow.updated_at).where(GeneralizerRow.id == generalizer_id)
+                    )
+                    if stamp == cached[0]:
+                        return cached[1]
                 row = _row(session, generalizer_id)
                 if row.state is None:
                     raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
-                state = row.state
+                state, stamp = row.state, row.updated_at
             with tempfile.TemporaryDirectory() as directory:
                 unpack_directory(state, Path(directory))
                 model = Generalizer.load(Path(directory) / "model")
-            self._models[generalizer_id] = model
+            self._models[generalizer_id] = (stamp, model)
             return model
 
     def query(
@@ -320,13 +331,17 @@ class Generalizers:
             raise ConflictError(f"generalizer {info.id} belongs to no skill (it was deleted)")
         return info.skill_id
 
-    def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> None:
+    def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> datetime:
+        """Sets columns of the generalizer's row; returns its new ``updated_at``."""
         with self._store.transaction() as session:
             row = _row(session, generalizer_id)
             for name, value in values.items():
                 setattr(row, name, value)
+            session.flush()
+            stamp = row.updated_at
         if publish:
             self._events.publish("generalizer", {"id": generalizer_id})
+        return stamp
 
 
 def _query(info: GeneralizerView, query: npt.ArrayLike, n_samples: int) -> np.ndarray:

@@ -3,6 +3,7 @@ changes through its cached models, and undo/redo moves one cursor per skill."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 
@@ -105,3 +106,28 @@ def same_everywhere_points(a: Studio, b: Studio, skill: int) -> list[float]:
     """The skill's via-point phases, after checking both studios serve the same."""
     same_everywhere(a, b, skill)
     return [p.phase for p in a.skills.via_points(skill)]
+
+
+def trained(studio: Studio, generalizer: int, weights: np.ndarray) -> None:
+    """Trains the generalizer on two (query, weights) pairs: queries 0 and 1."""
+    job = studio.generalizers.train(generalizer, [[0.0], [1.0]], weights)
+    deadline = time.monotonic() + 60
+    while studio.job(job.id).status in ("queued", "running"):
+        assert time.monotonic() < deadline, "training did not end within 60 s"
+        time.sleep(0.05)
+    assert studio.job(job.id).status == "done", studio.job(job.id).error
+
+
+@pytest.mark.filterwarnings("ignore::sklearn.exceptions.ConvergenceWarning")
+def test_a_generalizer_trained_again_by_the_other_studio_answers_anew(studios: tuple[Studio, Studio]) -> None:
+    a, b = studios
+    skill = fitted(a)
+    body = {"name": "g", "skill_id": skill, "kind": "kernel_regression", "parameter_names": ["b"]}
+    generalizer = a.generalizers.create(**body).id
+    n_weights = 2 * 8  # n_dims x n_kernels
+    trained(a, generalizer, np.zeros((2, n_weights)))
+    before = b.generalizers.query(generalizer, [0.5], n_steps=5).modes[0].weights  # b caches the model
+    np.testing.assert_allclose(before, 0.0, atol=1e-9)
+    trained(a, generalizer, np.ones((2, n_weights)))
+    after = b.generalizers.query(generalizer, [0.5], n_steps=5).modes[0].weights
+    np.testing.assert_allclose(after, 1.0, atol=1e-6)
