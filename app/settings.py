@@ -41,8 +41,8 @@ class Settings(BaseModel):
         max_body_bytes: Largest JSON request body in bytes (every route; 413 above it).
         max_upload_bytes: Largest request body of another content type in bytes (demonstration
             file uploads; 413 above it).
-        db_max_bytes: Largest size of the store's file in bytes (None: what the disk allows);
-            a write beyond it is answered 507, like one on a full disk.
+        db_max_bytes: Largest size of the store's SQLite file in bytes (None: what the disk
+            allows); a write beyond it is answered 507, like one on a full disk.
         expose_viser: Allow a 3D-studio host off loopback (it has no authentication).
     """
 

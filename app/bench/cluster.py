@@ -21,9 +21,9 @@ import psycopg
 INSTALL_HINT = "no PostgreSQL server binaries (initdb, postgres) found: install them with `apt-get install -y postgresql`"
 
 
-def binaries() -> Path | None:
-    """The newest ``/usr/lib/postgresql/<version>/bin`` holding initdb, or None."""
-    found = [path for path in Path("/usr/lib/postgresql").glob("*/bin") if (path / "initdb").exists()]
+def binaries(root: Path = Path("/usr/lib/postgresql")) -> Path | None:
+    """The newest ``<root>/<version>/bin`` holding initdb (Debian's layout), or None."""
+    found = [path for path in root.glob("*/bin") if (path / "initdb").exists() and path.parent.name.isdigit()]
     return max(found, key=lambda path: int(path.parent.name), default=None) if found else None
 
 

@@ -35,7 +35,8 @@ class Recovered:
 def fail_interrupted(session: Session) -> Recovered:
     """Marks every generalizer still "training" and every execution still "running" as failed.
 
-    Call it only while no server uses the database (the store holds its lock when it does).
+    Call it only while no other server uses the database: the store does when it opens an
+    SQLite file (whose lock it holds) or a PostgreSQL database no other store has open.
 
     Args:
         session: A session inside the opening transaction.

@@ -87,3 +87,20 @@ def test_a_piped_benchmark_prints_whole_rows_and_writes_its_figures(tmp_path: Pa
     assert report["benchmark"] == "engine" and report["load"].startswith("load average")
     assert set(report["figures"]) >= {row.ours for row in _rows(QUICK)}
     assert all(isinstance(ms, float) and ms > 0 for ms in report["figures"].values())
+
+
+@pytest.mark.parametrize(
+    ("command", "message"),
+    [
+        (["serve", "--db", "mysql://host/studio"], "--db mysql://... is not supported"),
+        (["export", "1", "--db", "postgresql://user:secret@host"], "names no database"),
+    ],
+)
+def test_a_db_that_is_neither_a_file_nor_a_postgresql_url_is_refused_by_name(
+    command: list[str], message: str
+) -> None:
+    result = runner.invoke(app, command, env={"COLUMNS": "200", "NO_COLOR": "1"})
+    assert result.exit_code != 0
+    output = " ".join(result.output.split())
+    assert (message in output and "a PostgreSQL URL" in output) or "the form is postgresql://" in output
+    assert "secret" not in output
