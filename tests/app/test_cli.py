@@ -102,5 +102,5 @@ def test_a_db_that_is_neither_a_file_nor_a_postgresql_url_is_refused_by_name(
     result = runner.invoke(app, command, env={"COLUMNS": "200", "NO_COLOR": "1"})
     assert result.exit_code != 0
     output = " ".join(result.output.split())
-    assert (message in output and "a PostgreSQL URL" in output) or "the form is postgresql://" in output
+    assert message in output and "postgresql://[USER[:PASSWORD]@]HOST" in output  # what is allowed
     assert "secret" not in output
