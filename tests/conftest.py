@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -26,11 +27,23 @@ def postgres() -> Iterator[Cluster]:
 
 @pytest.fixture(params=["sqlite", "postgresql"])
 def make_database(request: pytest.FixtureRequest, tmp_path: Path) -> MakeDatabase:
-    """New empty databases of one kind: SQLite files in ``tmp_path``, or databases of :func:`postgres`."""
+    """New empty databases of one kind: SQLite files in ``tmp_path``, or databases of :func:`postgres`
+    (dropped when the test ends)."""
     if request.param == "postgresql":
         cluster: Cluster = request.getfixturevalue("postgres")
-        return cluster.create
-    files = (tmp_path / f"studio{index}.sqlite3" for index in range(1_000_000))
+        made: list[str] = []
+
+        def make() -> str:
+            made.append(cluster.create())
+            return made[-1]
+
+        def drop() -> None:  # after the fixtures using them have closed their stores
+            for url in made:
+                cluster.drop(url)
+
+        request.addfinalizer(drop)
+        return make
+    files = (tmp_path / f"studio{index}.sqlite3" for index in itertools.count())
     return lambda: next(files)
 
 

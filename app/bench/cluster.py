@@ -28,7 +28,8 @@ def binaries(root: Path = Path("/usr/lib/postgresql")) -> Path | None:
 
 
 class Cluster:
-    """A started cluster; :meth:`create` makes empty databases, :meth:`stop` removes everything.
+    """A started cluster; :meth:`create` makes empty databases, :meth:`drop` removes one, :meth:`stop`
+    everything.
 
     Args:
         bin_dir: Where initdb, pg_ctl and postgres are.
@@ -69,6 +70,12 @@ class Cluster:
         with psycopg.connect(self.url(), autocommit=True) as conn:
             conn.execute(f'CREATE DATABASE "{name}"')
         return self.url(name)
+
+    def drop(self, url: str) -> None:
+        """Removes a database made by :meth:`create`, closing any connection left to it."""
+        name = url.split("/")[-1].split("?")[0]
+        with psycopg.connect(self.url(), autocommit=True) as conn:
+            conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
 
     def stop(self) -> None:
         """Stops the server and removes the cluster's folder."""
