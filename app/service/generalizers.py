@@ -128,7 +128,7 @@ class Generalizers:
     def delete(self, generalizer_id: int) -> None:
         """Delete a generalizer and its trained state."""
         with self._store.transaction() as session:
-            row = _row(session, generalizer_id)
+            row = _row(session, generalizer_id, lock=True)
             if row.status == "training":
                 raise ConflictError(f"generalizer {generalizer_id} is training; wait for the job to end")
             session.delete(row)
@@ -169,7 +169,7 @@ class Generalizers:
             raise ShapeError(f"{len(q)} queries but {len(w)} weight vectors; give one per query")
         if not 2 <= len(q) <= MAX_TRAINING_PAIRS:
             raise ShapeError(f"training needs 2 to {MAX_TRAINING_PAIRS} pairs, got {len(q)}")
-        self._set(generalizer_id, status="training", progress=0.0, error=None)
+        self._claim(generalizer_id)
         return self._jobs.start(
             "train",
             f"generalizer {generalizer_id}",
@@ -331,6 +331,16 @@ class Generalizers:
             raise ConflictError(f"generalizer {info.id} belongs to no skill (it was deleted)")
         return info.skill_id
 
+    def _claim(self, generalizer_id: int) -> None:
+        """Marks the generalizer "training" unless it is already (by another studio process of a
+        shared store meanwhile: the row is locked between the check and the change)."""
+        with self._store.transaction() as session:
+            row = _row(session, generalizer_id, lock=True)
+            if row.status == "training":
+                raise ConflictError(f"generalizer {generalizer_id} is training already")
+            row.status, row.progress, row.error = "training", 0.0, None
+        self._events.publish("generalizer", {"id": generalizer_id})
+
     def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> datetime:
         """Sets columns of the generalizer's row; returns its new ``updated_at``."""
         with self._store.transaction() as session:
@@ -362,8 +372,9 @@ def _build(kind: str, config: dict[str, Any]) -> Generalizer:
         raise ConfigError(f"bad config for a {kind!r} generalizer: {error}") from error
 
 
-def _row(session: Session, generalizer_id: int) -> GeneralizerRow:
-    row = session.get(GeneralizerRow, generalizer_id)
+def _row(session: Session, generalizer_id: int, lock: bool = False) -> GeneralizerRow:
+    """The generalizer's row (locked until the transaction ends if ``lock``); NotFoundError if none."""
+    row = session.get(GeneralizerRow, generalizer_id, with_for_update=lock)
     if row is None:
         raise NotFoundError(f"no generalizer with id {generalizer_id}")
     return row
