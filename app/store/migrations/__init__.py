@@ -12,6 +12,7 @@ A new revision: a file in ``versions/`` whose ``down_revision`` is the newest on
 
 from __future__ import annotations
 
+import threading
 from functools import cache
 from pathlib import Path
 
@@ -27,6 +28,9 @@ from app.store.models import Base
 #: The table of the schema versions before Alembic (key "version", value "1" to "3").
 LEGACY_TABLE = "schema_info"
 _LEGACY_REVISIONS = {"1": "0001", "2": "0002", "3": "0003"}
+#: Alembic's ``context`` and ``op`` are process-wide proxies: one preparation at a time per process
+#: (other processes wait on the database's own lock, see :meth:`app.store.backend.Backend.lock_schema`).
+_PREPARING = threading.Lock()
 
 
 class SchemaVersionError(Exception):
@@ -63,6 +67,12 @@ def prepare_schema(connection: Connection) -> str | None:
         SchemaVersionError: If the database has tables but no VMP Studio schema version, or a
             version or revision this program does not know (a newer program's).
     """
+    with _PREPARING:
+        return _prepare(connection)
+
+
+def _prepare(connection: Connection) -> str | None:
+    """:func:`prepare_schema` without the lock."""
     tables = inspect(connection).get_table_names()
     config = _config(connection)
     if not tables:

@@ -3,12 +3,14 @@ bad locations."""
 
 from __future__ import annotations
 
+import multiprocessing
 import sqlite3
+import threading
 from pathlib import Path
 
 import numpy as np
 import pytest
-from sqlalchemy import select
+from sqlalchemy import select, text
 from sqlalchemy.dialects import sqlite
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.schema import CreateIndex, CreateTable
@@ -25,6 +27,7 @@ from app.store import (
     Store,
     StoreError,
     ViaPoint,
+    head,
     lock_path,
     to_npy,
 )
@@ -56,6 +59,31 @@ def test_several_stores_share_a_postgresql_database(postgres: Cluster) -> None:
         made = new_skill(first, "made by the first")
         with second.read() as session:
             assert session.get(Skill, made).name == "made by the first"
+
+
+def open_and_close(url: str, together: threading.Barrier) -> None:
+    """Child process: opens the store at ``url`` as soon as every sibling is ready to."""
+    together.wait()
+    Store(url).close()
+
+
+def test_processes_opening_a_shared_database_at_once_upgrade_it_once(postgres: Cluster) -> None:
+    url = postgres.create()
+    with Store(url) as running:  # a studio serving on meanwhile: the others are not alone
+        with running.transaction() as session:  # the database as revision 0003 left it
+            session.execute(text("ALTER TABLE skills DROP COLUMN generation"))
+            session.execute(text("UPDATE alembic_version SET version_num = '0003'"))
+        context = multiprocessing.get_context("spawn")
+        together = context.Barrier(3)
+        processes = [context.Process(target=open_and_close, args=(url, together)) for _ in range(3)]
+        for process in processes:
+            process.start()
+        for process in processes:
+            process.join(120)
+        assert [process.exitcode for process in processes] == [0, 0, 0]  # none failed to upgrade
+        with running.read() as session:
+            assert session.execute(text("SELECT version_num FROM alembic_version")).all() == [(head(),)]
+        assert new_skill(running, "after the upgrade") == 1  # skills.generation is back
 
 
 def test_ids_of_deleted_rows_are_never_reused(database: str | Path) -> None:
