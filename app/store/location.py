@@ -28,11 +28,6 @@ class Location:
     path: Path | None
     url: URL
 
-    @property
-    def shared(self) -> bool:
-        """Whether several studio processes may use the database at once (PostgreSQL)."""
-        return self.path is None
-
     def __str__(self) -> str:
         """The file, or the URL with its password hidden (safe to log)."""
         return str(self.path) if self.path is not None else self.url.render_as_string(hide_password=True)

@@ -9,6 +9,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
+from sqlalchemy import Engine, event
 
 from app.bench.cluster import Cluster
 from app.errors import ConflictError, NotFoundError
@@ -131,3 +132,25 @@ def test_a_generalizer_trained_again_by_the_other_studio_answers_anew(studios: t
     trained(a, generalizer, np.ones((2, n_weights)))
     after = b.generalizers.query(generalizer, [0.5], n_steps=5).modes[0].weights
     np.testing.assert_allclose(after, 1.0, atol=1e-6)
+
+
+def test_a_cached_model_costs_one_primary_key_lookup_per_use(studios: tuple[Studio, Studio]) -> None:
+    a, _ = studios
+    skill = fitted(a)
+    a.skills.generate(skill, n_steps=21)  # the model, its configuration and the trajectory cached
+    a.skills.via_points(skill)  # and the via-points
+    statements: list[str] = []
+
+    def record(_connection: object, _cursor: object, statement: str, *_: object) -> None:
+        statements.append(" ".join(statement.split()))
+
+    event.listen(Engine, "before_cursor_execute", record)
+    try:
+        a.skills.model(skill)
+        a.skills.generate(skill, n_steps=21)
+        a.skills.via_points(skill)
+    finally:
+        event.remove(Engine, "before_cursor_execute", record)
+    assert len(statements) == 3, statements
+    for statement in statements:
+        assert statement.startswith("SELECT skills.revision, skills.generation FROM skills WHERE skills.id =")
