@@ -44,11 +44,15 @@ class PostgresBackend(Backend):
         self.reader = self.writer.execution_options(isolation_level="REPEATABLE READ")
         try:
             self._presence = self.writer.connect().execution_options(isolation_level="AUTOCOMMIT")
+        except SQLAlchemyError as exc:
+            self.writer.dispose()
+            raise self.error(exc) from exc
+        try:
             self._alone = bool(self._presence.scalar(text(f"SELECT pg_try_advisory_lock({PRESENCE_LOCK})")))
             if not self._alone:
                 self._presence.execute(text(f"SELECT pg_advisory_lock_shared({PRESENCE_LOCK})"))
         except SQLAlchemyError as exc:
-            self.writer.dispose()
+            self.close()
             raise self.error(exc) from exc
 
     def writing(self) -> AbstractContextManager[object]:
