@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from sqlalchemy import create_engine, func, select, text
+from sqlalchemy import LargeBinary, create_engine, func, inspect, select, text
 from sqlalchemy.exc import IntegrityError
 
 from app.store import (
@@ -246,3 +246,16 @@ def test_concurrent_writers_and_readers(store: Store) -> None:
     with ThreadPoolExecutor(4) as pool:
         list(pool.map(write, range(4)))  # re-raises any error of a worker ("database is locked", ...)
     assert count(store, ViaPoint) == 2 + 80
+
+
+def test_arrays_are_stored_as_npy_bytes_in_a_binary_column(store: Store) -> None:
+    skill_id = add_skill(store)
+    with store.read() as session:
+        columns = {c["name"]: c["type"] for c in inspect(session.connection()).get_columns("demonstrations")}
+        raw = session.execute(text("SELECT times FROM demonstrations WHERE skill_id = :id"), {"id": skill_id})
+        stored = bytes(raw.scalars().first())
+    assert isinstance(columns["times"], LargeBinary) and isinstance(
+        columns["values"], LargeBinary
+    )  # BLOB, bytea
+    assert stored.startswith(b"\x93NUMPY")  # the .npy format, never a pickle
+    np.testing.assert_array_equal(from_npy(stored), np.linspace(0.0, 1.0, 50))
