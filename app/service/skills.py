@@ -919,8 +919,9 @@ class Skills:
 
     @staticmethod
     def _skill(session: Session, skill_id: int, lock: bool = False) -> Skill:
-        """The skill's row (locked until the transaction ends if ``lock``); NotFoundError if none."""
-        skill = session.get(Skill, skill_id, with_for_update=lock)
+        """The skill's row (locked against other writers of it until the transaction ends if
+        ``lock``: FOR NO KEY UPDATE); NotFoundError if none."""
+        skill = session.get(Skill, skill_id, with_for_update={"key_share": True} if lock else None)
         if skill is None:
             raise NotFoundError(f"no skill with id {skill_id}")
         return skill

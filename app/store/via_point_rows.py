@@ -25,7 +25,9 @@ _REVISIONS = ViaPointRevision.__table__.c
 _SKILLS = Skill.__table__.c
 
 _SELECT_STATE = select(_SKILLS.revision, _SKILLS.generation).where(_SKILLS.id == bindparam("skill"))
-_LOCK_STATE = _SELECT_STATE.with_for_update()  # SQLite has no row locks: there the file's writer lock
+#: FOR NO KEY UPDATE: other writers of the skill wait, inserts of rows referencing it do not.
+#: SQLite has no row locks: there the file's one writer is the lock.
+_LOCK_STATE = _SELECT_STATE.with_for_update(key_share=True)
 _SELECT_ROWS = (
     select(_POINTS.id, *(_POINTS[name] for name in VALUE_COLUMNS))
     .where(_POINTS.skill_id == bindparam("skill"))
@@ -75,8 +77,9 @@ def skill_state(connection: Connection, skill_id: int) -> SkillState | None:
 
 
 def lock_skill(connection: Connection, skill_id: int) -> SkillState | None:
-    """:func:`skill_state`, locking the skill's row until the transaction ends (``FOR UPDATE`` on
-    PostgreSQL; SQLite writers hold the whole file), so no other writer changes the skill meanwhile."""
+    """:func:`skill_state`, locking the skill's row until the transaction ends (``FOR NO KEY
+    UPDATE`` on PostgreSQL; SQLite writers hold the whole file), so no other writer changes the
+    skill meanwhile."""
     row = connection.execute(_LOCK_STATE, {"skill": skill_id}).first()
     return None if row is None else SkillState(row.revision, row.generation)
 
