@@ -17,6 +17,7 @@ import tempfile
 import threading
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
+from datetime import datetime
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -72,8 +73,9 @@ class Generalizers:
 
     def __init__(self, store: Store, events: Events, jobs: Jobs, skills: Skills) -> None:
         self._store, self._events, self._jobs, self._skills = store, events, jobs, skills
-        self._models: dict[int, Generalizer] = {}
-        self._rankers: dict[int, SuccessDiscriminator | None] = {}
+        # the loaded model and ranker, each with the row's updated_at it was loaded at
+        self._models: dict[int, tuple[datetime, Generalizer]] = {}
+        self._rankers: dict[int, tuple[datetime, SuccessDiscriminator | None]] = {}
         self._ranking: set[int] = set()  # generalizers whose ranker is being trained
         self._tasks: dict[str, SuccessCheck] = {}
         self._lock = threading.RLock()
@@ -142,7 +144,7 @@ class Generalizers:
     def delete(self, generalizer_id: int) -> None:
         """Delete a generalizer and its trained state."""
         with self._store.transaction() as session:
-            row = _row(session, generalizer_id)
+            row = _row(session, generalizer_id, lock=True)
             if row.status == "training":
                 raise ConflictError(f"generalizer {generalizer_id} is training; wait for the job to end")
             session.delete(row)
@@ -188,7 +190,7 @@ class Generalizers:
             raise ShapeError(f"{len(q)} queries but {len(w)} weight vectors; give one per query")
         if not 2 <= len(q) <= MAX_TRAINING_PAIRS:
             raise ShapeError(f"training needs 2 to {MAX_TRAINING_PAIRS} pairs, got {len(q)}")
-        self._set(generalizer_id, status="training", progress=0.0, error=None)
+        self._claim(generalizer_id)
         return self._jobs.start(
             "train",
             f"generalizer {generalizer_id}",
@@ -233,10 +235,12 @@ class Generalizers:
             model.save(path / "model")
             np.savez(path / TRAINING_FILE, queries=q, weights=w, allow_pickle=False)
             state = pack_directory(path)
-        self._set(generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)})
+        stamp = self._set(
+            generalizer_id, state=state, status="trained", progress=1.0, metrics={"n_pairs": len(q)}
+        )
         with self._lock:  # the ranker described the old model's candidates: the new state has none
-            self._models[generalizer_id] = model
-            self._rankers[generalizer_id] = None
+            self._models[generalizer_id] = (stamp, model)
+            self._rankers[generalizer_id] = (stamp, None)
         return {"n_pairs": len(q)}
 
     def _progress(self, generalizer_id: int, fraction: float, report: Report) -> None:
@@ -259,32 +263,50 @@ class Generalizers:
 
     # ------------------------------------------------------------------ queries
     @contextmanager
-    def _state(self, generalizer_id: int) -> Iterator[Path]:
-        """The stored state directory of a trained generalizer, unpacked into a temporary one."""
+    def _state(self, generalizer_id: int) -> Iterator[tuple[Path, datetime]]:
+        """The stored state directory of a trained generalizer, unpacked into a temporary one,
+        with the row's ``updated_at``."""
         with self._store.read() as session:
             row = _row(session, generalizer_id)
             if row.state is None:
                 raise ConflictError(f"generalizer {generalizer_id} ({row.name!r}) is not trained yet")
-            state = row.state
+            state, stamp = row.state, row.updated_at
         with tempfile.TemporaryDirectory() as directory:
             unpack_directory(state, Path(directory))
-            yield Path(directory)
+            yield Path(directory), stamp
+
+    def _fresh(self, generalizer_id: int, stamp: datetime) -> bool:
+        """Whether what was loaded at ``stamp`` is current: on a shared store (where other
+        processes may train it again) one query checks the row's ``updated_at``."""
+        if not self._store.shared:
+            return True
+        with self._store.read() as session:
+            found = session.scalar(
+                select(GeneralizerRow.updated_at).where(GeneralizerRow.id == generalizer_id)
+            )
+        return found == stamp
 
     def _model(self, generalizer_id: int) -> Generalizer:
-        """The trained engine model (loaded once from the store)."""
+        """The trained engine model, loaded from the store once per change of its row."""
         with self._lock:
-            if generalizer_id not in self._models:
-                with self._state(generalizer_id) as directory:
-                    self._models[generalizer_id] = Generalizer.load(directory / "model")
-            return self._models[generalizer_id]
+            cached = self._models.get(generalizer_id)
+            if cached is not None and self._fresh(generalizer_id, cached[0]):
+                return cached[1]
+            with self._state(generalizer_id) as (directory, stamp):
+                model = Generalizer.load(directory / "model")
+            self._models[generalizer_id] = (stamp, model)
+            return model
 
     def _ranker(self, generalizer_id: int) -> SuccessDiscriminator | None:
         """The generalizer's fitted success discriminator, None before "Rank samples"."""
         with self._lock:
-            if generalizer_id not in self._rankers:
-                with self._state(generalizer_id) as directory:
-                    self._rankers[generalizer_id] = load_ranker(directory)
-            return self._rankers[generalizer_id]
+            cached = self._rankers.get(generalizer_id)
+            if cached is not None and self._fresh(generalizer_id, cached[0]):
+                return cached[1]
+            with self._state(generalizer_id) as (directory, stamp):
+                ranker = load_ranker(directory)
+            self._rankers[generalizer_id] = (stamp, ranker)
+            return ranker
 
     def query(
         self,
@@ -452,7 +474,7 @@ class Generalizers:
         self, info: GeneralizerView, n_tasks: int, n_samples: int, seed: int, workers: int, report: Report
     ) -> dict[str, Any]:
         assert info.task is not None
-        with self._state(info.id) as directory:
+        with self._state(info.id) as (directory, _):
             digest = _model_digest(directory)
             with np.load(directory / TRAINING_FILE, allow_pickle=False) as training:
                 tasks = ranking_tasks(training["queries"], n_tasks, np.random.default_rng(seed))
@@ -472,7 +494,7 @@ class Generalizers:
         )
         checked = Outcomes.of(tasks, found, solved.reshape(m, n))
         with self._lock:  # replays add outcomes meanwhile: join them with the latest stored ones
-            with self._state(info.id) as directory:
+            with self._state(info.id) as (directory, _):
                 if _model_digest(directory) != digest:
                     raise ConflictError(
                         f"generalizer {info.id} was retrained while it learned to rank; rank again"
@@ -482,22 +504,31 @@ class Generalizers:
                 ranker = fit_ranker(outcomes, seed)
                 outcomes.save(directory)
                 ranker.save(directory / RANKER_DIR)
-                self._store_state(info.id, directory, ranker=_ranker_metrics(outcomes, checked))
-            self._rankers[info.id] = ranker
+                stamp = self._store_state(info.id, directory, ranker=_ranker_metrics(outcomes, checked))
+            self._rankers[info.id] = (stamp, ranker)
         return {"checked": checked.count, "solved": int(checked.solved.sum()), "outcomes": outcomes.count}
 
     def _add_outcomes(self, generalizer_id: int, tried: Outcomes) -> None:
         """Store the outcomes of a ranked replay's tries beside the earlier ones."""
-        with self._lock, self._state(generalizer_id) as directory:
+        with self._lock, self._state(generalizer_id) as (directory, _):
             tried.joined(Outcomes.load(directory)).save(directory)
             self._store_state(generalizer_id, directory)
 
-    def _store_state(self, generalizer_id: int, directory: Path, **metrics: Any) -> None:
+    def _store_state(self, generalizer_id: int, directory: Path, **metrics: Any) -> datetime:
+        """Store ``directory`` as the generalizer's state (and ``metrics``); the row's new
+        ``updated_at``, which the loaded model and ranker (the same files) are then current at."""
         with self._store.transaction() as session:
             row = _row(session, generalizer_id)
             row.state = pack_directory(directory)
             if metrics:
                 row.metrics = {**(row.metrics or {}), **metrics}
+            session.flush()
+            stamp = row.updated_at
+        with self._lock:
+            for cache in (self._models, self._rankers):
+                if generalizer_id in cache:
+                    cache[generalizer_id] = (stamp, cache[generalizer_id][1])  # type: ignore[assignment]
+        return stamp
 
     @staticmethod
     def _skill_id(info: GeneralizerView) -> int:
@@ -505,13 +536,27 @@ class Generalizers:
             raise ConflictError(f"generalizer {info.id} belongs to no skill (it was deleted)")
         return info.skill_id
 
-    def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> None:
+    def _claim(self, generalizer_id: int) -> None:
+        """Marks the generalizer "training" unless it is already (by another studio process of a
+        shared store meanwhile: the row is locked between the check and the change)."""
+        with self._store.transaction() as session:
+            row = _row(session, generalizer_id, lock=True)
+            if row.status == "training":
+                raise ConflictError(f"generalizer {generalizer_id} is training already")
+            row.status, row.progress, row.error = "training", 0.0, None
+        self._events.publish("generalizer", {"id": generalizer_id})
+
+    def _set(self, generalizer_id: int, publish: bool = True, **values: Any) -> datetime:
+        """Sets columns of the generalizer's row; returns its new ``updated_at``."""
         with self._store.transaction() as session:
             row = _row(session, generalizer_id)
             for name, value in values.items():
                 setattr(row, name, value)
+            session.flush()
+            stamp = row.updated_at
         if publish:
             self._events.publish("generalizer", {"id": generalizer_id})
+        return stamp
 
 
 def _model_digest(directory: Path) -> str:
@@ -551,8 +596,9 @@ def _build(kind: str, config: dict[str, Any]) -> Generalizer:
         raise ConfigError(f"bad config for a {kind!r} generalizer: {error}") from error
 
 
-def _row(session: Session, generalizer_id: int) -> GeneralizerRow:
-    row = session.get(GeneralizerRow, generalizer_id)
+def _row(session: Session, generalizer_id: int, lock: bool = False) -> GeneralizerRow:
+    """The generalizer's row (locked until the transaction ends if ``lock``); NotFoundError if none."""
+    row = session.get(GeneralizerRow, generalizer_id, with_for_update=lock)
     if row is None:
         raise NotFoundError(f"no generalizer with id {generalizer_id}")
     return row

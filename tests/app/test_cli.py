@@ -126,3 +126,20 @@ def test_an_experiment_on_ray_at_the_environment_address_gives_the_local_results
     assert (local["rows"], local["data"]) == (on_ray["rows"], on_ray["data"])
     assert local["machine"]["batch"].startswith("local process pool")
     assert on_ray["machine"]["batch"] == f"Ray at {ray_address} (2 CPUs)"
+
+
+@pytest.mark.parametrize(
+    ("command", "message"),
+    [
+        (["serve", "--db", "mysql://host/studio"], "--db mysql://... is not supported"),
+        (["export", "1", "--db", "postgresql://user:secret@host"], "names no database"),
+    ],
+)
+def test_a_db_that_is_neither_a_file_nor_a_postgresql_url_is_refused_by_name(
+    command: list[str], message: str
+) -> None:
+    result = runner.invoke(app, command, env={"COLUMNS": "200", "NO_COLOR": "1"})
+    assert result.exit_code != 0
+    output = " ".join(result.output.split())
+    assert message in output and "postgresql://[USER[:PASSWORD]@]HOST" in output  # what is allowed
+    assert "secret" not in output
