@@ -92,14 +92,14 @@ class RayCluster(Backend):
         self.connect()
         stored = ray.put(shared)  # once: every task reads the same object
         pending = {self._task.remote(function, stored, job): index for index, job in enumerate(jobs)}
-        try:
-            while pending:
-                ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=WAIT_PERIOD)
-                for ref, result in zip(ready, ray.get(ready), strict=True):
-                    yield pending.pop(ref), result
-        finally:
-            for ref in pending:  # a job failed or the caller stopped: drop the rest
-                ray.cancel(ref)
+        # When a job fails or the caller stops, the rest run to their end and are dropped: no
+        # ray.cancel, which aborts this process when a task it cancels is just finishing (a check
+        # failure in Ray's task manager, "Tried to complete task that was not pending", seen with
+        # Ray 2.60 in this project's tests).
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=len(pending), timeout=WAIT_PERIOD)
+            for ref, result in zip(ready, ray.get(ready), strict=True):
+                yield pending.pop(ref), result
 
     def describe(self) -> str:
         import ray

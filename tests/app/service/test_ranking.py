@@ -7,7 +7,6 @@ some succeed and most fail.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -21,15 +20,6 @@ from app.sim.rollout import HitBallSetup
 from app.store import Store
 from tests.support.waiting import wait_for
 from vmp.exceptions import ConfigError
-
-
-@pytest.fixture
-def studio(tmp_path: Path) -> Iterator[Studio]:
-    store = Store(tmp_path / "s.db")
-    studio = Studio(store, simulate=False)
-    yield studio
-    studio.close()
-    store.close()
 
 
 def _hit_ball(studio: Studio, task: str | None = "hit_ball") -> tuple[int, np.ndarray]:
