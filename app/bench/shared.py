@@ -30,6 +30,7 @@ import numpy as np
 from rich import box
 from rich.table import Table
 
+from app.bench.clients import run_together
 from app.bench.cluster import INSTALL_HINT, Cluster, binaries
 from app.bench.load import load_average
 from app.bench.output import console as bench_console
@@ -95,8 +96,7 @@ def mixed_load(
     latencies: list[list[float]] = [[] for _ in range(threads)]
     acknowledged = dict.fromkeys(written, 0)
     refused = [0]
-    lock, barrier = threading.Lock(), threading.Barrier(threads)
-    errors: list[BaseException] = []
+    lock = threading.Lock()
 
     def send(client: httpx.Client, i: int, k: int) -> float:
         skill, step = written[i // 2], k % 4
@@ -122,22 +122,12 @@ def mixed_load(
             response.raise_for_status()
         return elapsed
 
-    def work(i: int) -> None:
-        try:
-            with httpx.Client(base_url=urls[i % len(urls)], timeout=120) as client:
-                barrier.wait()
-                latencies[i] = [send(client, i, k) for k in range(requests)]
-        except BaseException as error:  # the others must not wait for this one at the barrier
-            errors.append(error)
-            barrier.abort()
+    def work(i: int, barrier: threading.Barrier) -> None:
+        with httpx.Client(base_url=urls[i % len(urls)], timeout=120) as client:
+            barrier.wait()
+            latencies[i] = [send(client, i, k) for k in range(requests)]
 
-    pool = [threading.Thread(target=work, args=(i,)) for i in range(threads)]
-    for thread in pool:
-        thread.start()
-    for thread in pool:
-        thread.join()
-    if errors:
-        raise RuntimeError(f"{len(errors)} client(s) of the load failed") from errors[0]
+    run_together(threads, work, "client(s) of the load")
     return np.concatenate([np.array(t) for t in latencies]), acknowledged, refused[0]
 
 

@@ -38,6 +38,7 @@ from rich import box
 from rich.table import Table
 from websockets.sync.client import ClientConnection, connect
 
+from app.bench.clients import run_together
 from app.bench.load import load_average
 from app.bench.output import console as bench_console
 from app.main import free_port, serve_in_thread
@@ -166,7 +167,6 @@ def mixed_load(
     first: list[list[float]] = [[] for _ in range(threads)]
     with httpx.Client(base_url=url, timeout=60) as client:
         own = [_mixed_skill(client, f"load {i} {time.monotonic_ns()}") for i in range(threads)]
-    barrier = threading.Barrier(threads)
 
     def send(client: httpx.Client, skill: int, i: int, k: int) -> float:
         step = k % 4
@@ -185,26 +185,13 @@ def mixed_load(
         response.raise_for_status()
         return elapsed
 
-    errors: list[BaseException] = []
+    def work(i: int, barrier: threading.Barrier) -> None:
+        with httpx.Client(base_url=url, timeout=60) as client:
+            first[i] = [send(client, own[i], i, k) for k in range(-4, 0)]
+            barrier.wait()
+            latencies[i] = [send(client, own[i], i, k) for k in range(requests)]
 
-    def work(i: int) -> None:
-        skill = own[i]
-        try:
-            with httpx.Client(base_url=url, timeout=60) as client:
-                first[i] = [send(client, skill, i, k) for k in range(-4, 0)]
-                barrier.wait()
-                latencies[i] = [send(client, skill, i, k) for k in range(requests)]
-        except BaseException as error:  # the others must not wait for this one at the barrier
-            errors.append(error)
-            barrier.abort()
-
-    pool = [threading.Thread(target=work, args=(i,)) for i in range(threads)]
-    for thread in pool:
-        thread.start()
-    for thread in pool:
-        thread.join()
-    if errors:
-        raise RuntimeError(f"{len(errors)} mixed-load client(s) failed") from errors[0]
+    run_together(threads, work, "mixed-load client(s)")
     return np.concatenate([np.array(t) for t in latencies]), np.concatenate([np.array(t) for t in first])
 
 

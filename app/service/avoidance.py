@@ -129,7 +129,8 @@ class ObstacleAvoidance:
         if position.n_dims != 3:
             raise ConflictError(f"obstacles are 3-D; skill {skill_id} moves in {position.n_dims} dimensions")
         obstacles = self.obstacles(skill.scene)
-        for view in self._skills.via_points(skill_id):  # the planner moves none of the user's
+        stored = self._skills.via_points(skill_id)
+        for view in stored:  # the planner moves none of the user's
             if view.position is not None:
                 gap = float(obstacles.gaps([view.position]).min())
                 if gap < margin:
@@ -143,7 +144,7 @@ class ObstacleAvoidance:
             taken = {
                 1.0,
                 0.0,
-                *(view.phase for view in self._skills.via_points(skill_id)),
+                *(view.phase for view in stored),
                 *(v.x for v in placed),
             }
             placed_for_reach, reach = self._follow(

@@ -38,7 +38,7 @@ from app.service.ranking import (
     Ranked,
     fit_ranker,
     load_ranker,
-    rank,
+    rank_candidates,
     ranking_tasks,
 )
 from app.service.skills import Skills, check_name
@@ -335,7 +335,7 @@ class Generalizers:
         order = np.argsort(-mixture.weights[0], kind="stable")
         means = mixture.means[0, order] / scale
         paths = self._skills.mean_for_weights(skill_id, means, x)
-        ranked = self._ranked(info, mixture, q, n_samples, seed) if rank else None
+        ranked = self._ranked(info, mixture, q, n_samples, seed, self._ranker(info.id)) if rank else None
         modes = tuple(
             Mode(
                 float(mixture.weights[0, k]),
@@ -354,15 +354,21 @@ class Generalizers:
         return QueryResult(frozen(q), modes, 0, frozen(samples), frozen(x), sample_success)
 
     def _ranked(
-        self, info: GeneralizerView, mixture: Mixture, q: np.ndarray, n_samples: int, seed: int
+        self,
+        info: GeneralizerView,
+        mixture: Mixture,
+        q: np.ndarray,
+        n_samples: int,
+        seed: int,
+        ranker: SuccessDiscriminator | None,
     ) -> Ranked:
-        ranker = self._ranker(info.id)
+        """``rank_candidates`` with ``ranker`` (the generalizer's, looked up once by the caller)."""
         if ranker is None:
             raise ConflictError(
                 f"generalizer {info.id} ({info.name!r}) has not learned to rank its samples yet: "
                 "run Rank samples (POST /generalizers/{id}/ranker) first"
             )
-        return rank(ranker, mixture, q, n_samples, seed)
+        return rank_candidates(ranker, mixture, q, n_samples, seed)
 
     def replay(
         self,
@@ -392,9 +398,11 @@ class Generalizers:
         scale = info.weight_scale
         model = self._model(generalizer_id)
         runner = self._check(task_name)
-        use_ranker = self._ranker(generalizer_id) is not None if rank is None else rank
+        ranker = None if rank is False else self._ranker(generalizer_id)
+        use_ranker = ranker is not None if rank is None else rank
         if use_ranker:
-            ranked = self._ranked(info, model.predict(q[None]), q, max(n_samples, RANK_SAMPLES), seed)
+            mixture = model.predict(q[None])
+            ranked = self._ranked(info, mixture, q, max(n_samples, RANK_SAMPLES), seed, ranker)
             tried = ranked.order[: max(1, n_samples)]
             candidates = ranked.found.weights[0, tried] / scale
         elif n_samples:

@@ -178,7 +178,7 @@ class Ranked:
         return f"sample {index - self.n_modes + 1}"
 
 
-def rank(
+def rank_candidates(
     ranker: SuccessDiscriminator, mixture: Mixture, query: np.ndarray, n_samples: int, seed: int
 ) -> Ranked:
     """The modes (by mixing weight) and ``n_samples`` draws (those of ``mixture.sample(n_samples,
