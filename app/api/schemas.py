@@ -324,6 +324,20 @@ class ExportIn(RequestBody):
     seed: Seed = 0
 
 
+class DepartureOut(BaseModel):
+    peak_sigma: float = Field(
+        description="Largest deviation of the mean from the demonstrated band (same start and goal, no "
+        "via-points), in the band's standard deviations"
+    )
+    phase: float = Field(description="Phase of that peak")
+    outside_share: float = Field(description="Share of the motion outside the +-2 sigma band, in [0, 1]")
+    threshold: float = Field(description="Peak from which a new demonstration is asked for")
+    ask_for_demonstration: bool = Field(
+        description="peak_sigma >= threshold: the via-points bend the skill beyond what was demonstrated; "
+        "record a demonstration at these task parameters and refit"
+    )
+
+
 class TrajectoryOut(BaseModel):
     phase: list[float] = Field(description="(n,) phases from 1 to 0")
     time: list[float] = Field(description="(n,) times in [s]")
@@ -333,6 +347,7 @@ class TrajectoryOut(BaseModel):
     velocity: list[list[float]] | None = Field(default=None, description="(n, d') mean velocity, if asked")
     positions: list[list[float]] = Field(description="(n, n_dims) the position part of mean")
     poses: list[list[float]] | None = Field(default=None, description="(n, 7) poses (taskspace skills)")
+    departure: DepartureOut = Field(description="How far the via-points bend the skill from its demonstrations")
 
 
 # ---------------------------------------------------------------------- generalizers

@@ -142,7 +142,8 @@ def generated_json(trajectory: Trajectory) -> Iterator[bytes]:
     """The JSON body of a generated trajectory (``TrajectoryOut`` of the REST API), in pieces.
 
     Keys: phase, time, mean, std, samples, velocity (if generated), positions (the position part
-    of the mean) and, for a taskspace skill, poses (the whole mean). Each piece encodes at most
+    of the mean), for a taskspace skill poses (the whole mean), and departure (how far the
+    via-points bend the skill from its demonstrations, :class:`~app.service.views.DepartureView`). Each piece encodes at most
     :data:`_ROWS_PER_PIECE` rows, so 100 samples of 10,000 steps never exist as Python floats
     all at once (they would take about 4 times the arrays' memory, and stay resident).
     """
@@ -166,6 +167,17 @@ def generated_json(trajectory: Trajectory) -> Iterator[bytes]:
     if trajectory.kind == "taskspace":
         yield b',"poses":'
         yield from _rows_json(trajectory.mean)
+    if trajectory.departure is not None:
+        found = trajectory.departure
+        yield b',"departure":' + msgspec.json.encode(
+            {
+                "peak_sigma": found.peak_sigma,
+                "phase": found.phase,
+                "outside_share": found.outside_share,
+                "threshold": found.threshold,
+                "ask_for_demonstration": found.ask_for_demonstration,
+            }
+        )
     yield b"}"
 
 

@@ -49,6 +49,7 @@ from sqlalchemy.orm import Session
 from app.errors import ConflictError, NotFoundError
 from app.limits import MAX_DEMO_STEPS, check_demonstration, check_output_size
 from app.service.cache import ByteLRU
+from app.service.departures import Departures
 from app.service.events import Events
 from app.service.previews import DragPreviews
 from app.service.views import (
@@ -244,6 +245,7 @@ class Skills:
         self._via_point_views: dict[int, tuple[int, tuple[ViaPointView, ...]]] = {}  # by generation
         self._trajectories: ByteLRU[TrajectoryKey, Trajectory] = ByteLRU(cache_bytes, lambda t: t.nbytes)
         self._previews = DragPreviews()
+        self._departures = Departures()
         self._cache_lock = threading.Lock()  # the dicts above; held for lookups only
         self._locks: dict[int, threading.Lock] = {}  # per skill: orders its changes with their cache updates
 
@@ -355,6 +357,7 @@ class Skills:
             self._locks.pop(skill_id, None)
             self._generations[skill_id] = self._generations.get(skill_id, 0) + 1
         self._previews.invalidate(skill_id)
+        self._departures.forget(skill_id)
         self._trajectories.discard(lambda key: key[0] != skill_id)
 
     # ------------------------------------------------------------------ demonstrations
@@ -637,8 +640,13 @@ class Skills:
         base = self._trajectories.get(base_key)
         if base is None:  # mean, std and velocity: the same for every seed
             with snapshot.lock:  # this skill's model only: other skills go on meanwhile
-                base = trajectory(
-                    snapshot.model, self.config(skill_id).kind, np.linspace(1.0, 0.0, n_steps), velocity
+                base = replace(
+                    trajectory(
+                        snapshot.model, self.config(skill_id).kind, np.linspace(1.0, 0.0, n_steps), velocity
+                    ),
+                    departure=self._departures.of(
+                        skill_id, snapshot.generation, snapshot.model, snapshot.base
+                    ),
                 )
             self._trajectories.put(base_key, base)
         if n_samples == 0:

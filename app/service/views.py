@@ -128,6 +128,29 @@ class ViaPointView:
 
 
 @dataclass(frozen=True)
+class DepartureView:
+    """How far a skill's via-points bend it from its demonstrations (:mod:`vmp.departure`).
+
+    Attributes:
+        peak_sigma: Largest deviation of the mean from the demonstrated band (same start and
+            goal, no via-points), in the band's standard deviations.
+        phase: Phase of that peak.
+        outside_share: Share of the motion (of 101 phases) outside the +-2 sigma band, in [0, 1].
+        threshold: The peak from which the studio asks for a demonstration.
+    """
+
+    peak_sigma: float
+    phase: float
+    outside_share: float
+    threshold: float
+
+    @property
+    def ask_for_demonstration(self) -> bool:
+        """Whether the via-points bend the skill so far that a new demonstration should be recorded."""
+        return self.peak_sigma >= self.threshold
+
+
+@dataclass(frozen=True)
 class Trajectory:
     """A skill's trajectory at n phases from 1 to 0 (read-only arrays).
 
@@ -137,6 +160,8 @@ class Trajectory:
         mean: (n, d) mean. std: (n, d') standard deviation (task space: position m, orientation rad).
         samples: (n_samples, n, d) sampled trajectories.
         velocity: (n, d') mean velocity (per second or per unit phase, as asked), or None.
+        departure: How far the via-points bend the skill from its demonstrations (set by
+            :meth:`~app.service.skills.Skills.generate`).
     """
 
     kind: str
@@ -146,6 +171,7 @@ class Trajectory:
     std: np.ndarray
     samples: np.ndarray
     velocity: np.ndarray | None = None
+    departure: DepartureView | None = None
 
     @property
     def positions(self) -> np.ndarray:

@@ -116,7 +116,7 @@ def test_fit_and_generate(client: TestClient) -> None:
     assert skill["fitted"] and skill["duration"] == pytest.approx(1.0)
     demo = position_demo()
     out = ok(client.post(f"/api/skills/{skill['id']}/generate", json={"n_steps": 21}))
-    assert set(out) == {"phase", "time", "mean", "std", "samples", "positions"}
+    assert set(out) == {"phase", "time", "mean", "std", "samples", "positions", "departure"}
     assert out["phase"][0] == 1.0 and out["phase"][-1] == 0.0 and len(out["phase"]) == 21
     np.testing.assert_allclose(out["time"], np.linspace(0.0, 1.0, 21), atol=1e-12)
     mean = np.array(out["mean"])

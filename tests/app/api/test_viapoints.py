@@ -237,3 +237,25 @@ def test_avoid_obstacles_over_rest_places_via_points_that_one_undo_removes(make_
     reach = next(s for s in ok(client.get("/api/skills")) if s["name"] == "reach to the gap")
     response = client.post(f"/api/skills/{reach['id']}/via-points/avoid-obstacles", json={})
     assert response.status_code == 409 and "the scene has no obstacle" in response.json()["detail"]
+
+
+def test_every_generate_reports_how_far_the_via_points_bend_the_skill(client: TestClient) -> None:
+    skill = fitted_position_skill(client, bends=(0.9, 1.0, 1.1))
+    generate = f"/api/skills/{skill['id']}/generate"
+    plain = ok(client.post(generate, json={"n_steps": 11}))["departure"]
+    assert plain == {
+        "peak_sigma": 0.0,
+        "phase": plain["phase"],
+        "outside_share": 0.0,
+        "threshold": 3.0,
+        "ask_for_demonstration": False,
+    }
+    out = ok(client.post(generate, json={"n_steps": GRID}))
+    mean, std = np.array(out["mean"][50]), np.array(out["std"][50])
+    url = f"/api/skills/{skill['id']}/via-points"
+    point = ok(client.post(url, json={"phase": 0.5, "position": (mean + [0.0, 1.0 * std[1]]).tolist()}), 201)
+    near = ok(client.post(generate, json={"n_steps": 11}))["departure"]
+    assert near["peak_sigma"] == pytest.approx(1.0, rel=0.05) and not near["ask_for_demonstration"]
+    ok(client.patch(f"{url}/{point['id']}", json={"position": (mean + [0.0, 4.0 * std[1]]).tolist()}))
+    far = ok(client.post(generate, json={"n_steps": 11}))["departure"]
+    assert far["peak_sigma"] > 4.0 and far["ask_for_demonstration"] and far["outside_share"] > 0.0
