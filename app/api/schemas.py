@@ -347,7 +347,9 @@ class TrajectoryOut(BaseModel):
     velocity: list[list[float]] | None = Field(default=None, description="(n, d') mean velocity, if asked")
     positions: list[list[float]] = Field(description="(n, n_dims) the position part of mean")
     poses: list[list[float]] | None = Field(default=None, description="(n, 7) poses (taskspace skills)")
-    departure: DepartureOut = Field(description="How far the via-points bend the skill from its demonstrations")
+    departure: DepartureOut = Field(
+        description="How far the via-points bend the skill from its demonstrations"
+    )
 
 
 # ---------------------------------------------------------------------- generalizers

@@ -17,7 +17,7 @@ import numpy as np
 import numpy.typing as npt
 
 from app.service.skills import Skills
-from app.service.views import ViaPointView
+from app.service.views import DepartureView, ViaPointView
 
 #: Height in [m] of the path of a 2-D position skill (the hit-ball hand height; table at 0.75 m).
 PATH_HEIGHT = 0.845
@@ -166,7 +166,8 @@ class SkillDrawing:
     """Everything drawn for one skill; ``mean``/``band``/``samples`` are None/empty if not drawable.
 
     ``band`` is the tube of :func:`band_tube` about ``mean``; ``can_undo``/``can_redo`` say whether
-    the skill's via-point history has a step back or forward.
+    the skill's via-point history has a step back or forward; ``departure`` how far its
+    via-points bend it from its demonstrations.
     """
 
     skill_id: int
@@ -183,6 +184,7 @@ class SkillDrawing:
     via_points: list[ViaPointView] = field(default_factory=list)
     can_undo: bool = False
     can_redo: bool = False
+    departure: DepartureView | None = None
 
     def index(self, phase: float) -> int:
         """Index of the drawn step nearest to ``phase``."""
@@ -235,4 +237,5 @@ def skill_drawing(skills: Skills, skill_id: int, n_steps: int = N_STEPS, n_sampl
         via_points=sorted(records, key=lambda r: -r.phase),
         can_undo=info.can_undo,
         can_redo=info.can_redo,
+        departure=trajectory.departure,
     )

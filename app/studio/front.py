@@ -77,8 +77,8 @@ class FrontEnd(SkillActions, SimActions):
     :meth:`show_skill`, :meth:`set_show_samples`, :meth:`on_drag`, :meth:`gizmo_event`,
     :meth:`add_via_point`, :meth:`update_via_point`, :meth:`delete_via_point`, :meth:`undo`,
     :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
-    :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`stop_recording`,
-    :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` /
+    :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`record_demonstration_here`,
+    :meth:`stop_recording`, :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` /
     ``generalize.replay``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.
     """

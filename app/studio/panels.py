@@ -18,7 +18,7 @@ from app.errors import ConflictError
 from app.io.recordings import UPLOAD_FORMATS
 from app.io.trajectories import TRAJECTORY_FORMATS
 from app.service.exports import MAX_RATE
-from app.service.views import SkillView, ViaPointView
+from app.service.views import DepartureView, SkillView, ViaPointView
 from app.skills import ViaPointChange
 from app.studio.demo_panel import DemoPanel
 from app.studio.drawing import SkillDrawing
@@ -166,6 +166,25 @@ class SkillPanel:
         self.plots.show(trajectory, demos, drawing.skill_id, drawing.duration)
 
 
+def departure_text(departure: DepartureView | None, taskspace: bool) -> str:
+    """The Via-points folder's line on how far the via-points bend the skill from its demonstrations."""
+    if departure is None:
+        return ""
+    text = (
+        f"Departure from the demonstrations: **{departure.peak_sigma:.1f} σ** "
+        f"(at phase {departure.phase:.2f}) · {departure.outside_share:.0%} of the motion outside "
+        "the ±2σ band"
+    )
+    if not departure.ask_for_demonstration:
+        return text
+    where = (
+        "Record a demonstration here: it is taught at this start and goal and the skill is refit."
+        if taskspace
+        else "Upload a demonstration at this start and goal (the simulation records task-space skills only)."
+    )
+    return f"{text}\n\n**⚠ Beyond {departure.threshold:g} σ** the demonstrations say little about this motion. {where}"
+
+
 class ViaPointPanel:
     """The "Via-points" folder: pick one, edit phase / tolerance / insertion, delete, add, undo, redo."""
 
@@ -191,6 +210,14 @@ class ViaPointPanel:
             )
             self.undo = gui.add_button("Undo", disabled=True)
             self.redo = gui.add_button("Redo", disabled=True)
+            self.departure = gui.add_markdown("")
+            self.record_here = gui.add_button(
+                "Record a demonstration here",
+                icon=viser.Icon.PLAYER_RECORD,
+                color="orange",
+                visible=False,
+                hint="Teach the motion at this start and goal by dragging the hand; the skill is refit when you stop",
+            )
         self.dropdown.on_update(front.quiet.wrap(lambda _: self._pick(self._labels.get(self.dropdown.value))))
         self.phase.on_update(
             front.callback(lambda: self._change(phase=self.phase.value), coalesce="vp-phase")
@@ -204,6 +231,15 @@ class ViaPointPanel:
         self.avoid.on_click(front.callback(front.avoid_obstacles))
         self.undo.on_click(front.callback(front.undo))
         self.redo.on_click(front.callback(front.redo))
+        self.record_here.on_click(front.callback(front.record_demonstration_here))
+
+    def show_departure(self, departure: DepartureView | None, taskspace: bool) -> None:
+        """Say how far the via-points bend the skill from its demonstrations; past the threshold
+        offer "Record a demonstration here" (the simulation records task-space skills only)."""
+        self.departure.content = departure_text(departure, taskspace)
+        asked = departure is not None and departure.ask_for_demonstration
+        self.record_here.visible = asked
+        self.record_here.disabled = not taskspace
 
     def show(self, records: list[ViaPointView], can_undo: bool = False, can_redo: bool = False) -> None:
         """List ``records`` (stored via-points, phase 1 -> 0), keeping the selection by phase;

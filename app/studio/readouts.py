@@ -59,6 +59,10 @@ def recording_label(status: RecordingStatus) -> str:
     return f"Stop recording · {status.seconds:.1f} s, {1e3 * status.displacement:.0f} mm"
 
 
-def taught_text(n_samples: int, seconds: float, idle: float) -> str:
-    """The notification after a recording: what was kept and how much waiting was trimmed."""
-    return f"{n_samples} samples, {seconds:.2f} s of motion kept; {idle:.1f} s of idle time trimmed. Not fitted yet: press Fit from demos."
+def taught_text(n_samples: int, seconds: float, idle: float, refit: bool = False) -> str:
+    """The notification after a recording: what was kept, how much waiting was trimmed, and
+    whether the skill is refit with it now (``refit``) or waits for "Fit from demos"."""
+    fitting = "Refitting the skill with it." if refit else "Not fitted yet: press Fit from demos."
+    return (
+        f"{n_samples} samples, {seconds:.2f} s of motion kept; {idle:.1f} s of idle time trimmed. {fitting}"
+    )

@@ -42,6 +42,8 @@ class SimActions:
     replay_speed: float
     _stopping: threading.Event
     _animating: bool
+    #: The skill "Record a demonstration here" teaches: refit when its recording stops.
+    _refit_after_recording: int | None = None
 
     def play(self) -> None:
         """Play the selected skill from the current phase."""
@@ -117,6 +119,14 @@ class SimActions:
         self.playback.refresh_controls()
         return pose
 
+    def record_demonstration_here(self) -> np.ndarray:
+        """ "Record a demonstration here" (the via-points bent the skill past the departure
+        threshold): start teaching the selected skill at its start and goal; stopping the
+        recording stores the demonstration and refits the skill with it."""
+        pose = self.record_demo()
+        self._refit_after_recording = self.skill_id
+        return pose
+
     def stop_recording(self) -> TaughtDemonstration:
         """Store the recorded motion as a demonstration (not fitted) and draw it in its own colour.
 
@@ -131,8 +141,11 @@ class SimActions:
         data = taught.demonstration
         summary = data.summary
         self.correction.show_demonstration(taught.skill_id, data.values[:, :3])
-        body = taught_text(summary.n_steps, summary.duration, taught.idle_before + taught.idle_after)
+        refit, self._refit_after_recording = self._refit_after_recording == taught.skill_id, None
+        body = taught_text(summary.n_steps, summary.duration, taught.idle_before + taught.idle_after, refit)
         self.notifier.notify(f"Demonstration {summary.name!r} recorded", body, "success")
+        if refit:
+            self.fit_from_demos()
         return taught
 
     def fit_from_demos(self) -> SkillView:

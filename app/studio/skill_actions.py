@@ -31,7 +31,7 @@ from app.service.exports import Exported, ExportFormat
 from app.service.views import DemonstrationView, SkillView, ViaPointView
 from app.sim.scene import SCENE_NAME
 from app.skills import SkillConfigDict, ViaPointChange, ViaPointRecord
-from app.studio.drawing import N_SAMPLES, N_STEPS, drag_value, skill_drawing, to_points
+from app.studio.drawing import N_SAMPLES, N_STEPS, SkillDrawing, drag_value, skill_drawing, to_points
 from app.studio.generalize_view import GeneralizeView
 from app.studio.notify import Notifier
 from app.studio.panels import SkillPanel, ViaPointPanel
@@ -62,6 +62,8 @@ class SkillActions:
     train_examples: bool = True
     #: A skill selected before it was fitted: the simulation takes it once it is.
     _select_when_fitted: int | None = None
+    #: The skill whose last drawing was past the departure threshold (its warning was shown).
+    _departure_asked: int | None = None
 
     def select_skill(self, skill_id: int | None) -> None:
         """Draw ``skill_id`` and make it the simulation's skill (None: draw nothing); an unfitted
@@ -109,9 +111,24 @@ class SkillActions:
                 return
             self.trajectory.show(drawing, self.show_samples)
             self.via_panel.show(drawing.via_points, can_undo=drawing.can_undo, can_redo=drawing.can_redo)
+            self.via_panel.show_departure(drawing.departure, drawing.kind == "taskspace")
+            self._warn_departure(drawing)
             self.skill_panel.show(self.skill_id, drawing)
             if self._select_when_fitted == self.skill_id:  # fitted now: into the simulation
                 self.worker.submit(self.notifier.guard, self.select_skill, self.skill_id)
+
+    def _warn_departure(self, drawing: SkillDrawing) -> None:
+        """A warning when a change takes the skill past the departure threshold (once per crossing)."""
+        departure = drawing.departure
+        asked = departure is not None and departure.ask_for_demonstration
+        if asked and self._departure_asked != drawing.skill_id and departure is not None:
+            self.notifier.notify(
+                "Beyond the demonstrations",
+                f"The via-points bend {drawing.name!r} {departure.peak_sigma:.1f} σ from its demonstrations: "
+                "record a demonstration here (Via-points folder)",
+                "warning",
+            )
+        self._departure_asked = drawing.skill_id if asked else None
 
     # ------------------------------------------------------------------ dragging
     def gizmo_event(self, key: str, drag_phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:

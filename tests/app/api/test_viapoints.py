@@ -253,9 +253,16 @@ def test_every_generate_reports_how_far_the_via_points_bend_the_skill(client: Te
     out = ok(client.post(generate, json={"n_steps": GRID}))
     mean, std = np.array(out["mean"][50]), np.array(out["std"][50])
     url = f"/api/skills/{skill['id']}/via-points"
-    point = ok(client.post(url, json={"phase": 0.5, "position": (mean + [0.0, 1.0 * std[1]]).tolist()}), 201)
+    point = ok(
+        client.post(url, json={"phase": 0.5, "position": (mean + np.array([0.0, 1.0 * std[1]])).tolist()}),
+        201,
+    )
     near = ok(client.post(generate, json={"n_steps": 11}))["departure"]
     assert near["peak_sigma"] == pytest.approx(1.0, rel=0.05) and not near["ask_for_demonstration"]
-    ok(client.patch(f"{url}/{point['id']}", json={"position": (mean + [0.0, 4.0 * std[1]]).tolist()}))
+    ok(
+        client.patch(
+            f"{url}/{point['id']}", json={"position": (mean + np.array([0.0, 4.0 * std[1]])).tolist()}
+        )
+    )
     far = ok(client.post(generate, json={"n_steps": 11}))["departure"]
     assert far["peak_sigma"] > 4.0 and far["ask_for_demonstration"] and far["outside_share"] > 0.0

@@ -49,9 +49,13 @@ def test_edits_pushing_a_via_point_away_raise_the_departure_until_the_prompt_app
 
 def test_undo_returns_the_departure_of_the_earlier_revision_and_generate_sizes_share_it(studio, skill):
     mean = studio.skills.generate(skill, 101).mean[50]
-    studio.skills.add_via_point(skill, ViaPointRecord(PHASE, position=tuple(mean + [0.0, 0.02, 0.0])))
+    studio.skills.add_via_point(
+        skill, ViaPointRecord(PHASE, position=tuple(mean + np.array([0.0, 0.02, 0.0])))
+    )
     near = studio.skills.generate(skill, 51).departure
-    studio.skills.add_via_point(skill, ViaPointRecord(PHASE, position=tuple(mean + [0.0, 0.5, 0.0])))
+    studio.skills.add_via_point(
+        skill, ViaPointRecord(PHASE, position=tuple(mean + np.array([0.0, 0.5, 0.0])))
+    )
     far = studio.skills.generate(skill, 51).departure
     assert far.ask_for_demonstration and not near.ask_for_demonstration
     assert studio.skills.generate(skill, 7).departure == far  # measured on its own grid, not n_steps'
