@@ -55,6 +55,7 @@ from app.service.previews import DragPreviews
 from app.service.views import (
     DemonstrationData,
     DemonstrationView,
+    DepartureView,
     SkillView,
     Trajectory,
     ViaPointView,
@@ -90,6 +91,7 @@ from app.store.via_point_rows import (
 )
 from vmp._validate import finite_array
 from vmp._validate import phases as phases_array
+from vmp.departure import N_PHASES
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.phase import LinearPhase
 from vmp.vmp import VMP
@@ -695,6 +697,18 @@ class Skills:
             return self._previews.mean(
                 skill_id, snapshot.generation, snapshot.model, record, np.linspace(1.0, 0.0, n_steps)
             )
+
+    def preview_departure(
+        self, skill_id: int, record: ViaPointRecord, mean: np.ndarray
+    ) -> DepartureView | None:
+        """The departure of a drag's preview ``mean`` (:meth:`preview` at N_PHASES phases) of an
+        intermediate via-point ``record``: positions only, against the stored band. None for a
+        dragged start or goal (they move the band itself)."""
+        if record.phase in (0.0, 1.0) or len(mean) != N_PHASES:
+            return None
+        snapshot = self._snapshot(skill_id)
+        with snapshot.lock:
+            return self._departures.of_positions(skill_id, snapshot.model, snapshot.base, mean)
 
     @property
     def cached_bytes(self) -> int:

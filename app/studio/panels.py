@@ -166,14 +166,15 @@ class SkillPanel:
         self.plots.show(trajectory, demos, drawing.skill_id, drawing.duration)
 
 
-def departure_text(departure: DepartureView | None, taskspace: bool) -> str:
-    """The Via-points folder's line on how far the via-points bend the skill from its demonstrations."""
+def departure_text(departure: DepartureView | None, taskspace: bool, live: bool = False) -> str:
+    """The Via-points folder's line on how far the via-points bend the skill from its
+    demonstrations (``live``: of a drag's preview, whose positions only are re-planned)."""
     if departure is None:
         return ""
     text = (
-        f"Departure from the demonstrations: **{departure.peak_sigma:.1f} σ** "
-        f"(at phase {departure.phase:.2f}) · {departure.outside_share:.0%} of the motion outside "
-        "the ±2σ band"
+        f"Departure from the demonstrations{' (dragging, positions)' if live else ''}: "
+        f"**{departure.peak_sigma:.1f} σ** (at phase {departure.phase:.2f}) · "
+        f"{departure.outside_share:.0%} of the motion outside the ±2σ band"
     )
     if not departure.ask_for_demonstration:
         return text
@@ -233,10 +234,11 @@ class ViaPointPanel:
         self.redo.on_click(front.callback(front.redo))
         self.record_here.on_click(front.callback(front.record_demonstration_here))
 
-    def show_departure(self, departure: DepartureView | None, taskspace: bool) -> None:
-        """Say how far the via-points bend the skill from its demonstrations; past the threshold
-        offer "Record a demonstration here" (the simulation records task-space skills only)."""
-        self.departure.content = departure_text(departure, taskspace)
+    def show_departure(self, departure: DepartureView | None, taskspace: bool, live: bool = False) -> None:
+        """Say how far the via-points bend the skill from its demonstrations (``live``: a drag's
+        preview, positions only); past the threshold offer "Record a demonstration here" (the
+        simulation records task-space skills only)."""
+        self.departure.content = departure_text(departure, taskspace, live)
         asked = departure is not None and departure.ask_for_demonstration
         self.record_here.visible = asked
         self.record_here.disabled = not taskspace

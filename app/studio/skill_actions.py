@@ -196,9 +196,12 @@ class SkillActions:
             record = ViaPointRecord(phase, value, None, sigma, mode=mode, source="drag")
             mean = self.studio.skills.preview(skill_id, record, N_STEPS)
             points = to_points(mean, kind)
+            departure = self.studio.skills.preview_departure(skill_id, record, mean)
             with self._lock:
                 if points is not None and skill_id == self.skill_id:
                     self.trajectory.set_mean(points)
+                    if departure is not None:
+                        self.via_panel.show_departure(departure, kind == "taskspace", live=True)
             self.drag_latencies.append(time.perf_counter() - start)
             del self.drag_latencies[:-MAX_LATENCIES]
             return None

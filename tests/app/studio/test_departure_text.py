@@ -16,6 +16,9 @@ def test_the_departure_line_names_the_peak_and_offers_recording_past_the_thresho
     far = departure_text(DepartureView(4.56, 0.42, 0.31, 3.0), True)
     assert far.startswith("Departure from the demonstrations: **4.6 σ** (at phase 0.42) · 31% of the motion")
     assert "**⚠ Beyond 3 σ**" in far and "Record a demonstration here" in far
+    assert departure_text(DepartureView(1.23, 0.5, 0.0, 3.0), True, live=True).startswith(
+        "Departure from the demonstrations (dragging, positions): **1.2 σ**"
+    )
     position = departure_text(DepartureView(4.56, 0.42, 0.31, 3.0), False)
     assert "Upload a demonstration" in position and "task-space skills only" in position
 
