@@ -1,7 +1,8 @@
 """Via-points Movement Primitives (VMP): the engine.
 
-Position, orientation, task-space and periodic VMPs, their via-points, the Coordinate Change MP
-and the wiping decomposition (ch. 5), and the baselines the thesis compares against. numpy and scipy only; learned generalizers live in submodules that
+Position, orientation, task-space and periodic VMPs, their via-points, the Coordinate Change MP,
+the wiping decomposition (ch. 5) and the choice of its leader (sec. 6.2.3), and the baselines
+the thesis compares against. numpy and scipy only; learned generalizers live in submodules that
 import torch where they need it.
 """
 
@@ -20,6 +21,7 @@ from vmp.exceptions import (
     ViaPointError,
     VmpError,
 )
+from vmp.leader import LeaderChoice, decide_leader
 from vmp.orientation import OrientationVMP
 from vmp.periodic import PeriodicVMP
 from vmp.phase import LinearPhase
@@ -34,6 +36,7 @@ __all__ = [
     "CoordinateChangeMP",
     "CosineExponentialBasis",
     "DemonstrationError",
+    "LeaderChoice",
     "LinearPhase",
     "NonFiniteError",
     "NotFittedError",
@@ -52,6 +55,7 @@ __all__ = [
     "VmpError",
     "WipingDecomposition",
     "chain_world",
+    "decide_leader",
     "decompose",
     "to_leader_frame",
     "to_world",
