@@ -553,6 +553,27 @@ class RobotOut(BaseModel):
     missing: str | None = Field(description="Why it cannot load here (and how to install it), or null")
 
 
+class LeaderChoiceOut(OutBody):
+    """Which of a task's two moving things leads (:class:`vmp.leader.LeaderChoice`)."""
+
+    names: tuple[str, str] = Field(description="The two things, A and B")
+    spreads: tuple[float, float] = Field(
+        description="RMS spread [m] across demonstrations of B in A's frame and of A in B's frame"
+    )
+    ratio: float = Field(description="Larger spread over smaller (>= 1)")
+    factor: float = Field(description="The ratio from which the choice is decided")
+    leader: str | None = Field(
+        description="The thing in whose frame the other varies least, or null if undecided"
+    )
+    follower: str | None
+    decided: bool
+    orientation_spread: float | None = Field(
+        description="RMS angle [rad] of the relative orientation across demonstrations (the same in both frames)"
+    )
+    n_demos: int
+    summary: str = Field(description="One line, as the studio shows it")
+
+
 class LeaderPoseIn(RequestBody):
     pose: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] = (
         Field(description="Leader pose [x, y, z in m, qw, qx, qy, qz] (docking target, board, left hand)")

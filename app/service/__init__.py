@@ -31,11 +31,13 @@ from app.service.generalizers import Generalizers
 from app.service.simulation import RunOutcome, SimState, Simulation
 from app.service.skills import Skills, check_place
 from app.service.views import ExecutionView, ReplayResult, TaughtDemonstration, ViaPointView
+from app.sim.leader_choice import decide_task_leader
 from app.sim.live_tasks import LiveTaskName
 from app.sim.robots import RobotEntry, robots
 from app.skills import ViaPointRecord
 from app.store import Execution, Store
 from vmp.exceptions import ConfigError
+from vmp.leader import LeaderChoice
 from vmp.taskspace import TaskSpaceVMP
 
 __all__ = ["Listener", "Studio"]
@@ -150,6 +152,17 @@ class Studio:
         sim.start_task(name, robot)
         self._events.publish("sim", {"task": name})
         return sim.state()
+
+    def leader_choice(self, name: LiveTaskName, robot: str | None = None) -> LeaderChoice:
+        """Which of task ``name``'s two moving things leads, decided from its generated
+        demonstrations (:mod:`app.sim.leader_choice`, sec. 6.2.3), with the evidence; the live
+        simulation is not touched.
+
+        Raises:
+            ConfigError: The task has no leader to decide (compliant wiping).
+            SceneError: The robot has no scene for the task, or cannot load here.
+        """
+        return decide_task_leader(name, robot)
 
     def stop_task(self) -> SimState:
         """End the running task; the simulation returns to the skills."""

@@ -3,7 +3,9 @@
 The "Chapter 5 tasks" folder starts a task of :data:`app.sim.live_tasks.LIVE_TASKS` (docking
 onto a target, wiping a moving board, bimanual carrying, compliant wiping) and shows its state,
 read from the simulation's snapshots only, a few times per second (:func:`app.studio.task_readout.describe`:
-what the controller does and why, its figures with units, cycles of a periodic task). Two gizmos:
+what the controller does and why, its figures with units, cycles of a periodic task). "Decide
+leader" says which of the chosen task's two moving things leads, decided from its generated
+demonstrations (:mod:`app.sim.leader_choice`, sec. 6.2.3), with the spreads it compared. Two gizmos:
 
 * ``/task/leader``: the task's leader (the docking target, the board, the left hand); dragging
   it moves the leader, and the follower keeps its pose in the leader's frame (eq. 5.2);
@@ -33,6 +35,8 @@ from app.sim.loop import Snapshot
 from app.sim.scene import robot_of
 from app.studio.gizmo_style import StyledGizmo
 from app.studio.task_readout import describe
+from vmp.exceptions import VmpError
+from vmp.leader import LeaderChoice
 from vmp.taskspace import PoseViaPoint
 
 if TYPE_CHECKING:
@@ -55,9 +59,14 @@ class TaskPanel:
             self.via_phase = gui.add_slider("Leader via-point phase", 0.0, 1.0, 0.01, 0.5)
             self.add_via = gui.add_button("Add leader via-point", hint="At the leader gizmo (bimanual)")
             self.readout = gui.add_markdown("No task running.")
+            self.decide = gui.add_button(
+                "Decide leader", icon=viser.Icon.SCALE, hint="Which of the task's two moving things leads"
+            )
+            self.leader_text = gui.add_markdown("Leader: choose a task, then Decide leader.")
         self.start.on_click(front.callback(self._start))
         self.stop.on_click(front.callback(self._stop))
         self.add_via.on_click(front.callback(self.add_leader_via_point))
+        self.decide.on_click(front.callback(self.decide_leader))
         self.leader = StyledGizmo(scene, LEADER_GIZMO, "leader", visible=False).handle
         self.push = StyledGizmo(scene, PUSH_GIZMO, "push", visible=False, disable_rotations=True).handle
         self.leader.on_update(self._on_leader)
@@ -81,6 +90,21 @@ class TaskPanel:
         self.leader.visible = self.push.visible = False
         self._stage = ""
         self.readout.content = "No task running."
+
+    def decide_leader(self) -> None:
+        """Show which of the chosen task's two moving things leads, with the evidence, decided on
+        the loaded robot's scene of the task; a task with none to decide says why."""
+        name = self.dropdown.value
+        if name not in LIVE_TASK_NAMES:
+            raise ValueError("choose a task in the 'Task' dropdown first")
+        studio = self.front.studio
+        robot = robot_of(studio.simulation().scene_name) if studio.has_simulation else None
+        try:
+            choice = studio.leader_choice(name, robot)  # type: ignore[arg-type]
+        except VmpError as error:
+            self.leader_text.content = f"Leader of **{name}**: not decided, {error}."
+            return
+        self.leader_text.content = leader_markdown(name, choice)
 
     def add_leader_via_point(self) -> None:
         """A via-point on the leader's skill at the leader gizmo's position and the chosen phase;
@@ -152,3 +176,17 @@ class TaskPanel:
             if not self._dragging:
                 self._put_push_on_hand(snapshot)
         self.readout.content = describe(sim.task_name, snapshot.status, snapshot.time)
+
+
+def leader_markdown(name: str, choice: LeaderChoice) -> str:
+    """The panel's text of a leader choice: the task, the line of evidence, the relative orientation."""
+    a, b = choice.names
+    lines = [
+        f"**{name}**, from {choice.n_demos} generated demonstrations of the {a} and the {b}:",
+        choice.summary(),
+    ]
+    if choice.orientation_spread is not None:
+        lines.append(
+            f"Relative orientation spread {choice.orientation_spread:.2f} rad (the same in both frames)."
+        )
+    return "\n\n".join(lines)

@@ -1,7 +1,8 @@
 """The live simulation: the robots and their scenes, load one; select a skill (on its own or
 another robot), play/pause/stop/resume/reset, seek, speed, correct,
 accept the correction as a via-point, and teach by dragging; run a chapter-5 task instead of a
-skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm;
+skill (docking, board wiping, bimanual carrying, compliant wiping), move its leader, push the arm,
+decide which of its two moving things leads;
 download the last run's execution log (MCAP). 409 when the studio runs without a simulation.
 
 Each route maps its body to one typed method of the simulation service
@@ -11,10 +12,10 @@ its next control tick, and returns the state after it.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
-from fastapi import APIRouter, Response
+from fastapi import APIRouter, Query, Response
 
 from app.api.deps import StudioDep
 from app.api.downloads import attachment
@@ -24,6 +25,7 @@ from app.api.schemas import (
     AcceptIn,
     CorrectIn,
     DemonstrationOut,
+    LeaderChoiceOut,
     LeaderPoseIn,
     LeaderViaPointIn,
     PushIn,
@@ -40,6 +42,7 @@ from app.api.schemas import (
 )
 from app.io.exports import encode_run_mcap
 from app.service import simulation as service
+from app.sim.live_tasks import LiveTaskName
 from app.sim.robots import RobotEntry
 from vmp.taskspace import PoseViaPoint
 
@@ -175,6 +178,35 @@ def task_start(body: TaskStartIn, studio: StudioDep) -> SimState:
 @router.post("/task/stop", response_model=SimState, summary="End the task and return to the skills")
 def task_stop(studio: StudioDep) -> SimState:
     return _out(studio.stop_task())
+
+
+@router.get(
+    "/task/{name}/leader",
+    response_model=LeaderChoiceOut,
+    summary="Which of the task's two moving things leads, with the evidence",
+    description=(
+        "Decided from the task's generated demonstrations (sec. 6.2.3): the leader is the thing in whose "
+        "frame the other's demonstrations vary least (RMS position spread across demonstrations on a "
+        "common phase grid, in m), undecided when the spreads are within a factor of 2. 422 for a task "
+        "with no second moving thing (compliant-wiping)."
+    ),
+)
+def task_leader_choice(
+    name: LiveTaskName,
+    studio: StudioDep,
+    robot: Annotated[
+        str | None,
+        Query(
+            pattern=r"^[A-Za-z_][A-Za-z0-9_]*$",
+            max_length=100,
+            description="Robot whose scene of the task anchors the demonstrations; default the humanoid",
+        ),
+    ] = None,
+) -> LeaderChoiceOut:
+    choice = studio.leader_choice(name, robot)
+    return LeaderChoiceOut.model_validate(
+        {**vars(choice), "follower": choice.follower, "decided": choice.decided, "summary": choice.summary()}
+    )
 
 
 @router.post(

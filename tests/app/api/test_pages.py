@@ -48,6 +48,7 @@ ROUTES = {
     ("get", "/api/sim"),
     ("get", "/api/sim/last-run"),
     ("get", "/api/sim/robots"),
+    ("get", "/api/sim/task/{name}/leader"),
     ("post", "/api/sim/scene"),
     *(
         ("post", f"/api/sim/{name}")
