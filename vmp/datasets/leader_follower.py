@@ -57,7 +57,7 @@ def bimanual_demos(
     n: int = 6,
     rng: SeedLike = None,
     left_start: npt.ArrayLike = LEFT_HAND_START,
-    grip: npt.ArrayLike = (0.0, -0.40, 0.0),
+    grip: npt.ArrayLike = (0.0, -0.40, 0.0, 1.0, 0.0, 0.0, 0.0),
     wrist_angle: float = 0.4,
     noise: float = 0.001,
     angle_noise: float = 0.003,
@@ -71,16 +71,18 @@ def bimanual_demos(
         rng: Generator or seed.
         left_start: (7,) nominal start pose of the left hand; each demonstration starts up to
             5 cm and 0.2 rad (yaw) away from it.
-        grip: (3,) the right hand's position in the left hand's frame [m].
-        wrist_angle: Largest angle [rad] of the right wrist on the grip, about the left hand's
-            x and z axes, drawn per demonstration (plus a turn of up to half of it during it).
+        grip: (7,) the right hand's nominal pose in the left hand's frame; its position [m] is
+            kept in every demonstration.
+        wrist_angle: Largest angle [rad] by which the right wrist sits turned from the grip's
+            orientation, about the left hand's x and z axes, drawn per demonstration (plus a
+            turn of up to half of it during it).
         noise: Position noise [m].
         angle_noise: Orientation noise [rad].
         duration: Nominal duration [s].
         rate: Samples per second.
     """
     generator, n = as_generator(rng), count("n", n)
-    start, grip = _pose("left_start", left_start), vector("grip", grip, 3)
+    start, grip = _pose("left_start", left_start), _pose("grip", grip)
     wrist_angle = positive("wrist_angle", wrist_angle, allow_zero=True)
     demos = []
     for _ in range(n):
@@ -89,9 +91,8 @@ def bimanual_demos(
         axes = np.array([1.0, 0.0, 1.0])
         wrist = generator.uniform(-1.0, 1.0, 3) * axes * wrist_angle
         wrist_turn = generator.uniform(-0.5, 0.5, 3) * axes * wrist_angle
-        local = np.hstack(
-            [np.tile(grip, (len(s), 1)), quat.exp(wrist + minimum_jerk(s)[:, None] * wrist_turn)]
-        )
+        turned = quat.multiply(quat.exp(wrist + minimum_jerk(s)[:, None] * wrist_turn), grip[3:])
+        local = np.hstack([np.tile(grip[:3], (len(s), 1)), turned])
         right = to_world(left, local)
         demos.append(
             (t, _noisy(generator, left, noise, angle_noise), _noisy(generator, right, noise, angle_noise))
