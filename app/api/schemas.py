@@ -556,9 +556,11 @@ class RobotOut(BaseModel):
 class LeaderChoiceOut(OutBody):
     """Which of a task's two moving things leads (:class:`vmp.leader.LeaderChoice`)."""
 
-    names: tuple[str, str] = Field(description="The two things, A and B")
-    spreads: tuple[float, float] = Field(
-        description="RMS spread [m] across demonstrations of B in A's frame and of A in B's frame"
+    names: list[str] = Field(min_length=2, max_length=2, description="The two things, A and B")
+    spreads: list[float] = Field(
+        min_length=2,
+        max_length=2,
+        description="RMS spread [m] across demonstrations of B in A's frame and of A in B's frame",
     )
     ratio: float = Field(description="Larger spread over smaller (>= 1)")
     factor: float = Field(description="The ratio from which the choice is decided")
