@@ -180,8 +180,16 @@ def track_spread(tracks: npt.ArrayLike) -> tuple[float, float | None]:
     Returns:
         The position spread [m] and, for poses, the RMS geodesic angle [rad] of the
         orientations from their chordal mean at each phase (None for positions).
+
+    Raises:
+        ShapeError: ``tracks`` not of shape (N, m, 3) or (N, m, 7).
+        QuaternionError: A quaternion not of unit norm.
     """
-    tracks = np.asarray(tracks, dtype=float)
+    tracks = finite_array("tracks", tracks, ndim=3)
+    if tracks.shape[-1] not in (3, 7):
+        raise ShapeError(f"tracks must have shape (N, m, 3) or (N, m, 7), got {tracks.shape}")
+    if tracks.shape[-1] == 7:
+        quat.check_unit(tracks[..., 3:], "tracks orientation")
     positions = tracks[..., :3]  # (N, m, 3)
     deviation = positions - positions.mean(axis=0)
     spread = float(np.sqrt(np.mean(np.sum(deviation**2, axis=-1))))

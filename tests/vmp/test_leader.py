@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from vmp import quaternion as quat
-from vmp.ccmp import to_leader_frame
+from vmp.ccmp import to_leader_frame, to_world
 from vmp.datasets.leader_follower import bimanual_demos, board_wiping_demos, rigid_demos
 from vmp.exceptions import ConfigError, DemonstrationError, QuaternionError, ShapeError
 from vmp.leader import decide_leader, track_spread
@@ -107,6 +107,30 @@ def test_relative_orientation_spread_is_the_same_in_both_frames():
         tracks = [to_leader_frame(demo[frame], demo[other])[:100] for demo in data.demos]
         grid_spreads.append(track_spread(np.stack(tracks))[1])
     assert grid_spreads[0] == pytest.approx(grid_spreads[1], rel=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_moving_each_demonstration_rigidly_in_the_world_changes_nothing(seed):
+    """Only the relative tracks count: each demonstration carried by its own rigid transform of
+    the world gives the same spreads."""
+    rng = np.random.default_rng(seed)
+    data = bimanual_demos(4, rng=seed)
+    moved = []
+    for t, a, b in data.demos:
+        carrier = np.concatenate([rng.uniform(-1.0, 1.0, 3), quat.exp(rng.uniform(-2.0, 2.0, 3))])
+        moved.append((t, to_world(carrier, a), to_world(carrier, b)))
+    before, after = decide_leader(data.demos, data.names), decide_leader(moved, data.names)
+    assert after.spreads == pytest.approx(before.spreads, rel=1e-9)
+    assert after.orientation_spread == pytest.approx(before.orientation_spread, rel=1e-9)
+
+
+def test_track_spread_checks_its_input():
+    with pytest.raises(
+        ShapeError, match=r"tracks must have shape \(N, m, 3\) or \(N, m, 7\), got \(2, 5, 4\)"
+    ):
+        track_spread(np.zeros((2, 5, 4)))
+    with pytest.raises(ShapeError, match="tracks must have 3 dimension"):
+        track_spread(np.zeros((5, 3)))
 
 
 def test_repeated_identical_demonstrations_give_ratio_one():
