@@ -17,7 +17,7 @@ from typing import Annotated, Any
 import numpy as np
 from fastapi import APIRouter, Query, Response
 
-from app.api.deps import StudioDep
+from app.api.deps import ENGINE_LANE, StudioDep
 from app.api.downloads import attachment
 from app.api.schemas import (
     CONFLICT,
@@ -183,6 +183,7 @@ def task_stop(studio: StudioDep) -> SimState:
 @router.get(
     "/task/{name}/leader",
     response_model=LeaderChoiceOut,
+    dependencies=[ENGINE_LANE],  # generates and compares demonstrations
     summary="Which of the task's two moving things leads, with the evidence",
     description=(
         "Decided from the task's generated demonstrations (sec. 6.2.3): the leader is the thing in whose "
