@@ -21,7 +21,8 @@ how the relative rotation moves the other's origin: if B sits at a fixed point o
 while its orientation relative to A changes from one demonstration to the next, B's position
 in A's frame is fixed but A's position in B's frame swings on the lever arm; A leads. When the
 relative pose is the same in every demonstration (rigidly attached, or any motion replayed
-identically) both spreads are the noise and the choice is undecided.
+identically) both spreads are the noise and the choice is undecided. Only the relative motion
+counts: how the pair moves in the world (each demonstration carried anywhere) changes nothing.
 
 A track is a pose (n, 7) [x, y, z in m, qw, qx, qy, qz] or a position (n, 3). A position's
 frame has the world's axes at that position; when either track is a position, both relative
