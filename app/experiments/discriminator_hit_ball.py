@@ -8,6 +8,12 @@ the MDN's K means and ``label_samples`` samples rolled out at ``n_label`` other 
 targets (success: the ball stops within 10 cm of its target); on the test targets it then picks
 one candidate per target, which is rolled out once. The thesis's own discriminator (a fully
 connected network) did not beat the most probable mode here.
+
+The "stop model" rows rank by :class:`~vmp.generalize.outcome.OutcomeModel` instead: a Gaussian
+process of where weights send the ball, fitted on every rollout of the run before the test (the
+demonstrations and the labelled candidates, whatever their target), success the probability
+that the stop lies within 10 cm of the target. Its draws come from their own stream, so the
+discriminator's rows are those of a run without them.
 """
 
 from __future__ import annotations
@@ -24,7 +30,8 @@ import numpy as np
 from app.experiments import hit_ball
 from app.experiments.report import ProgressCallback, Report, one_torch_thread, progress_bar
 from app.sim.rollout import HitBallSetup, HitBallSim
-from vmp.generalize.discriminator import SuccessDiscriminator, checked_candidates
+from vmp.generalize.discriminator import SuccessDiscriminator, candidates
+from vmp.generalize.outcome import OutcomeModel
 
 
 @dataclass(frozen=True)
@@ -48,13 +55,13 @@ class Settings:
     n_steps: int = 1500
 
     def n_rollouts(self) -> int:
-        """Most rollouts of a run: demonstrations and references, labels, the test's K means and picks."""
+        """Most rollouts of a run: demonstrations and references, labels, the test's K means and both models' picks."""
         k = hit_ball.N_COMPONENTS
         setup = self.hit_ball.n_train + self.hit_ball.n_reference
         return (
             setup
             + self.n_label * (k + self.label_samples)
-            + self.hit_ball.n_test * (k + len(self.sample_counts))
+            + self.hit_ball.n_test * (k + 1 + 2 * len(self.sample_counts))
         )
 
 
@@ -82,10 +89,18 @@ def score(seed: int, settings: Settings, progress: ProgressCallback | None = Non
         mdn = hit_ball.build_models(options, seed)[hit_ball.MDN_NAME]
         with one_torch_thread():
             mdn.fit(data.train_q, data.train_w)
-            q, found, solved = checked_candidates(
-                mdn.predict(label_q), label_q, hits, settings.label_samples, label_rng
+            found = candidates(mdn.predict(label_q), settings.label_samples, label_rng)
+            m, n, d = found.weights.shape
+            label_stops = stops(found.weights.reshape(m * n, d)).reshape(m, n, 2)
+            solved = np.linalg.norm(label_stops - label_q[:, None], axis=-1) < hit_ball.RADIUS
+            judge = SuccessDiscriminator(settings.hidden, settings.n_steps, seed=seed).fit(
+                label_q, found, solved
             )
-            judge = SuccessDiscriminator(settings.hidden, settings.n_steps, seed=seed).fit(q, found, solved)
+        # every rollout labels where weights send the ball, whatever target they were aimed at
+        outcome = OutcomeModel(hit_ball.RADIUS, seed=seed).fit(
+            np.concatenate([data.train_w, found.weights.reshape(m * n, d)]),
+            np.concatenate([data.train_q, label_stops.reshape(m * n, 2)]),
+        )
         mixture = mdn.predict(test_q)
         pick_rng = np.random.default_rng([seed, 8])
         per_mode = np.stack([hits(test_q, mixture.means[:, k]) for k in range(mixture.n_components)])
@@ -98,12 +113,21 @@ def score(seed: int, settings: Settings, progress: ProgressCallback | None = Non
         for count in settings.sample_counts:
             chosen, _ = judge.choose(mixture, test_q, count, pick_rng, modes=False)
             success[f"top-ranked of {count} sample{'s' * (count > 1)}"] = float(hits(test_q, chosen).mean())
+        outcome_rng = np.random.default_rng([seed, 9])
+        chosen, _ = outcome.choose(mixture, test_q, 0)
+        success[f"{STOP_MODEL}, top-ranked of the K modes"] = float(hits(test_q, chosen).mean())
+        for count in settings.sample_counts:
+            chosen, _ = outcome.choose(mixture, test_q, count, outcome_rng, modes=False)
+            name = f"{STOP_MODEL}, top-ranked of {count} sample{'s' * (count > 1)}"
+            success[name] = float(hits(test_q, chosen).mean())
         success["one of the K modes (bound)"] = float(per_mode.any(axis=0).mean())
     success[LABELLED] = float(solved.mean())
     return success
 
 
 MODE, BOUND = "most probable mode", "one of the K modes (bound)"
+#: The rows ranked by the outcome model (:class:`~vmp.generalize.outcome.OutcomeModel`).
+STOP_MODEL = "stop model"
 LABELLED = "labelled candidates that succeeded"
 
 
@@ -130,6 +154,9 @@ def run(
         f"the K means and {settings.label_samples} samples rolled out at each of {settings.n_label} other "
         f"reachable targets ({success[LABELLED]:.2f} of them succeeded). The thesis's discriminator did not "
         "beat the most probable mode here.",
+        f"The stop model learns where the weights send the ball from the same {settings.n_label} targets' "
+        f"rollouts and the {settings.hit_ball.n_train} demonstrations (a Gaussian process; success = "
+        "P(stop within 10 cm of the target)), then ranks the same kinds of candidates.",
     ]
     report.figure = _figure(success)
     return report
