@@ -28,12 +28,14 @@ from app.limits import (
     MAX_TRAINING_PAIRS,
 )
 from app.service.exports import MAX_RATE, ExportFormat, MotionKind
+from app.service.improving import BATCH, STARTS, UPDATES
 from app.service.skills import MAX_SAMPLES, MAX_STEPS, VelocityDomain
 from app.service.views import DemonstrationData, QueryResult, ReplayResult
 from app.sim.live_tasks import LiveTaskName
 from app.sim.success import SUCCESS_CHECKS
 from app.skills import DemoSource, ElementaryKind, SkillKind, Source
 from vmp.generalize.registry import KINDS
+from vmp.improve import METHODS
 from vmp.viapoint import INSERTION_MODES
 
 #: Largest id SQLite stores (a larger one would overflow before the lookup).
@@ -74,6 +76,8 @@ GeneralizerKind = Literal[tuple(KINDS)]  # type: ignore[valid-type]
 SuccessCheckName = Literal[tuple(SUCCESS_CHECKS)]  # type: ignore[valid-type]
 ExperimentName = Literal[tuple(EXPERIMENTS)]  # type: ignore[valid-type]
 JobStatus = Literal[STATUSES]  # type: ignore[valid-type]
+ImproveStart = Literal[STARTS]  # type: ignore[valid-type]
+ImproveMethod = Literal[tuple(METHODS)]  # type: ignore[valid-type]
 
 __all__ = ["DemonstrationIn", "DemonstrationsIn"]  # the JSON format of demonstration files
 
@@ -395,6 +399,25 @@ class RankerIn(RequestBody):
 
     n_tasks: int = Field(default=30, ge=1, le=200, description="Tasks near the training queries")
     n_samples: int = Field(default=4, ge=0, le=20, description="Draws checked per task beside the K modes")
+    seed: Seed = 0
+
+
+class ImproveIn(RequestBody):
+    """What "Improve" runs: a search over the skill's weights at one task parameter."""
+
+    query: list[FiniteFloat] = Field(
+        min_length=1, max_length=100, description="The task parameters, e.g. where the ball should stop [m]"
+    )
+    start: ImproveStart = Field(
+        default="mode",
+        description="mode: the generalizer's mode at the query; skill: the skill's own weight distribution",
+    )
+    mode: int = Field(
+        default=0, ge=0, le=100, description="Index of the start mode by weight (0: the most probable)"
+    )
+    method: ImproveMethod = Field(default="cmaes", description="cmaes (CMA-ES) or pibb (PI^BB)")
+    n_updates: int = Field(default=20, ge=UPDATES[0], le=UPDATES[1], description="Updates of the search")
+    batch_size: int = Field(default=10, ge=BATCH[0], le=BATCH[1], description="Rollouts per update")
     seed: Seed = 0
 
 

@@ -35,7 +35,7 @@ from app.experiments.report import ProgressCallback, Report, one_torch_thread, p
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from vmp.generalize.base import Mixture
 from vmp.generalize.mdn import MDN
-from vmp.improve import CMAES, PIBB, Search, improve_all
+from vmp.improve import CMAES, PIBB, START_SPREAD, Search, improve_all
 
 CMA, PI, SAMPLING = "CMA-ES", "PI^BB", "MDN samples"
 METHODS = (CMA, PI, SAMPLING)
@@ -63,7 +63,7 @@ class Settings:
     n_targets: int = 10
     n_updates: int = 15
     batch_size: int = 10
-    spread: float = 100.0
+    spread: float = START_SPREAD
     n_near: int = 5
     near_radius: float = 0.2
 

@@ -6,7 +6,8 @@ the engine's :meth:`~vmp.generalize.base.Generalizer.save` directory (JSON confi
 state dicts or ``.npz``, no pickle), zipped into the store, with the training pairs beside it.
 The models see the weights times ``weight_scale`` (the hit-ball task trains in [cm]). A
 generalizer with a task can also rank its candidates by predicted success before any trial
-(:mod:`app.service.ranking`); its replays then run the best-ranked candidate.
+(:mod:`app.service.ranking`); its replays then run the best-ranked candidate. And it can improve
+its skill at one task parameter by reinforcement learning in the task (:mod:`app.service.improving`).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from app.errors import ConflictError, NotFoundError
 from app.jobs import Jobs, JobView, Report
 from app.limits import MAX_TRAINING_PAIRS, check_generalizer_config
 from app.service.events import Events
+from app.service.improving import Improvements, Plan, check_request, mode_start
 from app.service.ranking import (
     RANK_SAMPLES,
     RANKER_DIR,
@@ -52,6 +54,7 @@ from vmp._validate import finite_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.generalize.base import Generalizer, Mixture
 from vmp.generalize.registry import KINDS, generalizer_class
+from vmp.improve import make_search
 
 if TYPE_CHECKING:
     from vmp.generalize.discriminator import SuccessDiscriminator
@@ -78,6 +81,7 @@ class Generalizers:
         self._rankers: dict[int, tuple[datetime, SuccessDiscriminator | None]] = {}
         self._ranking: set[int] = set()  # generalizers whose ranker is being trained
         self._tasks: dict[str, SuccessCheck] = {}
+        self._improvements = Improvements(jobs, events, skills)
         self._lock = threading.RLock()
 
     # ------------------------------------------------------------------ records
@@ -515,6 +519,73 @@ class Generalizers:
                 stamp = self._store_state(info.id, directory, ranker=_ranker_metrics(outcomes, checked))
             self._rankers[info.id] = (stamp, ranker)
         return {"checked": checked.count, "solved": int(checked.solved.sum()), "outcomes": outcomes.count}
+
+    # ------------------------------------------------------------------ improving
+    def improve(
+        self,
+        generalizer_id: int,
+        query: npt.ArrayLike,
+        start: str = "mode",
+        mode: int = 0,
+        method: str = "cmaes",
+        n_updates: int = 20,
+        batch_size: int = 10,
+        seed: int = 0,
+        workers: int = 0,
+    ) -> JobView:
+        """Start improving the skill's weights at task parameter ``query`` ("Improve"); returns the job.
+
+        See :mod:`app.service.improving`: stop it with :meth:`stop_improving` (keeps the best
+        weights found) or cancel the job (stores nothing); its result holds the learning curve.
+
+        Args:
+            query: (n_parameters,) the task parameter, e.g. where the ball should stop [m].
+            start: "mode": the generalizer's mode ``mode`` at ``query`` (0: the most probable);
+                "skill": the skill's own weight mean and the diagonal of its covariance.
+            method: "cmaes" or "pibb".
+            n_updates: Updates in [1, 200]. batch_size: Rollouts per update in [2, 32].
+            seed: Seed of the search's draws (>= 0).
+            workers: Processes that roll out (0: one per CPU, at most ``batch_size``).
+
+        Raises:
+            ConfigError: A value out of range or not one of its options.
+            ConflictError: No task; untrained (for a mode start); the skill is not a fitted
+                position skill; or the generalizer or its skill is being improved already.
+        """
+        info = self.get(generalizer_id)
+        check_request(method, start, n_updates, batch_size, seed)
+        if info.task is None:
+            raise ConflictError(f"generalizer {generalizer_id} has no task, so its rollouts have no cost")
+        q = _query(info, query, 0)
+        skill_id = self._skill_id(info)
+        skill = self._skills.position_vmp(skill_id)
+        if start == "skill":
+            # the diagonal: demonstrations of a low-dimensional family give a singular covariance
+            mean, covariance, label = skill.weight_mean, np.diag(np.diag(skill.weight_cov)), "the skill"
+        elif not info.trained:
+            raise ConflictError(
+                f"generalizer {generalizer_id} ({info.name!r}) is not trained yet, so it has no mode to start from"
+            )
+        else:
+            mixture = self._model(generalizer_id).predict(q[None])
+            (mean, covariance), label = mode_start(mixture, mode, info.weight_scale), f"mode {mode + 1}"
+        try:
+            search = make_search(method, mean, covariance, batch_size, np.random.default_rng(seed))
+        except ConfigError as error:
+            raise ConfigError(f"{label} cannot start a search: {error}") from error
+        processes = max(1, min(batch_size, workers or os.cpu_count() or 1))
+        plan = Plan(generalizer_id, skill_id, q, method, search, n_updates, processes, label)
+        return self._improvements.start(plan, self._check(info.task))
+
+    def stop_improving(self, generalizer_id: int) -> JobView:
+        """Stop the generalizer's running improvement after its update under way; the best weights
+        found so far are stored as when it ends by itself. Returns its job.
+
+        Raises:
+            ConflictError: No improvement of the generalizer runs.
+        """
+        self.get(generalizer_id)
+        return self._improvements.stop(generalizer_id)
 
     def _add_outcomes(self, generalizer_id: int, tried: Outcomes) -> None:
         """Store the outcomes of a ranked replay's tries beside the earlier ones."""

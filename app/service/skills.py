@@ -13,7 +13,8 @@ has its own change lock, so changes of different skills only queue for the store
 The via-points after a change are cached, so reading them costs no store query.
 
 A re-fit of a fitted skill is a revision too, holding the parameters before and after it:
-undo restores the skill as it was before the fit (weights and via-points), redo refits it.
+undo restores the skill as it was before the fit (weights and via-points), redo refits it. So is
+setting new weights (:meth:`Skills.set_weights`, e.g. the best found by "Improve").
 A skill's first fit is not undoable (before it there is no model to go back to).
 
 Models: each fitted skill has one immutable snapshot (the model with its via-points and its
@@ -87,7 +88,7 @@ from app.store.via_point_rows import (
     skill_state,
     via_point_rows,
 )
-from vmp._validate import finite_array
+from vmp._validate import finite_array, vector
 from vmp._validate import phases as phases_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.phase import LinearPhase
@@ -452,26 +453,64 @@ class Skills:
                 raise ConflictError(
                     f"the demonstrations of skill {skill_id} changed during the fit; fit again"
                 )
-            records = [_record(row) for row in skill.via_points]
-            model = copy_model(base)
-            apply_via_points(model, records)
-            previous, params = skill.params, base.to_dict()
-            if previous is not None:  # a re-fit: undoable
-                points = [
-                    {"id": row.id, **record.to_dict()}
-                    for row, record in zip(skill.via_points, records, strict=True)
-                ]
-                fitted = Revision(points, params, copy.deepcopy(dict(previous)))
-                record_revision(session.connection(), skill_id, skill.revision + 1, fitted)
-                skill.revision += 1
-            skill.params = params
-            skill.generation += 1
-            session.flush()
-            view = self._view(session, skill)
-            generation = skill.generation
+            model, view, generation = self._store_base(session, skill, base)
         self._cache(skill_id, model, base, generation)
         self._events.publish("skill", {"id": skill_id, "fitted": True})
         return view
+
+    def set_weights(self, skill_id: int, weights: npt.ArrayLike) -> SkillView:
+        """Make ``weights`` the mean of a position skill's weight distribution (e.g. improved by
+        reinforcement learning), as one undoable revision: undo restores the weights before it,
+        redo re-applies them. The via-points and the weight covariance stay.
+
+        Args:
+            weights: (n_dims * n_kernels,) weight mean, dimension-major.
+
+        Raises:
+            ConflictError: The skill is not fitted or not a position skill.
+            ShapeError, NonFiniteError: ``weights`` has another length or is not finite.
+            ViaPointError: A stored via-point cannot be met with them (nothing changes).
+        """
+        with self._change_lock(skill_id), self.store.transaction() as session:
+            skill = self._skill(session, skill_id, lock=True)
+            if skill.params is None:
+                raise ConflictError(f"skill {skill_id} ({skill.name!r}) is not fitted yet; fit it first")
+            config = SkillConfig.from_dict(skill.config)
+            if config.kind == "taskspace":
+                raise ConflictError(
+                    f"skill {skill_id} is a task-space skill; weights are set on position skills"
+                )
+            size = len(skill.params["weight_mean"])
+            params = {
+                **copy.deepcopy(dict(skill.params)),
+                "weight_mean": vector("weights", weights, size).tolist(),
+            }
+            base = model_from_params(config, params)
+            model, view, generation = self._store_base(session, skill, base)
+        self._cache(skill_id, model, base, generation)
+        self._events.publish("skill", {"id": skill_id, "fitted": True})
+        return view
+
+    def _store_base(self, session: Session, skill: Skill, base: Model) -> tuple[Model, SkillView, int]:
+        """In the transaction that locked ``skill``'s row: make ``base`` its fitted model, keeping its
+        via-points, as a new revision unless the skill was not fitted (a first fit is not undoable).
+        Returns the model with the via-points, the skill's view and its new stored generation."""
+        records = [_record(row) for row in skill.via_points]
+        model = copy_model(base)
+        apply_via_points(model, records)
+        previous, params = skill.params, base.to_dict()
+        if previous is not None:
+            points = [
+                {"id": row.id, **record.to_dict()}
+                for row, record in zip(skill.via_points, records, strict=True)
+            ]
+            changed = Revision(points, params, copy.deepcopy(dict(previous)))
+            record_revision(session.connection(), skill.id, skill.revision + 1, changed)
+            skill.revision += 1
+        skill.params = params
+        skill.generation += 1
+        session.flush()
+        return model, self._view(session, skill), skill.generation
 
     # ------------------------------------------------------------------ via-points
     def cached_via_points(self, skill_id: int) -> list[ViaPointView] | None:

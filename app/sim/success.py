@@ -47,6 +47,7 @@ class SuccessCheck(Protocol):
     name: str
     scene: str
     parameter_names: tuple[str, ...]
+    radius: float
 
     def run(self, weights: npt.ArrayLike, target: npt.ArrayLike) -> Outcome:
         """Roll out ``weights`` and judge the result against the task parameter ``target``."""
@@ -60,12 +61,21 @@ class SuccessCheck(Protocol):
     ) -> np.ndarray:
         """(n,) success of each row of ``weights`` at its row of ``targets``, without frames."""
 
+    def distances(
+        self,
+        weights: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        workers: int = 1,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
+        """(n,) distance in [m] of each rollout's outcome from its target (success: <= ``radius``)."""
+
 
 class HitBallCheck:
     """Hit the ball so that it stops at the target (thesis fig. 4.8).
 
     Task parameter: the (x, y) in [m] where the ball should stop; success when it stops
-    within ``radius`` of it. Weights are the hand's (x, y) VMP weights in [m].
+    within ``radius`` [m] of it. Weights are the hand's (x, y) VMP weights in [m].
     """
 
     name = "hit_ball"
@@ -108,11 +118,22 @@ class HitBallCheck:
     ) -> np.ndarray:
         """(n,) whether each of the (n, 2 n_kernels) ``weights`` stops the ball within ``radius``
         of its (n, 2) target, in ``workers`` processes (no frames); ``progress(1)`` per rollout."""
+        return self.distances(weights, targets, workers, progress) <= self.radius
+
+    def distances(
+        self,
+        weights: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        workers: int = 1,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
+        """(n,) distance in [m] from each of the (n, 2) targets to where the ball stopped for its row
+        of the (n, 2 n_kernels) ``weights``, in ``workers`` processes; ``progress(1)`` per rollout."""
         targets = np.asarray(targets, dtype=float)
         stops = rollout_many(weights, self.setup, workers, progress)
         if targets.shape != stops.shape:
             raise ValueError(f"targets must have shape {stops.shape}, one (x, y) per weight vector")
-        return np.linalg.norm(stops - targets, axis=1) <= self.radius
+        return np.linalg.norm(stops - targets, axis=1)
 
 
 #: Success checks by name.

@@ -28,9 +28,10 @@ def test_no_operation_answers_with_a_server_error(tmp_path):
             "1",
             "--request-timeout",
             "60",
-            # Starting experiments runs minutes of CPU per request; they have their own tests.
+            # Starting experiments or an improvement runs minutes of CPU per request; they have
+            # their own tests.
             "--exclude-path-regex",
-            "^/api/experiments/",
+            "^/api/experiments/|/improve$",
         ]
         result = subprocess.run(command, capture_output=True, text=True, timeout=600, cwd=tmp_path)
         assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-2000:]

@@ -5,13 +5,14 @@ Needs the ``cma`` package (the ``learn`` extra).
 
 from vmp.improve.cmaes import CMAES
 from vmp.improve.pibb import PIBB, pibb_weights
-from vmp.improve.runner import METHODS, improve, make_search
+from vmp.improve.runner import METHODS, START_SPREAD, improve, make_search
 from vmp.improve.search import Improvement, Search, Update, improve_all
 
 __all__ = [
     "CMAES",
     "METHODS",
     "PIBB",
+    "START_SPREAD",
     "Improvement",
     "Search",
     "Update",

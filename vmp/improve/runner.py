@@ -16,6 +16,9 @@ from vmp.improve.search import Callback, Improvement, Search, improve_all
 
 #: The searches by name.
 METHODS: dict[str, Callable[..., Search]] = {"cmaes": CMAES, "pibb": PIBB}
+#: Factor on a generalizer component's (diagonal) variance that gives a search's start covariance
+#: (the hit-ball improve experiment's and the studio's "Improve").
+START_SPREAD = 100.0
 
 
 def make_search(

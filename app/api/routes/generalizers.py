@@ -15,6 +15,7 @@ from app.api.schemas import (
     NOT_FOUND,
     GeneralizerCreate,
     GeneralizerOut,
+    ImproveIn,
     JobOut,
     ModeExportIn,
     QueryIn,
@@ -98,6 +99,40 @@ def train_ranker(generalizer_id: GeneralizerId, body: RankerIn, studio: StudioDe
     return JobOut.of(
         studio.generalizers.train_ranker(generalizer_id, body.n_tasks, body.n_samples, body.seed)
     )
+
+
+@router.post(
+    "/{generalizer_id}/improve",
+    response_model=JobOut,
+    status_code=202,
+    summary="Improve the skill's weights at a query by reinforcement learning in the generalizer's task "
+    "(CMA-ES or PI^BB); poll the job at /api/jobs/{job_id}: its result holds the learning curve",
+    description="The best weights found become the skill's weight mean as one undoable revision. "
+    "POST .../improve/stop ends the search after the update under way and keeps the best weights; "
+    "POST /api/jobs/{job_id}/cancel ends it and stores nothing.",
+)
+def improve(generalizer_id: GeneralizerId, body: ImproveIn, studio: StudioDep) -> JobOut:
+    return JobOut.of(
+        studio.generalizers.improve(
+            generalizer_id,
+            body.query,
+            body.start,
+            body.mode,
+            body.method,
+            body.n_updates,
+            body.batch_size,
+            body.seed,
+        )
+    )
+
+
+@router.post(
+    "/{generalizer_id}/improve/stop",
+    response_model=JobOut,
+    summary="Stop the running improvement after its update under way, keeping the best weights found",
+)
+def stop_improving(generalizer_id: GeneralizerId, studio: StudioDep) -> JobOut:
+    return JobOut.of(studio.generalizers.stop_improving(generalizer_id))
 
 
 @router.post(

@@ -1,0 +1,229 @@
+"""Improve a generalizer's skill by reinforcement learning in its task (thesis sec. 6.2.2, RL on top of SL).
+
+"Improve" runs a black-box search (:mod:`vmp.improve`: CMA-ES or PI^BB) over the skill's VMP
+weights at one task parameter, as a background job. It starts either at one of the generalizer's
+modes there, N(mean, :data:`~vmp.improve.START_SPREAD` x the component's variance) as in the
+improve experiment (:mod:`app.experiments.improve`), or at the skill's own weight distribution
+(its mean and the diagonal of its covariance).
+Each update rolls out ``batch_size`` weight vectors in the task's simulation (worker processes);
+the cost of one is its outcome's distance from the task parameter in [m] (hit-ball: where the
+ball stopped). After every update the event "improve" carries the learning curve's new point.
+
+Ending: a *stop* (:meth:`Improvements.stop`) ends the search after the update under way and
+stores the best weights rolled out so far, as a run that ends by itself does; a *cancel* of the
+job (:meth:`app.jobs.Jobs.cancel`) ends it at the next rollout and stores nothing. Storing makes
+the best weights the skill's weight mean as one undoable revision
+(:meth:`~app.service.skills.Skills.set_weights`; via-points kept). The start's own mean is not
+rolled out: the best is the best of the search's rollouts.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from app.errors import ConflictError
+from app.jobs import Jobs, JobView, Report
+from app.service.events import Events
+from app.service.skills import Skills
+from app.sim.success import SuccessCheck
+from vmp.exceptions import ConfigError
+from vmp.generalize.base import Mixture
+from vmp.improve import METHODS, START_SPREAD, Search, Update, improve_all
+
+#: Where a search starts: a mode of the generalizer at the query, or the skill's weights.
+STARTS = ("mode", "skill")
+#: Bounds of the updates of one run and of the rollouts per update.
+UPDATES, BATCH = (1, 200), (2, 32)
+
+
+def check_request(method: str, start: str, n_updates: int, batch_size: int, seed: int) -> None:
+    """Raises ConfigError naming the first bad value and what is allowed."""
+    if method not in METHODS:
+        raise ConfigError(f"method must be one of {sorted(METHODS)}, got {method!r}")
+    if start not in STARTS:
+        raise ConfigError(f"start must be one of {list(STARTS)}, got {start!r}")
+    for name, value, (low, high) in (("n_updates", n_updates, UPDATES), ("batch_size", batch_size, BATCH)):
+        if not _integer(value) or not low <= value <= high:
+            raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    if not _integer(seed) or seed < 0:
+        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+
+
+def mode_start(mixture: Mixture, mode: int, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """The start distribution at mode ``mode`` (0: the most probable) of a one-query mixture.
+
+    Args:
+        mixture: The generalizer's prediction at one query, in model units (skill weights x ``scale``).
+        mode: Index of the component by mixing weight, largest first.
+        scale: The generalizer's weight scale.
+
+    Returns:
+        (D,) mean and (D, D) covariance START_SPREAD x diag(variance), in skill weight units.
+
+    Raises:
+        ConfigError: ``mode`` is not an index of a component.
+    """
+    order = np.argsort(-mixture.weights[0], kind="stable")
+    if not _integer(mode) or not 0 <= mode < len(order):
+        raise ConfigError(
+            f"mode must be an integer in [0, {len(order) - 1}] (the generalizer has {len(order)} "
+            f"modes here), got {mode!r}"
+        )
+    k = order[mode]
+    return mixture.means[0, k] / scale, np.diag(START_SPREAD * mixture.variances[0, k]) / scale**2
+
+
+@dataclass(frozen=True)
+class Plan:
+    """One improvement to run.
+
+    Attributes:
+        generalizer_id: Whose task and skill. skill_id: The skill whose weights change.
+        query: (n_parameters,) the task parameter.
+        method: The search's name ("cmaes", "pibb"). search: It, at its start distribution, in
+            skill weight units.
+        n_updates: Largest number of updates.
+        workers: Processes that roll out each batch.
+        start: What it started from ("mode 1", "the skill").
+    """
+
+    generalizer_id: int
+    skill_id: int
+    query: np.ndarray
+    method: str
+    search: Search
+    n_updates: int
+    workers: int
+    start: str
+
+
+@dataclass
+class _Run:
+    """A running improvement: its job, once known, and its stop request."""
+
+    skill_id: int
+    job_id: int = 0
+    known: threading.Event = field(default_factory=threading.Event)
+    stop: threading.Event = field(default_factory=threading.Event)
+
+
+class Improvements:
+    """The improvements running, at most one per generalizer and per skill; thread-safe.
+
+    Args:
+        jobs: Runs them. events: Where each update is published ("improve").
+        skills: Where the best weights are stored.
+    """
+
+    def __init__(self, jobs: Jobs, events: Events, skills: Skills) -> None:
+        self._jobs, self._events, self._skills = jobs, events, skills
+        self._running: dict[int, _Run] = {}  # by generalizer id
+        self._lock = threading.Lock()
+
+    def start(self, plan: Plan, check: SuccessCheck) -> JobView:
+        """Start ``plan`` with the task's ``check`` as a job; returns the job.
+
+        Its result: ``curve`` (per update: ``rollouts``, ``best_cost`` and ``mean_cost`` in [m]),
+        ``best_cost``, ``best_weights``, ``success`` (best within the task's ``radius``),
+        ``stopped`` (a stop ended it early), ``rollouts``, ``revision`` (the skill's new one) and
+        what was run (``method``, ``start``, ``query``).
+
+        Raises:
+            ConflictError: The generalizer or the skill is being improved already.
+        """
+        gid = plan.generalizer_id
+        with self._lock:
+            if gid in self._running:
+                raise ConflictError(
+                    f"generalizer {gid} is improving its skill already (job {self._running[gid].job_id}); "
+                    "stop it first"
+                )
+            other = next((g for g, run in self._running.items() if run.skill_id == plan.skill_id), None)
+            if other is not None:
+                raise ConflictError(
+                    f"skill {plan.skill_id} is being improved already through generalizer {other}; stop it first"
+                )
+            run = self._running[gid] = _Run(plan.skill_id)
+        try:
+            job = self._jobs.start(
+                "improve",
+                f"generalizer {gid}",
+                lambda report: self._work(plan, check, run, report),
+                on_end=lambda _: self._ended(gid),
+            )
+        except BaseException:
+            self._ended(gid)
+            raise
+        run.job_id = job.id
+        run.known.set()
+        return job
+
+    def stop(self, generalizer_id: int) -> JobView:
+        """Ask the generalizer's running improvement to stop after its update under way, keeping
+        the best weights found; returns its job.
+
+        Raises:
+            ConflictError: None runs.
+        """
+        with self._lock:
+            run = self._running.get(generalizer_id)
+        if run is None:
+            raise ConflictError(f"generalizer {generalizer_id} is not improving its skill; nothing to stop")
+        run.known.wait()
+        run.stop.set()
+        return self._jobs.get(run.job_id)
+
+    def _ended(self, generalizer_id: int) -> None:
+        with self._lock:
+            self._running.pop(generalizer_id, None)
+
+    def _work(self, plan: Plan, check: SuccessCheck, run: _Run, report: Report) -> dict[str, Any]:
+        run.known.wait()
+        batch_size = plan.search.batch_size
+        targets = np.tile(plan.query, (batch_size, 1))  # (B, n_parameters)
+        total, done = plan.n_updates * batch_size, [0]
+        curve: list[dict[str, float]] = []
+
+        def advance(count: int) -> None:  # raises JobCancelled once the job's cancel was asked
+            done[0] += count
+            report(done[0] / total)
+
+        def evaluate(batch: np.ndarray) -> np.ndarray:  # (1, B, D) weights -> (1, B) costs [m]
+            return check.distances(batch[0], targets, plan.workers, advance)[None]
+
+        def updated(index: int, updates: list[Update]) -> bool:
+            (update,) = updates
+            point = {
+                "rollouts": update.rollouts,
+                "best_cost": update.best_cost,
+                "mean_cost": update.mean_cost,
+            }
+            curve.append(point)
+            payload = {"job_id": run.job_id, "generalizer_id": plan.generalizer_id, "update": index + 1}
+            self._events.publish("improve", {**payload, **point})
+            return run.stop.is_set()
+
+        (found,) = improve_all([plan.search], evaluate, plan.n_updates, updated)
+        skill = self._skills.set_weights(plan.skill_id, found.best_weights)
+        return {
+            "curve": curve,
+            "best_cost": found.best_cost,
+            "best_weights": found.best_weights.tolist(),
+            "success": bool(found.best_cost <= check.radius),
+            "radius": check.radius,
+            "stopped": len(curve) < plan.n_updates,
+            "rollouts": found.rollouts,
+            "revision": skill.revision,
+            "skill_id": plan.skill_id,
+            "method": plan.method,
+            "start": plan.start,
+            "query": plan.query.tolist(),
+        }
+
+
+def _integer(value: object) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
