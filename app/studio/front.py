@@ -155,6 +155,7 @@ class FrontEnd(SkillActions, SimActions):
         self._stopping.set()
         if hasattr(self, "generalize"):
             self.generalize.join(timeout=5.0)
+            self.generalize.improver.join(timeout=5.0)
         self.worker.close()
         self.studio.unsubscribe(self._on_event)
         if self.studio.has_simulation:
@@ -178,6 +179,8 @@ class FrontEnd(SkillActions, SimActions):
             self.show_skill(payload.get("skill_id"))
         elif topic == "generalizer":
             self.generalize.refresh(self.skill_id)
+        elif topic == "improve":
+            self.generalize.improver.on_update(payload)
         elif topic == "notify":
             title, body = str(payload.get("title", "")), str(payload.get("body", ""))
             self.notifier.notify(title, body, str(payload.get("level", "info")))

@@ -11,6 +11,7 @@ worker thread, then play its frames through the scene view and notify the outcom
 simulation and learns which succeed (:mod:`app.service.ranking`, a background job). From then on
 every query shows each mode's predicted success in its label, draws the best-ranked candidate
 (``/generalize/best``, dashed white, when it is a sample) and "Replay" runs that candidate.
+"Improve" (:mod:`app.studio.improve_view`) then learns better weights at the marker by trial.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from app.service.views import GeneralizerView, Mode, QueryResult, ReplayResult
 from app.sim.success import SUCCESS_CHECKS
 from app.studio.drawing import TABLE_HEIGHT, to_points
 from app.studio.gizmo_style import StyledGizmo
+from app.studio.improve_view import ImproveView
 from app.studio.notify import Progress
 
 if TYPE_CHECKING:
@@ -86,6 +88,7 @@ class GeneralizeView:
                 icon=viser.Icon.DOWNLOAD,
                 hint="The most probable mode at the marker: the skill run with its weights, CSV at 100 Hz",
             )
+            self.improver = ImproveView(front, self)
         self.marker = StyledGizmo(
             self.scene,
             "/generalize/target",

@@ -68,3 +68,33 @@ def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[st
         assert not front.generalize.busy
     finally:
         front.stop()
+
+
+def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
+    studio: Studio, hit_ball: dict[str, Any]
+) -> None:
+    front = FrontEnd(studio, port=0)
+    skill_id = hit_ball["skill"].id
+    before, revision = studio.skills.position_vmp(skill_id).weight_mean, studio.skills.get(skill_id).revision
+    try:
+        front.select_skill(skill_id)
+        improver = front.generalize.improver
+        improver.batch_size, improver.workers, improver.updates.value = 3, 1, 2
+        improver.method.value = "PI^BB"
+        improver.improve().join(timeout=60.0)
+        assert [point[0] for point in improver.curve] == [3, 6]
+        assert improver.plot is not None and len(improver.plot.data) == 4
+        np.testing.assert_array_equal(improver.plot.data[0], [3.0, 6.0])
+        assert improver.curve[1][1] <= improver.curve[0][1]
+        title, body, _ = front.notifier.history[-1]
+        best = improver.curve[-1][1]
+        assert title == "Skill improved"
+        assert (
+            body == f"revision {revision + 1}: best stop {100 * best:.1f} cm from the target after 6 rollouts"
+        )
+        assert studio.skills.get(skill_id).revision == revision + 1
+        assert not improver.improve_button.disabled and improver.stop_button.disabled
+        front.undo()
+        np.testing.assert_array_equal(studio.skills.position_vmp(skill_id).weight_mean, before)
+    finally:
+        front.stop()

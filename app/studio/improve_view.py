@@ -1,0 +1,178 @@
+"""The "Improve" folder inside "Generalize": reinforcement learning on top of the generalizer (thesis sec. 6.2.2).
+
+"Improve" searches the skill's weights at the marker, from the generalizer's most probable mode,
+with the chosen method for the chosen number of updates (:mod:`app.service.improving`, a
+background job). Its learning curve, the best stop distance so far in [m] against the rollouts
+spent (beside each batch's mean and the task's success radius), is drawn with uPlot and grows at
+every "improve" event of the job. "Stop improving" ends the search after the update under way and keeps
+the best weights found. When the job ends a notification says what was stored ("revision 4:
+best stop 3.1 cm from the target after 60 rollouts"); the skill's drawing follows the new
+revision and Undo returns to the weights before it.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import viser
+import viser.uplot
+
+from app.errors import ConflictError
+from app.service.improving import UPDATES
+from app.sim.success import SUCCESS_CHECKS
+
+if TYPE_CHECKING:
+    from app.studio.front import FrontEnd
+    from app.studio.generalize_view import GeneralizeView
+
+#: The methods by their label in the dropdown.
+METHODS = {"CMA-ES": "cmaes", "PI^BB": "pibb"}
+#: Updates of a run unless the slider says otherwise.
+DEFAULT_UPDATES = 10
+#: Seconds between two looks at a running job.
+JOB_POLL = 0.2
+BEST_STROKE, MEAN_STROKE, RADIUS_STROKE = "#1f77b4", "rgba(90, 90, 110, 0.7)", "#2ca02c"
+
+
+class ImproveView:
+    """The Improve controls and learning curve of the selected skill's generalizer.
+
+    Attributes:
+        batch_size: Rollouts per update. workers: Processes that roll out (0: one per CPU).
+        curve: (rollouts, best cost [m], mean cost [m]) of the run shown, one per update.
+        job_id: The run's job (None before the first run).
+    """
+
+    def __init__(self, front: FrontEnd, generalize: GeneralizeView) -> None:
+        self.front, self.generalize, gui = front, generalize, front.server.gui
+        self.batch_size, self.workers = 10, 0
+        self.curve: list[tuple[int, float, float]] = []
+        self.job_id: int | None = None
+        self._generalizer_id = 0
+        self.plot: viser.GuiUplotHandle | None = None
+        self._radius = 0.0
+        self._lock = threading.Lock()
+        self._thread: threading.Thread | None = None
+        with gui.add_folder("Improve", expand_by_default=True) as self.folder:
+            self.method = gui.add_dropdown("Method", tuple(METHODS), initial_value="CMA-ES")
+            self.updates = gui.add_slider("Updates", UPDATES[0], UPDATES[1], 1, DEFAULT_UPDATES)
+            self.improve_button = gui.add_button(
+                "Improve",
+                hint="Search the skill's weights at the marker by trial and error in the task's simulation, "
+                "from the most probable mode; the best becomes a new revision of the skill (Undo returns)",
+            )
+            self.stop_button = gui.add_button(
+                "Stop improving", disabled=True, hint="End the search after this update and keep the best weights found"
+            )
+            self.status = gui.add_markdown("Best stop distance so far, against the rollouts.")
+        self.improve_button.on_click(front.callback(lambda: self.improve()))
+        self.stop_button.on_click(front.callback(lambda: self.stop()))
+
+    @property
+    def running(self) -> bool:
+        """Whether a run is being awaited."""
+        return self._thread is not None and self._thread.is_alive()
+
+    def improve(self, generalizer_id: int | None = None) -> threading.Thread:
+        """Start improving at the marker; a thread awaits the job and notifies what it stored."""
+        if self.running:
+            raise ConflictError("an improvement is running; stop it or wait for it to end")
+        gid = self.generalize.generalizer_id() if generalizer_id is None else generalizer_id
+        task = self.front.studio.generalizers.get(gid).task
+        target = self.generalize.target
+        job = self.front.studio.generalizers.improve(
+            gid,
+            target,
+            method=METHODS[self.method.value],
+            n_updates=int(self.updates.value),
+            batch_size=self.batch_size,
+            workers=self.workers,
+        )
+        self._radius = SUCCESS_CHECKS[task]().radius if task in SUCCESS_CHECKS else 0.0
+        with self._lock:
+            self.job_id, self.curve, self._generalizer_id = job.id, [], gid
+            if self.plot is not None:
+                self.plot.remove()
+                self.plot = None
+        self.improve_button.disabled, self.stop_button.disabled = True, False
+        self.status.content = f"{self.method.value} at ({target[0]:.2f}, {target[1]:.2f}) m: first update…"
+        thread = threading.Thread(target=self._await, args=(job.id,), name="vmp-front-improve", daemon=True)
+        self._thread = thread
+        thread.start()
+        return thread
+
+    def stop(self) -> None:
+        """Ask the run to stop after its update under way (it keeps the best weights found)."""
+        self.stop_button.disabled = True
+        self.front.studio.generalizers.stop_improving(self._generalizer_id)
+        self.status.content = "Stopping after this update; the best weights found are kept."
+
+    def on_update(self, payload: dict[str, Any]) -> None:
+        """An "improve" event: add its point to the curve if it is of the run shown."""
+        with self._lock:
+            if payload.get("job_id") != self.job_id:
+                return
+            self.curve.append(
+                (int(payload["rollouts"]), float(payload["best_cost"]), float(payload["mean_cost"]))
+            )
+            self._draw()
+        rollouts, best, _ = self.curve[-1]
+        self.status.content = (
+            f"Update {payload['update']}: best stop {100 * best:.1f} cm after {rollouts} rollouts"
+        )
+
+    def join(self, timeout: float = 5.0) -> None:
+        """Wait for the thread awaiting a run."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def _draw(self) -> None:
+        """The chart of :attr:`curve` (behind the lock)."""
+        rollouts, best, mean = (np.array(column, dtype=float) for column in zip(*self.curve, strict=True))
+        data = (rollouts, best, mean, np.full(len(rollouts), self._radius))
+        if self.plot is not None:
+            self.plot.data = data
+            return
+        series = (
+            viser.uplot.Series(label="rollouts"),
+            viser.uplot.Series(
+                label="best (m)", stroke=BEST_STROKE, width=2.5, points=viser.uplot.Series_Points(show=True)
+            ),
+            viser.uplot.Series(label="batch mean (m)", stroke=MEAN_STROKE, width=1.5, dash=(4.0, 4.0)),
+            viser.uplot.Series(label="success radius", stroke=RADIUS_STROKE, width=1.5, dash=(2.0, 3.0)),
+        )
+        with self.folder:
+            self.plot = self.front.server.gui.add_uplot(
+                data=data,
+                series=series,
+                title="stop distance (m) against rollouts",
+                scales={"x": viser.uplot.Scale(time=False)},
+                legend=viser.uplot.Legend(live=False),
+                aspect=1.3,
+            )
+
+    def _await(self, job_id: int) -> None:
+        front = self.front
+        try:
+            with front.notifier.progress("Improving the skill", "rolling out in the task's simulation"):
+                while (job := front.studio.job(job_id)).status in ("queued", "running"):
+                    time.sleep(JOB_POLL)
+            if job.status == "done":
+                result = job.result
+                early = " (stopped early)" if result["stopped"] else ""
+                body = (
+                    f"revision {result['revision']}: best stop {100 * result['best_cost']:.1f} cm from the "
+                    f"target after {result['rollouts']} rollouts{early}"
+                )
+                self.status.content = body
+                front.notifier.notify("Skill improved", body, "success" if result["success"] else "info")
+            else:
+                self.status.content = f"Improve {job.status}: nothing was stored."
+                front.notifier.notify(f"Improve {job.status}", job.error or "nothing was stored", "warning")
+        except Exception as error:  # shown, never raised into a thread nobody joins
+            front.notifier.error(error)
+        finally:
+            self.improve_button.disabled, self.stop_button.disabled = False, True
