@@ -537,6 +537,8 @@ class Generalizers:
 
         See :mod:`app.service.improving`: stop it with :meth:`stop_improving` (keeps the best
         weights found) or cancel the job (stores nothing); its result holds the learning curve.
+        The best of the start's mean and the search's rollouts becomes the skill's weight mean
+        (unless the start is the skill's own and nothing beat it).
 
         Args:
             query: (n_parameters,) the task parameter, e.g. where the ball should stop [m].
@@ -561,20 +563,29 @@ class Generalizers:
         skill = self._skills.position_vmp(skill_id)
         if start == "skill":
             # the diagonal: demonstrations of a low-dimensional family give a singular covariance
-            mean, covariance, label = skill.weight_mean, np.diag(np.diag(skill.weight_cov)), "the skill"
+            mean, covariance, label, index = (
+                skill.weight_mean,
+                np.diag(np.diag(skill.weight_cov)),
+                "the skill",
+                None,
+            )
         elif not info.trained:
             raise ConflictError(
                 f"generalizer {generalizer_id} ({info.name!r}) is not trained yet, so it has no mode to start from"
             )
         else:
             mixture = self._model(generalizer_id).predict(q[None])
-            (mean, covariance), label = mode_start(mixture, mode, info.weight_scale), f"mode {mode + 1}"
+            (mean, covariance), label, index = (
+                mode_start(mixture, mode, info.weight_scale),
+                f"mode {mode + 1}",
+                mode,
+            )
         try:
             search = make_search(method, mean, covariance, batch_size, np.random.default_rng(seed))
         except ConfigError as error:
             raise ConfigError(f"{label} cannot start a search: {error}") from error
         processes = max(1, min(batch_size, workers or os.cpu_count() or 1))
-        plan = Plan(generalizer_id, skill_id, q, method, search, n_updates, processes, label)
+        plan = Plan(generalizer_id, skill_id, q, method, search, n_updates, processes, start, index)
         return self._improvements.start(plan, self._check(info.task))
 
     def stop_improving(self, generalizer_id: int) -> JobView:

@@ -7,14 +7,19 @@ improve experiment (:mod:`app.experiments.improve`), or at the skill's own weigh
 (its mean and the diagonal of its covariance).
 Each update rolls out ``batch_size`` weight vectors in the task's simulation (worker processes);
 the cost of one is its outcome's distance from the task parameter in [m] (hit-ball: where the
-ball stopped). After every update the event "improve" carries the learning curve's new point.
+ball stopped). After the start's rollout (update 0) and every update the event "improve" carries
+the learning curve's new point.
+
+The start's mean is rolled out first: the curve's point at 0 rollouts, not counted in the
+budget (as in the experiment). A robot keeps the best motion it has seen, so each point's best
+cost is the lowest so far, the start's included.
 
 Ending: a *stop* (:meth:`Improvements.stop`) ends the search after the update under way and
 stores the best weights rolled out so far, as a run that ends by itself does; a *cancel* of the
 job (:meth:`app.jobs.Jobs.cancel`) ends it at the next rollout and stores nothing. Storing makes
 the best weights the skill's weight mean as one undoable revision
-(:meth:`~app.service.skills.Skills.set_weights`; via-points kept). The start's own mean is not
-rolled out: the best is the best of the search's rollouts.
+(:meth:`~app.service.skills.Skills.set_weights`; via-points kept). A run from the skill's own
+weights where no rollout beat them stores nothing (the skill keeps them, no new revision).
 """
 
 from __future__ import annotations
@@ -88,7 +93,8 @@ class Plan:
             skill weight units.
         n_updates: Largest number of updates.
         workers: Processes that roll out each batch.
-        start: What it started from ("mode 1", "the skill").
+        start: What it started from, one of :data:`STARTS`. mode: The start mode's index (by
+            mixing weight) for a "mode" start, else None.
     """
 
     generalizer_id: int
@@ -99,6 +105,7 @@ class Plan:
     n_updates: int
     workers: int
     start: str
+    mode: int | None
 
 
 @dataclass
@@ -127,10 +134,11 @@ class Improvements:
     def start(self, plan: Plan, check: SuccessCheck) -> JobView:
         """Start ``plan`` with the task's ``check`` as a job; returns the job.
 
-        Its result: ``curve`` (per update: ``rollouts``, ``best_cost`` and ``mean_cost`` in [m]),
-        ``best_cost``, ``best_weights``, ``success`` (best within the task's ``radius``),
-        ``stopped`` (a stop ended it early), ``rollouts``, ``revision`` (the skill's new one) and
-        what was run (``method``, ``start``, ``query``).
+        Its result: ``curve`` (the start, then per update: ``rollouts``, ``best_cost`` and
+        ``mean_cost`` in [m]), ``start_cost``, ``best_cost``, ``best_weights``, ``success`` (best
+        within the task's ``radius``), ``stored`` (whether the skill got them), ``stopped`` (a stop
+        ended it early), ``rollouts`` (the search's), ``revision`` (the skill's, after) and what
+        was run (``method``, ``start``, ``mode``, ``query``).
 
         Raises:
             ConflictError: The generalizer or the skill is being improved already.
@@ -185,42 +193,53 @@ class Improvements:
         run.known.wait()
         batch_size = plan.search.batch_size
         targets = np.tile(plan.query, (batch_size, 1))  # (B, n_parameters)
-        total, done = plan.n_updates * batch_size, [0]
+        total, done = 1 + plan.n_updates * batch_size, [0]
         curve: list[dict[str, float]] = []
 
         def advance(count: int) -> None:  # raises JobCancelled once the job's cancel was asked
             done[0] += count
             report(done[0] / total)
 
+        def add(update: int, rollouts: int, best: float, mean: float) -> None:
+            point = {"rollouts": rollouts, "best_cost": best, "mean_cost": mean}
+            curve.append(point)
+            payload = {"job_id": run.job_id, "generalizer_id": plan.generalizer_id, "update": update}
+            self._events.publish("improve", {**payload, **point})
+
+        start = plan.search.mean  # (D,) not yet moved
+        start_cost = float(check.distances(start[None], targets[:1], 1, advance)[0])
+        add(0, 0, start_cost, start_cost)
+
         def evaluate(batch: np.ndarray) -> np.ndarray:  # (1, B, D) weights -> (1, B) costs [m]
             return check.distances(batch[0], targets, plan.workers, advance)[None]
 
         def updated(index: int, updates: list[Update]) -> bool:
             (update,) = updates
-            point = {
-                "rollouts": update.rollouts,
-                "best_cost": update.best_cost,
-                "mean_cost": update.mean_cost,
-            }
-            curve.append(point)
-            payload = {"job_id": run.job_id, "generalizer_id": plan.generalizer_id, "update": index + 1}
-            self._events.publish("improve", {**payload, **point})
+            add(index + 1, update.rollouts, min(start_cost, update.best_cost), update.mean_cost)
             return run.stop.is_set()
 
         (found,) = improve_all([plan.search], evaluate, plan.n_updates, updated)
-        skill = self._skills.set_weights(plan.skill_id, found.best_weights)
+        better = found.best_cost < start_cost
+        best, best_cost = (found.best_weights, found.best_cost) if better else (start, start_cost)
+        stored = better or plan.start == "mode"  # the skill has the start's weights already
+        revision = (
+            self._skills.set_weights(plan.skill_id, best) if stored else self._skills.get(plan.skill_id)
+        ).revision
         return {
             "curve": curve,
-            "best_cost": found.best_cost,
-            "best_weights": found.best_weights.tolist(),
-            "success": bool(found.best_cost <= check.radius),
+            "start_cost": start_cost,
+            "best_cost": best_cost,
+            "best_weights": best.tolist(),
+            "success": bool(best_cost <= check.radius),
             "radius": check.radius,
-            "stopped": len(curve) < plan.n_updates,
+            "stored": stored,
+            "stopped": len(curve) <= plan.n_updates,
             "rollouts": found.rollouts,
-            "revision": skill.revision,
+            "revision": revision,
             "skill_id": plan.skill_id,
             "method": plan.method,
             "start": plan.start,
+            "mode": plan.mode,
             "query": plan.query.tolist(),
         }
 

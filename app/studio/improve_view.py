@@ -1,10 +1,11 @@
 """The "Improve" folder inside "Generalize": reinforcement learning on top of the generalizer (thesis sec. 6.2.2).
 
-"Improve" searches the skill's weights at the marker, from the generalizer's most probable mode,
-with the chosen method for the chosen number of updates (:mod:`app.service.improving`, a
-background job). Its learning curve, the best stop distance so far in [m] against the rollouts
+"Improve" searches the skill's weights at the marker, from the generalizer's most probable mode
+or from the skill's own weights (e.g. those a first run stored), with the chosen method for the
+chosen number of updates (:mod:`app.service.improving`, a background job; run k of the session
+is seeded with k, so a second run from the same start draws other weights). Its learning curve, the best stop distance so far in [m] against the rollouts
 spent (beside each batch's mean and the task's success radius), is drawn with uPlot and grows at
-every "improve" event of the job. "Stop improving" ends the search after the update under way and keeps
+every "improve" event of the job (its first point, at 0 rollouts, is the start's own rollout). "Stop improving" ends the search after the update under way and keeps
 the best weights found. When the job ends a notification says what was stored ("revision 4:
 best stop 3.1 cm from the target after 60 rollouts"); the skill's drawing follows the new
 revision and Undo returns to the weights before it.
@@ -28,8 +29,9 @@ if TYPE_CHECKING:
     from app.studio.front import FrontEnd
     from app.studio.generalize_view import GeneralizeView
 
-#: The methods by their label in the dropdown.
+#: The methods and the starts by their label in the dropdowns.
 METHODS = {"CMA-ES": "cmaes", "PI^BB": "pibb"}
+STARTS = {"most probable mode": "mode", "the skill's weights": "skill"}
 #: Updates of a run unless the slider says otherwise.
 DEFAULT_UPDATES = 10
 #: Seconds between two looks at a running job.
@@ -43,7 +45,7 @@ class ImproveView:
     Attributes:
         batch_size: Rollouts per update. workers: Processes that roll out (0: one per CPU).
         curve: (rollouts, best cost [m], mean cost [m]) of the run shown, one per update.
-        job_id: The run's job (None before the first run).
+        job_id: The last run's job (None before the first run).
     """
 
     def __init__(self, front: FrontEnd, generalize: GeneralizeView) -> None:
@@ -51,21 +53,24 @@ class ImproveView:
         self.batch_size, self.workers = 10, 0
         self.curve: list[tuple[int, float, float]] = []
         self.job_id: int | None = None
-        self._generalizer_id = 0
+        self._generalizer_id, self._runs = 0, 0
         self.plot: viser.GuiUplotHandle | None = None
         self._radius = 0.0
         self._lock = threading.Lock()
         self._thread: threading.Thread | None = None
         with gui.add_folder("Improve", expand_by_default=True) as self.folder:
             self.method = gui.add_dropdown("Method", tuple(METHODS), initial_value="CMA-ES")
+            self.start = gui.add_dropdown("Start from", tuple(STARTS), initial_value="most probable mode")
             self.updates = gui.add_slider("Updates", UPDATES[0], UPDATES[1], 1, DEFAULT_UPDATES)
             self.improve_button = gui.add_button(
                 "Improve",
-                hint="Search the skill's weights at the marker by trial and error in the task's simulation, "
-                "from the most probable mode; the best becomes a new revision of the skill (Undo returns)",
+                hint="Search the skill's weights at the marker by trial and error in the task's simulation; "
+                "the best becomes a new revision of the skill (Undo returns)",
             )
             self.stop_button = gui.add_button(
-                "Stop improving", disabled=True, hint="End the search after this update and keep the best weights found"
+                "Stop improving",
+                disabled=True,
+                hint="End the search after this update and keep the best weights found",
             )
             self.status = gui.add_markdown("Best stop distance so far, against the rollouts.")
         self.improve_button.on_click(front.callback(lambda: self.improve()))
@@ -83,20 +88,25 @@ class ImproveView:
         gid = self.generalize.generalizer_id() if generalizer_id is None else generalizer_id
         task = self.front.studio.generalizers.get(gid).task
         target = self.generalize.target
-        job = self.front.studio.generalizers.improve(
-            gid,
-            target,
-            method=METHODS[self.method.value],
-            n_updates=int(self.updates.value),
-            batch_size=self.batch_size,
-            workers=self.workers,
-        )
-        self._radius = SUCCESS_CHECKS[task]().radius if task in SUCCESS_CHECKS else 0.0
-        with self._lock:
-            self.job_id, self.curve, self._generalizer_id = job.id, [], gid
+        with (
+            self._lock
+        ):  # the run's first update may come before its job id: events are matched by generalizer
+            self._generalizer_id, self.curve = gid, []
+            self._radius = SUCCESS_CHECKS[task]().radius if task in SUCCESS_CHECKS else 0.0
             if self.plot is not None:
                 self.plot.remove()
                 self.plot = None
+        job = self.front.studio.generalizers.improve(
+            gid,
+            target,
+            STARTS[self.start.value],
+            method=METHODS[self.method.value],
+            n_updates=int(self.updates.value),
+            batch_size=self.batch_size,
+            seed=self._runs,
+            workers=self.workers,
+        )
+        self.job_id, self._runs = job.id, self._runs + 1
         self.improve_button.disabled, self.stop_button.disabled = True, False
         self.status.content = f"{self.method.value} at ({target[0]:.2f}, {target[1]:.2f}) m: first update…"
         thread = threading.Thread(target=self._await, args=(job.id,), name="vmp-front-improve", daemon=True)
@@ -111,9 +121,10 @@ class ImproveView:
         self.status.content = "Stopping after this update; the best weights found are kept."
 
     def on_update(self, payload: dict[str, Any]) -> None:
-        """An "improve" event: add its point to the curve if it is of the run shown."""
+        """An "improve" event: add its point to the curve if it is of the run shown (of its generalizer,
+        which runs one improvement at a time)."""
         with self._lock:
-            if payload.get("job_id") != self.job_id:
+            if payload.get("generalizer_id") != self._generalizer_id:
                 return
             self.curve.append(
                 (int(payload["rollouts"]), float(payload["best_cost"]), float(payload["mean_cost"]))
@@ -163,12 +174,15 @@ class ImproveView:
             if job.status == "done":
                 result = job.result
                 early = " (stopped early)" if result["stopped"] else ""
-                body = (
-                    f"revision {result['revision']}: best stop {100 * result['best_cost']:.1f} cm from the "
-                    f"target after {result['rollouts']} rollouts{early}"
-                )
+                best = f"best stop {100 * result['best_cost']:.1f} cm from the target"
+                if result["stored"]:
+                    title = "Skill improved"
+                    body = f"revision {result['revision']}: {best} after {result['rollouts']} rollouts{early}"
+                else:
+                    title = "Skill unchanged"
+                    body = f"none of {result['rollouts']} rollouts beat the skill's own weights ({best}){early}"
                 self.status.content = body
-                front.notifier.notify("Skill improved", body, "success" if result["success"] else "info")
+                front.notifier.notify(title, body, "success" if result["success"] else "info")
             else:
                 self.status.content = f"Improve {job.status}: nothing was stored."
                 front.notifier.notify(f"Improve {job.status}", job.error or "nothing was stored", "warning")

@@ -54,9 +54,9 @@ def test_improve_stores_the_best_as_an_undoable_revision_and_stop_keeps_the_best
     job = ok(client.post(url, json=body), 202)
     assert job["kind"] == "improve" and job["name"] == f"generalizer {gid}"
     result = wait_job(client, job["id"])["result"]
-    assert [p["rollouts"] for p in result["curve"]] == [3, 6]
-    first, second = result["curve"]
-    assert second["best_cost"] <= first["best_cost"] <= first["mean_cost"]
+    assert [p["rollouts"] for p in result["curve"]] == [0, 3, 6]
+    start, first, second = result["curve"]
+    assert second["best_cost"] <= first["best_cost"] <= min(first["mean_cost"], start["best_cost"])
     assert result["best_cost"] == result["curve"][-1]["best_cost"] and not result["stopped"]
     assert result["revision"] == ok(client.get(skill_url))["revision"] == skill["revision"] + 1
     np.testing.assert_array_equal(_weights(client, skill["id"]), result["best_weights"])
@@ -71,7 +71,7 @@ def test_improve_stores_the_best_as_an_undoable_revision_and_stop_keeps_the_best
     assert stopped["status"] == "done" and stopped["result"]["stopped"]
     assert (
         stopped["result"]["rollouts"] < 400
-        and len(stopped["result"]["curve"]) == stopped["result"]["rollouts"] // 2
+        and len(stopped["result"]["curve"]) == 1 + stopped["result"]["rollouts"] // 2
     )
     np.testing.assert_array_equal(_weights(client, skill["id"]), stopped["result"]["best_weights"])
 

@@ -1,7 +1,7 @@
 """Improving a generalizer's skill in its task (thesis sec. 6.2.2, RL on top of SL), on real hit-ball rollouts.
 
 The kernel-regression generalizer of the bundled hit-ball skill (as in the ranking tests) starts
-CMA-ES or PI^BB at its mode; tiny runs (2 updates x 3 rollouts, in this process) keep it fast.
+CMA-ES or PI^BB at its mode or at the skill; tiny runs (2 updates x 3 rollouts, in this process) keep it fast.
 """
 
 from __future__ import annotations
@@ -33,25 +33,25 @@ def _weights(studio: Studio, skill_id: int) -> np.ndarray:
     return studio.skills.position_vmp(skill_id).weight_mean
 
 
-@pytest.mark.parametrize(("method", "start"), [("pibb", "mode"), ("cmaes", "skill")])
-def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio, method: str, start: str) -> None:
+@pytest.mark.parametrize("method", ["pibb", "cmaes"])
+def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio, method: str) -> None:
     gid, _ = _hit_ball(studio)
     skill_id = studio.generalizers.get(gid).skill_id
     assert skill_id is not None
     before, revision = _weights(studio, skill_id), studio.skills.get(skill_id).revision
     events = _events(studio)
     job = studio.generalizers.improve(
-        gid, TARGET, method="pibb", n_updates=2, batch_size=3, seed=1, workers=1
+        gid, TARGET, method=method, n_updates=2, batch_size=3, seed=1, workers=1
     )
     result = _finish(studio, job.id)
 
-    curve = result["curve"]
-    assert [p["rollouts"] for p in curve] == [3, 6] and result["rollouts"] == 6 and not result["stopped"]
+    curve = result["curve"]  # the mode's mean at 0 rollouts, then one point per update
+    assert [p["rollouts"] for p in curve] == [0, 3, 6] and result["rollouts"] == 6 and not result["stopped"]
     best = [p["best_cost"] for p in curve]
-    assert best[1] <= best[0] and best[0] <= curve[0]["mean_cost"] and result["best_cost"] == best[-1]
+    assert best[0] == result["start_cost"] and best[2] <= best[1] <= min(best[0], curve[1]["mean_cost"])
+    assert result["best_cost"] == best[-1] and result["stored"]
     assert [(e["job_id"], e["update"], e["best_cost"]) for e in events] == [
-        (job.id, 1, best[0]),
-        (job.id, 2, best[1]),
+        (job.id, k, cost) for k, cost in enumerate(best)
     ]
     assert studio.job(job.id).progress == 1.0
 
@@ -69,18 +69,39 @@ def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio
     np.testing.assert_array_equal(_weights(studio, skill_id), stored)
 
 
+def test_a_run_from_the_skill_stores_only_weights_that_beat_the_skill(studio: Studio) -> None:
+    gid, _ = _hit_ball(studio)
+    skill_id = studio.generalizers.get(gid).skill_id
+    assert skill_id is not None
+    before, revision = _weights(studio, skill_id), studio.skills.get(skill_id).revision
+    # seeded: the first draw of 2 misses the skill's own stop, the second beats it
+    kept = _finish(
+        studio, studio.generalizers.improve(gid, TARGET, "skill", n_updates=1, batch_size=2, workers=1).id
+    )
+    assert not kept["stored"] and kept["best_cost"] == kept["start_cost"] and kept["revision"] == revision
+    np.testing.assert_array_equal(_weights(studio, skill_id), before)
+    assert studio.skills.get(skill_id).revision == revision
+    run = studio.generalizers.improve(gid, TARGET, "skill", n_updates=1, batch_size=2, seed=1, workers=1)
+    better = _finish(studio, run.id)
+    assert better["stored"] and better["best_cost"] < better["start_cost"] == kept["start_cost"]
+    assert better["revision"] == revision + 1
+    np.testing.assert_array_equal(_weights(studio, skill_id), better["best_weights"])
+
+
 def test_a_stop_after_the_first_update_ends_early_and_keeps_its_best(studio: Studio) -> None:
     gid, _ = _hit_ball(studio)
     skill_id = studio.generalizers.get(gid).skill_id
     assert skill_id is not None
     revision = studio.skills.get(skill_id).revision
     studio.subscribe(
-        lambda topic, payload: studio.generalizers.stop_improving(gid) if topic == "improve" else None
+        lambda topic, payload: (
+            studio.generalizers.stop_improving(gid) if topic == "improve" and payload["update"] == 1 else None
+        )
     )
     job = studio.generalizers.improve(gid, TARGET, n_updates=5, batch_size=3, workers=1)
     result = _finish(studio, job.id)
-    assert result["stopped"] and result["rollouts"] == 3 and len(result["curve"]) == 1
-    assert result["best_cost"] == result["curve"][0]["best_cost"]
+    assert result["stopped"] and result["rollouts"] == 3 and len(result["curve"]) == 2
+    assert result["best_cost"] == result["curve"][1]["best_cost"] <= result["start_cost"]
     np.testing.assert_array_equal(_weights(studio, skill_id), result["best_weights"])
     assert studio.skills.get(skill_id).revision == result["revision"] == revision + 1
     with pytest.raises(ConflictError, match=f"generalizer {gid} is not improving its skill; nothing to stop"):

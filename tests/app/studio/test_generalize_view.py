@@ -82,10 +82,10 @@ def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
         improver.batch_size, improver.workers, improver.updates.value = 3, 1, 2
         improver.method.value = "PI^BB"
         improver.improve().join(timeout=60.0)
-        assert [point[0] for point in improver.curve] == [3, 6]
+        assert [point[0] for point in improver.curve] == [0, 3, 6]
         assert improver.plot is not None and len(improver.plot.data) == 4
-        np.testing.assert_array_equal(improver.plot.data[0], [3.0, 6.0])
-        assert improver.curve[1][1] <= improver.curve[0][1]
+        np.testing.assert_array_equal(improver.plot.data[0], [0.0, 3.0, 6.0])
+        assert improver.curve[2][1] <= improver.curve[1][1] <= improver.curve[0][1]
         title, body, _ = front.notifier.history[-1]
         best = improver.curve[-1][1]
         assert title == "Skill improved"
@@ -94,6 +94,12 @@ def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
         )
         assert studio.skills.get(skill_id).revision == revision + 1
         assert not improver.improve_button.disabled and improver.stop_button.disabled
+        improver.start.value = "the skill's weights"  # from the stored weights, seeded 1 (the second run)
+        improver.improve().join(timeout=60.0)
+        title, body, _ = front.notifier.history[-1]
+        assert title == "Skill improved" and body.startswith(f"revision {revision + 2}: ")
+        assert improver.curve[0][1] == pytest.approx(best, abs=1e-9)  # it starts where the first run ended
+        front.undo()
         front.undo()
         np.testing.assert_array_equal(studio.skills.position_vmp(skill_id).weight_mean, before)
     finally:
