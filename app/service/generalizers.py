@@ -538,7 +538,7 @@ class Generalizers:
         See :mod:`app.service.improving`: stop it with :meth:`stop_improving` (keeps the best
         weights found) or cancel the job (stores nothing); its result holds the learning curve.
         The best of the start's mean and the search's rollouts becomes the skill's weight mean
-        (unless the start is the skill's own and nothing beat it).
+        if it beats the skill's own weights at ``query``.
 
         Args:
             query: (n_parameters,) the task parameter, e.g. where the ball should stop [m].

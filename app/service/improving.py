@@ -12,14 +12,15 @@ the learning curve's new point.
 
 The start's mean is rolled out first: the curve's point at 0 rollouts, not counted in the
 budget (as in the experiment). A robot keeps the best motion it has seen, so each point's best
-cost is the lowest so far, the start's included.
+cost is the lowest so far, the start's included. The skill's own weights are rolled out too
+(unless they are the start): Improve never makes the skill worse at the task parameter.
 
 Ending: a *stop* (:meth:`Improvements.stop`) ends the search after the update under way and
 stores the best weights rolled out so far, as a run that ends by itself does; a *cancel* of the
 job (:meth:`app.jobs.Jobs.cancel`) ends it at the next rollout and stores nothing. Storing makes
 the best weights the skill's weight mean as one undoable revision
-(:meth:`~app.service.skills.Skills.set_weights`; via-points kept). A run from the skill's own
-weights where no rollout beat them stores nothing (the skill keeps them, no new revision).
+(:meth:`~app.service.skills.Skills.set_weights`; via-points kept), if they beat the skill's own
+weights; otherwise nothing is stored (no new revision).
 """
 
 from __future__ import annotations
@@ -135,7 +136,8 @@ class Improvements:
         """Start ``plan`` with the task's ``check`` as a job; returns the job.
 
         Its result: ``curve`` (the start, then per update: ``rollouts``, ``best_cost`` and
-        ``mean_cost`` in [m]), ``start_cost``, ``best_cost``, ``best_weights``, ``success`` (best
+        ``mean_cost`` in [m]), ``start_cost``, ``skill_cost`` (of the skill's weights before),
+        ``best_cost``, ``best_weights``, ``success`` (best
         within the task's ``radius``), ``stored`` (whether the skill got them), ``stopped`` (a stop
         ended it early), ``rollouts`` (the search's), ``revision`` (the skill's, after) and what
         was run (``method``, ``start``, ``mode``, ``query``).
@@ -193,7 +195,9 @@ class Improvements:
         run.known.wait()
         batch_size = plan.search.batch_size
         targets = np.tile(plan.query, (batch_size, 1))  # (B, n_parameters)
-        total, done = 1 + plan.n_updates * batch_size, [0]
+        start = plan.search.mean  # (D,) not yet moved
+        own = [] if plan.start == "skill" else [self._skills.position_vmp(plan.skill_id).weight_mean]
+        total, done = 1 + len(own) + plan.n_updates * batch_size, [0]
         curve: list[dict[str, float]] = []
 
         def advance(count: int) -> None:  # raises JobCancelled once the job's cancel was asked
@@ -206,8 +210,10 @@ class Improvements:
             payload = {"job_id": run.job_id, "generalizer_id": plan.generalizer_id, "update": update}
             self._events.publish("improve", {**payload, **point})
 
-        start = plan.search.mean  # (D,) not yet moved
-        start_cost = float(check.distances(start[None], targets[:1], 1, advance)[0])
+        first = np.stack([start, *own])  # the start, and the skill's weights unless they are the start
+        start_cost, skill_cost = (
+            float(c) for c in check.distances(first, targets[: len(first)], 1, advance)[[0, -1]]
+        )
         add(0, 0, start_cost, start_cost)
 
         def evaluate(batch: np.ndarray) -> np.ndarray:  # (1, B, D) weights -> (1, B) costs [m]
@@ -219,15 +225,16 @@ class Improvements:
             return run.stop.is_set()
 
         (found,) = improve_all([plan.search], evaluate, plan.n_updates, updated)
-        better = found.best_cost < start_cost
-        best, best_cost = (found.best_weights, found.best_cost) if better else (start, start_cost)
-        stored = better or plan.start == "mode"  # the skill has the start's weights already
+        searched = found.best_cost < start_cost
+        best, best_cost = (found.best_weights, found.best_cost) if searched else (start, start_cost)
+        stored = best_cost < skill_cost
         revision = (
             self._skills.set_weights(plan.skill_id, best) if stored else self._skills.get(plan.skill_id)
         ).revision
         return {
             "curve": curve,
             "start_cost": start_cost,
+            "skill_cost": skill_cost,
             "best_cost": best_cost,
             "best_weights": best.tolist(),
             "success": bool(best_cost <= check.radius),

@@ -3,12 +3,14 @@
 "Improve" searches the skill's weights at the marker, from the generalizer's most probable mode
 or from the skill's own weights (e.g. those a first run stored), with the chosen method for the
 chosen number of updates (:mod:`app.service.improving`, a background job; run k of the session
-is seeded with k, so a second run from the same start draws other weights). Its learning curve, the best stop distance so far in [m] against the rollouts
-spent (beside each batch's mean and the task's success radius), is drawn with uPlot and grows at
-every "improve" event of the job (its first point, at 0 rollouts, is the start's own rollout). "Stop improving" ends the search after the update under way and keeps
-the best weights found. When the job ends a notification says what was stored ("revision 4:
-best stop 3.1 cm from the target after 60 rollouts"); the skill's drawing follows the new
-revision and Undo returns to the weights before it.
+is seeded with k, so a second run from the same start draws other weights). Its learning curve,
+the best stop distance so far in [m] against the rollouts spent (beside each batch's mean and the
+task's success radius), is drawn with uPlot and grows at every "improve" event of the job (its
+first point, at 0 rollouts, is the start's own rollout). "Stop improving" ends the search after
+the update under way and keeps the best weights found. When the job ends a notification says
+what was stored ("revision 4: best stop 3.1 cm from the target after 60 rollouts", or that no
+rollout beat the skill's own weights); the skill's drawing follows the new revision and Undo
+returns to the weights before it.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ STARTS = {"most probable mode": "mode", "the skill's weights": "skill"}
 DEFAULT_UPDATES = 10
 #: Seconds between two looks at a running job.
 JOB_POLL = 0.2
+#: Spacings of the rollout axis's ticks (whole rollouts).
+ROLLOUT_TICKS = (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0)
 BEST_STROKE, MEAN_STROKE, RADIUS_STROKE = "#1f77b4", "rgba(90, 90, 110, 0.7)", "#2ca02c"
 
 
@@ -161,6 +165,10 @@ class ImproveView:
                 series=series,
                 title="stop distance (m) against rollouts",
                 scales={"x": viser.uplot.Scale(time=False)},
+                axes=(
+                    viser.uplot.Axis(label="rollouts", incrs=ROLLOUT_TICKS),
+                    viser.uplot.Axis(label="stop distance (m)"),
+                ),
                 legend=viser.uplot.Legend(live=False),
                 aspect=1.3,
             )
@@ -180,7 +188,10 @@ class ImproveView:
                     body = f"revision {result['revision']}: {best} after {result['rollouts']} rollouts{early}"
                 else:
                     title = "Skill unchanged"
-                    body = f"none of {result['rollouts']} rollouts beat the skill's own weights ({best}){early}"
+                    body = (
+                        f"none of {result['rollouts']} rollouts beat the skill's own weights, which stop "
+                        f"the ball {100 * result['skill_cost']:.1f} cm from the target ({best}){early}"
+                    )
                 self.status.content = body
                 front.notifier.notify(title, body, "success" if result["success"] else "info")
             else:

@@ -1,7 +1,7 @@
 """ "Improve" in the Generalize folder, with the real mouse and keyboard: the studio searches the
 hit-ball skill's weights at the marker in the task's simulation, draws the learning curve as each
-update ends, and stores the best weights as a revision of the skill; a second run is stopped after
-its first update and keeps its best; Undo returns to the weights before it."""
+update ends, and stores the best weights as a revision of the skill; Undo returns to the weights
+before it; a second run is stopped after its first update and keeps its best."""
 
 from __future__ import annotations
 
@@ -71,6 +71,14 @@ def test_improve_draws_its_curve_stores_a_revision_and_stop_keeps_the_best(
         timeout=EXPECT_MS
     )
 
+    # Undo: the weights before the run
+    click_button(page, "Undo")
+    wait_for(
+        lambda: server.get(f"/api/skills/{skill_id}")["revision"] == revision,
+        message="Undo did not return to the revision before the run",
+    )
+    np.testing.assert_array_equal(server.studio.skills.position_vmp(skill_id).weight_mean, before)
+
     # a longer CMA-ES run, stopped with the mouse after its first update: it keeps the best found
     choose(page, "Method", "CMA-ES")
     updates.focus()
@@ -78,7 +86,9 @@ def test_improve_draws_its_curve_stores_a_revision_and_stop_keeps_the_best(
     wait_for(lambda: improver.updates.value == 200, message=lambda: f"Updates is {improver.updates.value}")
     shown, first_job = len(front.notifier.history), improver.job_id
     click_button(page, "Improve")
-    wait_for(lambda: improver.job_id != first_job and improver.curve, timeout=60.0, message="no first update")
+    wait_for(
+        lambda: improver.job_id != first_job and len(improver.curve) > 1, timeout=60.0, message="no update"
+    )
     stop = page.get_by_role("button", name="Stop improving", exact=True)
     expect(stop).to_be_enabled(timeout=EXPECT_MS)
     click_now(page, stop)
@@ -86,18 +96,15 @@ def test_improve_draws_its_curve_stores_a_revision_and_stop_keeps_the_best(
     chart.evaluate("element => element.scrollIntoView({block: 'center'})")
     expect(page.get_by_role("alert").filter(has_text=body)).to_be_visible(timeout=EXPECT_MS)
     page.screenshot(path=str(SHOTS / "improve_stopped.png"))
+    result = server.get(f"/api/jobs/{improver.job_id}")["result"]
+    assert result["stored"] and result["stopped"] and result["rollouts"] < 600, result
     assert title == "Skill improved" and body.endswith("(stopped early)"), body
-    spent = improver.curve[-1][0]
-    assert spent < 600 and f"after {spent} rollouts" in body
-    assert body.startswith(f"revision {revision + 2}: ")
+    assert body.startswith(f"revision {revision + 1}: ") and f"after {result['rollouts']} rollouts" in body
+    assert (
+        server.get(f"/api/skills/{skill_id}")["revision"] == revision + 1
+    )  # the undone run's branch is gone
+    np.testing.assert_array_equal(
+        server.studio.skills.position_vmp(skill_id).weight_mean, result["best_weights"]
+    )
     expect(page.get_by_role("button", name="Improve", exact=True)).to_be_enabled(timeout=EXPECT_MS)
-
-    # Undo twice: the weights before the first run
-    for expected in (revision + 1, revision):
-        click_button(page, "Undo")
-        wait_for(
-            lambda expected=expected: server.get(f"/api/skills/{skill_id}")["revision"] == expected,
-            message=f"Undo did not return to revision {expected}",
-        )
-    np.testing.assert_array_equal(server.studio.skills.position_vmp(skill_id).weight_mean, before)
     assert not unexpected_console_errors(browser_page), browser_page.console_errors

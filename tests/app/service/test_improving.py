@@ -49,7 +49,7 @@ def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio
     assert [p["rollouts"] for p in curve] == [0, 3, 6] and result["rollouts"] == 6 and not result["stopped"]
     best = [p["best_cost"] for p in curve]
     assert best[0] == result["start_cost"] and best[2] <= best[1] <= min(best[0], curve[1]["mean_cost"])
-    assert result["best_cost"] == best[-1] and result["stored"]
+    assert result["best_cost"] == best[-1] < result["skill_cost"] and result["stored"]
     assert [(e["job_id"], e["update"], e["best_cost"]) for e in events] == [
         (job.id, k, cost) for k, cost in enumerate(best)
     ]
@@ -61,6 +61,15 @@ def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio
     again = HitBallCheck().run(stored, TARGET)  # the stored skill, rolled out again
     assert again.details["distance"] == pytest.approx(result["best_cost"], abs=1e-9)
     assert result["success"] == again.success
+
+    # the same run again finds the same best, which the skill has now: nothing is stored
+    job = studio.generalizers.improve(
+        gid, TARGET, method=method, n_updates=2, batch_size=3, seed=1, workers=1
+    )
+    same = _finish(studio, job.id)
+    assert same["best_cost"] == same["skill_cost"] == result["best_cost"] and not same["stored"]
+    assert same["revision"] == revision + 1 == studio.skills.get(skill_id).revision
+    np.testing.assert_array_equal(_weights(studio, skill_id), stored)
 
     studio.skills.undo(skill_id)
     np.testing.assert_array_equal(_weights(studio, skill_id), before)
