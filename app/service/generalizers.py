@@ -32,7 +32,7 @@ from app.errors import ConflictError, NotFoundError
 from app.jobs import Jobs, JobView, Report
 from app.limits import MAX_TRAINING_PAIRS, check_generalizer_config
 from app.service.events import Events
-from app.service.improving import Improvements, Plan, check_request, mode_start
+from app.service.improving import Improvements, Plan, check_request, mode_start, skill_start
 from app.service.ranking import (
     RANK_SAMPLES,
     RANKER_DIR,
@@ -562,24 +562,15 @@ class Generalizers:
         skill_id = self._skill_id(info)
         skill = self._skills.position_vmp(skill_id)
         if start == "skill":
-            # the diagonal: demonstrations of a low-dimensional family give a singular covariance
-            mean, covariance, label, index = (
-                skill.weight_mean,
-                np.diag(np.diag(skill.weight_cov)),
-                "the skill",
-                None,
-            )
+            (mean, covariance), label, index = skill_start(skill), "the skill", None
         elif not info.trained:
             raise ConflictError(
                 f"generalizer {generalizer_id} ({info.name!r}) is not trained yet, so it has no mode to start from"
             )
         else:
             mixture = self._model(generalizer_id).predict(q[None])
-            (mean, covariance), label, index = (
-                mode_start(mixture, mode, info.weight_scale),
-                f"mode {mode + 1}",
-                mode,
-            )
+            mean, covariance = mode_start(mixture, mode, info.weight_scale)
+            label, index = f"mode {mode + 1}", mode
         try:
             search = make_search(method, mean, covariance, batch_size, np.random.default_rng(seed))
         except ConfigError as error:

@@ -39,6 +39,7 @@ from app.sim.success import SuccessCheck
 from vmp.exceptions import ConfigError
 from vmp.generalize.base import Mixture
 from vmp.improve import METHODS, START_SPREAD, Search, Update, improve_all
+from vmp.vmp import VMP
 
 #: Where a search starts: a mode of the generalizer at the query, or the skill's weights.
 STARTS = ("mode", "skill")
@@ -81,6 +82,13 @@ def mode_start(mixture: Mixture, mode: int, scale: float) -> tuple[np.ndarray, n
         )
     k = order[mode]
     return mixture.means[0, k] / scale, np.diag(START_SPREAD * mixture.variances[0, k]) / scale**2
+
+
+def skill_start(skill: VMP) -> tuple[np.ndarray, np.ndarray]:
+    """The start distribution at a position skill's own weights: (D,) its weight mean and (D, D)
+    the diagonal of its weight covariance (demonstrations of a low-dimensional family, such as the
+    hit-ball paths, give a singular full one)."""
+    return skill.weight_mean, np.diag(np.diag(skill.weight_cov))
 
 
 @dataclass(frozen=True)

@@ -79,7 +79,7 @@ class FrontEnd(SkillActions, SimActions):
     :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
     :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`stop_recording`,
     :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` /
-    ``generalize.replay``.
+    ``generalize.replay``, ``generalize.improver.improve`` / ``.stop``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.
     """
 

@@ -48,7 +48,8 @@ class ImproveView:
 
     Attributes:
         batch_size: Rollouts per update. workers: Processes that roll out (0: one per CPU).
-        curve: (rollouts, best cost [m], mean cost [m]) of the run shown, one per update.
+        curve: (rollouts, best cost [m], mean cost [m]) of the run shown: the start's, then one
+            per update.
         job_id: The last run's job (None before the first run).
     """
 
@@ -92,9 +93,8 @@ class ImproveView:
         gid = self.generalize.generalizer_id() if generalizer_id is None else generalizer_id
         task = self.front.studio.generalizers.get(gid).task
         target = self.generalize.target
-        with (
-            self._lock
-        ):  # the run's first update may come before its job id: events are matched by generalizer
+        # the run's first point may come before its job id is known: events are matched by generalizer
+        with self._lock:
             self._generalizer_id, self.curve = gid, []
             self._radius = SUCCESS_CHECKS[task]().radius if task in SUCCESS_CHECKS else 0.0
             if self.plot is not None:
@@ -130,14 +130,11 @@ class ImproveView:
         with self._lock:
             if payload.get("generalizer_id") != self._generalizer_id:
                 return
-            self.curve.append(
-                (int(payload["rollouts"]), float(payload["best_cost"]), float(payload["mean_cost"]))
-            )
+            rollouts, best = int(payload["rollouts"]), float(payload["best_cost"])
+            self.curve.append((rollouts, best, float(payload["mean_cost"])))
             self._draw()
-        rollouts, best, _ = self.curve[-1]
-        self.status.content = (
-            f"Update {payload['update']}: best stop {100 * best:.1f} cm after {rollouts} rollouts"
-        )
+        what = f"Update {payload['update']}" if payload["update"] else "Start"
+        self.status.content = f"{what}: best stop {100 * best:.1f} cm after {rollouts} rollouts"
 
     def join(self, timeout: float = 5.0) -> None:
         """Wait for the thread awaiting a run."""

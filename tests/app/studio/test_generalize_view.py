@@ -70,6 +70,12 @@ def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[st
         front.stop()
 
 
+def _drawn_mean(front: FrontEnd) -> np.ndarray:
+    """(n, 3) points of the skill's drawn mean."""
+    assert front.trajectory.mean is not None
+    return np.asarray(front.trajectory.mean.points)
+
+
 def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
     studio: Studio, hit_ball: dict[str, Any]
 ) -> None:
@@ -78,6 +84,7 @@ def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
     before, revision = studio.skills.position_vmp(skill_id).weight_mean, studio.skills.get(skill_id).revision
     try:
         front.select_skill(skill_id)
+        drawn = _drawn_mean(front)
         improver = front.generalize.improver
         improver.batch_size, improver.workers, improver.updates.value = 3, 1, 2
         improver.method.value = "PI^BB"
@@ -94,6 +101,9 @@ def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
         )
         assert studio.skills.get(skill_id).revision == revision + 1
         assert not improver.improve_button.disabled and improver.stop_button.disabled
+        expected = studio.skills.mean(skill_id, front.trajectory.phase)[:, :2]
+        wait_until(lambda: np.allclose(_drawn_mean(front)[:, :2], expected), message="redraw")
+        assert not np.allclose(_drawn_mean(front), drawn)
         improver.start.value = "the skill's weights"  # from the stored weights, seeded 1 (the second run)
         improver.improve().join(timeout=60.0)
         title, body, _ = front.notifier.history[-1]
@@ -102,5 +112,6 @@ def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
         front.undo()
         front.undo()
         np.testing.assert_array_equal(studio.skills.position_vmp(skill_id).weight_mean, before)
+        wait_until(lambda: np.allclose(_drawn_mean(front), drawn), message="the drawing before")
     finally:
         front.stop()
