@@ -73,7 +73,7 @@ def test_generalize_folder_queries_and_replays(studio: Studio, hit_ball: dict[st
 def _drawn_mean(front: FrontEnd) -> np.ndarray:
     """(n, 3) points of the skill's drawn mean."""
     assert front.trajectory.mean is not None
-    return np.asarray(front.trajectory.mean.points)
+    return np.array(front.trajectory.mean.points)  # a copy: the handle may reuse its array
 
 
 def test_improve_draws_the_learning_curve_and_stores_a_revision_undo_returns(
