@@ -23,9 +23,14 @@ TARGET = [1.15, -0.25]
 
 
 def _events(studio: Studio) -> list[dict[str, Any]]:
-    """The payloads of the "improve" events published from now on."""
+    """The payloads of the "improve" events published from now on, each with its job's progress then."""
     seen: list[dict[str, Any]] = []
-    studio.subscribe(lambda topic, payload: seen.append(payload) if topic == "improve" else None)
+
+    def listen(topic: str, payload: dict[str, Any]) -> None:
+        if topic == "improve":
+            seen.append({**payload, "progress": studio.job(payload["job_id"]).progress})
+
+    studio.subscribe(listen)
     return seen
 
 
@@ -53,7 +58,8 @@ def test_improve_stores_the_best_weights_as_one_undoable_revision(studio: Studio
     assert [(e["job_id"], e["update"], e["best_cost"]) for e in events] == [
         (job.id, k, cost) for k, cost in enumerate(best)
     ]
-    assert studio.job(job.id).progress == 1.0
+    progress = [e["progress"] for e in events]  # (2 + 3 k) / 8 rollouts after update k
+    assert progress == pytest.approx([2 / 8, 5 / 8, 1.0]) and studio.job(job.id).progress == 1.0
 
     stored = _weights(studio, skill_id)
     np.testing.assert_array_equal(stored, result["best_weights"])
@@ -127,7 +133,8 @@ def test_a_cancelled_job_stores_nothing(studio: Studio) -> None:
     )
     job = studio.generalizers.improve(gid, TARGET, n_updates=5, batch_size=3, workers=1)
     wait_for(lambda: studio.job(job.id).status not in ("queued", "running"), timeout=60.0, message="the job")
-    assert studio.job(job.id).status == "cancelled"
+    cancelled = studio.job(job.id)
+    assert cancelled.status == "cancelled" and 0.0 < cancelled.progress < 1.0  # its rollouts advanced it
     np.testing.assert_array_equal(_weights(studio, skill_id), before)
     assert studio.skills.get(skill_id).revision == revision
 
