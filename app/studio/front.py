@@ -78,8 +78,8 @@ class FrontEnd(SkillActions, SimActions):
     :meth:`add_via_point`, :meth:`update_via_point`, :meth:`delete_via_point`, :meth:`undo`,
     :meth:`redo`, :meth:`play`, :meth:`stop_robot`, :meth:`stop_and_correct`, :meth:`correct`,
     :meth:`accept`, :meth:`resume`, :meth:`record_demo`, :meth:`record_demonstration_here`,
-    :meth:`stop_recording`, :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`; ``generalize.query`` /
-    ``generalize.replay``.
+    :meth:`stop_recording`, :meth:`upload_demos`, :meth:`fit_from_demos`, :meth:`play_frames`;
+    ``generalize.query`` / ``generalize.replay``, ``generalize.improver.improve`` / ``.stop``.
     They raise on errors; the GUI runs them through :meth:`callback`, which shows errors.
     """
 
@@ -155,6 +155,7 @@ class FrontEnd(SkillActions, SimActions):
         self._stopping.set()
         if hasattr(self, "generalize"):
             self.generalize.join(timeout=5.0)
+            self.generalize.improver.join(timeout=5.0)
         self.worker.close()
         self.studio.unsubscribe(self._on_event)
         if self.studio.has_simulation:
@@ -178,6 +179,8 @@ class FrontEnd(SkillActions, SimActions):
             self.show_skill(payload.get("skill_id"))
         elif topic == "generalizer":
             self.generalize.refresh(self.skill_id)
+        elif topic == "improve":
+            self.generalize.improver.on_update(payload)
         elif topic == "notify":
             title, body = str(payload.get("title", "")), str(payload.get("body", ""))
             self.notifier.notify(title, body, str(payload.get("level", "info")))
