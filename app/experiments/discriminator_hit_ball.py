@@ -166,7 +166,11 @@ def _figure(success: dict[str, float]) -> plt.Figure:
     """Success per way of choosing, the thesis's MDN mode dashed."""
     names = [name for name in success if name != LABELLED]
     figure, axis = plt.subplots(figsize=(8, 4.5))
-    axis.bar(range(len(names)), [success[name] for name in names], color="tab:green")
+    colours = [
+        "tab:grey" if name in (MODE, BOUND) else "tab:orange" if name.startswith(STOP_MODEL) else "tab:green"
+        for name in names
+    ]
+    axis.bar(range(len(names)), [success[name] for name in names], color=colours)
     axis.axhline(
         hit_ball.THESIS_MODE[hit_ball.MDN_NAME], color="tab:red", ls="--", lw=1, label="thesis, MDN mode"
     )
@@ -174,7 +178,8 @@ def _figure(success: dict[str, float]) -> plt.Figure:
         range(len(names)), [name.replace("top-ranked of ", "rank ") for name in names], rotation=25
     )
     axis.set(
-        title="hit-ball: the discriminator picks one candidate per target", ylabel="success rate (10 cm)"
+        title="hit-ball: one candidate per target, picked by the discriminator (green) or the stop model (orange)",
+        ylabel="success rate (10 cm)",
     )
     axis.set_ylim(0, 1)
     axis.legend(fontsize=8)
