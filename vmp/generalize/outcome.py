@@ -12,8 +12,9 @@ model learns y from every rollout and puts the target in afterwards, exactly:
 
 F the non-central chi-square CDF with k degrees of freedom. mu and s come from a Gaussian
 process regression of y on the z-scored weights (constant times an ARD squared exponential plus
-white noise, hyperparameters by marginal likelihood; the outputs are normalised, and s is the
-RMS of the k outputs' predictive standard deviations), so a candidate far from every rollout
+white noise, hyperparameters by marginal likelihood on a subset of the rollouts, then conditioned
+on all of them; the outputs are normalised, and s is the RMS of the k outputs' predictive
+standard deviations), so a candidate far from every rollout
 gets a wide s and a probability that says so.
 
 Example:
@@ -44,14 +45,19 @@ class OutcomeModel:
     Args:
         radius: Success radius r around the task parameter, in y's units (> 0).
         max_points: Most rollouts fitted (a seeded subset beyond; the GP costs O(n^3)).
-        seed: Seed of that subset and of the optimiser's restarts.
+        hyper_points: Rollouts (a seeded subset) whose marginal likelihood chooses the kernel's
+            hyperparameters; the GP then conditions on all of them with those fixed. Each
+            optimiser step costs O(n^2 D) for the ARD gradient: 1,450 rollouts of 20 weights took
+            over 7 min, 500 take a few seconds.
+        seed: Seed of those subsets and of the optimiser.
     """
 
-    def __init__(self, radius: float, max_points: int = 3000, seed: int = 0) -> None:
+    def __init__(self, radius: float, max_points: int = 3000, hyper_points: int = 500, seed: int = 0) -> None:
         self.radius = positive("radius", radius)
-        if not isinstance(max_points, int) or isinstance(max_points, bool) or max_points < 2:
-            raise ConfigError(f"max_points must be an integer >= 2, got {max_points!r}")
-        self.max_points, self.seed = max_points, seed
+        for name, value in (("max_points", max_points), ("hyper_points", hyper_points)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < 2:
+                raise ConfigError(f"{name} must be an integer >= 2, got {value!r}")
+        self.max_points, self.hyper_points, self.seed = max_points, hyper_points, seed
         self.gp: GaussianProcessRegressor | None = None
         self._mean = self._scale = np.zeros(0)
 
@@ -68,19 +74,23 @@ class OutcomeModel:
             raise ShapeError(f"weights and outcomes must have as many rows, got {len(w)} and {len(y)}")
         if len(w) < 2:
             raise ConfigError(f"an outcome model needs at least 2 rollouts, got {len(w)}")
+        rng = np.random.default_rng(self.seed)
         if len(w) > self.max_points:
-            keep = np.sort(np.random.default_rng(self.seed).choice(len(w), self.max_points, replace=False))
+            keep = np.sort(rng.choice(len(w), self.max_points, replace=False))
             w, y = w[keep], y[keep]
         self._mean = w.mean(axis=0)
         std = w.std(axis=0)
         self._scale = np.where(std > 1e-12, std, 1.0)
+        x = (w - self._mean) / self._scale
         signal = ConstantKernel(1.0, (1e-3, 1e4)) * RBF(np.ones(w.shape[1]), (1e-2, 1e5))
-        self.gp = GaussianProcessRegressor(
+        search = GaussianProcessRegressor(
             signal + WhiteKernel(1e-2, (1e-8, 1e1)), normalize_y=True, random_state=self.seed
         )
+        chosen = np.sort(rng.choice(len(x), min(self.hyper_points, len(x)), replace=False))
         with warnings.catch_warnings():  # an input y does not depend on takes the largest length scale
             warnings.simplefilter("ignore", ConvergenceWarning)
-            self.gp.fit((w - self._mean) / self._scale, y)
+            search.fit(x[chosen], y[chosen])
+        self.gp = GaussianProcessRegressor(search.kernel_, optimizer=None, normalize_y=True).fit(x, y)
         return self
 
     def predict(self, weights: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
