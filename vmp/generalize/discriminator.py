@@ -94,6 +94,13 @@ def candidates(mixture: Mixture, n_samples: int, rng: SeedLike = None, modes: bo
     )
 
 
+def top_ranked(found: Candidates, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each query's candidate of highest probability ``p`` (m, n): (m, D) weights, (m,) its probability."""
+    best = np.argmax(p, axis=1)
+    rows = np.arange(len(best))
+    return found.weights[rows, best], p[rows, best]
+
+
 def checked_candidates(
     mixture: Mixture,
     queries: npt.ArrayLike,
@@ -246,10 +253,7 @@ class SuccessDiscriminator:
             (m, D) the chosen weights and (m,) their predicted success probability.
         """
         found = candidates(mixture, n_samples, rng, modes)
-        p = self.probability(queries, found)
-        best = np.argmax(p, axis=1)
-        rows = np.arange(len(best))
-        return found.weights[rows, best], p[rows, best]
+        return top_ranked(found, self.probability(queries, found))
 
     def save(self, directory: str | Path) -> None:
         """Write ``config.json``, the network's ``network.pt`` and the input scaling ``scaling.npz``

@@ -36,7 +36,7 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 from vmp._validate import SeedLike, finite_array, positive
 from vmp.exceptions import ConfigError, NotFittedError, ShapeError
 from vmp.generalize.base import Mixture
-from vmp.generalize.discriminator import candidates
+from vmp.generalize.discriminator import candidates, top_ranked
 
 
 class OutcomeModel:
@@ -130,7 +130,4 @@ class OutcomeModel:
         """The most probable success among each query's K means (if ``modes``) and ``n_samples``
         draws (:func:`~vmp.generalize.discriminator.candidates`): (m, D) weights, (m,) probability."""
         found = candidates(mixture, n_samples, rng, modes)
-        p = self.probability(queries, found.weights)
-        best = np.argmax(p, axis=1)
-        rows = np.arange(len(best))
-        return found.weights[rows, best], p[rows, best]
+        return top_ranked(found, self.probability(queries, found.weights))
