@@ -42,6 +42,8 @@ ROUTES = {
     ("post", "/api/generalizers/{generalizer_id}/query"),
     ("post", "/api/generalizers/{generalizer_id}/replay"),
     ("post", "/api/generalizers/{generalizer_id}/ranker"),
+    ("post", "/api/generalizers/{generalizer_id}/improve"),
+    ("post", "/api/generalizers/{generalizer_id}/improve/stop"),
     ("get", "/api/jobs"),
     ("get", "/api/jobs/{job_id}"),
     ("post", "/api/jobs/{job_id}/cancel"),
