@@ -125,10 +125,15 @@ def choice(name: str, value: object, options: tuple[str, ...]) -> str:
     return str(value)
 
 
-def count(name: str, value: object, minimum: int = 1) -> int:
-    """Return ``value`` as an int if it is an integer >= ``minimum`` (bools rejected)."""
+def count(name: str, value: object, minimum: int = 1, maximum: int | None = None) -> int:
+    """Return ``value`` as an int if it is an integer in [``minimum``, ``maximum``] (no upper
+    bound for None; bools rejected)."""
     from vmp.exceptions import ConfigError
 
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < minimum:
-        raise ConfigError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
+    allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+    if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
+        raise ConfigError(f"{name} must be an integer {allowed}, got {value!r}")
+    number = int(value)
+    if number < minimum or (maximum is not None and number > maximum):
+        raise ConfigError(f"{name} must be an integer {allowed}, got {value!r}")
+    return number

@@ -50,7 +50,7 @@ from app.sim.success import SUCCESS_CHECKS, Outcome, SuccessCheck, success_check
 from app.store import Generalizer as GeneralizerRow
 from app.store import Store, pack_directory, unpack_directory
 from app.torch_threads import one_torch_thread
-from vmp._validate import finite_array
+from vmp._validate import count, finite_array
 from vmp.exceptions import ConfigError, ShapeError
 from vmp.generalize.base import Generalizer, Mixture
 from vmp.generalize.registry import KINDS, generalizer_class
@@ -464,9 +464,8 @@ class Generalizers:
             raise ConflictError(
                 f"generalizer {generalizer_id} must be trained (and not training) to rank samples"
             )
-        for name, value, low, high in (("n_tasks", n_tasks, 1, 200), ("n_samples", n_samples, 0, 20)):
-            if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
-                raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+        count("n_tasks", n_tasks, 1, 200)
+        count("n_samples", n_samples, 0, 20)
         with self._lock:
             if generalizer_id in self._ranking:
                 raise ConflictError(f"generalizer {generalizer_id} is learning to rank its samples already")

@@ -36,6 +36,7 @@ from app.jobs import Jobs, JobView, Report
 from app.service.events import Events
 from app.service.skills import Skills
 from app.sim.success import SuccessCheck
+from vmp._validate import choice, count
 from vmp.exceptions import ConfigError
 from vmp.generalize.base import Mixture
 from vmp.improve import METHODS, START_SPREAD, Search, Update, improve_all
@@ -49,15 +50,11 @@ UPDATES, BATCH = (1, 200), (2, 32)
 
 def check_request(method: str, start: str, n_updates: int, batch_size: int, seed: int) -> None:
     """Raises ConfigError naming the first bad value and what is allowed."""
-    if method not in METHODS:
-        raise ConfigError(f"method must be one of {sorted(METHODS)}, got {method!r}")
-    if start not in STARTS:
-        raise ConfigError(f"start must be one of {list(STARTS)}, got {start!r}")
-    for name, value, (low, high) in (("n_updates", n_updates, UPDATES), ("batch_size", batch_size, BATCH)):
-        if not _integer(value) or not low <= value <= high:
-            raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
-    if not _integer(seed) or seed < 0:
-        raise ConfigError(f"seed must be an integer >= 0, got {seed!r}")
+    choice("method", method, tuple(sorted(METHODS)))
+    choice("start", start, STARTS)
+    count("n_updates", n_updates, *UPDATES)
+    count("batch_size", batch_size, *BATCH)
+    count("seed", seed, 0)
 
 
 def mode_start(mixture: Mixture, mode: int, scale: float) -> tuple[np.ndarray, np.ndarray]:

@@ -9,9 +9,10 @@ it was trained for. (The live chapter-5 tasks are another thing: :mod:`app.sim.l
 from __future__ import annotations
 
 import threading
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -19,6 +20,7 @@ import numpy.typing as npt
 from app.errors import NotFoundError
 from app.sim.rollout import HitBallSetup, HitBallSim, rollout_many
 from vmp._validate import vector
+from vmp.exceptions import ShapeError
 
 
 @dataclass
@@ -36,12 +38,16 @@ class Outcome:
     frames: list[tuple[float, np.ndarray]] = field(default_factory=list, repr=False)
 
 
-class SuccessCheck(Protocol):
-    """What a generalizer's replay needs: a scene, the parameter names and one judged rollout.
+class SuccessCheck(ABC):
+    """What a generalizer's replay needs: a scene, the parameter names and judged rollouts.
+
+    A check measures how far each rollout's outcome lands from its task parameter
+    (:meth:`distances`); success is a distance within ``radius``.
 
     Attributes:
         name: Registry name. scene: Scene the rollout runs in.
         parameter_names: Names of the task parameter's entries.
+        radius: Largest distance that counts as success, in the task parameter's units.
     """
 
     name: str
@@ -49,8 +55,20 @@ class SuccessCheck(Protocol):
     parameter_names: tuple[str, ...]
     radius: float
 
+    @abstractmethod
     def run(self, weights: npt.ArrayLike, target: npt.ArrayLike) -> Outcome:
         """Roll out ``weights`` and judge the result against the task parameter ``target``."""
+
+    @abstractmethod
+    def distances(
+        self,
+        weights: npt.ArrayLike,
+        targets: npt.ArrayLike,
+        workers: int = 1,
+        progress: Callable[[int], None] | None = None,
+    ) -> np.ndarray:
+        """(n,) distance of each row of ``weights``' outcome from its row of ``targets``, in
+        ``workers`` processes, without frames; ``progress(1)`` per rollout."""
 
     def run_many(
         self,
@@ -59,19 +77,11 @@ class SuccessCheck(Protocol):
         workers: int = 1,
         progress: Callable[[int], None] | None = None,
     ) -> np.ndarray:
-        """(n,) success of each row of ``weights`` at its row of ``targets``, without frames."""
-
-    def distances(
-        self,
-        weights: npt.ArrayLike,
-        targets: npt.ArrayLike,
-        workers: int = 1,
-        progress: Callable[[int], None] | None = None,
-    ) -> np.ndarray:
-        """(n,) distance in [m] of each rollout's outcome from its target (success: <= ``radius``)."""
+        """(n,) success of each row of ``weights`` at its row of ``targets``: :meth:`distances` within ``radius``."""
+        return self.distances(weights, targets, workers, progress) <= self.radius
 
 
-class HitBallCheck:
+class HitBallCheck(SuccessCheck):
     """Hit the ball so that it stops at the target (thesis fig. 4.8).
 
     Task parameter: the (x, y) in [m] where the ball should stop; success when it stops
@@ -109,17 +119,6 @@ class HitBallCheck:
         }
         return Outcome(distance <= self.radius, details, frames)
 
-    def run_many(
-        self,
-        weights: npt.ArrayLike,
-        targets: npt.ArrayLike,
-        workers: int = 1,
-        progress: Callable[[int], None] | None = None,
-    ) -> np.ndarray:
-        """(n,) whether each of the (n, 2 n_kernels) ``weights`` stops the ball within ``radius``
-        of its (n, 2) target, in ``workers`` processes (no frames); ``progress(1)`` per rollout."""
-        return self.distances(weights, targets, workers, progress) <= self.radius
-
     def distances(
         self,
         weights: npt.ArrayLike,
@@ -132,12 +131,12 @@ class HitBallCheck:
         targets = np.asarray(targets, dtype=float)
         stops = rollout_many(weights, self.setup, workers, progress)
         if targets.shape != stops.shape:
-            raise ValueError(f"targets must have shape {stops.shape}, one (x, y) per weight vector")
+            raise ShapeError(f"targets must have shape {stops.shape}, one (x, y) per weight vector")
         return np.linalg.norm(stops - targets, axis=1)
 
 
 #: Success checks by name.
-SUCCESS_CHECKS: dict[str, type[HitBallCheck]] = {"hit_ball": HitBallCheck}
+SUCCESS_CHECKS: dict[str, type[SuccessCheck]] = {"hit_ball": HitBallCheck}
 
 
 def success_check(name: str) -> SuccessCheck:
