@@ -730,24 +730,29 @@ class Skills:
         Uses one private scratch copy per dragged skill (:class:`DragPreviews`), so a drag's
         updates cost one re-plan each; it is dropped when the skill changes.
         """
+        return self._preview(skill_id, record, n_steps, measure=False)[0]
+
+    def drag_preview(
+        self, skill_id: int, record: ViaPointRecord, n_steps: int = 100
+    ) -> tuple[np.ndarray, DepartureView | None]:
+        """:meth:`preview` and its departure, from one snapshot of the skill: the preview's
+        positions against the stored band, for an intermediate via-point at N_PHASES phases (the
+        figure its stored change then gets); None for a dragged start or goal, which moves the
+        band itself, or another number of phases."""
+        return self._preview(skill_id, record, n_steps, measure=True)
+
+    def _preview(
+        self, skill_id: int, record: ViaPointRecord, n_steps: int, measure: bool
+    ) -> tuple[np.ndarray, DepartureView | None]:
         check_record(self.config(skill_id), record)
         snapshot = self._snapshot(skill_id)
         with snapshot.lock:
-            return self._previews.mean(
+            mean = self._previews.mean(
                 skill_id, snapshot.generation, snapshot.model, record, np.linspace(1.0, 0.0, n_steps)
             )
-
-    def preview_departure(
-        self, skill_id: int, record: ViaPointRecord, mean: np.ndarray
-    ) -> DepartureView | None:
-        """The departure of a drag's preview ``mean`` (:meth:`preview` at N_PHASES phases) of an
-        intermediate via-point ``record``: positions only, against the stored band. None for a
-        dragged start or goal (they move the band itself)."""
-        if record.phase in (0.0, 1.0) or len(mean) != N_PHASES:
-            return None
-        snapshot = self._snapshot(skill_id)
-        with snapshot.lock:
-            return self._departures.of_positions(skill_id, snapshot.model, snapshot.base, mean)
+            if not measure or record.phase in (0.0, 1.0) or n_steps != N_PHASES:
+                return mean, None
+            return mean, self._departures.of_positions(skill_id, snapshot.model, snapshot.base, mean)
 
     @property
     def cached_bytes(self) -> int:

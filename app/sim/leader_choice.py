@@ -20,6 +20,8 @@ Compliant wiping has no second moving thing (its board stands still): asking rai
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from app.sim.controller import site_pose
@@ -80,8 +82,10 @@ def task_demos(
     return demos, ("target", "hand")
 
 
+@functools.cache
 def decide_task_leader(name: LiveTaskName, robot: str | None = None) -> LeaderChoice:
-    """The leader of task ``name`` from :func:`task_demos` (seed 0), with the evidence.
+    """The leader of task ``name`` from :func:`task_demos` (seed 0), with the evidence; computed
+    once per task and robot (it loads the task's scene and generates its demonstrations).
 
     Raises:
         ConfigError: ``name`` is not in :data:`DECIDABLE`.

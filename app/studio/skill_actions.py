@@ -120,15 +120,17 @@ class SkillActions:
     def _warn_departure(self, drawing: SkillDrawing) -> None:
         """A warning when a change takes the skill past the departure threshold (once per crossing)."""
         departure = drawing.departure
-        asked = departure is not None and departure.ask_for_demonstration
-        if asked and self._departure_asked != drawing.skill_id and departure is not None:
+        if departure is None or not departure.ask_for_demonstration:
+            self._departure_asked = None
+            return
+        if self._departure_asked != drawing.skill_id:
             self.notifier.notify(
                 "Beyond the demonstrations",
                 f"The via-points bend {drawing.name!r} {departure.peak_sigma:.1f} σ from its demonstrations: "
                 "record a demonstration here (Via-points folder)",
                 "warning",
             )
-        self._departure_asked = drawing.skill_id if asked else None
+        self._departure_asked = drawing.skill_id
 
     # ------------------------------------------------------------------ dragging
     def gizmo_event(self, key: str, drag_phase: str, position: np.ndarray, wxyz: np.ndarray) -> None:
@@ -194,9 +196,8 @@ class SkillActions:
         mode = "auto" if base is None else base.mode
         if phase_name == "update":  # positions only: the drawn mean does not depend on orientations
             record = ViaPointRecord(phase, value, None, sigma, mode=mode, source="drag")
-            mean = self.studio.skills.preview(skill_id, record, N_STEPS)
+            mean, departure = self.studio.skills.drag_preview(skill_id, record, N_STEPS)
             points = to_points(mean, kind)
-            departure = self.studio.skills.preview_departure(skill_id, record, mean)
             with self._lock:
                 if points is not None and skill_id == self.skill_id:
                     self.trajectory.set_mean(points)

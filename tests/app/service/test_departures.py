@@ -66,11 +66,10 @@ def test_undo_returns_the_departure_of_the_earlier_revision_and_generate_sizes_s
 def test_a_drag_preview_reports_the_departure_the_stored_change_will_have(studio, skill):
     at = studio.skills.generate(skill, 101)
     record = ViaPointRecord(PHASE, position=tuple(at.mean[50] + 4.0 * at.std[50] * np.array([0.0, 1.0, 0.0])))
-    mean = studio.skills.preview(skill, record, 101)
-    live = studio.skills.preview_departure(skill, record, mean)
+    _, live = studio.skills.drag_preview(skill, record, 101)
     studio.skills.end_preview(skill)
     studio.skills.add_via_point(skill, record)
     stored = studio.skills.generate(skill, 11).departure
     assert live == stored and live.ask_for_demonstration
     goal = ViaPointRecord(0.0, position=tuple(at.mean[-1] + 0.1))
-    assert studio.skills.preview_departure(skill, goal, studio.skills.preview(skill, goal, 101)) is None
+    assert studio.skills.drag_preview(skill, goal, 101)[1] is None
