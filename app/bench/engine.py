@@ -34,6 +34,7 @@ VIA_PHASES = (0.75, 0.5, 0.25)  # x = 1 - t / T
 DRAG_STEPS = 200  # the studio's drag preview draws fewer steps than a generated trajectory
 DRAG_EVENTS = 10  # a drag is a stream of events: timed 10 in a row, reported per event
 PER_EVENT = {"vmp.drag": DRAG_EVENTS, "promp.drag": DRAG_EVENTS}  # timers of several calls
+BURST = 3  # calls in a row per case and round: the first after the other cases, then two steady ones
 
 
 @dataclass(frozen=True)
@@ -69,19 +70,32 @@ class Row:
     floor: bool = False
     limit_ms: float | None = None
 
+    def timings(self, medians: dict[str, float]) -> tuple[str, ...]:
+        """The cells without the verdict: case, ours, peer or floor ("-" for a limit), ratio."""
+        ours = medians[self.ours]
+        if self.other is None:
+            return (self.case, _number(ours), "-", "-")
+        other = medians[self.other]
+        return (self.case, _number(ours), _number(other), f"{_number(self.ratio(medians))}x")
+
+    def ratio(self, medians: dict[str, float]) -> float:
+        """peer / ours (a speed-up) or, against the floor, ours / floor (a slow-down)."""
+        if self.other is None:
+            raise ValueError(f"row {self.case!r} has a time limit, not a peer")
+        ours, other = medians[self.ours], medians[self.other]
+        return ours / other if self.floor else other / ours
+
     def cells(self, medians: dict[str, float]) -> tuple[str, ...]:
         """The table cells: case, ours, peer or floor, ratio, target, met."""
+        timings = self.timings(medians)
         if self.other is None:
             if self.limit_ms is None:
                 raise ValueError(f"row {self.case!r} has neither a peer nor a time limit")
-            ours = medians[self.ours]
-            met = "yes" if ours <= self.limit_ms else "no"
-            return (self.case, _number(ours), "-", "-", f"<= {self.limit_ms:g} ms", met)
-        ours, other = medians[self.ours], medians[self.other]
-        ratio = ours / other if self.floor else other / ours
-        timings = (self.case, _number(ours), _number(other), f"{_number(ratio)}x")
+            met = medians[self.ours] <= self.limit_ms
+            return (*timings, f"<= {self.limit_ms:g} ms", "yes" if met else "no")
         if self.target is None:
             return (*timings, "-", "-")
+        ratio = self.ratio(medians)
         met = ratio <= self.target if self.floor else ratio >= self.target
         return (*timings, f"{'<=' if self.floor else '>='} {self.target:g}x", "yes" if met else "no")
 
@@ -338,26 +352,50 @@ def _rows(sizes: Sizes) -> list[Row]:
     ]
 
 
-def _medians_ms(
-    timers: dict[str, Callable[[], object]], repeats: int, progress: Progress
-) -> dict[str, float]:
-    """Median wall time in ms of every timer: one warm-up call each, then ``repeats`` rounds.
+@dataclass(frozen=True)
+class Medians:
+    """Median wall time in ms of every timer, per call (a drag timer's per event).
 
-    Each round calls every timer once, so load that drifts on a shared machine hits ours and
-    the peer's alike.
+    Attributes:
+        steady: Calls right after a call of the same case: what the case costs in a loop of
+            its own (a drag, a studio re-planning through the via-points), as ``timeit`` times.
+        first: The first call after the other cases: code and data come back from main
+            memory, after the sampling case wrote 56 MB and the DMP ran its integrator.
+    """
+
+    steady: dict[str, float]
+    first: dict[str, float]
+
+    def figures(self) -> dict[str, float]:
+        """Steady medians by timer name, first-call ones as ``first_call.<name>`` (the JSON figures)."""
+        return {**self.steady, **{f"first_call.{name}": ms for name, ms in self.first.items()}}
+
+
+def _medians_ms(timers: dict[str, Callable[[], object]], repeats: int, progress: Progress) -> Medians:
+    """Time every timer: one warm-up call each, then ``repeats`` rounds of BURST calls in a row.
+
+    Each round calls every timer BURST times in a row, so load that drifts on a shared machine
+    hits ours and the peer's alike; the first call of each burst follows the other cases, the
+    rest follow a call of their own.
     """
     task = progress.add_task("warm-up", total=len(timers) * repeats)
-    seconds: dict[str, list[float]] = {name: [] for name in timers}
+    first: dict[str, list[float]] = {name: [] for name in timers}
+    steady: dict[str, list[float]] = {name: [] for name in timers}
     for function in timers.values():
         function()
     for _ in range(repeats):
         for name, function in timers.items():
             progress.update(task, description=name)
-            start = time.perf_counter()
-            function()
-            seconds[name].append(time.perf_counter() - start)
+            for call in range(BURST):
+                start = time.perf_counter()
+                function()
+                (steady if call else first)[name].append(time.perf_counter() - start)
             progress.advance(task)
-    return {name: 1e3 * statistics.median(values) for name, values in seconds.items()}
+
+    def per_call(seconds: dict[str, list[float]]) -> dict[str, float]:
+        return {name: 1e3 * statistics.median(values) / PER_EVENT.get(name, 1) for name, values in seconds.items()}
+
+    return Medians(steady=per_call(steady), first=per_call(first))
 
 
 def _number(value: float) -> str:
@@ -382,7 +420,9 @@ def blas_info() -> str | None:
 
 
 def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
-    """Time every case, print the table and return the medians in ms by timer name.
+    """Time every case, print the tables and return the medians in ms by timer name.
+
+    The steady medians are keyed by timer name, the first-call ones by ``first_call.<name>``.
 
     Args:
         repeats: Timed repetitions per timer (the median is reported), after one warm-up.
@@ -396,16 +436,21 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     timers = {**_timers(sizes), **_orientation_timers(sizes)}
     with Progress(console=console, transient=True) as progress:
         medians = _medians_ms(timers, repeats, progress)
-    medians = {name: ms / PER_EVENT.get(name, 1) for name, ms in medians.items()}
 
     title = f"vmp engine benchmark ({sizes.n_demos} demos, {N_DIMS}-D, {sizes.n_steps} steps)"
-    table = Table(title=title, box=box.SIMPLE_HEAVY)
+    table = Table(title=f"{title}: steady, calls after a call of the same case", box=box.SIMPLE_HEAVY)
     table.add_column("case", no_wrap=True)
     for header in ("ours (median, ms)", "peer/floor (median, ms)", "ratio", "target", "met"):
         table.add_column(header, justify="right")
+    first = Table(title=f"{title}: first call after the other cases", box=box.SIMPLE_HEAVY)
+    first.add_column("case", no_wrap=True)
+    for header in ("ours, first (median, ms)", "peer/floor, first (median, ms)", "ratio, first"):
+        first.add_column(header, justify="right")
     for row in _rows(sizes):
-        table.add_row(*row.cells(medians))
+        table.add_row(*row.cells(medians.steady))
+        first.add_row(*row.timings(medians.first))
     console.print(table)
+    console.print(first)
     notes = [
         "ratio: peer / ours (speed-up) against a peer; ours / floor (slow-down) against the floor.",
         "ours: fit = VMP.fit; gen = 3 new ViaPoints + clear_via_points + add_via_points(3) (one solve; auto "
@@ -424,10 +469,12 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         f"0.5, 0.25), or on 2 (0.75, 0.25) beside an elementary one {ORIENTATION_FAR:g} rad off the mean at "
         "0.5; timed: remove + re-add the last one (one solve, warm-started from the last one, as a drag re-solves); "
         "new phase: the last of 3 moves to one of 64 new phases near 0.25 (a cold solve); targets in ms, no peer.",
-        f"The machine is shared and noisy: medians of {repeats} interleaved repetitions after a warm-up.",
+        f"The machine is shared and noisy: medians of {repeats} interleaved rounds after a warm-up; each round "
+        f"calls every case {BURST} times in a row. Steady: the calls after the first (the targets are read "
+        "there); first: the first call of each round, after the other cases (cold caches).",
     ]
     info = blas_info()
     notes += [f"at the start: {started}", f"at the end: {load_average()}"]
     for line in [*notes, *([info] if info else [])]:
         console.print(line, highlight=False)
-    return medians
+    return medians.figures()

@@ -35,6 +35,22 @@ def test_quick_run_prints_the_table(
     assert medians and all(math.isfinite(ms) and ms > 0 for ms in medians.values())
     for header in ("case", "ours (median, ms)", "peer/floor (median, ms)", "ratio", "target", "met"):
         assert header in out
+    steady, first = out.split("first call after the other cases")  # the steady table comes first
+    for row in _rows(QUICK):  # the first calls' table: case, ours, peer or floor ("-"), ratio ("-")
+        ours = medians[f"first_call.{row.ours}"]
+        if row.other is None:
+            pattern = rf"^\s*{re.escape(row.case)}\s+({NUMBER})\s+-\s+-\s*$"
+        else:
+            pattern = rf"^\s*{re.escape(row.case)}\s+({NUMBER})\s+({NUMBER})\s+({NUMBER})x\s*$"
+        match = re.search(pattern, first, flags=re.MULTILINE)
+        assert match, f"first-call row {row.case!r} missing or malformed in\n{first}"
+        assert float(match[1]) == pytest.approx(ours, rel=6e-3)
+        if row.other is not None:
+            other = medians[f"first_call.{row.other}"]
+            exact = ours / other if row.floor else other / ours
+            assert float(match[3]) == pytest.approx(exact, rel=6e-3), row.case
+    notes = first
+    out = steady
     for row in _rows(QUICK):
         if row.other is None:  # case, ours (ms), "-", "-", "<= limit ms", met
             assert row.limit_ms is not None
@@ -67,5 +83,5 @@ def test_quick_run_prints_the_table(
         else:
             met = exact <= row.target if row.floor else exact >= row.target
             assert match[5] == ("yes" if met else "no"), row.case
-    assert "shared and noisy" in out
-    assert "DMP cannot take intermediate via-points" in out
+    assert "shared and noisy" in notes
+    assert "DMP cannot take intermediate via-points" in notes

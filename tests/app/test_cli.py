@@ -84,11 +84,13 @@ def test_a_piped_benchmark_prints_whole_rows_and_writes_its_figures(tmp_path: Pa
     for header in ("ours (median, ms)", "peer/floor (median, ms)"):  # at 80 columns each wraps over 3 lines
         assert header in result.output
     for case in (row.case for row in _rows(QUICK)):  # each row whole on one line, verdict last
-        (line,) = [line for line in result.output.splitlines() if line.strip().startswith(case + " ")]
-        assert line.rstrip().endswith(("yes", "no", "-")), line
+        steady, first = [line for line in result.output.splitlines() if line.strip().startswith(case + " ")]
+        assert steady.rstrip().endswith(("yes", "no", "-")), steady
+        assert first.rstrip().endswith(("x", "-")), first  # the first calls' table: ratio last
     report = json.loads(out.read_text())
     assert report["benchmark"] == "engine" and report["load"].startswith("load average")
     assert set(report["figures"]) >= {row.ours for row in _rows(QUICK)}
+    assert set(report["figures"]) >= {f"first_call.{row.ours}" for row in _rows(QUICK)}
     assert all(isinstance(ms, float) and ms > 0 for ms in report["figures"].values())
 
 
