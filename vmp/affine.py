@@ -147,10 +147,9 @@ class Prior:
     """The Gaussian prior of z = [w; e] for fixed knots, and what it predicts at phases.
 
     The weights' prior is the only block coupling dimensions; the knots' noise is independent
-    per dimension. Observing y at phases x_J (:meth:`observation`) needs cov O^T, which splits
-    into one column block per phase: those and the phase's rows are cached by phase, so
-    via-points added one by one (a drag, the "auto" rule, then the conditioning solve) compute
-    each phase's part once.
+    per dimension. Observing y at phases x_J (:meth:`observation`) needs cov O^T, one product
+    of the phases' kernel rows with the weights' covariance; the last few phase sets observed
+    are kept, so the "auto" rule and the conditioning solve of the same via-points share one.
 
     Args:
         design: The rows for the knots.
@@ -172,8 +171,6 @@ class Prior:
         self._by_phase = np.ascontiguousarray(weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels).T)
         self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(design.n_knots, n_dims) ** 2
         self._knotted = bool(self._knot_var.any())  # soft knots: their noise enters the observations
-        # by phase, side by side: its joined row (N + M,), predicted mean (D,), weight columns of cov O_j^T (D N D,)
-        self._phases: LRU[np.ndarray] = LRU(4 * _POINTWISE)
         self._observations: LRU[Observation] = LRU(_POINTWISE)
         self._cov: np.ndarray | None = None
         self._blocks: np.ndarray | None = None
@@ -219,38 +216,23 @@ class Prior:
         design = self.design
         n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
         n_points = x.size
-        phases = x.tolist()
-        found = [self._phases.get(phase) for phase in phases]
-        known = [part for part in found if part is not None]
-        if len(known) == n_points:  # every phase seen before (via-points added one by one)
-            parts = np.array(known)
-        else:
-            c, joined = design._compute(x, 0)
-            predicted = c + joined[:, :width] @ self.mean
-            columns = joined[:, :n_kernels] @ self._by_phase  # (J, D N D): cov(w, y(x_j)), (d, n) x (e,)
-            parts = np.concatenate([joined, predicted, columns], axis=1)
-            for phase, part in zip(phases, parts, strict=True):
-                self._phases.put(phase, part)
-        n_joined = n_kernels + design.n_inputs
-        joined, predicted, columns = np.split(parts, [n_joined, n_joined + n_dims], axis=1)
+        c, joined = design._compute(x, 0)
         rows = joined[:, :width]
-        weights = np.ascontiguousarray(columns.T).reshape(
-            n_dims, n_kernels, n_dims * n_points
-        )  # (d, n) x (e, j)
+        predicted = c + rows @ self.mean
+        # cov(w, y(x_j)) for every phase, (J, D N D) ordered (j, d, n, e), as (d, n) x (e, j)
+        columns = joined[:, :n_kernels] @ self._by_phase
+        weights = columns.reshape(n_points, n_dims, n_kernels, n_dims).transpose(1, 2, 3, 0)
+        weights = weights.reshape(n_dims, n_kernels, n_dims * n_points)
         # O cov O^T, rows (d, j): row j of R_J applied to block d of cov O^T
         innovation = np.matmul(rows[:, :n_kernels], weights)  # (D, J, D J)
+        cross = np.zeros((n_dims, width, n_dims * n_points))  # cov O^T, (d, w) x (e, j)
+        cross[:, :n_kernels] = weights
         if self._knotted:  # the knots' noise: independent per dimension, only on (d, d) blocks
-            cross = np.zeros((n_dims, width, n_dims * n_points))  # cov O^T, (d, w) x (e, j)
-            cross[:, :n_kernels] = weights
             diagonal = np.arange(n_dims)
             knots = self._knot_var.T[:, :, None] * rows[:, n_kernels:].T  # (D, K, J)
             cross.reshape(n_dims, width, n_dims, n_points)[diagonal, n_kernels:, diagonal] = knots
             innovation.reshape(n_dims, n_points, n_dims, n_points)[diagonal, :, diagonal] += np.matmul(
                 rows[:, n_kernels:], knots
-            )
-        else:  # hard knots: z's knot rows have no variance
-            cross = np.concatenate(
-                [weights, np.zeros((n_dims, width - n_kernels, n_dims * n_points))], axis=1
             )
         return Observation(
             rows,
