@@ -393,7 +393,9 @@ def _medians_ms(timers: dict[str, Callable[[], object]], repeats: int, progress:
             progress.advance(task)
 
     def per_call(seconds: dict[str, list[float]]) -> dict[str, float]:
-        return {name: 1e3 * statistics.median(values) / PER_EVENT.get(name, 1) for name, values in seconds.items()}
+        return {
+            name: 1e3 * statistics.median(values) / PER_EVENT.get(name, 1) for name, values in seconds.items()
+        }
 
     return Medians(steady=per_call(steady), first=per_call(first))
 
