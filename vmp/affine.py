@@ -77,12 +77,12 @@ class Design:
         layout = elementary.input_layout()
         self.layout = [(_ATTRIBUTES[kind], k) for kind, k in layout]  # (ViaPoint attribute, knot)
         self.n_inputs = len(layout)
-        self._q = np.zeros((len(layout), basis.n_kernels))  # (M, N)
+        self.q = np.zeros((len(layout), basis.n_kernels))  # (M, N): the kernels at the knots' inputs
         for order, kind in enumerate(_ATTRIBUTES):
             rows = [row for row, (name, _) in enumerate(layout) if name == kind]
             if rows:
-                self._q[rows] = basis(elementary.x_knots[[layout[row][1] for row in rows]], order)
-        self._rows: PhaseLRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = PhaseLRU(_ROWS_CACHED)
+                self.q[rows] = basis(elementary.x_knots[[layout[row][1] for row in rows]], order)
+        self._rows: PhaseLRU[np.ndarray] = PhaseLRU(_ROWS_CACHED)
 
     @property
     def n_dims(self) -> int:
@@ -91,25 +91,32 @@ class Design:
     def at(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """At phases x: c_r (n, D), [psi_r - B_r Q, B_r] (n, N + M) and R_r (n, N + K).
 
-        The last few phase arrays queried are cached, read-only.
+        All three are views of :meth:`stacked`.
         """
+        stacked = self.stacked(x, order)
+        n_joined = self.basis.n_kernels + self.n_inputs
+        return stacked[:, n_joined:], stacked[:, :n_joined], stacked[:, : self.width]
+
+    def stacked(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, N + M + D) [psi_r - B_r Q, B_r, c_r] at phases x; the last few phase arrays are cached, read-only."""
         cached = self._rows.get(order, x)
         if cached is None:
-            c, joined = self._compute(x, order)
-            cached = (c, joined, joined[:, : self.width])
-            for array in cached:
-                array.setflags(write=False)
-            self._rows.put(order, x, cached)
+            cached = self._rows.put(order, x, self._compute(x, order))
+            cached.setflags(write=False)
         return cached
 
-    def _compute(self, x: np.ndarray, order: int) -> tuple[np.ndarray, np.ndarray]:
+    def _compute(self, x: np.ndarray, order: int) -> np.ndarray:
+        """[psi_r - B_r Q, B_r, c_r] at phases x, (n, N + M + D)."""
         b, c = self.elementary.design(x, order)
-        c = np.ascontiguousarray(c)  # a mean adds it to every query
         n_kernels = self.basis.n_kernels
-        joined = np.empty((x.size, n_kernels + b.shape[1]))
-        np.subtract(self._psi(x, order), b @ self._q, out=joined[:, :n_kernels])
-        joined[:, n_kernels:] = b
-        return c, joined
+        n_joined = n_kernels + b.shape[1]
+        stacked = np.empty((x.size, n_joined + c.shape[1]))
+        shape = stacked[:, :n_kernels]
+        np.matmul(b, self.q, out=shape)
+        np.subtract(self._psi(x, order), shape, out=shape)
+        stacked[:, n_kernels:n_joined] = b
+        stacked[:, n_joined:] = c
+        return stacked
 
 
 class Observation:
@@ -166,9 +173,9 @@ class Prior:
         self.mean = np.zeros((width, n_dims))  # column d is the prior mean of z_d
         self.mean[:n_kernels] = weight_mean.reshape(n_dims, n_kernels).T
         self._weight_cov = weight_cov
-        # (N, D N D): entry (n', (d, n, e)) = cov(w_dn, w_en'), so that kernel rows (J, N) times it give
-        # each phase's cov(w, y(x_j)) as one contiguous row
-        self._by_phase = np.ascontiguousarray(weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels).T)
+        # (D N D, N): row (d, n, e) holds cov(w_dn, w_en') over n', so that times the kernel rows (N, J)
+        # it gives cov(w, y(x_j)) ordered (d, n) x (e, j); a view, no copy
+        self._weight_cov_rows = weight_cov.reshape(n_dims * n_kernels * n_dims, n_kernels)
         self._knot_var = np.asarray(knot_sigma, dtype=float).reshape(design.n_knots, n_dims) ** 2
         self._knotted = bool(self._knot_var.any())  # soft knots: their noise enters the observations
         self._observations: LRU[Observation] = LRU(_POINTWISE)
@@ -216,13 +223,14 @@ class Prior:
         design = self.design
         n_kernels, n_dims, width = design.basis.n_kernels, design.n_dims, design.width
         n_points = x.size
-        c, joined = design._compute(x, 0)
-        rows = joined[:, :width]
+        stacked = design._compute(x, 0)
+        n_joined = n_kernels + design.n_inputs
+        c, joined, rows = stacked[:, n_joined:], stacked[:, :n_joined], stacked[:, :width]
         predicted = c + rows @ self.mean
-        # cov(w, y(x_j)) for every phase, (J, D N D) ordered (j, d, n, e), as (d, n) x (e, j)
-        columns = joined[:, :n_kernels] @ self._by_phase
-        weights = columns.reshape(n_points, n_dims, n_kernels, n_dims).transpose(1, 2, 3, 0)
-        weights = weights.reshape(n_dims, n_kernels, n_dims * n_points)
+        # cov(w, y(x_j)) = Sigma_w O^T, (d, n) x (e, j): one product with the covariance's rows
+        weights = (self._weight_cov_rows @ joined[:, :n_kernels].T).reshape(
+            n_dims, n_kernels, n_dims * n_points
+        )
         # O cov O^T, rows (d, j): row j of R_J applied to block d of cov O^T
         innovation = np.matmul(rows[:, :n_kernels], weights)  # (D, J, D J)
         cross = np.zeros((n_dims, width, n_dims * n_points))  # cov O^T, (d, w) x (e, j)
@@ -349,8 +357,13 @@ class AffineTrajectory:
         self.mean_z = frame.posterior_mean(self.u, targets) if targets is not None else frame.prior_mean
         # y = c + [psi - B Q, B] [w; u + e]: the knots' noise enters like their inputs.
         n_kernels = frame.basis.n_kernels
-        self._joined_mean = np.concatenate([self.mean_z[:n_kernels], self.u])
-        self._joined_mean[n_kernels : n_kernels + frame.n_knots] += self.mean_z[n_kernels:]
+        n_joined = n_kernels + self.u.shape[0]
+        # [w mean; u + e mean; I]: the rows [psi - B Q, B, c] times it give the mean in one product
+        self._stacked_mean = np.empty((n_joined + frame.n_dims, frame.n_dims))
+        self._stacked_mean[:n_kernels] = self.mean_z[:n_kernels]
+        self._stacked_mean[n_kernels:n_joined] = self.u
+        self._stacked_mean[n_kernels : n_kernels + frame.n_knots] += self.mean_z[n_kernels:]
+        self._stacked_mean[n_joined:] = np.eye(frame.n_dims)
 
     @property
     def n_dims(self) -> int:
@@ -367,11 +380,22 @@ class AffineTrajectory:
         return c + joined[:, self.frame.basis.n_kernels :] @ self.u, rows
 
     def mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
-        """(n, D) mean of the r-th phase derivative."""
-        c, joined, _ = self.frame.design.at(x, order)
-        out = joined @ self._joined_mean
-        out += c
-        return out
+        """(n, D) mean of the r-th phase derivative: [R_r | c_r] @ [joined mean; I], one product."""
+        return self.frame.design.stacked(x, order) @ self._stacked_mean
+
+    def elementary_mean(self, x: np.ndarray, order: int = 0) -> np.ndarray:
+        """(n, D) h_r(x) of the mean: the elementary trajectory through its virtual via-points.
+
+        h = B u* + c with u* = u + e - Q w (eq. 3.9: the knots' values minus the mean shape
+        there); the mean is psi w + h.
+        """
+        b, c = self.frame.design.elementary.design(x, order)
+        n_kernels = self.frame.basis.n_kernels
+        virtual = (
+            self._stacked_mean[n_kernels : n_kernels + self.u.shape[0]]
+            - self.frame.design.q @ self.mean_z[:n_kernels]
+        )
+        return c + b @ virtual
 
     def variance(self, x: np.ndarray, order: int = 0) -> np.ndarray:
         """(n, D) marginal variance of the r-th phase derivative (without observation noise)."""

@@ -98,10 +98,11 @@ class SquaredExponentialBasis(Basis):
 
     def __call__(self, x: npt.ArrayLike, order: int = 0) -> np.ndarray:
         _check_order(order)
-        x = np.atleast_1d(np.asarray(x, dtype=float))
+        if type(x) is not np.ndarray or x.ndim != 1 or x.dtype != np.float64:
+            x = np.atleast_1d(np.asarray(x, dtype=float))
         inv_var = 1.0 / self.sigma**2
-        diff = x[:, None] - self.centres[None, :]  # (n, N)
-        psi = np.exp(-0.5 * inv_var * diff**2)
+        diff = x[:, None] - self.centres  # (n, N)
+        psi = np.exp((-0.5 * inv_var) * (diff * diff))
         d1 = -inv_var * diff * psi if order or self.normalized else None
         if not self.normalized:
             if order == 0:

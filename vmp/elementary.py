@@ -221,6 +221,9 @@ class MinJerkElementary(_Segmented):
 
     def design(self, x: np.ndarray, order: int = 0) -> tuple[np.ndarray, np.ndarray]:
         polynomials = self._polynomial(order)
+        if len(self.knots) == 2:  # start and goal only: one segment, s = 1 - x
+            out = _powers(1.0 - x) @ polynomials[0]
+            return out[:, : self._split], out[:, self._split :]
         out = np.empty((x.size, polynomials.shape[2]))
         for segment, rows, local in self._pieces(x):
             out[rows] = _powers(local) @ polynomials[segment]
@@ -232,8 +235,6 @@ class MinJerkElementary(_Segmented):
         A phase at an inner knot x_k belongs to segment k (where s = 0), as in :meth:`_segments`.
         Phases from start to goal (a trajectory's grid) take one slice per segment.
         """
-        if len(self.knots) == 2:
-            return [(0, slice(None), 1.0 - x)]
         if x.size > 1 and np.all(x[1:] <= x[:-1]):
             edges = [*np.searchsorted(-x, -self.x_knots[:-1], side="left").tolist(), x.size]
             edges[0] = 0

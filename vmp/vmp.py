@@ -659,9 +659,8 @@ class VMP(DiscretePrimitive):
         inner = np.array([p.x for p in points if p.x not in references])
         if inner.size:
             base = self._base_model()
-            weights = self.weight_mean.reshape(self.n_dims, -1).T
-            velocity = base.mean(inner, 1) - self.basis(inner, 1) @ weights  # h_sg'(x_k)
-            acceleration = base.mean(inner, 2) - self.basis(inner, 2) @ weights  # h_sg''(x_k)
+            velocity = base.elementary_mean(inner, 1)  # h_sg'(x_k)
+            acceleration = base.elementary_mean(inner, 2)  # h_sg''(x_k)
             references.update({x: (v, a) for x, v, a in zip(inner, velocity, acceleration, strict=True)})
         return [
             Knot(
