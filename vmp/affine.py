@@ -216,8 +216,31 @@ class Prior:
         key = x.tobytes()
         found = self._observations.get(key)
         if found is None:
-            found = self._observations.put(key, self._observe(x))
+            earlier = self._observations.get(key[:-8]) if x.size > 1 and not self._knotted else None
+            last = self._observations.get(key[-8:]) if earlier is not None else None
+            if earlier is not None and last is not None:  # via-points added one by one
+                found = self._extend(earlier, last)
+            else:
+                found = self._observe(x)
+            self._observations.put(key, found)
         return found
+
+    def _extend(self, earlier: Observation, last: Observation) -> Observation:
+        """The observation at the phases of ``earlier`` and then ``last``'s one, from those two (hard knots)."""
+        n_kernels, n_dims = self.design.basis.n_kernels, self.design.n_dims
+        n_points = earlier.rows.shape[0] + 1
+        rows = np.concatenate([earlier.rows, last.rows])
+        columns = (earlier.cross.reshape(-1, n_dims, n_points - 1), last.cross.reshape(-1, n_dims, 1))
+        cross = np.concatenate(columns, axis=2).reshape(earlier.cross.shape[0], n_dims * n_points)
+        weights = cross.reshape(n_dims, -1, n_dims * n_points)[:, :n_kernels]
+        innovation = np.matmul(rows[:, :n_kernels], weights)  # (D, J, D J), as in _observe
+        return Observation(
+            rows,
+            np.concatenate([earlier.inputs, last.inputs]),
+            np.concatenate([earlier.predicted, last.predicted]),
+            cross,
+            innovation.reshape(n_dims * n_points, -1),
+        )
 
     def _observe(self, x: np.ndarray) -> Observation:
         design = self.design

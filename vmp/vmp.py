@@ -465,7 +465,8 @@ class VMP(DiscretePrimitive):
         self._base: AffineTrajectory | None = None  # start and goal only, see _base_model
         self._base_key: tuple[Any, ...] = ()
         self._base_count = 0  # bases built so far: the auto rule's bands are cached per base
-        self._bands: LRU[tuple[np.ndarray, np.ndarray, np.ndarray]] = LRU(_CACHED)  # mean, variance, rounding
+        # mean, variance, rounding and the band's half width at via-point phases
+        self._bands: LRU[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = LRU(_CACHED)
 
     def _new_caches(self) -> None:
         """Fresh caches of the value-independent parts; copies made before keep sharing the old ones."""
@@ -540,19 +541,15 @@ class VMP(DiscretePrimitive):
         if band is None:  # a drag asks again at the same phases
             observation = base.frame.prior.observation(x)  # shared with the conditioning solve
             means = observation.predicted + observation.inputs @ base.u
+            variances = observation.variance + self.config.sigma_f**2
             # rounding: where the band has no width (a dimension the demonstrations never vary), a
             # via-point on the mean differs from this mean only by the arithmetic of another path
-            band = (
-                means,
-                observation.variance + self.config.sigma_f**2,
-                _ROUNDING * np.maximum(1.0, np.abs(means)),
-            )
+            rounding = _ROUNDING * np.maximum(1.0, np.abs(means))
+            band = (means, variances, rounding, self.config.n_sigma * np.sqrt(variances) + rounding)
             self._bands.put(key, band)
-        means, variances, rounding = band
+        means, variances, rounding, width = band
         if self.config.auto_rule == "band":
-            values = np.array([p.y for p in points])
-            width = self.config.n_sigma * np.sqrt(variances) + rounding
-            inside_band = (np.abs(values - means) <= width).all(axis=1)
+            inside_band = (np.abs(np.array([p.y for p in points]) - means) <= width).all(axis=1)
             return ["conditioning" if inside else "elementary" for inside in inside_band.tolist()]
         modes = []
         for point, mean, variance, tolerance in zip(points, means, variances, rounding, strict=True):

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vmp import gaussian
+from vmp.affine import Observation
 from vmp.viapoint import ViaPoint
 from vmp.vmp import VMP
 
@@ -81,8 +82,26 @@ def test_one_by_one_and_in_one_call_give_the_same_model() -> None:
     together = VMP(3, n_kernels=12).fit(demos)
     assert together.add_via_points(points) == ["conditioning"] * 3
     apart = VMP(3, n_kernels=12).fit(demos)
-    for point in points:  # the per-phase parts cached by the first adds serve the later solves
+    for point in points:  # each solve's observation extends the one before by the new phase
         apart.add_via_point(point)
     np.testing.assert_allclose(apart.mean(X), together.mean(X), rtol=0, atol=1e-12)
     np.testing.assert_allclose(apart.std(X) ** 2, together.std(X) ** 2, rtol=0, atol=1e-12)
     np.testing.assert_allclose(together.mean(xs), values, rtol=0, atol=1e-10)
+
+
+@pytest.mark.parametrize("start_sigma", [0.0, 0.05])
+def test_an_observation_extended_by_a_phase_equals_the_one_observed_at_once(start_sigma: float) -> None:
+    """Via-points added one by one: the solve at J phases extends the one at J - 1 by the new phase."""
+    model = VMP(3, n_kernels=12).fit(bumpy_demos())
+    model.set_start(model.start, sigma=start_sigma)  # soft knots: observed anew, not extended
+    prior = model._base_model().frame.prior
+    xs = np.array([0.75, 0.5, 0.25])
+    for count in range(1, xs.size + 1):  # as add_via_point asks: the new phase, then all so far
+        prior.observation(xs[count - 1 : count])
+        extended = prior.observation(xs[:count])
+    fresh = prior._observe(xs)
+    for name in Observation.__slots__:
+        np.testing.assert_allclose(
+            getattr(extended, name), getattr(fresh, name), rtol=0, atol=1e-14, err_msg=name
+        )
+    assert extended.innovation.shape == (3 * xs.size, 3 * xs.size)
