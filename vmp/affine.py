@@ -305,7 +305,7 @@ class Frame:
         if conditioning_x.size:
             self._observation = observation = prior.observation(conditioning_x)
             noise = (np.asarray(conditioning_sigma, dtype=float) ** 2).T.ravel()  # (D J,), dimension-major
-            self._observed = gaussian.Observed(observation.cross, observation.innovation, np.diag(noise))
+            self._observed = gaussian.Observed(observation.cross, observation.innovation, noise)
 
     @property
     def n_dims(self) -> int:

@@ -33,14 +33,18 @@ class Observed:
 
     Args:
         cross: (n, m) cross covariance cov @ O.T.
-        innovation: (m, m) O @ cov @ O.T, without the noise.
-        noise: (m, m) covariance R of eps (zeros for hard constraints).
+        innovation: (m, m) O @ cov @ O.T, without the noise (read, never written).
+        noise: (m, m) covariance R of eps, or (m,) its diagonal for independent noise (zeros
+            for hard constraints).
     """
 
     def __init__(self, cross: np.ndarray, innovation: np.ndarray, noise: np.ndarray) -> None:
         self.cross = cross
         self.noise = noise
-        self.innovation = innovation + noise  # LAPACK reads its lower triangle only
+        if noise.ndim == 2:
+            self.innovation = innovation + noise  # LAPACK reads its lower triangle only
+        else:  # hard constraints add nothing
+            self.innovation = innovation + np.diag(noise) if noise.any() else innovation
         self._cholesky: np.ndarray | None = None
         self._inverse: np.ndarray | None = None  # pseudo-inverse, when the innovation is near singular
         self._null: np.ndarray | None = None  # (m, m - rank) directions without variance
@@ -115,7 +119,7 @@ class Observed:
         # dimensions, little variance left), one pass leaves a round-off residual of order
         # cond(innovation) * eps; each further pass multiplies it by that factor again. The
         # exact solution observes value - R S^+ residual. Well-conditioned ones need no pass.
-        expected = residual - self.noise @ weights
+        expected = residual - (self.noise @ weights if self.noise.ndim == 2 else self.noise * weights)
         for _ in range(self._refinements):
             delta += self.cross @ self.solve(expected - observe(delta))
         return delta
