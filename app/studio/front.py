@@ -148,6 +148,19 @@ class FrontEnd(SkillActions, SimActions):
 
         return self.quiet.wrap(run)
 
+    def on_value(self, handle: Any, action: Callable[[Any], Any], coalesce: object) -> None:
+        """Run ``action(value)`` on the worker for every value the user gives ``handle``.
+
+        The value is read when the user's update arrives, not when the worker gets to it: the
+        server may assign the input in between (the Phase slider follows the robot), and the
+        user's value must win. Updates waiting under the same ``coalesce`` key collapse to the last.
+        """
+
+        def run(_event: Any) -> None:
+            self.worker.submit(self.notifier.guard, action, handle.value, coalesce=coalesce)
+
+        handle.on_update(self.quiet.wrap(run))
+
     def stop(self) -> None:
         """Stop the viser server and every thread of the front end (listeners then do nothing)."""
         if self._stopping.is_set():

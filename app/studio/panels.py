@@ -220,12 +220,8 @@ class ViaPointPanel:
                 hint="Teach the motion at this start and goal by dragging the hand; the skill is refit when you stop",
             )
         self.dropdown.on_update(front.quiet.wrap(lambda _: self._pick(self._labels.get(self.dropdown.value))))
-        self.phase.on_update(
-            front.callback(lambda: self._change(phase=self.phase.value), coalesce="vp-phase")
-        )
-        self.tolerance.on_update(
-            front.callback(lambda: self._change(position_sigma=self.tolerance.value), coalesce="vp-sigma")
-        )
+        front.on_value(self.phase, lambda phase: self._change(phase=phase), coalesce="vp-phase")
+        front.on_value(self.tolerance, lambda sigma: self._change(position_sigma=sigma), coalesce="vp-sigma")
         self.mode.on_update(front.callback(lambda: self._change(mode=self.mode.value)))
         self.delete.on_click(front.callback(lambda: front.delete_via_point(self._selected_id())))
         self.add.on_click(front.callback(lambda: front.add_via_point(self.new_phase.value)))

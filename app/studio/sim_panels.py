@@ -82,8 +82,8 @@ class PlaybackPanel:
         ):
             row[name].on_click(front.callback(command))
         self.last_run.on_click(self._on_last_run)
-        self.speed.on_update(front.callback(lambda: front.set_speed(self.speed.value), coalesce="speed"))
-        self.phase.on_update(front.callback(lambda: front.seek(self.phase.value), coalesce="seek"))
+        front.on_value(self.speed, front.set_speed, coalesce="speed")
+        front.on_value(self.phase, front.seek, coalesce="seek")  # the slider follows the robot between
         self._last = 0.0
         self._text = ""
         self._lock = threading.Lock()

@@ -6,6 +6,8 @@ from the simulation's snapshots; the tests wait for them, as a user would.
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,27 @@ def test_controls_phase_slider_and_readout_follow_a_playback(
     assert sim.state().phase == 0.5
     wait_until(lambda: "phase 0.500 (50 %)" in front.playback.readout.content, message="the sought phase")
     assert front.playback.phase.value == 0.5
+
+
+def test_a_seek_keeps_the_users_phase_when_the_slider_follows_the_robot_before_the_worker_runs(
+    studio: Studio, front: FrontEnd, skill: SkillView
+) -> None:
+    """The Phase slider also shows the robot's phase: a seek waiting behind other work still
+    goes where the user put the slider, not where the robot was when the worker got to it."""
+    sim = studio.simulation()
+    front.set_speed(3.0)
+    front.play()
+    wait_until(lambda: sim.state().state == "finished", timeout=30.0, message="the skill finished")
+    assert front.worker.wait_idle()
+    busy = threading.Event()
+    front.worker.submit(busy.wait, 10.0)  # the worker is busy, e.g. redrawing
+    try:
+        front.playback.phase.value = 0.5  # the user seeks
+        front.quiet.assign(front.playback.phase, 0.0)  # the slider follows the robot, still at the goal
+    finally:
+        busy.set()
+    assert front.worker.wait_idle()
+    assert sim.state().phase == 0.5
 
 
 def test_recording_shows_its_path_and_the_demonstration_until_fitted(
