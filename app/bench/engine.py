@@ -34,7 +34,8 @@ VIA_PHASES = (0.75, 0.5, 0.25)  # x = 1 - t / T
 DRAG_STEPS = 200  # the studio's drag preview draws fewer steps than a generated trajectory
 DRAG_EVENTS = 10  # a drag is a stream of events: timed 10 in a row, reported per event
 PER_EVENT = {"vmp.drag": DRAG_EVENTS, "promp.drag": DRAG_EVENTS}  # timers of several calls
-BURST = 3  # calls in a row per case and round: the first after the other cases, then two steady ones
+BURST = 5  # calls in a row per fast case and round: the first after the other cases, then four steady ones
+FAST_MS = 5.0  # [ms] cases faster than this are timed in bursts; slower ones' caches do not matter
 
 
 @dataclass(frozen=True)
@@ -372,24 +373,34 @@ class Medians:
 
 
 def _medians_ms(timers: dict[str, Callable[[], object]], repeats: int, progress: Progress) -> Medians:
-    """Time every timer: one warm-up call each, then ``repeats`` rounds of BURST calls in a row.
+    """Time every timer: two warm-up calls each, then ``repeats`` interleaved rounds.
 
-    Each round calls every timer BURST times in a row, so load that drifts on a shared machine
-    hits ours and the peer's alike; the first call of each burst follows the other cases, the
-    rest follow a call of their own.
+    Each round calls every case under :data:`FAST_MS` (as its second warm-up call took) :data:`BURST` times
+    in a row: the first call follows the other cases, the rest follow calls of their own (the
+    caches take a call or two to fill again). Slower cases are called once per round, and their
+    first and steady medians are of the same calls. Rounds interleave the cases, so load that
+    drifts on a shared machine hits ours and the peer's alike.
     """
     task = progress.add_task("warm-up", total=len(timers) * repeats)
     first: dict[str, list[float]] = {name: [] for name in timers}
     steady: dict[str, list[float]] = {name: [] for name in timers}
-    for function in timers.values():
+    calls: dict[str, int] = {}  # per round
+    for name, function in timers.items():  # two warm-up calls: the first builds what a case caches
         function()
+        start = time.perf_counter()
+        function()
+        calls[name] = BURST if time.perf_counter() - start < FAST_MS / 1e3 else 1
     for _ in range(repeats):
         for name, function in timers.items():
             progress.update(task, description=name)
-            for call in range(BURST):
+            for call in range(calls[name]):
                 start = time.perf_counter()
                 function()
-                (steady if call else first)[name].append(time.perf_counter() - start)
+                elapsed = time.perf_counter() - start
+                if call == 0:
+                    first[name].append(elapsed)
+                if call or calls[name] == 1:
+                    steady[name].append(elapsed)
             progress.advance(task)
 
     def per_call(seconds: dict[str, list[float]]) -> dict[str, float]:
@@ -427,7 +438,7 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
     The steady medians are keyed by timer name, the first-call ones by ``first_call.<name>``.
 
     Args:
-        repeats: Timed repetitions per timer (the median is reported), after one warm-up.
+        repeats: Timed repetitions per timer (the median is reported), after two warm-up calls.
         quick: Small sizes, for a smoke test.
     """
     started = load_average()
@@ -472,8 +483,9 @@ def run(repeats: int = 15, quick: bool = False) -> dict[str, float]:
         "0.5; timed: remove + re-add the last one (one solve, warm-started from the last one, as a drag re-solves); "
         "new phase: the last of 3 moves to one of 64 new phases near 0.25 (a cold solve); targets in ms, no peer.",
         f"The machine is shared and noisy: medians of {repeats} interleaved rounds after a warm-up; each round "
-        f"calls every case {BURST} times in a row. Steady: the calls after the first (the targets are read "
-        "there); first: the first call of each round, after the other cases (cold caches).",
+        f"calls every case under {FAST_MS:g} ms {BURST} times in a row, slower ones once. Steady: the calls after "
+        "the first (the targets are read there); first: the first call of each round, after the other cases "
+        "(cold caches).",
     ]
     info = blas_info()
     notes += [f"at the start: {started}", f"at the end: {load_average()}"]
