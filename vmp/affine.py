@@ -20,6 +20,7 @@ a few products with the cached gain.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -33,6 +34,14 @@ from vmp.viapoint import ViaPoint
 _ATTRIBUTES = {"value": "y", "velocity": "phase_velocity", "acceleration": "phase_acceleration"}
 _ROWS_CACHED = 8  # phase arrays whose rows a design keeps (a viewer re-queries the same grid)
 _POINTWISE = 8  # arrays up to this many phases are via-points' (kept by phase, not as grids)
+
+
+@functools.cache
+def _identity(n: int) -> np.ndarray:
+    """A read-only (n, n) identity, shared (a drag builds a trajectory per event)."""
+    eye = np.eye(n)
+    eye.setflags(write=False)
+    return eye
 
 
 class KernelRows:
@@ -216,8 +225,8 @@ class Prior:
         key = x.tobytes()
         found = self._observations.get(key)
         if found is None:
-            earlier = self._observations.get(key[:-8]) if x.size > 1 and not self._knotted else None
-            last = self._observations.get(key[-8:]) if earlier is not None else None
+            earlier = self._observations.get(x[:-1].tobytes()) if x.size > 1 and not self._knotted else None
+            last = self._observations.get(x[-1:].tobytes()) if earlier is not None else None
             if earlier is not None and last is not None:  # via-points added one by one
                 found = self._extend(earlier, last)
             else:
@@ -386,7 +395,7 @@ class AffineTrajectory:
         self._stacked_mean[:n_kernels] = self.mean_z[:n_kernels]
         self._stacked_mean[n_kernels:n_joined] = self.u
         self._stacked_mean[n_kernels : n_kernels + frame.n_knots] += self.mean_z[n_kernels:]
-        self._stacked_mean[n_joined:] = np.eye(frame.n_dims)
+        self._stacked_mean[n_joined:] = _identity(frame.n_dims)
 
     @property
     def n_dims(self) -> int:

@@ -13,7 +13,7 @@ import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
 
-from vmp.exceptions import ViaPointError
+from vmp.exceptions import ShapeError, ViaPointError
 
 # Relative size below which an innovation direction counts as having no variance.
 _RANK_TOLERANCE = 1e-12
@@ -34,17 +34,17 @@ class Observed:
     Args:
         cross: (n, m) cross covariance cov @ O.T.
         innovation: (m, m) O @ cov @ O.T, without the noise (read, never written).
-        noise: (m, m) covariance R of eps, or (m,) its diagonal for independent noise (zeros
-            for hard constraints).
+        noise: (m,) variances of the independent noise eps (zeros for hard constraints).
     """
 
     def __init__(self, cross: np.ndarray, innovation: np.ndarray, noise: np.ndarray) -> None:
+        if noise.shape != innovation.shape[:1]:
+            raise ShapeError(
+                f"noise must be the {innovation.shape[:1]} variances of the observations, got shape {noise.shape}"
+            )
         self.cross = cross
         self.noise = noise
-        if noise.ndim == 2:
-            self.innovation = innovation + noise  # LAPACK reads its lower triangle only
-        else:  # hard constraints add nothing
-            self.innovation = innovation + np.diag(noise) if noise.any() else innovation
+        self.innovation = innovation + np.diag(noise) if noise.any() else innovation  # hard: nothing to add
         self._cholesky: np.ndarray | None = None
         self._inverse: np.ndarray | None = None  # pseudo-inverse, when the innovation is near singular
         self._null: np.ndarray | None = None  # (m, m - rank) directions without variance
@@ -119,7 +119,7 @@ class Observed:
         # dimensions, little variance left), one pass leaves a round-off residual of order
         # cond(innovation) * eps; each further pass multiplies it by that factor again. The
         # exact solution observes value - R S^+ residual. Well-conditioned ones need no pass.
-        expected = residual - (self.noise @ weights if self.noise.ndim == 2 else self.noise * weights)
+        expected = residual - self.noise * weights
         for _ in range(self._refinements):
             delta += self.cross @ self.solve(expected - observe(delta))
         return delta
@@ -151,7 +151,7 @@ def condition(
         cov: (n, n) prior covariance.
         observation: (m, n) observation matrix O.
         value: (m,) observed values.
-        noise: (m, m) covariance R of eps (zeros for hard constraints).
+        noise: (m,) variances of the independent noise eps (zeros for hard constraints).
 
     Returns:
         Posterior mean (n,) and covariance (n, n).

@@ -491,7 +491,7 @@ class OrientationVMP(DiscretePrimitive):
         factor = self._prior_factor()  # F F^T = Sigma_w
         plan = self._conditioning_plan(knots, soft, factor)
         wanted = plan.wanted
-        observation, rows, noise = plan.observation, plan.rows, np.diag(plan.noise)
+        observation, rows, noise = plan.observation, plan.rows, plan.noise
         mean = self.weight_mean
         self.conditioning_steps = 0
         if factor.shape[1]:

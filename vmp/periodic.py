@@ -363,7 +363,7 @@ class PeriodicVMP:
             psi = self.basis(2.0 * np.pi * np.array([p.x for p in points]))  # (k, N)
             observation = np.concatenate([np.kron(np.diag(amplitude), row[None, :]) for row in psi])
             value = np.concatenate([p.y - anchor for p in points])  # (k n_dims,)
-            noise = np.diag(np.concatenate([np.asarray(p.sigma) ** 2 for p in points]))
+            noise = np.concatenate([np.asarray(p.sigma) ** 2 for p in points])
             mean, cov = gaussian.condition(mean, cov, observation, value, noise)
         state.anchor, state.amplitude, state.mean, state.cov = anchor, amplitude, mean, cov
         self._via_points = tuple(points)

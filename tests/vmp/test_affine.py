@@ -45,7 +45,7 @@ def dense_reference(model: VMP, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         observation = np.kron(np.eye(n_dims), rows)  # (D J, D W), rows (d, j)
         offset = c + joined[:, n_kernels:] @ compiled.u  # (J, D)
         value = (np.array([p.y for p in points]) - offset).T.ravel()
-        noise = np.diag((np.array([p.sigma for p in points]) ** 2).T.ravel())
+        noise = (np.array([p.sigma for p in points]) ** 2).T.ravel()
         mean, cov = gaussian.condition(mean, cov, observation, value, noise)
     c, joined, rows = frame.design.at(x)
     offset = c + joined[:, n_kernels:] @ compiled.u

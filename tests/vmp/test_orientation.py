@@ -353,7 +353,7 @@ def iterated_linearisation(model: OrientationVMP, iterations: int = 300) -> np.n
     from vmp.gaussian import condition
 
     _, soft = split_points(model)
-    noise = np.diag(np.tile([(0.5 * float(np.asarray(p.sigma)[0])) ** 2 for p in soft], 3))
+    noise = np.tile([(0.5 * float(np.asarray(p.sigma)[0])) ** 2 for p in soft], 3)
     mean = model.weight_mean
     for _ in range(iterations):
         value, linear = constraint(model, mean)

@@ -195,7 +195,7 @@ class ProMP:
         if not rows:
             return copy.deepcopy(self)
         post_mean, post_cov = gaussian.condition(
-            mean, self._cov, np.vstack(rows), np.concatenate(values), np.diag(np.concatenate(noise))
+            mean, self._cov, np.vstack(rows), np.concatenate(values), np.concatenate(noise)
         )
         result = copy.deepcopy(self)
         result._mean, result._cov = post_mean, post_cov
