@@ -130,10 +130,8 @@ def count(name: str, value: object, minimum: int = 1, maximum: int | None = None
     bound for None; bools rejected)."""
     from vmp.exceptions import ConfigError
 
-    allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
-    if not isinstance(value, (int, np.integer)) or isinstance(value, bool):
-        raise ConfigError(f"{name} must be an integer {allowed}, got {value!r}")
-    number = int(value)
-    if number < minimum or (maximum is not None and number > maximum):
+    number = int(value) if isinstance(value, (int, np.integer)) and not isinstance(value, bool) else None
+    if number is None or number < minimum or (maximum is not None and number > maximum):
+        allowed = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
         raise ConfigError(f"{name} must be an integer {allowed}, got {value!r}")
     return number
