@@ -69,9 +69,7 @@ class DemoPanel:
             self.delete = gui.add_button("Delete demonstration", color="red", disabled=True)
         self.dropdown.on_update(front.callback(self._redraw_lines))
         self.draw.on_update(front.callback(self._redraw_lines))
-        self.use.on_update(
-            front.callback(lambda: front.set_demo_excluded(self._selected_id(), not self.use.value))
-        )
+        front.on_value(self.use, lambda use: front.set_demo_excluded(self._selected_id(), not use))
         self.delete.on_click(front.callback(lambda: front.delete_demonstration(self._selected_id())))
 
     @property

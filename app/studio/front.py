@@ -148,7 +148,7 @@ class FrontEnd(SkillActions, SimActions):
 
         return self.quiet.wrap(run)
 
-    def on_value(self, handle: Any, action: Callable[[Any], Any], coalesce: object) -> None:
+    def on_value(self, handle: Any, action: Callable[[Any], Any], coalesce: object = None) -> None:
         """Run ``action(value)`` on the worker for every value the user gives ``handle``.
 
         The value is read when the user's update arrives, not when the worker gets to it: the
